@@ -1,0 +1,46 @@
+"""shapeplan: shape-trajectory planning for underactuated balancing robots from their URDF.
+
+Implements the dynamic-constraint planner of Nagarajan (RSS 2010) and exact output
+tracking by stable inversion, on models loaded with Pinocchio.
+
+    >>> import shapeplan
+    >>> system = shapeplan.load("ballbot")
+    >>> report = shapeplan.check(system)
+    >>> report.holds
+    True
+"""
+
+from __future__ import annotations
+
+from .errors import (
+    ActuationError,
+    ModelError,
+    PlanningError,
+    PropertyError,
+    ShapeplanError,
+    SpecError,
+    TrajectoryError,
+)
+from .loading import load
+from .properties import PropertyReport, PropertyResult, check
+from .robots import bundled_robots
+from .system import System
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ActuationError",
+    "ModelError",
+    "PlanningError",
+    "PropertyError",
+    "PropertyReport",
+    "PropertyResult",
+    "ShapeplanError",
+    "SpecError",
+    "System",
+    "TrajectoryError",
+    "__version__",
+    "bundled_robots",
+    "check",
+    "load",
+]

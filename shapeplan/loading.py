@@ -1,0 +1,298 @@
+"""``load``: URDF (+ optional sidecar) -> :class:`~shapeplan.system.System`.
+
+Order of authority for which joints are actuated:
+
+1. ``actuated=[...]`` (``--actuated j1,j2`` on the CLI): exactly those joints, each with a
+   unit generalized force; every other joint is passive.
+2. ``[[actuator]]`` entries of the sidecar and ``<transmission>`` elements of the URDF: in a
+   file that has either, every other movable joint is passive.
+3. Otherwise every independent 1-DoF joint is actuated unless its ``<limit effort="0">``
+   says it has no motor. Floating and planar joints are never actuated by default.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from .description import Description, read_description
+from .errors import ActuationError, ModelError
+from .robots import bundled_robots, bundled_urdf
+from .spec import Spec, find_spec, load_spec, resolve_couplings
+from .structure import decoupling_transform, find_equilibrium, split_external_shape
+from .system import Chart, Coordinates, System
+
+__all__ = ["load", "resolve_target"]
+
+
+def resolve_target(target: str | os.PathLike) -> Path:
+    """A bundled robot name or a URDF path -> the URDF path."""
+    text = str(target)
+    bundled = bundled_urdf(text) if os.sep not in text and not text.endswith(".urdf") else None
+    if bundled is not None:
+        return bundled
+    path = Path(target)
+    if path.is_dir():
+        raise ModelError(f"'{text}' is a directory; give a URDF file or one of the bundled robots: "
+                         + ", ".join(bundled_robots()), path=None)
+    if not path.exists():
+        raise ModelError(
+            f"'{text}' is neither a URDF file nor a bundled robot; bundled robots: "
+            + ", ".join(bundled_robots()),
+            path=None,
+        )
+    return path
+
+
+def _build_model(description: Description) -> pin.Model:
+    """Pinocchio model without mimic (couplings are applied as a constant matrix).
+
+    Pinocchio reports the reason for a failure on file descriptor 2 only: capture it.
+    """
+    with tempfile.TemporaryFile(mode="w+b") as err:
+        saved = os.dup(2)
+        os.dup2(err.fileno(), 2)
+        try:
+            model = pin.buildModelFromXML(description.xml)
+            failure = None
+        except (ValueError, RuntimeError) as exc:  # Pinocchio's only signal of a bad file
+            model, failure = None, exc
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        err.seek(0)
+        said = err.read().decode(errors="replace").strip()
+    if model is None:
+        raise ModelError(f"Pinocchio could not build the model: {said or failure}", path=description.path)
+    return model
+
+
+def _independent_coordinates(model: pin.Model, couplings: dict) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Independent coordinate names, coupling matrix Gc (nv, n_r) and offset (nv,)."""
+    names: list[str] = []
+    columns: dict[str, int] = {}
+    for jid in range(1, model.njoints):
+        jname = model.names[jid]
+        joint = model.joints[jid]
+        if jname in couplings or joint.nv == 0:
+            continue
+        columns[jname] = len(names)
+        names.extend([jname] if joint.nv == 1 else [f"{jname}[{k}]" for k in range(joint.nv)])
+    Gc = np.zeros((model.nv, len(names)))
+    offset = np.zeros(model.nv)
+    for jid in range(1, model.njoints):
+        jname = model.names[jid]
+        joint = model.joints[jid]
+        if jname in couplings:
+            leader, multiplier, off = couplings[jname]
+            Gc[joint.idx_v, columns[leader]] = multiplier
+            offset[joint.idx_v] = off
+        elif joint.nv > 0:
+            for k in range(joint.nv):
+                Gc[joint.idx_v + k, columns[jname] + k] = 1.0
+    return names, Gc, offset
+
+
+def _actuation(
+    description: Description, model: pin.Model, spec: Spec, couplings: dict, actuated: Sequence[str] | None
+) -> tuple[np.ndarray, list[str]]:
+    """Input matrix over full joint velocities, shape (nv, m), and input names."""
+
+    def idx_v(joint_name: str, origin: str) -> int:
+        if joint_name not in description.joints:
+            movable = ", ".join(j.name for j in description.movable_joints())
+            raise ActuationError(
+                f"{origin} names joint '{joint_name}', which is not in the model; movable joints: {movable}",
+                path=description.path,
+                element=f"joint '{joint_name}'",
+            )
+        joint = description.joints[joint_name]
+        if not joint.movable:
+            raise ActuationError(
+                f"{origin} names joint '{joint_name}', which is {joint.type} and cannot be actuated",
+                path=description.path,
+                element=f"joint '{joint_name}'",
+            )
+        pj = model.joints[model.getJointId(joint_name)]
+        if pj.nv != 1:
+            raise ActuationError(
+                f"{origin} names joint '{joint_name}' of type {joint.type} with {pj.nv} degrees of freedom; "
+                "only 1-DoF joints can be actuated",
+                path=description.path,
+                element=f"joint '{joint_name}'",
+            )
+        return pj.idx_v
+
+    columns: list[np.ndarray] = []
+    names: list[str] = []
+
+    def unit(joint_name: str, origin: str) -> None:
+        col = np.zeros(model.nv)
+        col[idx_v(joint_name, origin)] = 1.0
+        columns.append(col)
+        names.append(joint_name)
+
+    if actuated is not None:
+        if len(actuated) == 0:
+            raise ActuationError("the list of actuated joints is empty", path=description.path)
+        for joint_name in dict.fromkeys(actuated):
+            unit(joint_name, "the actuated list")
+    elif spec.actuators or description.transmissions:
+        for act in spec.actuators:
+            col = np.zeros(model.nv)
+            for joint_name, coefficient in act.joints.items():
+                col[idx_v(joint_name, f"actuator '{act.name}'")] += coefficient
+            columns.append(col)
+            names.append(act.name)
+        for joint_name in description.transmissions:
+            unit(joint_name, "a <transmission>")
+    else:
+        for joint in description.movable_joints():
+            if joint.name in couplings or joint.type in ("floating", "planar"):
+                continue
+            if joint.effort is not None and joint.effort == 0.0:
+                continue
+            unit(joint.name, "the URDF")
+    if not columns:
+        raise ActuationError(
+            "no joint is actuated: mark the motors with <transmission> elements, a sidecar [[actuator]], "
+            "or pass actuated=[...] (--actuated on the CLI)",
+            path=description.path,
+        )
+    return np.stack(columns, axis=1), names
+
+
+def _search_bounds(description: Description, model: pin.Model, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds for the equilibrium search: joint limits where given, else ±π [rad] / ±1 [m]."""
+    lo = np.full(len(names), -np.pi)
+    hi = np.full(len(names), np.pi)
+    for k, name in enumerate(names):
+        joint = description.joints.get(name)
+        if joint is None:
+            continue
+        if joint.type == "prismatic":
+            lo[k], hi[k] = -1.0, 1.0
+        if joint.lower is not None and joint.upper is not None and joint.type != "continuous":
+            if joint.upper > joint.lower:
+                lo[k], hi[k] = max(lo[k], joint.lower), min(hi[k], joint.upper)
+                if not lo[k] < hi[k]:
+                    lo[k], hi[k] = joint.lower, joint.upper
+    return lo, hi
+
+
+def _default_output_link(description: Description, model: pin.Model, shape_joints: list[str], external_joints: list[str]) -> str:
+    """The link carrying the shape joints nearest the root (ball centre, axle, cart)."""
+    candidates = [j for j in shape_joints if j in description.joints]
+    if candidates:
+        first = min(candidates, key=model.getJointId)
+        return description.joints[first].parent
+    if external_joints:
+        last = max((j for j in external_joints if j in description.joints), key=model.getJointId, default=None)
+        if last is not None:
+            return description.joints[last].child
+    return description.root
+
+
+def load(
+    target: str | os.PathLike,
+    *,
+    actuated: Sequence[str] | None = None,
+    spec: str | os.PathLike | None = None,
+    seed: int = 0,
+) -> System:
+    """Load a robot as a :class:`~shapeplan.system.System`.
+
+    Args:
+        target: A bundled robot name (see ``shapeplan robots``) or a URDF path.
+        actuated: Joint names to actuate, overriding transmissions and the sidecar.
+        spec: Sidecar file; by default ``<stem>.shapeplan.toml`` beside the URDF, if present.
+        seed: Seed of the samples used to find the structure.
+
+    Raises:
+        ModelError: The file, a link, a joint, the sidecar or the actuation is unusable; the
+            message names the culprit.
+    """
+    path = resolve_target(target)
+    description = read_description(path)
+    spec_path = Path(spec) if spec is not None else find_spec(path)
+    if spec_path is not None and not spec_path.is_file():
+        raise ModelError(f"sidecar file '{spec_path}' does not exist", path=None)
+    sidecar = load_spec(spec_path, description) if spec_path is not None else Spec()
+    couplings = resolve_couplings(description, sidecar)
+    model = _build_model(description)
+    names, Gc, offset = _independent_coordinates(model, couplings)
+    B_full, input_names = _actuation(description, model, sidecar, couplings, actuated)
+    B_r = Gc.T @ B_full
+
+    chart = Chart(model)
+    data = model.createData()
+
+    def mass(r):
+        M = pin.crba(model, data, chart((Gc @ r + offset)[None])[0])
+        M = Gc.T @ M @ Gc
+        return 0.5 * (M + M.T)
+
+    def gravity(r):
+        return Gc.T @ pin.computeGeneralizedGravity(model, data, chart((Gc @ r + offset)[None])[0])
+
+    def potential(r):
+        return float(pin.computePotentialEnergy(model, data, chart((Gc @ r + offset)[None])[0]))
+
+    rng = np.random.default_rng(seed)
+    samples = rng.uniform(-0.5, 0.5, size=(4 if len(names) > 12 else 6, len(names)))
+    external, shape, max_dM, scale = split_external_shape(mass, samples)
+    if np.linalg.matrix_rank(mass(np.zeros(len(names)))) < len(names):
+        massless = _massless_coordinates(mass, names)
+        raise ModelError(
+            "the inertia matrix is singular: coordinate(s) " + ", ".join(massless)
+            + " move no mass; give the links they move an <inertial> or make those joints fixed",
+            path=description.path,
+        )
+    bounds = _search_bounds(description, model, names)
+    equilibrium = find_equilibrium(gravity, potential, B_r, shape, bounds, starts=16 if len(shape) <= 6 else 4, seed=seed)
+    T, decoupled, _ = decoupling_transform(B_r, external, shape)
+    coordinates = Coordinates(
+        independent=tuple(names),
+        external=tuple(external),
+        shape=tuple(shape),
+        actuators=tuple(input_names),
+        decoupled=decoupled,
+        T=T,
+        r_eq=equilibrium.r,
+        max_dM=max_dM,
+    )
+    shape_joints = [names[k].split("[")[0] for k in shape]
+    external_joints = [names[k].split("[")[0] for k in external]
+    output_link = sidecar.output_link or _default_output_link(description, model, shape_joints, external_joints)
+    if not model.existFrame(output_link):
+        raise ModelError(f"output link '{output_link}' is not a frame of the model", path=description.path)
+    system = System(
+        name=description.name,
+        path=path,
+        model=model,
+        Gc=Gc,
+        offset=offset,
+        B_full=B_full,
+        coordinates=coordinates,
+        output_link=output_link,
+        output_frame=model.getFrameId(output_link),
+        equilibrium=equilibrium,
+        inertia_scale=scale,
+    )
+    return system
+
+
+def _massless_coordinates(mass, names: list[str]) -> list[str]:
+    M = mass(np.zeros(len(names)))
+    diag = np.diag(M)
+    bad = [names[k] for k in range(len(names)) if diag[k] <= 1e-12 * max(diag.max(), 1e-300)]
+    if bad:
+        return bad
+    w, v = np.linalg.eigh(M)
+    vec = v[:, 0]
+    return [names[k] for k in np.flatnonzero(np.abs(vec) > 0.1)]

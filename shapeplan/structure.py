@@ -1,0 +1,180 @@
+"""Automatic structure: external/shape split, upright equilibrium, decoupling change of coordinates.
+
+Works on the *independent* coordinates ``r`` of a model (after couplings), through three
+callables supplied by the loader: the inertia matrix ``M(r)``, the gravity vector ``G(r)``
+and the potential energy ``V(r)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy.optimize import least_squares
+
+__all__ = [
+    "SPLIT_TOLERANCE",
+    "inertia_derivatives",
+    "split_external_shape",
+    "Equilibrium",
+    "find_equilibrium",
+    "decoupling_transform",
+]
+
+#: A coordinate is external when max |∂M/∂r_k| <= SPLIT_TOLERANCE * max |M| (per unit of r_k).
+SPLIT_TOLERANCE = 1e-7
+_FD_STEP = 1e-6
+
+
+def inertia_derivatives(mass: Callable[[np.ndarray], np.ndarray], r: np.ndarray) -> np.ndarray:
+    """Central-difference ∂M/∂r_k at ``r`` (n,), shape (n, n, n) indexed [k, i, j]."""
+    n = r.size
+    out = np.empty((n, n, n))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = _FD_STEP
+        out[k] = (mass(r + e) - mass(r - e)) / (2 * _FD_STEP)
+    return out
+
+
+def split_external_shape(
+    mass: Callable[[np.ndarray], np.ndarray], samples: np.ndarray
+) -> tuple[list[int], list[int], np.ndarray, float]:
+    """Split coordinates into external (M independent of them) and shape variables.
+
+    Args:
+        mass: ``r`` (n,) -> M (n, n).
+        samples: Configurations to test, shape (S, n). ∂M/∂r_k ≡ 0 on an open set means
+            everywhere for these analytic functions, so any spread of samples will do.
+
+    Returns:
+        ``(external, shape, max_dM, scale)``: index lists, the largest |∂M/∂r_k| found per
+        coordinate (n,), and the scale max |M| the tolerance is relative to.
+    """
+    n = samples.shape[1]
+    max_dM = np.zeros(n)
+    scale = 0.0
+    for r in samples:
+        scale = max(scale, float(np.abs(mass(r)).max()))
+        dM = inertia_derivatives(mass, r)
+        max_dM = np.maximum(max_dM, np.abs(dM).reshape(n, -1).max(axis=1))
+    tol = SPLIT_TOLERANCE * max(scale, 1e-12)
+    external = [k for k in range(n) if max_dM[k] <= tol]
+    shape = [k for k in range(n) if max_dM[k] > tol]
+    return external, shape, max_dM, scale
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """The upright equilibrium found for the shape variables.
+
+    Attributes:
+        r: Equilibrium in the independent coordinates, shape (n,) (external ones at 0).
+        residual: |Nᵀ G(r)| at the solution: gravity not balanced by the inputs [N or N m].
+        potential: Potential energy there [J].
+        candidates: Number of distinct equilibria found by the multi-start search.
+        found: False when no start converged (``r`` is then the zero configuration).
+    """
+
+    r: np.ndarray
+    residual: float
+    potential: float
+    candidates: int
+    found: bool
+
+
+def find_equilibrium(
+    gravity: Callable[[np.ndarray], np.ndarray],
+    potential: Callable[[np.ndarray], float],
+    actuation: np.ndarray,
+    shape: list[int],
+    bounds: tuple[np.ndarray, np.ndarray],
+    *,
+    starts: int = 16,
+    seed: int = 0,
+) -> Equilibrium:
+    """Find the upright equilibrium: the shape configuration where the inputs can hold gravity.
+
+    Solves ``Nᵀ G(r) = 0`` over the shape variables (external ones at 0), where the columns
+    of ``N`` span the directions no input can push (``Nᵀ F = 0``). Of all solutions found
+    from a seeded multi-start, the one of highest potential energy is "upright" (the
+    balancing systems of this class are destabilised by gravity); ties go to the one nearest
+    the zero configuration.
+
+    Args:
+        gravity: ``r`` (n,) -> G (n,).
+        potential: ``r`` (n,) -> V in [J].
+        actuation: Input matrix in ``r`` coordinates, shape (n, m).
+        shape: Indices of the shape variables.
+        bounds: Lower and upper search bounds for every coordinate, each shape (n,).
+    """
+    n = actuation.shape[0]
+    r0 = np.zeros(n)
+    u, sv, _ = np.linalg.svd(actuation, full_matrices=True)
+    rank = int(np.sum(sv > 1e-10 * max(sv.max(initial=0.0), 1e-300)))
+    N = u[:, rank:]
+    if not shape or N.shape[1] == 0:
+        res = 0.0 if N.shape[1] == 0 else float(np.abs(N.T @ gravity(r0)).max(initial=0.0))
+        return Equilibrium(r0, res, float(potential(r0)), 1, True)
+
+    idx = np.array(shape)
+    lo, hi = bounds[0][idx], bounds[1][idx]
+    scale = max(float(np.abs(gravity(r0)).max()), 1e-9)
+    for _ in range(3):
+        probe = r0.copy()
+        probe[idx] = np.random.default_rng(seed).uniform(lo, hi)
+        scale = max(scale, float(np.abs(gravity(probe)).max()))
+
+    def residual(z):
+        r = r0.copy()
+        r[idx] = z
+        return N.T @ gravity(r)
+
+    rng = np.random.default_rng(seed)
+    seeds = [np.clip(np.zeros(idx.size), lo, hi)] + list(rng.uniform(lo, hi, size=(starts, idx.size)))
+    found: list[tuple[float, float, np.ndarray, float]] = []
+    for z0 in seeds:
+        sol = least_squares(residual, z0, bounds=(lo, hi), xtol=1e-14, ftol=1e-14, gtol=1e-14)
+        res = float(np.abs(sol.fun).max(initial=0.0))
+        if res <= 1e-9 * scale:
+            r = r0.copy()
+            r[idx] = sol.x
+            found.append((float(potential(r)), float(np.linalg.norm(sol.x)), r, res))
+    if not found:
+        return Equilibrium(r0, float(np.abs(residual(np.zeros(idx.size))).max()), float(potential(r0)), 0, False)
+    top = max(v for v, *_ in found)
+    tol = 1e-9 * max(abs(top), 1.0)
+    upright = [f for f in found if f[0] >= top - tol]
+    best = min(upright, key=lambda f: f[1])
+    distinct = []
+    for f in found:
+        if all(np.abs(f[2] - g).max() > 1e-6 for g in distinct):
+            distinct.append(f[2])
+    return Equilibrium(best[2], best[3], best[0], len(distinct), True)
+
+
+def decoupling_transform(
+    actuation: np.ndarray, external: list[int], shape: list[int]
+) -> tuple[np.ndarray, bool, float]:
+    """The linear change of coordinates that removes input coupling (METHOD.md §5).
+
+    With ``F`` the constant input matrix in ``r`` (n, m), ``q_x = Fᵀ r`` and ``q_s = r_shape``
+    give ``F' = T^{-T} F = [I; 0]``. This needs as many inputs as external variables and the
+    external rows ``F_x`` invertible; otherwise the coordinates are only reordered.
+
+    Returns:
+        ``(T, decoupled, cond)``: T (n, n) with ``q = T r``; whether the coupling was removed;
+        the condition number of ``F_x`` (inf when not square).
+    """
+    n, m = actuation.shape
+    order = list(external) + list(shape)
+    select = np.eye(n)[order]
+    if m == len(external) and m > 0:
+        F_x = actuation[external]
+        cond = float(np.linalg.cond(F_x))
+        if np.isfinite(cond) and cond < 1e10:
+            T = np.vstack([actuation.T, np.eye(n)[list(shape)]])
+            return T, True, cond
+        return select, False, cond
+    return select, False, float("inf")

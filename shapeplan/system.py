@@ -1,0 +1,382 @@
+"""The System: a Pinocchio model seen in the planner's coordinates.
+
+A :class:`System` is the one place that knows Pinocchio's conventions (joint order,
+``nq`` against ``nv``, continuous joints, couplings). Everything downstream works with
+
+* ``q = [q_x; q_s]``, shape ``(n,)`` or ``(N, n)``: the *decoupled* coordinates,
+  ``q_x`` the external variables (``m`` of them when the input coupling could be
+  removed), ``q_s`` the shape variables, with the origin at the upright equilibrium;
+* the matrices of METHOD.md eq. (3)/(5) in those coordinates: ``M_xx``, ``M_xs(q_s)``,
+  ``M_ss(q_s)``, ``h_s(q_s, q̇_s)``, ``G_s(q_s)``, and the actuation ``F`` (``[I; 0]``
+  when property (i) holds);
+* the tracked output ``y = C q + y0`` (ground-plane position of the ball centre, the
+  wheel centre or the cart), shape ``(N, p)``.
+
+Coordinates, from Pinocchio outwards::
+
+    v_full = Gc r_dot                   couplings (mimic, rolling): constant Gc (nv_full, n_r)
+    r      = r_eq + T^{-1} q            T = [Fᵀ; S]: q_x = Fᵀ (r - r_eq), q_s = S (r - r_eq)
+    v_full = P q_dot,   P = Gc T^{-1}   so  M(q) = Pᵀ M_full P,  h = Pᵀ h_full,  F' = T^{-T} Gcᵀ B
+
+All inputs are validated for shape and finiteness; all outputs are batched ``(N, ...)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["System", "Chart"]
+
+
+class Chart:
+    """Map from a full velocity-space vector ``u`` (nv_full,) to Pinocchio's ``q`` (nq,).
+
+    ``q = integrate(model, neutral, u)``: additive for revolute and prismatic joints,
+    ``(cos, sin)`` for continuous joints, the exponential map for multi-DoF joints
+    (floating, planar, spherical) — a chart about the neutral configuration.
+    """
+
+    def __init__(self, model: pin.Model):
+        self.model = model
+        self.neutral = pin.neutral(model)
+        lin_q, lin_v, cont_q, cont_v = [], [], [], []
+        self.general = False
+        for joint in model.joints[1:]:
+            if joint.nq == 1 and joint.nv == 1:
+                lin_q.append(joint.idx_q)
+                lin_v.append(joint.idx_v)
+            elif joint.nq == 2 and joint.nv == 1:
+                cont_q.append(joint.idx_q)
+                cont_v.append(joint.idx_v)
+            elif joint.nv > 0:
+                self.general = True
+        self._lin = (np.array(lin_q, int), np.array(lin_v, int))
+        self._cont = (np.array(cont_q, int), np.array(cont_v, int))
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        """``u`` (N, nv_full) -> ``q`` (N, nq)."""
+        N = u.shape[0]
+        if self.general:
+            return np.stack([pin.integrate(self.model, self.neutral, u[i]) for i in range(N)])
+        q = np.tile(self.neutral, (N, 1))
+        lq, lv = self._lin
+        q[:, lq] = self.neutral[lq] + u[:, lv]
+        cq, cv = self._cont
+        q[:, cq] = np.cos(u[:, cv])
+        q[:, cq + 1] = np.sin(u[:, cv])
+        return q
+
+
+@dataclass(frozen=True)
+class Coordinates:
+    """How the System's coordinates were derived (for reports; nothing downstream reads joint names).
+
+    Attributes:
+        independent: Names of the independent coordinates ``r`` (joint names; ``"j[k]"`` for
+            component k of a multi-DoF joint), shape (n_r,).
+        external: Indices into ``independent`` of the external variables (M does not depend on them).
+        shape: Indices into ``independent`` of the shape variables.
+        actuators: Names of the inputs, shape (m,).
+        decoupled: Whether the linear change of coordinates removed the input coupling.
+        T: The change of coordinates ``q = T (r - r_eq)``, shape (n, n).
+        r_eq: The upright equilibrium in ``r``, shape (n,).
+        max_dM: Largest ``|∂M/∂r_k|`` found for each independent coordinate, shape (n_r,).
+    """
+
+    independent: tuple[str, ...]
+    external: tuple[int, ...]
+    shape: tuple[int, ...]
+    actuators: tuple[str, ...]
+    decoupled: bool
+    T: np.ndarray
+    r_eq: np.ndarray
+    max_dM: np.ndarray
+
+    @property
+    def external_names(self) -> list[str]:
+        return [self.independent[i] for i in self.external]
+
+    @property
+    def shape_names(self) -> list[str]:
+        return [self.independent[i] for i in self.shape]
+
+    def describe(self, digits: int = 6) -> list[str]:
+        """One line per decoupled coordinate, e.g. ``"q_x[0] = 9.45 ball_x - 1 lean_y"``."""
+        lines = []
+        n_x = len(self.external) if self.decoupled else len(self.external)
+        for i, row in enumerate(self.T):
+            label = f"q_x[{i}]" if i < n_x else f"q_s[{i - n_x}]"
+            terms = [
+                f"{c:+.{digits}g} ({self.independent[k]} - {self.r_eq[k]:.{digits}g})"
+                if abs(self.r_eq[k]) > 0
+                else f"{c:+.{digits}g} {self.independent[k]}"
+                for k, c in enumerate(row)
+                if abs(c) > 1e-14
+            ]
+            lines.append(f"{label} = " + " ".join(terms))
+        return lines
+
+
+def _as_batch(a, width: int, what: str) -> np.ndarray:
+    """Validate ``a`` as (width,) or (N, width) finite floats; return (N, width)."""
+    arr = np.asarray(a, dtype=float)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != width:
+        raise ValueError(f"{what} must have shape ({width},) or (N, {width}), got {np.shape(a)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what} contains non-finite values")
+    return arr
+
+
+class System:
+    """An underactuated mechanical system in decoupled coordinates (see module docstring).
+
+    Built by :func:`shapeplan.load`; not constructed by hand.
+
+    Attributes:
+        name: Robot name (``<robot name>``).
+        path: URDF file it came from.
+        model: The Pinocchio model (loaded without mimic; couplings applied through ``P``).
+        n: Number of coordinates.
+        m: Number of inputs.
+        n_x, n_s: Numbers of external and shape variables (``n_x = n_s = m`` for the class).
+        coordinates: How the coordinates were derived (:class:`Coordinates`).
+        output_link: Link whose ground-plane position is the tracked output.
+        output_axes: World axes of the output components, e.g. ``("x", "y")`` or ``("x",)``.
+    """
+
+    def __init__(
+        self,
+        *,
+        name: str,
+        path: Path | None,
+        model: pin.Model,
+        Gc: np.ndarray,
+        offset: np.ndarray,
+        B_full: np.ndarray,
+        coordinates: Coordinates,
+        output_link: str,
+        output_frame: int,
+        equilibrium=None,
+        inertia_scale: float = 1.0,
+    ):
+        self.name = name
+        self.path = path
+        self.model = model
+        self._data = model.createData()
+        self._pool = pin.ModelPool(model, 1)
+        self._chart = Chart(model)
+        self.coordinates = coordinates
+        self.n = coordinates.T.shape[0]
+        self.m = B_full.shape[1]
+        self.n_x = len(coordinates.external)
+        self.n_s = len(coordinates.shape)
+        T_inv = np.linalg.inv(coordinates.T)
+        self._Gc = Gc
+        #: v_full = P q_dot, shape (nv_full, n)
+        self.P = Gc @ T_inv
+        self._u0 = Gc @ coordinates.r_eq + offset
+        #: Actuation in these coordinates, shape (n, m): generalized force = F @ tau.
+        self.F = T_inv.T @ (Gc.T @ B_full)
+        self.F[np.abs(self.F) < 1e-13 * max(1.0, np.abs(self.F).max())] = 0.0
+        self.output_link = output_link
+        self._output_frame = output_frame
+        #: The upright equilibrium found by the loader (:class:`shapeplan.structure.Equilibrium`).
+        self.equilibrium = equilibrium
+        #: max |M| over the samples used to find the structure (scale of the tolerances).
+        self.inertia_scale = inertia_scale
+        #: Magnitude of gravity [m/s^2].
+        self.gravity_magnitude = float(np.linalg.norm(model.gravity.linear))
+        self._fit_output()
+
+    # ------------------------------------------------------------------ Pinocchio side
+    def to_configuration(self, q) -> np.ndarray:
+        """Pinocchio joint configuration for display, shape (N, nq)."""
+        q = _as_batch(q, self.n, "q")
+        return self._chart(q @ self.P.T + self._u0)
+
+    def _rnea(self, Qf: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
+        """Batched RNEA on full Pinocchio arrays (N, nq), (N, nv), (N, nv) -> (N, nv)."""
+        N = Qf.shape[0]
+        tau = pin.rneaInParallel(1, self._pool, Qf.T, V.T, A.T)
+        # Eigen returns a vector when one dimension is 1: restore (nv, N) before transposing
+        return np.asarray(tau).reshape(self.model.nv, N).T
+
+    # ------------------------------------------------------------------ full dynamics
+    def mass_matrix(self, q) -> np.ndarray:
+        """Inertia matrix M(q) in [kg m^2]-type units, shape (N, n, n)."""
+        q = _as_batch(q, self.n, "q")
+        Qf = self.to_configuration(q)
+        out = np.empty((q.shape[0], self.n, self.n))
+        for i, qf in enumerate(Qf):
+            out[i] = self.P.T @ pin.crba(self.model, self._data, qf) @ self.P
+        return 0.5 * (out + out.transpose(0, 2, 1))
+
+    def bias(self, q, dq) -> np.ndarray:
+        """h(q, q̇) = C(q, q̇) q̇ + G(q), shape (N, n)."""
+        q = _as_batch(q, self.n, "q")
+        dq = _as_batch(dq, self.n, "dq")
+        Qf = self.to_configuration(q)
+        return self._rnea(Qf, dq @ self.P.T, np.zeros((q.shape[0], self.P.shape[0]))) @ self.P
+
+    def gravity(self, q) -> np.ndarray:
+        """G(q) = ∂V/∂q, shape (N, n)."""
+        q = _as_batch(q, self.n, "q")
+        Qf = self.to_configuration(q)
+        Z = np.zeros((q.shape[0], self.P.shape[0]))
+        return self._rnea(Qf, Z, Z) @ self.P
+
+    def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
+        """Generalized forces M q̈ + h, shape (N, n)."""
+        q = _as_batch(q, self.n, "q")
+        dq = _as_batch(dq, self.n, "dq")
+        ddq = _as_batch(ddq, self.n, "ddq")
+        Qf = self.to_configuration(q)
+        return self._rnea(Qf, dq @ self.P.T, ddq @ self.P.T) @ self.P
+
+    def forward_dynamics(self, q, dq, tau) -> np.ndarray:
+        """q̈ = M⁻¹ (F τ − h), shape (N, n); ``tau`` (m,) or (N, m)."""
+        q = _as_batch(q, self.n, "q")
+        dq = _as_batch(dq, self.n, "dq")
+        tau = _as_batch(tau, self.m, "tau")
+        rhs = tau @ self.F.T - self.bias(q, dq)
+        return np.linalg.solve(self.mass_matrix(q), rhs[..., None])[..., 0]
+
+    def energy(self, q, dq) -> np.ndarray:
+        """Kinetic plus potential energy in [J], shape (N,)."""
+        q = _as_batch(q, self.n, "q")
+        dq = _as_batch(dq, self.n, "dq")
+        M = self.mass_matrix(q)
+        kinetic = 0.5 * np.einsum("ni,nij,nj->n", dq, M, dq)
+        Qf = self.to_configuration(q)
+        potential = np.array([pin.computePotentialEnergy(self.model, self._data, qf) for qf in Qf])
+        return kinetic + potential
+
+    def actuation_torques(self, q, dq, ddq) -> np.ndarray:
+        """Inputs τ that produce ``ddq`` (least squares on F τ = M q̈ + h), shape (N, m)."""
+        tau_gen = self.inverse_dynamics(q, dq, ddq)
+        return np.linalg.lstsq(self.F, tau_gen.T, rcond=None)[0].T
+
+    # ------------------------------------------------------------------ shape-row blocks
+    def _shape_full(self, qs) -> np.ndarray:
+        qs = _as_batch(qs, self.n_s, "q_s")
+        q = np.zeros((qs.shape[0], self.n))
+        q[:, self.n_x :] = qs
+        return q
+
+    @property
+    def M_xx(self) -> np.ndarray:
+        """M_xx at the origin, shape (n_x, n_x) (constant when property (iv) holds)."""
+        return self.mass_matrix(np.zeros(self.n))[0, : self.n_x, : self.n_x]
+
+    def M_xs(self, qs) -> np.ndarray:
+        """M_xs(q_s), shape (N, n_x, n_s)."""
+        return self.mass_matrix(self._shape_full(qs))[:, : self.n_x, self.n_x :]
+
+    def M_sx(self, qs) -> np.ndarray:
+        """M_sx(q_s) = M_xs(q_s)ᵀ, shape (N, n_s, n_x)."""
+        return self.M_xs(qs).transpose(0, 2, 1)
+
+    def M_ss(self, qs) -> np.ndarray:
+        """M_ss(q_s), shape (N, n_s, n_s)."""
+        return self.mass_matrix(self._shape_full(qs))[:, self.n_x :, self.n_x :]
+
+    def h_s(self, qs, dqs) -> np.ndarray:
+        """Shape rows of h at q̇_x = 0: h_s(q_s, q̇_s), shape (N, n_s)."""
+        q = self._shape_full(qs)
+        dq = np.zeros_like(q)
+        dq[:, self.n_x :] = _as_batch(dqs, self.n_s, "dq_s")
+        return self.bias(q, dq)[:, self.n_x :]
+
+    def G_s(self, qs) -> np.ndarray:
+        """Shape rows of gravity G_s(q_s), shape (N, n_s)."""
+        return self.gravity(self._shape_full(qs))[:, self.n_x :]
+
+    def shape_rows(self, qs, dqs, ddqs) -> tuple[np.ndarray, np.ndarray]:
+        """The dynamic constraint (7) ``M_sx q̈_x + r = 0`` in one batched pass.
+
+        Args:
+            qs, dqs, ddqs: Shape trajectory and its derivatives, each (N, n_s).
+
+        Returns:
+            ``(M_sx, r)`` with ``M_sx`` (N, n_s, n_x) and ``r = M_ss q̈_s + h_s`` (N, n_s).
+            Costs ``n_x + 2`` batched RNEA calls.
+        """
+        q = self._shape_full(qs)
+        N = q.shape[0]
+        dq = np.zeros_like(q)
+        ddq = np.zeros_like(q)
+        dq[:, self.n_x :] = _as_batch(dqs, self.n_s, "dq_s")
+        ddq[:, self.n_x :] = _as_batch(ddqs, self.n_s, "ddq_s")
+        Qf = self.to_configuration(q)
+        Ps = self.P[:, self.n_x :]
+        rest = self._rnea(Qf, dq @ self.P.T, ddq @ self.P.T) @ Ps
+        Z = np.zeros((N, self.P.shape[0]))
+        grav = self._rnea(Qf, Z, Z) @ Ps
+        M_sx = np.empty((N, self.n_s, self.n_x))
+        for k in range(self.n_x):
+            A = np.broadcast_to(self.P[:, k], (N, self.P.shape[0]))
+            M_sx[:, :, k] = self._rnea(Qf, Z, np.ascontiguousarray(A)) @ Ps - grav
+        return M_sx, rest
+
+    # ------------------------------------------------------------------ output
+    def _output_raw(self, q: np.ndarray) -> np.ndarray:
+        """World position of the output link, shape (N, 3)."""
+        Qf = self.to_configuration(q)
+        out = np.empty((q.shape[0], 3))
+        for i, qf in enumerate(Qf):
+            pin.framesForwardKinematics(self.model, self._data, qf)
+            out[i] = self._data.oMf[self._output_frame].translation
+        return out
+
+    def _fit_output(self) -> None:
+        """Fit ``y = C q + y0`` for the ground-plane components and measure its linearity."""
+        h = 1e-3
+        base = self._output_raw(np.zeros((1, self.n)))[0]
+        J = np.empty((3, self.n))
+        for k in range(self.n):
+            e = np.zeros((2, self.n))
+            e[0, k], e[1, k] = h, -h
+            p = self._output_raw(e)
+            J[:, k] = (p[0] - p[1]) / (2 * h)
+        Jx = J[:2, : self.n_x]  # ground-plane motion produced by the external variables
+        if self.n_x == 1:
+            rows = [int(np.argmax(np.abs(Jx[:, 0])))]
+        else:
+            rows = [0, 1]
+        self.output_axes = tuple("xy"[r] for r in rows)
+        self.C = J[rows]
+        self.y0 = base[rows]
+        rng = np.random.default_rng(0)
+        probe = rng.uniform(-0.3, 0.3, size=(8, self.n))
+        actual = self._output_raw(probe)[:, rows]
+        #: Largest deviation [m] of the output from its linear fit over a probe set.
+        self.output_nonlinearity = float(np.abs(actual - (probe @ self.C.T + self.y0)).max())
+
+    def output(self, q) -> np.ndarray:
+        """Tracked output (ground-plane position of ``output_link``) in [m], shape (N, p)."""
+        q = _as_batch(q, self.n, "q")
+        if self.output_nonlinearity > 1e-9:
+            return self._output_raw(q)[:, [("xy").index(a) for a in self.output_axes]]
+        return q @ self.C.T + self.y0
+
+    @property
+    def C_x(self) -> np.ndarray:
+        """Output sensitivity to the external variables, shape (p, n_x)."""
+        return self.C[:, : self.n_x]
+
+    @property
+    def C_s(self) -> np.ndarray:
+        """Output sensitivity to the shape variables, shape (p, n_s)."""
+        return self.C[:, self.n_x :]
+
+    def __repr__(self) -> str:
+        return (
+            f"System({self.name!r}, n={self.n}, m={self.m}, external={self.coordinates.external_names}, "
+            f"shape={self.coordinates.shape_names})"
+        )
