@@ -194,6 +194,11 @@ class System:
         self.gravity_magnitude = float(np.linalg.norm(model.gravity.linear))
         self._fit_output()
 
+    @property
+    def actuation(self) -> np.ndarray:
+        """Actuation matrix F in these coordinates, shape (n, m) (``[I; 0]`` when (i) holds)."""
+        return self.F
+
     # ------------------------------------------------------------------ Pinocchio side
     def to_configuration(self, q) -> np.ndarray:
         """Pinocchio joint configuration for display, shape (N, nq)."""
