@@ -150,7 +150,8 @@ def _actuation(
             columns.append(col)
             names.append(act.name)
         for joint_name in description.transmissions:
-            unit(joint_name, "a <transmission>")
+            if description.joints[joint_name].movable:  # real files keep transmissions of fixed casters
+                unit(joint_name, "a <transmission>")
     else:
         for joint in description.movable_joints():
             if joint.name in couplings or joint.type in ("floating", "planar"):
@@ -158,12 +159,8 @@ def _actuation(
             if joint.effort is not None and joint.effort == 0.0:
                 continue
             unit(joint.name, "the URDF")
-    if not columns:
-        raise ActuationError(
-            "no joint is actuated: mark the motors with <transmission> elements, a sidecar [[actuator]], "
-            "or pass actuated=[...] (--actuated on the CLI)",
-            path=description.path,
-        )
+    if not columns:  # a valid model with no motor: the checker says which properties that breaks
+        return np.zeros((model.nv, 0)), names
     return np.stack(columns, axis=1), names
 
 
@@ -240,6 +237,10 @@ def load(
     def gravity(r):
         return Gc.T @ pin.computeGeneralizedGravity(model, data, chart((Gc @ r + offset)[None])[0])
 
+    def gravity_jacobian(r):
+        dG = pin.computeGeneralizedGravityDerivatives(model, data, chart((Gc @ r + offset)[None])[0])
+        return Gc.T @ np.array(dG) @ Gc
+
     def potential(r):
         return float(pin.computePotentialEnergy(model, data, chart((Gc @ r + offset)[None])[0]))
 
@@ -254,7 +255,8 @@ def load(
             path=description.path,
         )
     bounds = _search_bounds(description, model, names)
-    equilibrium = find_equilibrium(gravity, potential, B_r, shape, bounds, starts=16 if len(shape) <= 6 else 4, seed=seed)
+    equilibrium = find_equilibrium(gravity, potential, B_r, shape, bounds, gravity_jacobian=gravity_jacobian,
+                                   starts=16 if len(shape) <= 6 else 4, seed=seed)
     T, decoupled, _ = decoupling_transform(B_r, external, shape)
     coordinates = Coordinates(
         independent=tuple(names),
@@ -269,8 +271,8 @@ def load(
     shape_joints = [names[k].split("[")[0] for k in shape]
     external_joints = [names[k].split("[")[0] for k in external]
     output_link = sidecar.output_link or _default_output_link(description, model, shape_joints, external_joints)
-    if not model.existFrame(output_link):
-        raise ModelError(f"output link '{output_link}' is not a frame of the model", path=description.path)
+    if not model.existFrame(output_link, pin.BODY):
+        raise ModelError(f"output link '{output_link}' is not a link of the model", path=description.path)
     system = System(
         name=description.name,
         path=path,
@@ -280,7 +282,7 @@ def load(
         B_full=B_full,
         coordinates=coordinates,
         output_link=output_link,
-        output_frame=model.getFrameId(output_link),
+        output_frame=model.getFrameId(output_link, pin.BODY),
         equilibrium=equilibrium,
         inertia_scale=scale,
     )

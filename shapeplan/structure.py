@@ -91,6 +91,7 @@ def find_equilibrium(
     shape: list[int],
     bounds: tuple[np.ndarray, np.ndarray],
     *,
+    gravity_jacobian: Callable[[np.ndarray], np.ndarray] | None = None,
     starts: int = 16,
     seed: int = 0,
 ) -> Equilibrium:
@@ -108,6 +109,7 @@ def find_equilibrium(
         actuation: Input matrix in ``r`` coordinates, shape (n, m).
         shape: Indices of the shape variables.
         bounds: Lower and upper search bounds for every coordinate, each shape (n,).
+        gravity_jacobian: ``r`` (n,) -> ∂G/∂r (n, n); finite differences when ``None``.
     """
     n = actuation.shape[0]
     r0 = np.zeros(n)
@@ -131,11 +133,17 @@ def find_equilibrium(
         r[idx] = z
         return N.T @ gravity(r)
 
+    def jacobian(z):
+        r = r0.copy()
+        r[idx] = z
+        return (N.T @ gravity_jacobian(r))[:, idx]
+
+    jac = jacobian if gravity_jacobian is not None else "2-point"
     rng = np.random.default_rng(seed)
     seeds = [np.clip(np.zeros(idx.size), lo, hi)] + list(rng.uniform(lo, hi, size=(starts, idx.size)))
     found: list[tuple[float, float, np.ndarray, float]] = []
     for z0 in seeds:
-        sol = least_squares(residual, z0, bounds=(lo, hi), xtol=1e-14, ftol=1e-14, gtol=1e-14)
+        sol = least_squares(residual, z0, jac=jac, bounds=(lo, hi), xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=100)
         res = float(np.abs(sol.fun).max(initial=0.0))
         if res <= 1e-9 * scale:
             r = r0.copy()

@@ -183,7 +183,7 @@ class System:
         self._u0 = Gc @ coordinates.r_eq + offset
         #: Actuation in these coordinates, shape (n, m): generalized force = F @ tau.
         self.F = T_inv.T @ (Gc.T @ B_full)
-        self.F[np.abs(self.F) < 1e-13 * max(1.0, np.abs(self.F).max())] = 0.0
+        self.F[np.abs(self.F) < 1e-13 * max(1.0, np.abs(self.F).max(initial=0.0))] = 0.0
         self.output_link = output_link
         self._output_frame = output_frame
         #: The upright equilibrium found by the loader (:class:`shapeplan.structure.Equilibrium`).
@@ -193,6 +193,8 @@ class System:
         #: Magnitude of gravity [m/s^2].
         self.gravity_magnitude = float(np.linalg.norm(model.gravity.linear))
         self._fit_output()
+        self._report = None
+        self._linearization = None
 
     @property
     def actuation(self) -> np.ndarray:
@@ -379,6 +381,22 @@ class System:
     def C_s(self) -> np.ndarray:
         """Output sensitivity to the shape variables, shape (p, n_s)."""
         return self.C[:, self.n_x :]
+
+    def property_report(self):
+        """The checker's report for this system (computed once, then cached)."""
+        if self._report is None:
+            from .properties import check
+
+            self._report = check(self)
+        return self._report
+
+    def output_linearization(self):
+        """The output-form constraint linearised at the origin (computed once, then cached)."""
+        if self._linearization is None:
+            from .dynamic_constraint import linearize
+
+            self._linearization = linearize(self)
+        return self._linearization
 
     def __repr__(self) -> str:
         return (

@@ -1,0 +1,521 @@
+"""What a URDF (plus optional sidecar) says, read and validated before Pinocchio sees it.
+
+Pinocchio turns most structural URDF errors into one opaque ``ValueError`` (the reason
+goes to file descriptor 2) and loads others silently (zero mass, missing inertia).
+This module reads the file with :mod:`xml.etree.ElementTree`, checks everything shapeplan
+relies on, and raises :class:`~shapeplan.errors.ModelError` naming the file, line and
+element at fault.
+
+The dataclasses below are the contract between parsing and :mod:`shapeplan.system`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from xml.parsers import expat
+
+import numpy as np
+
+from .errors import ModelError
+
+__all__ = [
+    "Inertial",
+    "Link",
+    "Mimic",
+    "Joint",
+    "Description",
+    "MOVABLE_TYPES",
+    "JOINT_TYPES",
+    "ONE_DOF_TYPES",
+    "parse_urdf",
+    "read_description",
+]
+
+#: Joint types of the URDF specification.
+JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+#: Joint types with at least one degree of freedom.
+MOVABLE_TYPES = ("revolute", "continuous", "prismatic", "floating", "planar")
+
+
+@dataclass(frozen=True)
+class Inertial:
+    """Mass properties of a link.
+
+    Attributes:
+        mass: Mass in [kg], > 0.
+        com: Centre of mass in the link frame, shape (3,), in [m].
+        inertia: Rotational inertia about the centre of mass, in the inertial frame
+            (``<inertial><origin rpy>``), shape (3, 3), symmetric positive definite, in [kg m^2].
+        rpy: Orientation of the inertial frame in the link frame, shape (3,), in [rad].
+    """
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+    rpy: np.ndarray
+
+
+@dataclass(frozen=True)
+class Link:
+    """A URDF link. ``inertial`` is ``None`` for a massless frame (no ``<inertial>``)."""
+
+    name: str
+    inertial: Inertial | None
+    line: int | None = None
+
+
+@dataclass(frozen=True)
+class Mimic:
+    """``<mimic joint multiplier offset>``: q_this = multiplier * q_joint + offset."""
+
+    joint: str
+    multiplier: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A URDF joint.
+
+    Attributes:
+        name: Joint name.
+        type: One of :data:`JOINT_TYPES`.
+        parent, child: Link names.
+        axis: Unit axis in the joint frame, shape (3,) (``(1, 0, 0)`` when absent).
+        xyz, rpy: Joint origin in the parent link frame, in [m] and [rad].
+        effort: ``<limit effort>`` in [N] or [N m]; ``None`` when there is no ``<limit>``.
+        lower, upper: Position limits in [rad] or [m]; ``None`` when absent.
+        mimic: The ``<mimic>`` element, or ``None``.
+        line: 1-based line number of the ``<joint>`` element.
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    axis: np.ndarray
+    xyz: np.ndarray
+    rpy: np.ndarray
+    effort: float | None = None
+    lower: float | None = None
+    upper: float | None = None
+    mimic: Mimic | None = None
+    line: int | None = None
+
+    @property
+    def movable(self) -> bool:
+        return self.type in MOVABLE_TYPES
+
+
+@dataclass(frozen=True)
+class Description:
+    """A validated URDF.
+
+    Attributes:
+        path: The file read (``None`` for a string).
+        name: ``<robot name>``.
+        links: Links by name, in file order.
+        joints: Joints by name, in file order.
+        root: Name of the root link.
+        transmissions: Names of the joints named in ``<transmission>`` elements, in file order.
+        xml: The URDF text as read (for Pinocchio's ``buildModelFromXML``).
+    """
+
+    path: Path | None
+    name: str
+    links: dict[str, Link]
+    joints: dict[str, Joint]
+    root: str
+    transmissions: tuple[str, ...] = field(default=())
+    xml: str = ""
+
+    def movable_joints(self) -> list[Joint]:
+        """Movable joints in file order."""
+        return [j for j in self.joints.values() if j.movable]
+
+
+# --------------------------------------------------------------------------------------
+# Parsing and validation
+# --------------------------------------------------------------------------------------
+
+#: Joint types with exactly one degree of freedom (the ones a <mimic> or coupling may relate).
+ONE_DOF_TYPES = ("revolute", "continuous", "prismatic")
+#: Joint types for which urdfdom reads <axis> (it ignores it on fixed and floating joints).
+_AXIS_TYPES = ("revolute", "continuous", "prismatic", "planar")
+#: Rounding tolerance on a negative principal moment of inertia, relative to the largest.
+INERTIA_RTOL = 1e-9
+#: Absolute rounding tolerance on a principal moment [kg m^2] (files print 1e-35 for zero).
+INERTIA_ATOL = 1e-15
+
+# A decimal number as urdfdom reads it; Python's float() also takes "1_0", "inf", "nan".
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+
+
+class _Reader:
+    """State of one parse: where we are, for messages."""
+
+    def __init__(self, path: Path | None, lines: dict):
+        self.path = path
+        self.lines = lines
+        self.label = path.name if path is not None else "<string>"
+
+    def error(self, message: str, el: ET.Element | None = None, element: str | None = None) -> ModelError:
+        line = self.lines.get(el) if el is not None else None
+        if element and not message.startswith(element):
+            message = f"{element}: {message}"
+        return ModelError(message, path=self.path, element=element, line=line)
+
+    def number(self, el: ET.Element, attr: str, element: str, *, default: float | None = None) -> float:
+        text = el.get(attr)
+        if text is None:
+            if default is None:
+                raise self.error(f"<{el.tag}> has no '{attr}' attribute", el, element)
+            return default
+        return self._to_float(text.strip(), f'<{el.tag} {attr}="{text}">', el, element)
+
+    def vector(self, el: ET.Element | None, attr: str, element: str, default=(0.0, 0.0, 0.0)) -> np.ndarray:
+        if el is None or el.get(attr) is None:
+            return np.array(default, dtype=float)
+        text = el.get(attr)
+        parts = text.split()
+        what = f'<{el.tag} {attr}="{text}">'
+        if len(parts) != 3:
+            raise self.error(f"{what} must have 3 numbers, got {len(parts)}", el, element)
+        return np.array([self._to_float(p, what, el, element) for p in parts])
+
+    def _to_float(self, text: str, what: str, el: ET.Element, element: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = None
+        if value is not None and math.isfinite(value) and _NUMBER.fullmatch(text):
+            return value
+        if value is not None and not math.isfinite(value):  # "inf", "nan", also "1e400"
+            raise self.error(f"{what} is not finite ('{text}')", el, element)
+        raise self.error(f"{what} is not a number ('{text}')", el, element)
+
+
+def _load_text(source, path) -> tuple[bytes, Path | None]:
+    """The bytes to parse and the file they came from."""
+    if isinstance(source, bytes):
+        return source, (Path(path) if path is not None else None)
+    if isinstance(source, str) and (path is not None or source.lstrip().startswith("<")
+                                    or "\n" in source or not source.strip()):
+        try:
+            return source.encode("utf-8"), (Path(path) if path is not None else None)
+        except UnicodeEncodeError as exc:
+            raise ModelError(f"URDF text cannot be encoded as UTF-8: {exc}", path=path) from None
+    if not isinstance(source, (str, os.PathLike)):
+        raise TypeError(f"parse_urdf() takes a path or URDF text, not {type(source).__name__}")
+    file = Path(source)
+    try:
+        if not file.exists():
+            raise ModelError("file does not exist", path=file)
+        if file.is_dir():
+            raise ModelError("is a directory, not a URDF file", path=file)
+        return file.read_bytes(), file
+    except OSError as exc:
+        raise ModelError(f"cannot be read: {exc.strerror or exc}", path=file) from None
+
+
+def _parse_xml(data: bytes, path: Path | None) -> tuple[ET.Element, dict]:
+    """ElementTree from expat, with the 1-based line of every element (ElementTree drops it)."""
+    builder = ET.TreeBuilder()
+    lines: dict = {}
+    parser = expat.ParserCreate()
+    parser.buffer_text = True
+
+    def start(tag, attrs):
+        lines[builder.start(tag, attrs)] = parser.CurrentLineNumber
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = builder.end
+    parser.CharacterDataHandler = builder.data
+    try:
+        parser.Parse(data, True)
+    except expat.ExpatError as exc:
+        raise ModelError(f"not well-formed XML: {expat.ErrorString(exc.code)} "
+                         f"(line {exc.lineno}, column {exc.offset + 1})",
+                         path=path, line=exc.lineno) from None
+    return builder.close(), lines
+
+
+def parse_urdf(source: str | bytes | os.PathLike, *, path: str | os.PathLike | None = None) -> Description:
+    """Read and validate a URDF.
+
+    Args:
+        source: A path to a ``.urdf`` file, or the URDF text itself: bytes, or a string
+            that starts with ``<``, spans several lines, or is blank.
+        path: The file name to use in messages; when given, a string ``source`` is
+            always taken as text.
+
+    Returns:
+        The validated :class:`Description`; ``xml`` is the text as read.
+
+    Raises:
+        ModelError: On any problem with the file or its content (never another exception
+            for any file content); the message names the file, line and element.
+    """
+    data, file = _load_text(source, path)
+    if not data.strip():
+        raise ModelError("file is empty" if file is not None else "URDF text is empty", path=file)
+    root, lines = _parse_xml(data, file)
+    try:
+        xml = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"is not UTF-8 text (byte {exc.start})", path=file) from None
+    r = _Reader(file, lines)
+    return _validate(root, r, xml)
+
+
+def read_description(path: str | os.PathLike) -> Description:
+    """Read and validate the URDF file at ``path`` (see :func:`parse_urdf`)."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"read_description() takes a path, not {type(path).__name__}")
+    return parse_urdf(Path(path))
+
+
+def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
+    if root.tag != "robot":
+        raise r.error(f"root element is <{root.tag}>, expected <robot>", root)
+    for el in root.iter():
+        if el.tag.startswith("xacro:"):
+            raise r.error(f"contains <{el.tag}>: this is a xacro file; expand it first "
+                          f"(xacro {r.label} > robot.urdf)", el)
+    robot_name = root.get("name")
+    if not robot_name:
+        raise r.error("<robot> has no 'name' attribute (urdfdom requires one)", root)
+
+    links = _read_links(root, r)
+    joints = _read_joints(root, r, links)
+    root_link = _check_tree(root, r, links, joints)
+    _check_mimics(r, joints)
+    transmissions = _read_transmissions(root, r, joints)
+    if not any(j.movable for j in joints.values()):
+        raise r.error(f"robot '{robot_name}' has no movable joint: nothing to plan", root)
+    return Description(path=r.path, name=robot_name, links=links, joints=joints, root=root_link,
+                       transmissions=transmissions, xml=xml)
+
+
+def _read_links(root: ET.Element, r: _Reader) -> dict[str, Link]:
+    links: dict[str, Link] = {}
+    for el in root.findall("link"):
+        name = el.get("name")
+        if not name:
+            raise r.error("a <link> has no 'name' attribute", el)
+        if name in links:
+            raise r.error(f"duplicate link name '{name}' (first defined at line {links[name].line})",
+                          el, f"link '{name}'")
+        inertial_el = el.find("inertial")
+        inertial = None if inertial_el is None else _read_inertial(inertial_el, r, f"link '{name}'")
+        links[name] = Link(name=name, inertial=inertial, line=r.lines.get(el))
+    if not links:
+        raise r.error("<robot> defines no <link>", root)
+    return links
+
+
+def _read_inertial(el: ET.Element, r: _Reader, who: str) -> Inertial | None:
+    origin = el.find("origin")
+    com = r.vector(origin, "xyz", who)
+    rpy = r.vector(origin, "rpy", who)
+    mass_el = el.find("mass")
+    if mass_el is None:
+        raise r.error("<inertial> has no <mass> element (a massless frame has no <inertial> at all)",
+                      el, who)
+    mass = r.number(mass_el, "value", who)
+    inertia_el = el.find("inertia")
+    if inertia_el is None:
+        raise r.error("<inertial> has no <inertia ixx ixy ixz iyy iyz izz> element", el, who)
+    ixx, ixy, ixz, iyy, iyz, izz = (r.number(inertia_el, k, who)
+                                    for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
+    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    if mass == 0.0 and not inertia.any():
+        # ROS files write massless frames (ee_link, imu) as an all-zero <inertial>: a frame.
+        return None
+    if mass <= 0.0:
+        raise r.error(f"mass must be positive, got {mass_el.get('value').strip()} [kg] "
+                      "(a massless frame has no <inertial> element, or an all-zero one)", mass_el, who)
+    eig = np.linalg.eigvalsh(inertia)
+    shown = ", ".join(f"{e:.6g}" for e in eig)
+    # A point mass (all zero) or a rod (one zero moment) is a legitimate idealisation;
+    # a negative principal moment is not, beyond rounding of the file's digits.
+    if eig[0] < -(INERTIA_RTOL * abs(eig[-1]) + INERTIA_ATOL):
+        raise r.error(f"inertia is not positive definite: eigenvalues [{shown}] [kg m^2] "
+                      "(a negative principal moment; check the signs of ixx, iyy, izz and the products)",
+                      inertia_el, who)
+    return Inertial(mass=mass, com=com, inertia=inertia, rpy=rpy)
+
+
+def _read_joints(root: ET.Element, r: _Reader, links: dict[str, Link]) -> dict[str, Joint]:
+    joints: dict[str, Joint] = {}
+    for el in root.findall("joint"):
+        name = el.get("name")
+        if not name:
+            raise r.error("a <joint> has no 'name' attribute", el)
+        who = f"joint '{name}'"
+        if name in joints:
+            raise r.error(f"duplicate joint name '{name}' (first defined at line {joints[name].line})",
+                          el, who)
+        jtype = el.get("type")
+        if not jtype:
+            raise r.error(f"has no 'type' attribute; valid types are: {', '.join(JOINT_TYPES)}", el, who)
+        if jtype not in JOINT_TYPES:
+            raise r.error(f"unknown joint type '{jtype}'; valid types are: {', '.join(JOINT_TYPES)}",
+                          el, who)
+        ends = {}
+        for end in ("parent", "child"):
+            end_el = el.find(end)
+            if end_el is None:
+                raise r.error(f"has no <{end} link=...> element", el, who)
+            link = end_el.get("link")
+            if not link:
+                raise r.error(f"<{end}> has no 'link' attribute", end_el, who)
+            if link not in links:
+                raise r.error(f"joint '{name}' names {end} link '{link}', which is not defined",
+                              end_el, who)
+            ends[end] = link
+        origin = el.find("origin")
+        xyz = r.vector(origin, "xyz", who)
+        rpy = r.vector(origin, "rpy", who)
+        axis = _read_axis(el, r, who, jtype)
+        effort = lower = upper = None
+        limit = el.find("limit")
+        if limit is None and jtype in ("revolute", "prismatic"):
+            raise r.error(f"is {jtype} but has no <limit>; urdfdom requires one: add "
+                          '<limit lower="..." upper="..." effort="..." velocity="..."/>', el, who)
+        if limit is not None:
+            lower = r.number(limit, "lower", who, default=0.0)
+            upper = r.number(limit, "upper", who, default=0.0)
+            for attr in ("effort", "velocity"):
+                if limit.get(attr) is None:
+                    raise r.error(f"<limit> has no '{attr}' attribute; urdfdom requires "
+                                  "effort and velocity", limit, who)
+            effort = r.number(limit, "effort", who)
+            r.number(limit, "velocity", who)
+            if jtype in ("revolute", "prismatic") and lower > upper:
+                raise r.error(f"<limit> has lower {lower:g} > upper {upper:g}", limit, who)
+            if jtype not in ("revolute", "prismatic"):
+                lower = upper = None  # urdfdom ignores position limits on other types
+        mimic = None
+        mimic_el = el.find("mimic")
+        # A <mimic> on a fixed joint couples nothing; urdfdom and Pinocchio ignore it (talos_reduced has some).
+        if mimic_el is not None and jtype != "fixed":
+            target = mimic_el.get("joint")
+            if not target:
+                raise r.error("<mimic> has no 'joint' attribute", mimic_el, who)
+            mimic = Mimic(joint=target,
+                          multiplier=r.number(mimic_el, "multiplier", who, default=1.0),
+                          offset=r.number(mimic_el, "offset", who, default=0.0))
+        joints[name] = Joint(name=name, type=jtype, parent=ends["parent"], child=ends["child"],
+                             axis=axis, xyz=xyz, rpy=rpy, effort=effort, lower=lower, upper=upper,
+                             mimic=mimic, line=r.lines.get(el))
+    return joints
+
+
+def _read_axis(el: ET.Element, r: _Reader, who: str, jtype: str) -> np.ndarray:
+    axis_el = el.find("axis")
+    default = np.array([1.0, 0.0, 0.0])
+    if axis_el is None or jtype not in _AXIS_TYPES:
+        return default  # urdfdom does not read <axis> on fixed and floating joints
+    if axis_el.get("xyz") is None:
+        raise r.error("<axis> has no 'xyz' attribute", axis_el, who)
+    axis = r.vector(axis_el, "xyz", who)
+    norm = float(np.linalg.norm(axis))
+    if not norm > 0.0:
+        raise r.error(f'<axis xyz="{axis_el.get("xyz")}"> has zero length', axis_el, who)
+    return axis / norm
+
+
+def _check_tree(root: ET.Element, r: _Reader, links: dict[str, Link], joints: dict[str, Joint]) -> str:
+    parent_joint: dict[str, Joint] = {}
+    for j in joints.values():
+        if j.parent == j.child:
+            raise ModelError(f"joint '{j.name}': link '{j.child}' is both its parent and its child",
+                             path=r.path, element=f"joint '{j.name}'", line=j.line)
+        if j.child in parent_joint:
+            first = parent_joint[j.child]
+            raise ModelError(f"joint '{j.name}': link '{j.child}' is the child of two joints, "
+                             f"'{first.name}' (line {first.line}) and '{j.name}'",
+                             path=r.path, element=f"joint '{j.name}'", line=j.line)
+        parent_joint[j.child] = j
+    roots = [name for name in links if name not in parent_joint]
+    if len(roots) > 1:
+        shown = ", ".join(f"'{n}'" for n in roots[:10]) + (" ..." if len(roots) > 10 else "")
+        raise ModelError(f"more than one root link (links that are no joint's child): {shown}; "
+                         "connect them with joints (a URDF is a single tree)",
+                         path=r.path, element=f"link '{roots[1]}'", line=links[roots[1]].line)
+    if not roots:
+        raise ModelError("no root link: every link is a joint's child, so the joints form a cycle",
+                         path=r.path, line=r.lines.get(root))
+    children: dict[str, list[str]] = {}
+    for j in joints.values():
+        children.setdefault(j.parent, []).append(j.child)
+    reached, stack = {roots[0]}, [roots[0]]
+    while stack:
+        for c in children.get(stack.pop(), ()):
+            if c not in reached:
+                reached.add(c)
+                stack.append(c)
+    unreached = [n for n in links if n not in reached]
+    if unreached:
+        # Every unreached link has one parent and never leads to the root: walk up to the loop.
+        seen: list[str] = []
+        link = unreached[0]
+        while link not in seen:
+            seen.append(link)
+            link = parent_joint[link].parent
+        loop = seen[seen.index(link):]
+        names = [parent_joint[n].name for n in reversed(loop)]
+        first = parent_joint[loop[-1]]
+        raise ModelError(f"joint '{first.name}': joints form a cycle: {' -> '.join(names)} -> {names[0]}",
+                         path=r.path, element=f"joint '{first.name}'", line=first.line)
+    return roots[0]
+
+
+def _check_mimics(r: _Reader, joints: dict[str, Joint]) -> None:
+    for j in joints.values():
+        if j.mimic is None:
+            continue
+        who = f"joint '{j.name}'"
+        target = j.mimic.joint
+        if target == j.name:
+            raise ModelError(f"{who}: <mimic> names the joint itself", path=r.path, element=who, line=j.line)
+        if target not in joints:
+            raise ModelError(f"{who}: <mimic> names joint '{target}', which is not defined",
+                             path=r.path, element=who, line=j.line)
+        if j.type not in ONE_DOF_TYPES:
+            raise ModelError(f"{who}: <mimic> on a {j.type} joint; only 1-DoF joints "
+                             f"({', '.join(ONE_DOF_TYPES)}) can mimic", path=r.path, element=who, line=j.line)
+        if joints[target].type not in ONE_DOF_TYPES:
+            raise ModelError(f"{who}: <mimic> names {joints[target].type} joint '{target}'; only 1-DoF "
+                             f"joints ({', '.join(ONE_DOF_TYPES)}) can be mimicked",
+                             path=r.path, element=who, line=j.line)
+    for j in joints.values():
+        chain = [j.name]
+        while joints[chain[-1]].mimic is not None:
+            nxt = joints[chain[-1]].mimic.joint
+            if nxt in chain:
+                loop = chain[chain.index(nxt):]
+                raise ModelError(f"joint '{nxt}': <mimic> elements form a cycle: {' -> '.join(loop)} -> {nxt}",
+                                 path=r.path, element=f"joint '{nxt}'", line=joints[nxt].line)
+            chain.append(nxt)
+
+
+def _read_transmissions(root: ET.Element, r: _Reader, joints: dict[str, Joint]) -> tuple[str, ...]:
+    names: dict[str, None] = {}
+    for i, tr in enumerate(root.findall("transmission"), start=1):
+        who = f"transmission '{tr.get('name')}'" if tr.get("name") else f"transmission #{i}"
+        for jel in tr.findall("joint"):
+            # ROS style <joint name="..."/>, or the old <joint>NAME</joint>.
+            jname = jel.get("name") or (jel.text or "").strip()
+            if not jname:
+                raise r.error("has a <joint> without a name", jel, who)
+            if jname not in joints:
+                raise r.error(f"{who} names joint '{jname}', which is not defined", jel, who)
+            names[jname] = None
+    return tuple(names)

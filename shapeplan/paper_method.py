@@ -1,0 +1,156 @@
+"""The paper's planner (METHOD.md §4), done so that its plans are physical.
+
+The paper plans ``q_s = K_q ÿ_d``, ``q̇_s = K_q̇ y_d⁽³⁾``, ``q̈_s = K_q̈ y_d⁽⁴⁾`` with three
+constant m×m maps fitted by Levenberg–Marquardt from ``K⁰`` to the cost (22)
+``Σ |Γ'(q_s, q̇_s, q̈_s) − ÿ_d|²``. Three facts decide how it is implemented here:
+
+1. **Cost (22) is degenerate with three free maps.** ``q̇_s`` and ``q̈_s`` so defined are
+   the time derivatives of ``q_s`` only if ``K_q̇ = K_q̈ = K_q`` (K is constant, so
+   d/dt K_q ÿ_d = K_q y_d⁽³⁾). Left free, the maps fit the constraint with shape velocities
+   and accelerations that the planned shape does not have: the optimiser's own output
+   (the *internal* error) looks excellent while the shape trajectory a robot would follow,
+   pushed through the dynamics (the *physical* error), misses. On a single sinusoid
+   y⁽⁴⁾ = −ω² ÿ, so K_q̈ can stand in for K_q and a converged fit walks to almost no lean.
+2. **With the maps tied, cost (22) still drifts.** It weighs accelerations, while what the
+   paper reports (and what the robot does) is the position that eq. (18) gives after two
+   integrations. A map that lowers the acceleration residual but changes the static gain
+   ``K_y K`` leaves a velocity/position drift that grows over the motion (on the ballbot's
+   line: 0.10 m RMS for the acceleration-optimal tied map, against 0.020 m for K⁰ itself).
+3. **Directions the motion does not excite are not determined.** On the straight line
+   x = y, only ``K (1, 1)ᵀ`` matters; Levenberg–Marquardt then wanders along a null space
+   of the cost. A weak pull towards K⁰ (weight :data:`PRIOR_WEIGHT`, relative) fixes
+   those directions and changes nothing measurable in the others.
+
+So ``maps="tied"`` (the default) fits one map ``K = K_q = K_q̇ = K_q̈`` by
+Levenberg–Marquardt from K⁰ to the *position* error of eq. (18) integrated twice from the
+desired initial state, on a grid of :data:`FIT_STEP` seconds (the integrand is smooth on the
+scale of seconds, so the result does not depend on the output sample period), normalised
+by the motion's size so that tolerances are unit-free. Its internal and physical errors
+coincide. ``maps="free"`` is the paper as written (three maps, cost (22) by Gauss–Legendre
+quadrature), kept to show the degeneracy: its internal and physical errors differ.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .dynamic_constraint import Linearization, output_constraint
+from .errors import PlanningError
+from .system import System
+from .trajectories import Trajectory
+
+__all__ = ["PaperFit", "fit_paper_maps", "MAPS"]
+
+MAPS = ("tied", "free")
+_PANEL = 1.0  # quadrature panel [s]; the desired motions vary on the scale of seconds
+_NODES = 4
+#: Sample period [s] of the grid the tied map is fitted on.
+FIT_STEP = 0.05
+#: Relative weight of the pull towards K⁰ that fixes the directions a motion does not excite.
+PRIOR_WEIGHT = 1e-3
+
+
+@dataclass(frozen=True)
+class PaperFit:
+    """Fitted maps and solver facts.
+
+    Attributes:
+        K: The maps ``(K_q, K_q̇, K_q̈)``, shape (3, m, m), in [rad per m/s^2], [rad/s per m/s^3],
+            [rad/s^2 per m/s^4].
+        K0: The initial guess (inverse static Jacobian), (m, m).
+        maps: ``"tied"`` or ``"free"``.
+        cost: Final normalised cost (mean square residual / mean square ÿ_d).
+        iterations: Function evaluations used by Levenberg–Marquardt.
+        status: scipy's status code; ``message`` its text.
+        result: The raw ``scipy.optimize.OptimizeResult``.
+    """
+
+    K: np.ndarray
+    K0: np.ndarray
+    maps: str
+    cost: float
+    iterations: int
+    status: int
+    message: str
+    success: bool
+    result: object
+
+
+def _quadrature(duration: float) -> tuple[np.ndarray, np.ndarray]:
+    panels = max(4, int(np.ceil(duration / _PANEL)))
+    x, w = np.polynomial.legendre.leggauss(_NODES)
+    edges = np.linspace(0.0, duration, panels + 1)
+    half = 0.5 * np.diff(edges)
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    t = (mid[:, None] + half[:, None] * x[None]).ravel()
+    weights = (half[:, None] * w[None]).ravel()
+    return t, weights
+
+
+def fit_paper_maps(
+    system: System, trajectory: Trajectory, lin: Linearization, *, maps: str = "tied", tol: float = 1e-12
+) -> PaperFit:
+    """Fit the paper's constant maps by Levenberg–Marquardt from K⁰ (see module docstring)."""
+    if maps not in MAPS:
+        raise ValueError(f"maps must be one of {MAPS}, got {maps!r}")
+    from .planner import integrate_twice  # the same integrator that judges every plan
+
+    m = system.n_s
+    K0 = lin.K0
+    if maps == "tied":
+        n_fit = max(64, int(np.ceil(trajectory.duration / FIT_STEP)) + 1)
+        t = np.linspace(0.0, trajectory.duration, n_fit)
+        d = trajectory.derivatives(t)
+        y, yd, ydd, y3, y4 = d
+        size = max(float(np.abs(y - y[0]).max()), float(np.abs(ydd).max()), 1e-9)
+        scale_res = 1.0 / (size * np.sqrt(n_fit))
+        prior = PRIOR_WEIGHT / np.abs(K0).max()
+        x0 = K0.ravel()
+
+        def unpack(x):
+            K = x.reshape(m, m)
+            return K, K, K
+
+        def residual(x):
+            K = x.reshape(m, m)
+            a = output_constraint(system, ydd @ K.T, y3 @ K.T, y4 @ K.T).output_acceleration()
+            pos, _ = integrate_twice(t, a, y[0], yd[0])
+            return np.concatenate([scale_res * (pos - y).ravel(), prior * (x - x0)])
+
+    else:
+        t, w = _quadrature(trajectory.duration)
+        d = trajectory.derivatives(t)
+        ydd, y3, y4 = d[2], d[3], d[4]
+        mean_square = float(np.sum(w[:, None] * ydd**2) / trajectory.duration)
+        if mean_square == 0.0:
+            raise PlanningError("the desired output never accelerates: nothing to plan (the plan is to stay upright)")
+        sqrt_w = np.sqrt(w / (trajectory.duration * mean_square))[:, None]
+        x0 = np.tile(K0.ravel(), 3)
+
+        def unpack(x):
+            Kq, Kv, Ka = x.reshape(3, m, m)
+            return Kq, Kv, Ka
+
+        def residual(x):
+            Kq, Kv, Ka = unpack(x)
+            c = output_constraint(system, ydd @ Kq.T, y3 @ Kv.T, y4 @ Ka.T)
+            return (sqrt_w * (c.output_acceleration() - ydd)).ravel()
+
+    sol = least_squares(residual, x0, method="lm", xtol=tol, ftol=tol, gtol=tol, max_nfev=200 * x0.size)
+    if not np.all(np.isfinite(sol.x)):
+        raise PlanningError("Levenberg–Marquardt produced non-finite maps")
+    Kq, Kv, Ka = unpack(sol.x)
+    return PaperFit(
+        K=np.stack([Kq, Kv, Ka]),
+        K0=K0,
+        maps=maps,
+        cost=float(np.sum(sol.fun**2)),
+        iterations=int(sol.nfev),
+        status=int(sol.status),
+        message=str(sol.message),
+        success=bool(sol.success),
+        result=sol,
+    )

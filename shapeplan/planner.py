@@ -1,0 +1,207 @@
+"""``plan``: one planner entry point for every system that passes the checker.
+
+Methods:
+
+* ``"exact"`` (default): exact output tracking by stable inversion
+  (:mod:`shapeplan.inversion`), with pre- and post-actuation.
+* ``"paper"``: the paper's constant-map planner (:mod:`shapeplan.paper_method`).
+
+Every plan is judged the same way (:func:`evaluate_output`): the planned shape, with its
+*true* time derivatives, is put through the dynamic constraint (eq. 18), the output
+acceleration it produces is integrated twice from the desired initial state, and the result
+is compared with the desired output. That is the **physical** error. The paper method also
+reports its **internal** error, the same computation with the derivatives its maps produce.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+from scipy.interpolate import make_interp_spline
+
+from .dynamic_constraint import check_output, linearize, output_constraint
+from .errors import PlanningError, PropertyError, ShapeplanError
+from .inversion import solve_stable_inversion
+from .paper_method import fit_paper_maps
+from .properties import PLANNER_PROPERTIES, check
+from .shape_plan import ShapePlan
+from .system import System
+from .trajectories import Trajectory
+
+__all__ = ["plan", "evaluate_output", "METHODS", "InitialStateWarning"]
+
+METHODS = ("exact", "paper")
+
+
+class InitialStateWarning(UserWarning):
+    """The plan starts from a state a robot at rest is not in; the message gives the expected error."""
+
+
+def integrate_twice(t: np.ndarray, a: np.ndarray, y0: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate an acceleration twice on a grid (quintic spline, error ~dt^6).
+
+    Args:
+        t: Times [s], (N,), increasing.
+        a: Acceleration samples, (N, p).
+        y0, v0: Position and velocity at ``t[0]``, (p,).
+
+    Returns:
+        Position and velocity, each (N, p).
+    """
+    spline = make_interp_spline(t, a, k=5)
+    v = spline.antiderivative(1)
+    y = spline.antiderivative(2)
+    vel = v(t) - v(t[0]) + v0
+    pos = y(t) - y(t[0]) - (t - t[0])[:, None] * v(t[0]) + y0 + (t - t[0])[:, None] * v0
+    return pos, vel
+
+
+def evaluate_output(t, ydd_planned, y_desired, ydot_desired) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Output a planned acceleration produces from the desired initial state, and its error.
+
+    Returns:
+        ``(y, ydot, rmse, max_error)``: positions and velocities (N, p), RMS and maximum of the
+        Euclidean error |y − y_desired| over the grid [m].
+    """
+    y, ydot = integrate_twice(t, ydd_planned, y_desired[0], ydot_desired[0])
+    err = np.linalg.norm(y - y_desired, axis=1)
+    return y, ydot, float(np.sqrt(np.mean(err**2))), float(err.max())
+
+
+def _require_properties(system: System) -> None:
+    report = system.property_report()
+    for pid in PLANNER_PROPERTIES:
+        p = report[pid]
+        if not p.holds:
+            raise PropertyError(
+                f"{system.name}: property ({pid}) — {p.title} — fails, and the planner needs it: {p.reason}",
+                property_id=pid,
+                reason=p.reason,
+            )
+
+
+def _fit_trajectory(system: System, trajectory: Trajectory) -> Trajectory:
+    p = system.C.shape[0]
+    if not isinstance(trajectory, Trajectory):
+        raise TypeError(f"trajectory must be a shapeplan.trajectories.Trajectory, got {type(trajectory).__name__}")
+    if trajectory.dim == p:
+        return trajectory
+    if trajectory.dim > p:
+        return trajectory.select(list(range(p)))  # planar systems use the x component
+    raise ShapeplanError(
+        f"{system.name} tracks a {p}-dimensional output ({', '.join(system.output_axes)}) but the trajectory has "
+        f"{trajectory.dim} component(s)"
+    )
+
+
+def _warn_initial_state(trajectory: Trajectory, t0: float, qs0: np.ndarray, dqs0: np.ndarray, method: str) -> None:
+    state = trajectory.derivatives(np.array([t0]), 1)
+    speed = float(np.linalg.norm(state[1, 0]))
+    lean = float(np.abs(qs0).max())
+    if speed > 1e-9 or lean > 1e-6 or float(np.abs(dqs0).max()) > 1e-6:
+        warnings.warn(
+            f"the {method} plan starts at t = {t0:.3g} s from a moving state (output speed {speed:.3g} m/s, "
+            f"lean {np.degrees(lean):.3g} deg): the errors reported assume the robot is already in that state. "
+            f"A robot starting at rest there misses by about {speed:.3g} m per second of the motion until "
+            "feedback corrects it (closed loop: shapeplan.simulate).",
+            InitialStateWarning,
+            stacklevel=3,
+        )
+
+
+def plan(
+    system: System,
+    trajectory: Trajectory,
+    method: str = "exact",
+    *,
+    dt: float = 0.01,
+    maps: str = "tied",
+    motion: str | None = None,
+) -> ShapePlan:
+    """Plan the shape trajectory that makes ``system``'s output follow ``trajectory``.
+
+    Args:
+        system: A system that passes properties (i)–(viii) (see :func:`shapeplan.check`).
+        trajectory: Desired ground-plane output; a planar system uses its x component.
+        method: ``"exact"`` (stable inversion) or ``"paper"`` (constant maps, METHOD.md §4).
+        dt: Output sample period [s].
+        maps: For ``"paper"``: ``"tied"`` (K_q = K_q̇ = K_q̈, physical) or ``"free"`` (as written).
+        motion: Name recorded in the plan (defaults to the trajectory's class name).
+
+    Raises:
+        PropertyError: The system lacks a property the planner needs (names it and why).
+        PlanningError: The planner failed (diverged, or the output cannot be inverted).
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+    _require_properties(system)
+    check_output(system)
+    trajectory = _fit_trajectory(system, trajectory)
+    if dt > trajectory.duration / 8:
+        raise ValueError(f"dt = {dt} s is too coarse for a {trajectory.duration} s motion")
+    motion = motion or type(trajectory).__name__
+    start = time.perf_counter()
+    lin = system.output_linearization()
+    K = np.zeros((0, system.m, system.m))
+    if method == "exact":
+        res = solve_stable_inversion(system, trajectory, lin, dt)
+        t, qs, dqs, ddqs = res.t, res.qs, res.dqs, res.ddqs
+        a_phys = res.constraint.output_acceleration()
+        if res.periodic:
+            cycles = int(round(trajectory.duration / trajectory.period))
+            N = t.size
+            step = t[1] - t[0]
+            t = np.arange(cycles * N + 1) * step
+            idx = np.arange(t.size) % N
+            qs, dqs, ddqs, a_phys = qs[idx], dqs[idx], ddqs[idx], a_phys[idx]
+        else:
+            keep = (t >= -res.pre - 1e-12) & (t <= trajectory.duration + res.post + 1e-12)
+            t, qs, dqs, ddqs, a_phys = t[keep], qs[keep], dqs[keep], ddqs[keep], a_phys[keep]
+        a_internal = a_phys
+        success, message, status, iterations = res.converged, (
+            f"stable inversion converged (last update {res.update:.2g} rad)" if res.converged
+            else f"stable inversion stopped at the iteration limit (last update {res.update:.2g} rad)"
+        ), 0 if res.converged else 1, res.iterations
+    else:
+        fit = fit_paper_maps(system, trajectory, lin, maps=maps)
+        K = fit.K
+        N = int(round(trajectory.duration / dt)) + 1
+        t = np.linspace(0.0, trajectory.duration, N)
+        d = trajectory.derivatives(t)
+        Kq, Kv, Ka = fit.K
+        qs, dqs, ddqs = d[2] @ Kq.T, d[3] @ Kq.T, d[4] @ Kq.T
+        a_phys = output_constraint(system, qs, dqs, ddqs).output_acceleration()
+        if maps == "tied":
+            a_internal = a_phys
+        else:
+            a_internal = output_constraint(system, qs, d[3] @ Kv.T, d[4] @ Ka.T).output_acceleration()
+        success, message, status, iterations = fit.success, fit.message, fit.status, fit.iterations
+    d = trajectory.derivatives(t, 2)
+    y_des, ydot_des = d[0], d[1]
+    y_p, ydot_p, rmse, max_err = evaluate_output(t, a_phys, y_des, ydot_des)
+    if a_internal is a_phys:
+        y_i, irmse, imax = y_p, rmse, max_err
+    else:
+        y_i, _, irmse, imax = evaluate_output(t, a_internal, y_des, ydot_des)
+    Cx_inv = np.linalg.inv(system.C_x)
+    q_x = (y_p - system.y0 - qs @ system.C_s.T) @ Cx_inv.T
+    dq_x = (ydot_p - dqs @ system.C_s.T) @ Cx_inv.T
+    ddq_x = (a_phys - ddqs @ system.C_s.T) @ Cx_inv.T
+    tau = system.inverse_dynamics(np.hstack([q_x, qs]), np.hstack([dq_x, dqs]), np.hstack([ddq_x, ddqs]))[:, : system.m]
+    elapsed = time.perf_counter() - start
+    _warn_initial_state(trajectory, float(t[0]), qs[0], dqs[0], method)
+    if not np.all(np.isfinite(y_p)):
+        raise PlanningError(f"the {method} plan is not finite")
+    return ShapePlan(
+        robot=system.name, motion=motion, method=method, t=t, q_s=qs, dq_s=dqs, ddq_s=ddqs,
+        q_x=q_x, dq_x=dq_x, ddq_x=ddq_x, y_desired=y_des, y_planned=y_p, y_internal=y_i, tau=tau, K=K,
+        rmse_m=rmse, max_error_m=max_err, internal_rmse_m=irmse, internal_max_error_m=imax,
+        max_shape_rad=float(np.abs(qs).max()), max_torque=float(np.abs(tau).max()),
+        success=bool(success), message=message, status=int(status), iterations=int(iterations),
+        plan_time_s=float(elapsed), duration=float(trajectory.duration), periodic=bool(method == "exact" and res.periodic),
+        extra={"maps": maps if method == "paper" else None},
+    )

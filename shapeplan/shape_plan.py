@@ -1,0 +1,128 @@
+"""``ShapePlan``: the result of a planner, with its errors, saved to and loaded from ``.npz``."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["ShapePlan"]
+
+_ARRAYS = ("t", "q_s", "dq_s", "ddq_s", "q_x", "dq_x", "ddq_x", "y_desired", "y_planned", "y_internal", "tau", "K")
+
+
+@dataclass(frozen=True, eq=False)
+class ShapePlan:
+    """A planned shape trajectory and what it does to the robot.
+
+    Arrays are time-major: N samples of the plan's time grid.
+
+    Attributes:
+        robot: Robot name.
+        motion: Name of the desired motion.
+        method: ``"exact"`` or ``"paper"``.
+        t: Time grid [s], (N,). Includes pre- and post-actuation for ``exact`` (t < 0, t > duration).
+        q_s, dq_s, ddq_s: Planned shape and its true time derivatives, (N, m), [rad], [rad/s], [rad/s^2].
+        q_x, dq_x, ddq_x: External variables produced by the planned shape (decoupled coordinates), (N, m).
+        y_desired: Desired output [m], (N, p).
+        y_planned: Output the planned shape produces through the dynamics (eq. 18 with the true
+            derivatives, integrated twice from the desired initial state) [m], (N, p): the physical plan.
+        y_internal: The optimiser's own planned output (eq. 18 with the maps' derivatives) [m], (N, p).
+        tau: Input torques from inverse dynamics along the plan [N m] (or [N]), (N, m).
+        K: The paper's maps (K_q, K_q̇, K_q̈), (3, m, m); empty for ``exact``.
+        rmse_m, max_error_m: Physical error |y_planned − y_desired|: RMS and max over the grid [m].
+        internal_rmse_m, internal_max_error_m: Same for y_internal (the paper's reported number) [m].
+        max_shape_rad: Peak |q_s| [rad].
+        max_torque: Peak |tau| [N m] (or [N]).
+        success: Whether the planner converged.
+        message: Solver message.
+        status: Solver status code.
+        iterations: Iterations (chord iterations or function evaluations).
+        plan_time_s: Wall time of planning [s].
+        duration: Duration of the desired motion [s]; it runs on [0, duration].
+        periodic: Whether the plan is periodic.
+    """
+
+    robot: str
+    motion: str
+    method: str
+    t: np.ndarray
+    q_s: np.ndarray
+    dq_s: np.ndarray
+    ddq_s: np.ndarray
+    q_x: np.ndarray
+    dq_x: np.ndarray
+    ddq_x: np.ndarray
+    y_desired: np.ndarray
+    y_planned: np.ndarray
+    y_internal: np.ndarray
+    tau: np.ndarray
+    K: np.ndarray
+    rmse_m: float
+    max_error_m: float
+    internal_rmse_m: float
+    internal_max_error_m: float
+    max_shape_rad: float
+    max_torque: float
+    success: bool
+    message: str
+    status: int
+    iterations: int
+    plan_time_s: float
+    duration: float
+    periodic: bool
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def q(self) -> np.ndarray:
+        """Full planned state in the System's coordinates ``[q_x, q_s]``, (N, n)."""
+        return np.hstack([self.q_x, self.q_s])
+
+    @property
+    def dq(self) -> np.ndarray:
+        return np.hstack([self.dq_x, self.dq_s])
+
+    @property
+    def ddq(self) -> np.ndarray:
+        return np.hstack([self.ddq_x, self.ddq_s])
+
+    def configurations(self, system) -> np.ndarray:
+        """Pinocchio joint configurations along the plan for playback, (N, nq)."""
+        return system.to_configuration(self.q)
+
+    def summary(self) -> dict:
+        """The CLI's JSON record."""
+        return {
+            "robot": self.robot,
+            "motion": self.motion,
+            "method": self.method,
+            "success": self.success,
+            "rmse_m": self.rmse_m,
+            "max_error_m": self.max_error_m,
+            "internal_rmse_m": self.internal_rmse_m,
+            "internal_max_error_m": self.internal_max_error_m,
+            "max_shape_rad": self.max_shape_rad,
+            "max_torque": self.max_torque,
+            "plan_time_s": self.plan_time_s,
+            "iterations": self.iterations,
+        }
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the plan to ``path`` (``.npz``); returns the path written."""
+        path = Path(path)
+        meta = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in _ARRAYS}
+        arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAYS}
+        with open(path, "wb") as fh:
+            np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "ShapePlan":
+        """Read a plan written by :meth:`save`."""
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            arrays = {name: data[name] for name in _ARRAYS}
+        return cls(**arrays, **meta)

@@ -1,0 +1,879 @@
+"""Desired output trajectories with analytic derivatives up to the 4th.
+
+The planner (METHOD §4) needs the desired external trajectory ``q_x^d(t)`` and its
+derivatives up to order four: ``q̈_x^d`` for ``q_s^p = K_q q̈_x^d``, the jerk for
+``q̇_s^p`` and the snap for ``q̈_s^p``. Every trajectory here follows one evaluation
+contract (as ``toppra``'s ``path(s, order)``):
+
+- ``duration``: length of the time window ``[0, duration]`` of interest, in [s];
+- ``dim``: number of components ``m`` (2 for a ground-plane XY path);
+- ``period``: period in [s] of a periodic motion (circle, figure-8), else ``None``;
+- ``evaluate(t, order=0)``: the ``order``-th time derivative at times ``t`` (shape
+  ``(N,)``, a scalar is ``N = 1``), shape ``(N, dim)``, in [m/s^order];
+- ``derivatives(t, max_order=4)``: orders ``0..max_order`` stacked, shape
+  ``(max_order + 1, N, dim)``;
+- ``select(indices)`` (alias ``component``): the trajectory restricted to some
+  components, e.g. ``traj.select([0])`` for a planar system that tracks x only.
+
+Outside ``[0, duration]`` every trajectory continues naturally, because the planner
+evaluates before 0 and after the end for pre- and post-actuation:
+
+- a rest-to-rest motion (:class:`Nonic`, :class:`NonicSpline`) holds its end points
+  with zero derivatives;
+- :class:`NonicBlend` continues with the 4th-order Taylor polynomial of its boundary
+  state (C⁴ at both ends; a hold when that end is at rest);
+- analytic periodic motions (:class:`Circle`, :class:`FigureEight`) keep going;
+- :class:`Piecewise` uses its first piece before 0 and its last piece after the end.
+
+The paper's motions (METHOD §5) are built by :func:`paper_motion`.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from fractions import Fraction
+from numbers import Integral
+
+import numpy as np
+from scipy.interpolate import BPoly, make_interp_spline
+from scipy.optimize import minimize_scalar
+
+from .errors import TrajectoryError
+
+__all__ = [
+    "Trajectory",
+    "Selection",
+    "Nonic",
+    "NonicBlend",
+    "Circle",
+    "FigureEight",
+    "Piecewise",
+    "NonicSpline",
+    "join_circle_leave",
+    "paper_motion",
+    "PAPER_MOTIONS",
+    "MAX_ORDER",
+    "DERIVATIVE_NAMES",
+    "JOIN_RTOL",
+]
+
+#: Highest derivative order every trajectory provides analytically.
+MAX_ORDER = 4
+
+#: Human-readable name of each derivative order, used in error messages.
+DERIVATIVE_NAMES = (
+    "position (0th derivative)",
+    "1st derivative (velocity)",
+    "2nd derivative (acceleration)",
+    "3rd derivative (jerk)",
+    "4th derivative (snap)",
+)
+
+#: Relative tolerance of the continuity check at a Piecewise join.
+JOIN_RTOL = 1e-9
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _as_times(t) -> np.ndarray:
+    """Validated sample times, shape (N,), in [s]."""
+    try:
+        arr = np.asarray(t, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TrajectoryError(f"times must be real numbers in [s], got {t!r}") from exc
+    if arr.ndim == 0:
+        arr = arr.reshape(1)
+    if arr.ndim != 1:
+        raise TrajectoryError(f"times must be a scalar or shape (N,), got shape {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        first = int(np.flatnonzero(bad)[0])
+        raise TrajectoryError(
+            f"times must be finite: {int(bad.sum())} of {arr.size} are not (first at index {first}: {arr[first]})"
+        )
+    return arr
+
+
+def _check_order(order, max_order: int = MAX_ORDER, what: str = "order") -> int:
+    if isinstance(order, bool) or not isinstance(order, Integral) or not 0 <= order <= max_order:
+        raise TrajectoryError(f"{what} must be an integer in 0..{max_order}, got {order!r}")
+    return int(order)
+
+
+def _positive(value, name: str, unit: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise TrajectoryError(f"{name} must be a positive number in {unit}, got {value!r}") from exc
+    if not (math.isfinite(x) and x > 0.0):
+        raise TrajectoryError(f"{name} must be positive and finite in {unit}, got {value!r}")
+    return x
+
+
+def _finite(value, name: str, unit: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise TrajectoryError(f"{name} must be a number in {unit}, got {value!r}") from exc
+    if not math.isfinite(x):
+        raise TrajectoryError(f"{name} must be finite in {unit}, got {value!r}")
+    return x
+
+
+def _point(value, name: str) -> np.ndarray:
+    """A point as a read-only float array of shape (dim,); a scalar is dim 1."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TrajectoryError(f"{name} must be an array of numbers in [m], got {value!r}") from exc
+    if arr.ndim == 0:
+        arr = arr.reshape(1)
+    if arr.ndim != 1 or arr.size == 0:
+        raise TrajectoryError(f"{name} must have shape (dim,) with dim >= 1, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise TrajectoryError(f"{name} must be finite, got {arr}")
+    arr.setflags(write=False)
+    return arr
+
+
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
+
+
+def _taylor(state: np.ndarray, tau: np.ndarray, order: int) -> np.ndarray:
+    """``order``-th derivative of the quartic Taylor polynomial of ``state`` (5, dim) at offsets tau (N,)."""
+    out = np.zeros((tau.size, state.shape[1]))
+    for i in range(order, MAX_ORDER + 1):
+        out += np.outer(tau ** (i - order) / math.factorial(i - order), state[i])
+    return out
+
+
+# ------------------------------------------------------------------------ the contract
+
+
+class Trajectory(ABC):
+    """A desired output trajectory ``x(t)`` in R^dim with analytic derivatives up to the 4th.
+
+    Attributes:
+        duration: Length of the window of interest ``[0, duration]``, in [s].
+        dim: Number of components ``m`` (2 for a ground-plane XY path).
+        period: Period in [s] if the motion is periodic (the planner can then use
+            periodic boundary conditions), else ``None``.
+
+    Outside ``[0, duration]`` the trajectory continues naturally; see the module docstring.
+    """
+
+    duration: float
+
+    @property
+    @abstractmethod
+    def dim(self) -> int:
+        """Number of components m."""
+
+    @property
+    def period(self) -> float | None:
+        """Period in [s], or ``None`` for a non-periodic motion."""
+        return None
+
+    @abstractmethod
+    def _evaluate(self, t: np.ndarray, order: int) -> np.ndarray:
+        """The ``order``-th derivative at validated times t (N,), shape (N, dim)."""
+
+    def evaluate(self, t, order: int = 0) -> np.ndarray:
+        """The ``order``-th time derivative of the trajectory.
+
+        Args:
+            t: Times in [s], scalar or shape (N,), finite; may lie outside ``[0, duration]``.
+            order: 0 (position [m]), 1 (velocity [m/s]), 2 (acceleration [m/s^2]),
+                3 (jerk [m/s^3]) or 4 (snap [m/s^4]).
+
+        Returns:
+            Shape (N, dim); N = 1 for a scalar ``t``.
+        """
+        order = _check_order(order)
+        return self._evaluate(_as_times(t), order)
+
+    def derivatives(self, t, max_order: int = MAX_ORDER) -> np.ndarray:
+        """Derivatives of orders ``0..max_order`` at times ``t`` [s] (scalar or (N,)).
+
+        Returns:
+            Shape (max_order + 1, N, dim); entry ``[k]`` is ``evaluate(t, k)``.
+        """
+        max_order = _check_order(max_order, what="max_order")
+        times = _as_times(t)
+        return np.stack([self._evaluate(times, k) for k in range(max_order + 1)])
+
+    def state(self, t: float) -> np.ndarray:
+        """Position and derivatives 1..4 at one time ``t`` [s], shape (5, dim).
+
+        This is the boundary state a :class:`NonicBlend` takes.
+        """
+        times = _as_times(t)
+        if times.size != 1:
+            raise TrajectoryError(f"state() takes one time, got {times.size}")
+        return self.derivatives(times)[:, 0, :]
+
+    def select(self, indices) -> Selection:
+        """The trajectory restricted to components ``indices`` (int or sequence of ints).
+
+        ``traj.select([0])`` is the x component only, dim 1.
+        """
+        return Selection(self, indices)
+
+    def component(self, indices) -> Selection:
+        """Alias of :meth:`select`."""
+        return self.select(indices)
+
+
+@dataclass(frozen=True, eq=False)
+class Selection(Trajectory):
+    """Some components of another trajectory, in the order given.
+
+    Attributes:
+        trajectory: The full trajectory.
+        indices: Component indices, each in ``0..trajectory.dim - 1``.
+    """
+
+    trajectory: Trajectory
+    indices: tuple[int, ...]
+
+    def __post_init__(self):
+        if not isinstance(self.trajectory, Trajectory):
+            raise TrajectoryError(f"Selection needs a Trajectory, got {type(self.trajectory).__name__}")
+        raw = self.indices
+        items = [raw] if isinstance(raw, Integral) else list(np.ravel(np.asarray(raw, dtype=object)))
+        if not items:
+            raise TrajectoryError("select() needs at least one component index")
+        n = self.trajectory.dim
+        for i in items:
+            if isinstance(i, bool) or not isinstance(i, Integral) or not 0 <= i < n:
+                raise TrajectoryError(f"component index {i!r} is not an integer in 0..{n - 1} (dim = {n})")
+        object.__setattr__(self, "indices", tuple(int(i) for i in items))
+
+    @property
+    def duration(self) -> float:
+        return self.trajectory.duration
+
+    @property
+    def dim(self) -> int:
+        return len(self.indices)
+
+    @property
+    def period(self) -> float | None:
+        return self.trajectory.period
+
+    def _evaluate(self, t, order):
+        return self.trajectory._evaluate(t, order)[:, list(self.indices)]
+
+
+# ------------------------------------------------------------------------- polynomials
+
+# b(s) = 126 s^5 - 420 s^6 + 540 s^7 - 315 s^8 + 70 s^9 has Bernstein control points
+# (0, 0, 0, 0, 0, 1, 1, 1, 1, 1): b(0) = 0, b(1) = 1 and derivatives 1..4 zero at both ends.
+# The Bernstein form is a convex combination, so it keeps full precision near s = 1
+# where the monomial sum cancels.
+_NONIC_BLEND = BPoly(np.repeat([0.0, 1.0], 5)[:, None], [0.0, 1.0])
+_NONIC_DERIVS = tuple(_NONIC_BLEND.derivative(k) if k else _NONIC_BLEND for k in range(MAX_ORDER + 1))
+
+
+@dataclass(frozen=True, eq=False)
+class Nonic(Trajectory):
+    """Rest-to-rest degree-9 motion from ``start`` to ``goal``; derivatives 1..4 zero at both ends.
+
+    ``x(t) = start + (goal - start) b(s)``, ``s = (t - t0) / (duration - t0)``, with the
+    blend ``b(s) = 126 s^5 - 420 s^6 + 540 s^7 - 315 s^8 + 70 s^9``. At rest at ``start``
+    before ``t0`` and at ``goal`` after ``duration``.
+
+    Attributes:
+        start: Start point, shape (dim,), in [m] (a scalar is dim 1).
+        goal: Goal point, same shape, in [m].
+        duration: End of the motion and of the window ``[0, duration]``, in [s].
+        t0: Time the motion starts, in [s], ``0 <= t0 < duration``; the robot rests at
+            ``start`` during ``[0, t0]`` (room for pre-actuation inside the window).
+            The move itself lasts ``duration - t0``.
+    """
+
+    start: np.ndarray
+    goal: np.ndarray
+    duration: float
+    t0: float = 0.0
+
+    def __post_init__(self):
+        start, goal = _point(self.start, "Nonic start"), _point(self.goal, "Nonic goal")
+        if start.shape != goal.shape:
+            raise TrajectoryError(f"Nonic start and goal must have the same shape, got {start.shape} and {goal.shape}")
+        duration = _positive(self.duration, "Nonic duration", "[s]")
+        t0 = _finite(self.t0, "Nonic t0", "[s]")
+        if not 0.0 <= t0 < duration:
+            raise TrajectoryError(f"Nonic t0 must satisfy 0 <= t0 < duration = {duration} s, got {t0} s")
+        object.__setattr__(self, "start", start)
+        object.__setattr__(self, "goal", goal)
+        object.__setattr__(self, "duration", duration)
+        object.__setattr__(self, "t0", t0)
+
+    @property
+    def dim(self) -> int:
+        return self.start.size
+
+    def _evaluate(self, t, order):
+        move = self.duration - self.t0
+        s = (t - self.t0) / move
+        inside = (s > 0.0) & (s < 1.0)
+        # Clipping makes the hold outside the move: b(0) = 0, b(1) = 1, b^(k) = 0 there.
+        b = _NONIC_DERIVS[order](np.clip(s, 0.0, 1.0)) / move**order
+        if order > 0:
+            b = np.where(inside, b, 0.0)
+        out = np.outer(b, self.goal - self.start)
+        return out + self.start if order == 0 else out
+
+
+@dataclass(frozen=True, eq=False)
+class NonicBlend(Trajectory):
+    """Degree-9 polynomial between two full boundary states (position and derivatives 1..4).
+
+    The 10 conditions per component fix the 10 Bernstein control points on
+    ``[0, duration]`` exactly, by a triangular recursion from each end
+    (``scipy.interpolate.BPoly.from_derivatives``): the normalised-time solve in its
+    best-conditioned basis (full precision in the interior, where the monomial sum
+    cancels). At ``t = 0`` and ``t = duration`` the given states are returned exactly.
+    Outside ``[0, duration]`` the motion continues with the 4th-order Taylor
+    polynomial of the boundary state at that end, so it stays C⁴ there and holds
+    still when that end is at rest.
+
+    Attributes:
+        start: State at t = 0, shape (5, dim): rows are position [m], velocity [m/s],
+            acceleration [m/s^2], jerk [m/s^3], snap [m/s^4].
+        goal: State at t = duration, shape (5, dim), same rows.
+        duration: Duration in [s].
+    """
+
+    start: np.ndarray
+    goal: np.ndarray
+    duration: float
+    _polys: tuple = field(init=False, repr=False)
+
+    def __post_init__(self):
+        states = []
+        for name in ("start", "goal"):
+            try:
+                arr = np.array(getattr(self, name), dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise TrajectoryError(f"NonicBlend {name} must be an array of numbers, shape (5, dim)") from exc
+            if arr.ndim != 2 or arr.shape[0] != MAX_ORDER + 1 or arr.shape[1] == 0:
+                raise TrajectoryError(
+                    f"NonicBlend {name} must have shape (5, dim): position and derivatives 1..4, got {arr.shape}"
+                )
+            if not np.isfinite(arr).all():
+                raise TrajectoryError(f"NonicBlend {name} must be finite, got\n{arr}")
+            states.append(_frozen(arr))
+        start, goal = states
+        if start.shape != goal.shape:
+            raise TrajectoryError(f"NonicBlend start and goal must have the same shape, got {start.shape} and {goal.shape}")
+        T = _positive(self.duration, "NonicBlend duration", "[s]")
+        poly = BPoly.from_derivatives([0.0, T], [start, goal])
+        object.__setattr__(self, "start", start)
+        object.__setattr__(self, "goal", goal)
+        object.__setattr__(self, "duration", T)
+        object.__setattr__(self, "_polys", tuple(poly.derivative(k) if k else poly for k in range(MAX_ORDER + 1)))
+
+    @property
+    def dim(self) -> int:
+        return self.start.shape[1]
+
+    def _evaluate(self, t, order):
+        out = self._polys[order](np.clip(t, 0.0, self.duration)).reshape(t.size, self.dim)
+        # At the ends themselves the Taylor form returns the given states exactly; the
+        # Bernstein sum agrees only to rounding, amplified by 1/T^k in high derivatives,
+        # which would show as a spurious jump at a Piecewise join.
+        before, after = t <= 0.0, t >= self.duration
+        if before.any():
+            out[before] = _taylor(self.start, t[before], order)
+        if after.any():
+            out[after] = _taylor(self.goal, t[after] - self.duration, order)
+        return out
+
+
+# ------------------------------------------------------------------- periodic motions
+
+
+@dataclass(frozen=True, eq=False)
+class Circle(Trajectory):
+    """Circle ``x = cx + R sin ωt``, ``y = cy − R cos ωt``; starts at its lowest point moving +x.
+
+    With the default centre ``(0, R)`` this is the paper's ``x = R sin ωt``,
+    ``y = R (1 − cos ωt)``, starting at the origin. Counter-clockwise seen from above
+    for ω > 0. Defined for all t (keeps going outside the window).
+
+    Attributes:
+        radius: R in [m], > 0.
+        omega: ω in [rad/s], nonzero (negative is clockwise).
+        duration: Window in [s].
+        center: Centre (cx, cy) in [m], shape (2,); ``None`` means ``(0, radius)``.
+    """
+
+    radius: float = 2.0
+    omega: float = math.pi / 10
+    duration: float = 20.0
+    center: np.ndarray | None = None
+
+    def __post_init__(self):
+        radius = _positive(self.radius, "Circle radius", "[m]")
+        omega = _finite(self.omega, "Circle omega", "[rad/s]")
+        if omega == 0.0:
+            raise TrajectoryError("Circle omega must be nonzero in [rad/s]")
+        center = _point((0.0, radius) if self.center is None else self.center, "Circle center")
+        if center.shape != (2,):
+            raise TrajectoryError(f"Circle center must have shape (2,), got {center.shape}")
+        object.__setattr__(self, "radius", radius)
+        object.__setattr__(self, "omega", omega)
+        object.__setattr__(self, "duration", _positive(self.duration, "Circle duration", "[s]"))
+        object.__setattr__(self, "center", center)
+
+    @property
+    def dim(self) -> int:
+        return 2
+
+    @property
+    def period(self) -> float:
+        return 2.0 * math.pi / abs(self.omega)
+
+    def _evaluate(self, t, order):
+        # d^k/dt^k sin(ωt) = ω^k sin(ωt + kπ/2), and likewise for cos.
+        phase = self.omega * t + order * math.pi / 2
+        gain = self.radius * self.omega**order
+        out = np.column_stack([gain * np.sin(phase), -gain * np.cos(phase)])
+        return out + self.center if order == 0 else out
+
+
+def _common_period(w1: float, w2: float, max_denominator: int = 12) -> float | None:
+    """Smallest common period [s] of frequencies w1, w2 [rad/s], if their ratio is a small rational."""
+    a, b = abs(w1), abs(w2)
+    ratio = Fraction(b / a).limit_denominator(max_denominator)
+    if abs(float(ratio) - b / a) > 1e-9 * (b / a):
+        return None
+    # w1 = q g and w2 = p g with p / q = ratio; the common period is 2π / g.
+    return 2.0 * math.pi * ratio.denominator / a
+
+
+@dataclass(frozen=True, eq=False)
+class FigureEight(Trajectory):
+    """Lissajous figure ``x = ax sin(wx t)``, ``y = ay sin(wy t)``; the paper's figure-8 by default.
+
+    Attributes:
+        ax: x amplitude in [m].
+        ay: y amplitude in [m].
+        wx: x frequency in [rad/s], nonzero.
+        wy: y frequency in [rad/s], nonzero.
+        duration: Window in [s].
+
+    ``period`` is ``2π / g`` with g the greatest common frequency when ``wy / wx`` is a
+    rational of denominator <= 12 (40 s for the defaults), else ``None``.
+    """
+
+    ax: float = 4.0
+    ay: float = 4.0
+    wx: float = math.pi / 20
+    wy: float = math.pi / 10
+    duration: float = 40.0
+
+    def __post_init__(self):
+        for name, unit in (("ax", "[m]"), ("ay", "[m]"), ("wx", "[rad/s]"), ("wy", "[rad/s]")):
+            object.__setattr__(self, name, _finite(getattr(self, name), f"FigureEight {name}", unit))
+        if self.wx == 0.0 or self.wy == 0.0:
+            raise TrajectoryError(f"FigureEight frequencies must be nonzero, got wx={self.wx}, wy={self.wy} rad/s")
+        object.__setattr__(self, "duration", _positive(self.duration, "FigureEight duration", "[s]"))
+
+    @property
+    def dim(self) -> int:
+        return 2
+
+    @property
+    def period(self) -> float | None:
+        return _common_period(self.wx, self.wy)
+
+    def _evaluate(self, t, order):
+        shift = order * math.pi / 2
+        return np.column_stack(
+            [
+                self.ax * self.wx**order * np.sin(self.wx * t + shift),
+                self.ay * self.wy**order * np.sin(self.wy * t + shift),
+            ]
+        )
+
+
+# ------------------------------------------------------------------------- composition
+
+
+@dataclass(frozen=True, eq=False)
+class Piecewise(Trajectory):
+    """Pieces one after another in time, checked for continuity at every join.
+
+    Piece k is evaluated in its own local time ``t - times[k]`` on
+    ``[times[k], times[k+1])``; before 0 the first piece and after the end the last
+    piece continue naturally. A piece shorter than its slot continues naturally
+    into the gap; a longer one is cut.
+
+    At every join, derivatives 0..4 from the left and right must agree to
+    ``1e-9 × max(1, |value|)``. A jump in position, velocity or acceleration is always
+    refused (the planner needs at least C²); a jump in jerk or snap is refused unless
+    accepted with ``min_continuity``.
+
+    Attributes:
+        pieces: The pieces, all of the same dim.
+        times: Start time of each piece in [s], shape (K,), ``times[0] == 0``, strictly
+            increasing; ``None`` means each piece starts when the previous one ends.
+        min_continuity: Lowest accepted continuity class: 4 (default, C⁴), 3 (accept a
+            snap jump) or 2 (accept a jerk or snap jump).
+        continuity: Actual continuity class of the joins (4 if all are C⁴ or there is one piece).
+    """
+
+    pieces: tuple[Trajectory, ...]
+    times: np.ndarray | None = None
+    min_continuity: int = 4
+    continuity: int = field(init=False)
+
+    def __post_init__(self):
+        pieces = tuple(self.pieces)
+        if not pieces:
+            raise TrajectoryError("Piecewise needs at least one piece")
+        for k, p in enumerate(pieces):
+            if not isinstance(p, Trajectory):
+                raise TrajectoryError(f"Piecewise piece {k} is a {type(p).__name__}, not a Trajectory")
+        dims = {p.dim for p in pieces}
+        if len(dims) != 1:
+            raise TrajectoryError(f"Piecewise pieces must share one dim, got dims {[p.dim for p in pieces]}")
+        mc = self.min_continuity
+        if isinstance(mc, bool) or not isinstance(mc, Integral) or mc not in (2, 3, 4):
+            raise TrajectoryError(
+                f"min_continuity must be 2, 3 or 4 (C², C³, C⁴), got {self.min_continuity!r}; "
+                "position, velocity and acceleration must always be continuous"
+            )
+        if self.times is None:
+            times = np.concatenate([[0.0], np.cumsum([p.duration for p in pieces[:-1]])])
+        else:
+            times = _as_times(self.times).copy()
+            if times.size != len(pieces):
+                raise TrajectoryError(f"Piecewise times must give one start time per piece ({len(pieces)}), got {times.size}")
+            if times[0] != 0.0:
+                raise TrajectoryError(f"Piecewise times must start at 0 s, got {times[0]} s")
+            steps = np.diff(times)
+            if (steps <= 0).any():
+                k = int(np.flatnonzero(steps <= 0)[0]) + 1
+                raise TrajectoryError(f"Piecewise times must be strictly increasing: times[{k}] = {times[k]} s")
+        object.__setattr__(self, "pieces", pieces)
+        object.__setattr__(self, "times", _frozen(times))
+        object.__setattr__(self, "continuity", self._check_joins())
+
+    def _check_joins(self) -> int:
+        continuity = MAX_ORDER
+        for k in range(1, len(self.pieces)):
+            tj = self.times[k]
+            t_left = tj - self.times[k - 1]
+            end = self.pieces[k - 1].duration
+            # A slot equal to the left piece's duration up to rounding ends at that piece's
+            # own end, where a blend returns its boundary state exactly.
+            if math.isclose(t_left, end, rel_tol=1e-12):
+                t_left = end
+            left = self.pieces[k - 1].derivatives(t_left)[:, 0, :]
+            right = self.pieces[k].derivatives(0.0)[:, 0, :]
+            for order in range(MAX_ORDER + 1):
+                jump = float(np.max(np.abs(left[order] - right[order])))
+                scale = max(1.0, float(np.max(np.abs(left[order]))), float(np.max(np.abs(right[order]))))
+                if jump <= JOIN_RTOL * scale:
+                    continue
+                where = (
+                    f"Piecewise join {k} at t = {tj:g} s (piece {k - 1} -> piece {k}): "
+                    f"the {DERIVATIVE_NAMES[order]} jumps by {jump:.3g} "
+                    f"(left {np.array2string(left[order], precision=6)}, "
+                    f"right {np.array2string(right[order], precision=6)}, tolerance {JOIN_RTOL * scale:.1g})"
+                )
+                if order <= 2:
+                    raise TrajectoryError(
+                        where + "; the planner needs position, velocity and acceleration continuous (C²) "
+                        "and this cannot be accepted: blend the pieces, e.g. with NonicBlend"
+                    )
+                if order - 1 < self.min_continuity:
+                    raise TrajectoryError(
+                        where + f"; the planner wants C⁴. Pass min_continuity={order - 1} to accept this "
+                        f"{DERIVATIVE_NAMES[order].split(' (')[0]} jump explicitly, or blend with NonicBlend"
+                    )
+                continuity = min(continuity, order - 1)
+                break
+        return continuity
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] + self.pieces[-1].duration)
+
+    @property
+    def dim(self) -> int:
+        return self.pieces[0].dim
+
+    def _evaluate(self, t, order):
+        # Before 0 index 0 (first piece), after the last start the last piece.
+        which = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.pieces) - 1)
+        out = np.empty((t.size, self.dim))
+        for k in np.unique(which):
+            mask = which == k
+            out[mask] = self.pieces[k]._evaluate(t[mask] - self.times[k], order)
+        return out
+
+
+def join_circle_leave(
+    radius: float = 2.0,
+    omega: float = math.pi / 10,
+    blend: float = 15.0,
+    revolutions: float = 1.5,
+    *,
+    gap: float = 1.0,
+) -> Piecewise:
+    """The paper's join-circle-leave motion: rest, nonic blend onto a circle, revolutions, blend off, rest.
+
+    The circle has centre ``c = (0, radius + gap)`` and is joined at its lowest point
+    ``c − (0, radius)`` moving +x (counter-clockwise for ω > 0): ``x = R sin ωt``,
+    ``y = c_y − R cos ωt``. The motion starts at rest at ``c − (0, radius + gap)``
+    (the origin), blends onto the circle in ``blend`` seconds matching position and
+    derivatives 1..4, goes ``revolutions`` times around, and blends in ``blend`` seconds
+    to rest at the point ``gap`` beyond the leave point, radially outwards. For
+    half-integer revolutions the leave point is the top ``c + (0, radius)`` and the
+    rest point ``c + (0, radius + gap)``.
+
+    Defaults: (0, 0) → join (0, 1) at 15 s → 1.5 revolutions (30 s) → leave (0, 5) at
+    45 s → rest at (0, 6) at 60 s. C⁴ everywhere.
+
+    Args:
+        radius: Circle radius in [m].
+        omega: Angular rate on the circle in [rad/s], nonzero.
+        blend: Duration of each blend in [s].
+        revolutions: Turns around the circle, > 0.
+        gap: Distance in [m] between the circle and each rest point, > 0.
+
+    Returns:
+        A :class:`Piecewise` of 3 pieces, dim 2, duration ``2 blend + revolutions 2π/|ω|``.
+    """
+    radius = _positive(radius, "radius", "[m]")
+    gap = _positive(gap, "gap", "[m]")
+    blend = _positive(blend, "blend", "[s]")
+    revolutions = _positive(revolutions, "revolutions", "[1]")
+    center = np.array([0.0, radius + gap])
+    omega = _finite(omega, "omega", "[rad/s]")
+    if omega == 0.0:
+        raise TrajectoryError("omega must be nonzero in [rad/s]")
+    circle = Circle(radius, omega, revolutions * 2.0 * math.pi / abs(omega), center)
+    on, off = circle.state(0.0), circle.state(circle.duration)
+    rest_start = np.zeros((MAX_ORDER + 1, 2))
+    rest_start[0] = center - (0.0, radius + gap)
+    rest_goal = np.zeros((MAX_ORDER + 1, 2))
+    outward = (off[0] - center) / radius
+    rest_goal[0] = center + (radius + gap) * outward
+    return Piecewise((NonicBlend(rest_start, on, blend), circle, NonicBlend(off, rest_goal, blend)))
+
+
+# ---------------------------------------------------------------------- nonic splines
+
+
+def _peak_norm(spline, times: np.ndarray, order: int, samples_per_segment: int = 256) -> float:
+    """Peak over [times[0], times[-1]] of |d^order x/dt^order| (Euclidean norm), sampled then refined."""
+    grid = np.unique(
+        np.concatenate([np.linspace(a, b, samples_per_segment + 1) for a, b in zip(times[:-1], times[1:])])
+    )
+    values = np.linalg.norm(spline(grid, nu=order), axis=1)
+    i = int(np.argmax(values))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+    # The sampled peak underestimates the true one by O(h²); polish it locally.
+    res = minimize_scalar(
+        lambda s: -np.linalg.norm(spline(s, nu=order)),
+        bounds=(lo, hi),
+        method="bounded",
+        options={"xatol": 1e-12 * max(1.0, times[-1])},
+    )
+    return max(float(values[i]), float(-res.fun))
+
+
+def _make_spline(times: np.ndarray, points: np.ndarray):
+    rest = [(k, np.zeros(points.shape[1])) for k in range(1, MAX_ORDER + 1)]
+    return make_interp_spline(times, points, k=9, bc_type=(rest, rest))
+
+
+@dataclass(frozen=True, eq=False)
+class NonicSpline(Trajectory):
+    """Degree-9 interpolating spline through waypoints, at rest (derivatives 1..4 zero) at both ends.
+
+    It is the interpolant minimising ∫|x⁽⁵⁾|² dt with those end conditions
+    (``scipy.interpolate.make_interp_spline`` with ``k=9``); C⁸ at interior knots, so
+    C⁴ as the planner needs. Outside ``[0, duration]`` it holds its end points.
+
+    Time allocation when ``times`` is None: knot times proportional to chord length
+    (cumulative distance between waypoints), then the whole time axis scaled uniformly
+    (speed scales as 1/α, acceleration as 1/α²) so that the peak speed is at most
+    ``max_speed`` and the peak acceleration at most ``max_acceleration``, one of the
+    two being active. Peaks are Euclidean norms, sampled and refined locally.
+
+    Attributes:
+        waypoints: Points, shape (K+1, dim), K+1 >= 2, in [m]; a 1-D array is dim 1.
+        times: Knot times in [s], shape (K+1,), 0 first, strictly increasing; ``None``
+            to allocate them as above (the allocated times are stored here).
+        max_speed: Speed limit in [m/s] used when ``times`` is None.
+        max_acceleration: Acceleration limit in [m/s^2] used when ``times`` is None.
+        peak_speed: Peak speed of the result in [m/s].
+        peak_acceleration: Peak acceleration of the result in [m/s^2].
+    """
+
+    waypoints: np.ndarray
+    times: np.ndarray | None = None
+    max_speed: float = 0.5
+    max_acceleration: float = 0.5
+    peak_speed: float = field(init=False)
+    peak_acceleration: float = field(init=False)
+    _spline: object = field(init=False, repr=False)
+
+    def __post_init__(self):
+        try:
+            points = np.array(self.waypoints, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise TrajectoryError("NonicSpline waypoints must be an array of numbers, shape (K+1, dim)") from exc
+        if points.ndim == 1:
+            points = points[:, None]
+        if points.ndim != 2 or points.shape[1] == 0:
+            raise TrajectoryError(f"NonicSpline waypoints must have shape (K+1, dim), got {points.shape}")
+        if points.shape[0] < 2:
+            raise TrajectoryError(f"NonicSpline needs at least 2 waypoints, got {points.shape[0]}")
+        bad = ~np.isfinite(points).all(axis=1)
+        if bad.any():
+            raise TrajectoryError(f"NonicSpline waypoint {int(np.flatnonzero(bad)[0])} is not finite")
+        max_speed = _positive(self.max_speed, "NonicSpline max_speed", "[m/s]")
+        max_acc = _positive(self.max_acceleration, "NonicSpline max_acceleration", "[m/s^2]")
+        chords = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        if (chords == 0.0).any():
+            # A repeated point is no dwell (the spline would loop through it) and leaves
+            # chord-length allocation a zero-length segment.
+            k = int(np.flatnonzero(chords == 0.0)[0])
+            raise TrajectoryError(
+                f"NonicSpline waypoints {k} and {k + 1} are identical ({points[k]}); remove the duplicate "
+                "(for a stop there, join two splines with Piecewise)"
+            )
+        if self.times is None:
+            nominal = np.concatenate([[0.0], np.cumsum(chords)])
+            spline = _make_spline(nominal, points)
+            v0, a0 = _peak_norm(spline, nominal, 1), _peak_norm(spline, nominal, 2)
+            alpha = max(v0 / max_speed, math.sqrt(a0 / max_acc))
+            times = nominal * alpha
+            spline = _make_spline(times, points)
+            peak_speed, peak_acc = v0 / alpha, a0 / alpha**2
+        else:
+            times = _as_times(self.times).copy()
+            if times.size != points.shape[0]:
+                raise TrajectoryError(
+                    f"NonicSpline times must have one entry per waypoint ({points.shape[0]}), got {times.size}"
+                )
+            if times[0] != 0.0:
+                raise TrajectoryError(f"NonicSpline times must start at 0 s, got {times[0]} s")
+            steps = np.diff(times)
+            if (steps <= 0).any():
+                k = int(np.flatnonzero(steps <= 0)[0]) + 1
+                raise TrajectoryError(f"NonicSpline times must be strictly increasing: times[{k}] = {times[k]} s")
+            spline = _make_spline(times, points)
+            peak_speed, peak_acc = _peak_norm(spline, times, 1), _peak_norm(spline, times, 2)
+        object.__setattr__(self, "waypoints", _frozen(points))
+        object.__setattr__(self, "times", _frozen(times))
+        object.__setattr__(self, "max_speed", max_speed)
+        object.__setattr__(self, "max_acceleration", max_acc)
+        object.__setattr__(self, "peak_speed", peak_speed)
+        object.__setattr__(self, "peak_acceleration", peak_acc)
+        object.__setattr__(self, "_spline", spline)
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    @property
+    def dim(self) -> int:
+        return self.waypoints.shape[1]
+
+    def _evaluate(self, t, order):
+        # Clipping holds the end points; the end derivatives 1..4 are zero up to rounding,
+        # so outside the window they are set to exactly zero.
+        out = self._spline(np.clip(t, 0.0, self.duration), nu=order).reshape(t.size, self.dim)
+        if order > 0:
+            out[(t < 0.0) | (t > self.duration)] = 0.0
+        return out
+
+
+# ----------------------------------------------------------------- the paper's motions
+
+
+def _line(start=(0.0, 0.0), goal=(2.0, 2.0), duration: float = 10.0) -> Nonic:
+    return Nonic(start, goal, duration)
+
+
+def _circle(radius: float = 2.0, omega: float = math.pi / 10, duration: float = 20.0, center=None) -> Circle:
+    return Circle(radius, omega, duration, center)
+
+
+def _figure8(ax=4.0, ay=4.0, wx=math.pi / 20, wy=math.pi / 10, duration=40.0) -> FigureEight:
+    return FigureEight(ax, ay, wx, wy, duration)
+
+
+#: Default waypoints of the "waypoints" motion [m]: a path around a corner, as a global planner gives.
+_DEFAULT_WAYPOINTS = ((0.0, 0.0), (2.0, 0.0), (3.0, 1.0), (3.0, 3.0))
+
+
+def _waypoints(points=_DEFAULT_WAYPOINTS, times=None, max_speed: float = 0.5, max_acceleration: float = 0.5):
+    return NonicSpline(points, times, max_speed=max_speed, max_acceleration=max_acceleration)
+
+
+@dataclass(frozen=True)
+class _Motion:
+    name: str
+    build: Callable[..., Trajectory]
+    summary: str
+
+
+_MOTIONS = {
+    m.name: m
+    for m in (
+        _Motion("line", _line, "rest-to-rest nonic (0, 0) -> (2, 2) in 10 s"),
+        _Motion("circle", _circle, "x = R sin ωt, y = R (1 - cos ωt), R = 2 m, ω = π/10 rad/s, 20 s"),
+        _Motion("figure8", _figure8, "x = 4 sin(πt/20), y = 4 sin(πt/10), 40 s"),
+        _Motion("join-circle-leave", join_circle_leave, "blend onto a circle, 1.5 revolutions, blend off; 60 s"),
+        _Motion("waypoints", _waypoints, "nonic spline through waypoints, at rest at both ends"),
+    )
+}
+
+#: Names accepted by :func:`paper_motion`.
+PAPER_MOTIONS = tuple(_MOTIONS)
+
+
+def paper_motion(name: str, /, **params) -> Trajectory:
+    """One of the paper's desired ball-centre motions (METHOD §5), dim 2.
+
+    Args:
+        name: One of :data:`PAPER_MOTIONS`:
+            ``"line"`` (params ``start``, ``goal`` [m], ``duration`` [s]),
+            ``"circle"`` (``radius`` [m], ``omega`` [rad/s], ``duration`` [s], ``center`` [m]),
+            ``"figure8"`` (``ax``, ``ay`` [m], ``wx``, ``wy`` [rad/s], ``duration`` [s]),
+            ``"join-circle-leave"`` (``radius`` [m], ``omega`` [rad/s], ``blend`` [s],
+            ``revolutions``, ``gap`` [m]),
+            ``"waypoints"`` (``points`` (K+1, 2) [m], ``times`` [s], ``max_speed`` [m/s],
+            ``max_acceleration`` [m/s^2]).
+        **params: Overrides of the defaults, which give the paper's motions.
+
+    Raises:
+        TrajectoryError: Unknown name or parameter (the message lists the valid ones).
+    """
+    motion = _MOTIONS.get(name)
+    if motion is None:
+        raise TrajectoryError(f"unknown motion {name!r}; valid names: {', '.join(PAPER_MOTIONS)}")
+    valid = list(inspect.signature(motion.build).parameters)
+    unknown = sorted(set(params) - set(valid))
+    if unknown:
+        raise TrajectoryError(
+            f"motion {name!r} has no parameter {', '.join(map(repr, unknown))}; valid parameters: {', '.join(valid)}"
+        )
+    return motion.build(**params)
