@@ -1,8 +1,9 @@
 """The ``shapeplan`` command line.
 
-Subcommands: ``robots``, ``check``. Exit codes: 0 success (every property holds), 1 the
-model is valid but a property fails, 2 unusable input (the message on stderr names the
-file and the element at fault), 3 an internal error (a bug: please report it).
+Subcommands: ``robots``, ``check``, ``plan``. Exit codes: 0 success; 1 the model is valid
+but a property fails (``check``), or planning failed / the robot was refused (``plan``);
+2 unusable input (the message on stderr names the file, element or option at fault);
+3 an internal error (a bug: please report it).
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ import json
 import os
 import sys
 from typing import Sequence
+
+import numpy as np
 
 __all__ = ["main"]
 
@@ -42,6 +45,24 @@ def _parser() -> argparse.ArgumentParser:
     check.add_argument("--actuated", type=_csv, metavar="J,...", help="actuated joints (overrides transmissions and sidecar)")
     check.add_argument("--spec", metavar="FILE", help="sidecar file (default: <stem>.shapeplan.toml beside the URDF)")
     check.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+
+    plan = sub.add_parser("plan", help="plan a shape trajectory for a motion",
+                          description="Plan the shape trajectory that makes a robot's ground-plane output follow a "
+                                      "motion. Exit 0 on success, 1 when planning fails or the robot is refused, "
+                                      "2 on bad input.")
+    plan.add_argument("target", metavar="ROBOT", help="a bundled robot name or a URDF path")
+    plan.add_argument("motion", metavar="MOTION", help="line, circle, figure8, join-circle-leave or waypoints")
+    plan.add_argument("--method", choices=("exact", "paper"), default="exact", help="planner (default: exact)")
+    plan.add_argument("--points", metavar="X,Y;X,Y;...", help="waypoints for MOTION=waypoints [m]")
+    plan.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                      help="override a motion parameter, e.g. radius=1.5, duration=30, goal=3,1 (repeatable)")
+    plan.add_argument("--dt", type=float, default=0.01, help="output sample period [s] (default 0.01)")
+    plan.add_argument("--actuated", type=_csv, metavar="J,...", help="actuated joints (overrides transmissions and sidecar)")
+    plan.add_argument("--spec", metavar="FILE", help="sidecar file (default: <stem>.shapeplan.toml beside the URDF)")
+    plan.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+    plan.add_argument("--out", metavar="FILE", help="save the plan (.npz)")
+    plan.add_argument("--plot", metavar="FILE", help="save a figure of the plan (PNG; needs matplotlib)")
+    plan.add_argument("--force", action="store_true", help="overwrite existing --out/--plot files")
     return parser
 
 
@@ -66,7 +87,88 @@ def _cmd_check(args) -> int:
     return EXIT_OK if report.holds else EXIT_FAILED
 
 
-_COMMANDS = {"robots": _cmd_robots, "check": _cmd_check}
+def _number_or_vector(name: str, text: str):
+    from .errors import ShapeplanError
+
+    try:
+        if ";" in text:
+            return [[float(v) for v in row.split(",")] for row in text.split(";") if row.strip()]
+        if "," in text:
+            return [float(v) for v in text.split(",")]
+        return float(text)
+    except ValueError:
+        raise ShapeplanError(f"--param {name}={text}: not a number, an 'x,y' pair or an 'x,y;x,y' list") from None
+
+
+def _motion_params(args) -> dict:
+    from .errors import ShapeplanError
+
+    params = {}
+    for item in args.param:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise ShapeplanError(f"--param {item!r}: expected NAME=VALUE")
+        params[name.strip()] = _number_or_vector(name, value.strip())
+    if args.points is not None:
+        if args.motion != "waypoints":
+            raise ShapeplanError("--points is only for MOTION=waypoints")
+        params["points"] = _number_or_vector("points", args.points + (";" if ";" not in args.points else ""))
+    return params
+
+
+def _refuse_overwrite(paths, force: bool) -> None:
+    from .errors import ShapeplanError
+
+    for path in paths:
+        if path and os.path.exists(path) and not force:
+            raise ShapeplanError(f"{path} exists; pass --force to overwrite it")
+        if path and os.path.dirname(path):
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+
+
+def _cmd_plan(args) -> int:
+    import warnings
+
+    from .errors import PlanningError, PropertyError
+    from .loading import load
+    from .planner import InitialStateWarning, plan
+    from .trajectories import paper_motion
+
+    _refuse_overwrite([args.out, args.plot], args.force)
+    trajectory = paper_motion(args.motion, **_motion_params(args))
+    system = load(args.target, actuated=args.actuated, spec=args.spec)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", InitialStateWarning)
+        try:
+            result = plan(system, trajectory, args.method, dt=args.dt, motion=args.motion)
+        except (PropertyError, PlanningError) as exc:
+            print(f"shapeplan: {system.name} refused: {exc}" if isinstance(exc, PropertyError)
+                  else f"shapeplan: planning failed: {exc}", file=sys.stderr)
+            return EXIT_FAILED
+    for w in caught:
+        print(f"shapeplan: warning: {w.message}", file=sys.stderr)
+    if args.out:
+        result.save(args.out)
+    if args.plot:
+        from .plots import plot_plan, save_figure
+
+        save_figure(plot_plan(result, system), args.plot)
+    if args.json:
+        print(json.dumps(result.summary()))
+    else:
+        s = result.summary()
+        print(f"{s['robot']} {s['motion']} ({s['method']}): {'success' if s['success'] else 'FAILED'}")
+        print(f"  physical error  RMSE {s['rmse_m']:.3g} m, max {s['max_error_m']:.3g} m")
+        print(f"  internal error  RMSE {s['internal_rmse_m']:.3g} m, max {s['internal_max_error_m']:.3g} m")
+        print(f"  peak lean {np.degrees(s['max_shape_rad']):.3g} deg, peak torque {s['max_torque']:.3g}, "
+              f"plan time {1e3 * s['plan_time_s']:.1f} ms, {s['iterations']} iterations")
+        for path, what in ((args.out, "plan"), (args.plot, "figure")):
+            if path:
+                print(f"  {what} written to {path}")
+    return EXIT_OK if result.success else EXIT_FAILED
+
+
+_COMMANDS = {"robots": _cmd_robots, "check": _cmd_check, "plan": _cmd_plan}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -165,9 +165,12 @@ def _actuation(
 
 
 def _search_bounds(description: Description, model: pin.Model, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds for the equilibrium search: joint limits where given, else ±π [rad] / ±1 [m]."""
-    lo = np.full(len(names), -np.pi)
-    hi = np.full(len(names), np.pi)
+    """Bounds for the equilibrium search: joint limits where given, else ±1.25π [rad] / ±1 [m].
+
+    Angles reach past ±π so that an upright at π (a pole modelled hanging down) is interior.
+    """
+    lo = np.full(len(names), -1.25 * np.pi)
+    hi = np.full(len(names), 1.25 * np.pi)
     for k, name in enumerate(names):
         joint = description.joints.get(name)
         if joint is None:

@@ -105,7 +105,7 @@ def _warn_initial_state(trajectory: Trajectory, t0: float, qs0: np.ndarray, dqs0
             f"the {method} plan starts at t = {t0:.3g} s from a moving state (output speed {speed:.3g} m/s, "
             f"lean {np.degrees(lean):.3g} deg): the errors reported assume the robot is already in that state. "
             f"A robot starting at rest there misses by about {speed:.3g} m per second of the motion until "
-            "feedback corrects it (closed loop: shapeplan.simulate).",
+            "feedback corrects it.",
             InitialStateWarning,
             stacklevel=3,
         )

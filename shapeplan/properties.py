@@ -241,21 +241,23 @@ def check(system: System, *, samples: int = 24, radius: float = 0.1, seed: int =
         f"as inputs ({m})",
     ))
 
-    # (iii) -----------------------------------------------------------------------------
-    dG = 0.0
-    worst = None
+    # (iii): V independent of q_x  <=>  G_x = ∂V/∂q_x vanishes everywhere (then G is too) ----
+    dG, Gx, worst = 0.0, 0.0, None
     if nx:
         for q in Q[:6]:
+            gx = np.abs(grav(q)[:nx])
             d = np.abs(_fd(grav, q)[:nx]).max(axis=1)
-            if d.max() > dG:
-                dG, worst = float(d.max()), int(np.argmax(d))
+            if max(gx.max(), d.max()) > max(Gx, dG):
+                worst = int(np.argmax(np.maximum(gx, d)))
+            Gx, dG = max(Gx, float(gx.max())), max(dG, float(d.max()))
     results.append(_result(
-        "iii", nx > 0 and dG <= tol_G,
-        {"headline": "max_abs_dG_dqx", "max_abs_dG_dqx": dG},
+        "iii", nx > 0 and Gx <= tol_G and dG <= tol_G,
+        {"headline": "max_abs_Gx", "max_abs_Gx": Gx, "max_abs_dG_dqx": dG},
         tol_G,
         "no external variables" if nx == 0 else
-        f"gravity changes when the external variable '{ext_names[worst] if worst is not None else '?'}' moves "
-        f"(|dG/dq_x| = {dG:.3g}): the potential energy depends on where the robot is (a slope, or a joint axis that is not vertical)",
+        f"gravity acts on the external variable '{ext_names[worst] if worst is not None else '?'}' "
+        f"(|G_x| up to {Gx:.3g}, |dG/dq_x| up to {dG:.3g}): the potential energy changes when the robot moves "
+        "(a slope, or a joint axis that is not vertical)",
     ))
 
     # (iv), (v): derivatives of M over the neighbourhood ---------------------------------

@@ -1,0 +1,241 @@
+"""Figures of a :class:`~shapeplan.shape_plan.ShapePlan`, in the style of the paper's figures 2–9.
+
+matplotlib is optional (``pip install 'shapeplan[plot]'``) and imported only when a function
+here is called, so ``import shapeplan.plots`` costs nothing. No function chooses a backend:
+figures are made with :mod:`matplotlib.pyplot`, which uses whatever backend the caller has
+(a script that only saves files may call ``matplotlib.use("Agg")`` first).
+
+Conventions, as in the paper: desired dashed, planned solid. When the plan's time grid
+extends beyond the motion window ``[0, duration]`` (pre- and post-actuation of the
+``exact`` method) the time outside it is shaded lightly.
+
+    >>> from shapeplan.plots import plot_plan, save_figure
+    >>> save_figure(plot_plan(p, system), "plan.png")  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .shape_plan import ShapePlan
+
+__all__ = ["plot_xy", "plot_shape", "plot_error", "plot_plan", "save_figure", "DPI"]
+
+#: Resolution of :func:`save_figure` [dots per inch].
+DPI = 120
+
+_DESIRED = {"color": "0.25", "linestyle": "--", "linewidth": 1.5}
+_PLANNED = {"color": "C0", "linestyle": "-", "linewidth": 1.5}
+_INTERNAL = {"color": "C3", "linestyle": ":", "linewidth": 1.5}
+_OUTSIDE = {"color": "0.5", "alpha": 0.12, "linewidth": 0}
+_WINDOW_TOL = 1e-9  # [s]: grid end points closer than this to 0 or duration are "on" the window
+
+
+def _pyplot():
+    try:
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise ImportError(
+            "shapeplan.plots needs matplotlib, which is not installed; install it with: pip install 'shapeplan[plot]'"
+        ) from exc
+    return plt
+
+
+def _check_plan(plan) -> ShapePlan:
+    if not isinstance(plan, ShapePlan):
+        raise TypeError(f"expected a shapeplan ShapePlan (from shapeplan.planner.plan), got {type(plan).__name__}")
+    return plan
+
+
+def _new_axes(ax, figsize):
+    """``ax`` and its figure, or a new figure with one axes."""
+    if ax is not None:
+        return ax.figure, ax
+    fig, ax = _pyplot().subplots(figsize=figsize, layout="constrained")
+    return fig, ax
+
+
+def _has_internal(plan: ShapePlan) -> bool:
+    """Whether the optimiser's own output differs from the physical one (paper method, free maps)."""
+    return not np.array_equal(plan.y_internal, plan.y_planned)
+
+
+def _extends_beyond_window(plan: ShapePlan) -> bool:
+    return bool(plan.t[0] < -_WINDOW_TOL or plan.t[-1] > plan.duration + _WINDOW_TOL)
+
+
+def _shade_outside_window(ax, plan: ShapePlan) -> None:
+    """Shade the pre- and post-actuation time outside ``[0, duration]`` on a time axis."""
+    if not _extends_beyond_window(plan):
+        return
+    label = "pre-/post-actuation"
+    if plan.t[0] < -_WINDOW_TOL:
+        ax.axvspan(plan.t[0], 0.0, label=label, **_OUTSIDE)
+        label = None  # one legend entry for both spans
+    if plan.t[-1] > plan.duration + _WINDOW_TOL:
+        ax.axvspan(plan.duration, plan.t[-1], label=label, **_OUTSIDE)
+    ax.set_xlim(plan.t[0], plan.t[-1])
+
+
+def _shape_labels(plan: ShapePlan, system) -> list[str]:
+    m = plan.q_s.shape[1]
+    if system is not None:
+        names = list(system.coordinates.shape_names)
+        if len(names) != m:
+            raise ValueError(
+                f"system {system.name!r} has {len(names)} shape joint(s) ({', '.join(names)}) but the plan has {m}"
+            )
+        return names
+    return [f"q_s[{i}]" for i in range(m)]
+
+
+def _title(plan: ShapePlan) -> str:
+    maps = plan.extra.get("maps") if isinstance(plan.extra, dict) else None
+    method = f"{plan.method} ({maps} maps)" if maps else plan.method
+    return f"{plan.robot}: {plan.motion}, {method}"
+
+
+def plot_xy(plan: ShapePlan, ax=None):
+    """Desired against planned output: the XY path (paper figs. 2, 4, 6, 8), or x against t.
+
+    A two-dimensional output (ballbot) is drawn as the path in the ground plane with equal
+    axes; a planar system's one-dimensional output as x [m] against t [s]. Desired dashed,
+    planned (physical: :attr:`ShapePlan.y_planned`) solid, and the optimiser's internal
+    output dotted when it differs from the physical one. On the XY path the positions at
+    ``t = 0`` and ``t = duration`` are marked when the plan extends beyond that window.
+
+    Args:
+        plan: The plan to draw.
+        ax: Axes to draw into; ``None`` makes a new figure.
+
+    Returns:
+        The :class:`matplotlib.figure.Figure` holding the axes.
+    """
+    plan = _check_plan(plan)
+    p = plan.y_desired.shape[1]
+    fig, ax = _new_axes(ax, (5.5, 5.0) if p >= 2 else (7.0, 3.5))
+    series = [(plan.y_desired, "desired", _DESIRED), (plan.y_planned, "planned", _PLANNED)]
+    if _has_internal(plan):
+        series.append((plan.y_internal, "planned, internal (eq. 18 with the maps' derivatives)", _INTERNAL))
+    if p >= 2:
+        for y, label, style in series:
+            ax.plot(y[:, 0], y[:, 1], label=label, **style)
+        if _extends_beyond_window(plan):
+            for when, marker in ((0.0, "o"), (plan.duration, "s")):
+                i = int(np.argmin(np.abs(plan.t - when)))
+                ax.scatter(*plan.y_planned[i, :2], marker=marker, s=25, color="C0", zorder=3,
+                           label=f"planned at t = {when:g} s")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+    else:
+        _shade_outside_window(ax, plan)
+        for y, label, style in series:
+            ax.plot(plan.t, y[:, 0], label=label, **style)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("x [m]")
+    ax.set_title(_title(plan))
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def plot_shape(plan: ShapePlan, system=None, ax=None):
+    """Planned shape (lean) angles against time in [deg] (paper figs. 3, 5, 7, 9).
+
+    Args:
+        plan: The plan to draw.
+        system: The :class:`~shapeplan.system.System` planned for; its shape joint names
+            label the lines (``None``: ``q_s[i]``).
+        ax: Axes to draw into; ``None`` makes a new figure.
+
+    Returns:
+        The :class:`matplotlib.figure.Figure` holding the axes; one line per shape variable.
+    """
+    plan = _check_plan(plan)
+    fig, ax = _new_axes(ax, (7.0, 3.5))
+    _shade_outside_window(ax, plan)
+    for i, name in enumerate(_shape_labels(plan, system)):
+        ax.plot(plan.t, np.degrees(plan.q_s[:, i]), label=name, color=f"C{i}", linewidth=1.5)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("planned shape angle [deg]")
+    ax.set_title(f"{_title(plan)}: planned shape, peak {np.degrees(plan.max_shape_rad):.3g} deg")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def plot_error(plan: ShapePlan, ax=None):
+    """Output error |y − y_desired| [m] against time, on a log scale.
+
+    The physical error (the planned shape with its true derivatives pushed through the
+    dynamics) solid; the optimiser's internal error dotted when it differs. Samples where an
+    error is exactly zero (the first one: both start from the desired state) are not drawn.
+
+    Args:
+        plan: The plan to draw.
+        ax: Axes to draw into; ``None`` makes a new figure.
+
+    Returns:
+        The :class:`matplotlib.figure.Figure` holding the axes.
+    """
+    plan = _check_plan(plan)
+    fig, ax = _new_axes(ax, (7.0, 3.5))
+    _shade_outside_window(ax, plan)
+    err = np.linalg.norm(plan.y_planned - plan.y_desired, axis=1)
+    ax.plot(plan.t, err, label=f"physical (RMSE {plan.rmse_m:.3g} m, max {plan.max_error_m:.3g} m)", **_PLANNED)
+    if _has_internal(plan):
+        err_i = np.linalg.norm(plan.y_internal - plan.y_desired, axis=1)
+        ax.plot(plan.t, err_i, label=f"internal (RMSE {plan.internal_rmse_m:.3g} m, "
+                                     f"max {plan.internal_max_error_m:.3g} m)", **_INTERNAL)
+    ax.set_yscale("log", nonpositive="mask")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("output error |y − y_d| [m]")
+    ax.set_title(f"{_title(plan)}: output error")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def plot_plan(plan: ShapePlan, system=None):
+    """One figure with three panels: output (:func:`plot_xy`), shape (:func:`plot_shape`), error (:func:`plot_error`).
+
+    Args:
+        plan: The plan to draw.
+        system: The system planned for, for the shape joint names (optional).
+
+    Returns:
+        The :class:`matplotlib.figure.Figure`; its axes are ``[output, shape, error]``.
+    """
+    plan = _check_plan(plan)
+    plt = _pyplot()
+    fig = plt.figure(figsize=(13.0, 6.0), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.25))
+    ax_xy = fig.add_subplot(grid[:, 0])
+    ax_shape = fig.add_subplot(grid[0, 1])
+    ax_err = fig.add_subplot(grid[1, 1], sharex=ax_shape)
+    plot_xy(plan, ax=ax_xy)
+    plot_shape(plan, system, ax=ax_shape)
+    plot_error(plan, ax=ax_err)
+    # One title for the figure; the panels say what they show.
+    ax_xy.set_title("output: desired vs planned")
+    ax_shape.set_title(f"planned shape (peak {np.degrees(plan.max_shape_rad):.3g} deg)")
+    ax_err.set_title("output error")
+    status = "converged" if plan.success else "NOT converged"
+    fig.suptitle(f"{_title(plan)}, {status}; plan time {1e3 * plan.plan_time_s:.0f} ms")
+    return fig
+
+
+def save_figure(fig, path: str | os.PathLike) -> Path:
+    """Write ``fig`` to ``path`` as PNG at :data:`DPI` dots per inch; returns the path written.
+
+    The parent folder is created if missing. Works with any backend, including none chosen
+    (matplotlib renders PNG with Agg).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI, format="png")
+    return path

@@ -1,0 +1,199 @@
+"""The property checker against closed forms and against models built to fail."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import shapeplan
+from shapeplan.errors import ModelError
+from shapeplan.properties import PROPERTY_IDS
+
+REPO = Path(__file__).resolve().parents[1]
+ERD = Path(sys.prefix) / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages" / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+ERD_URDFS = sorted(ERD.rglob("*.urdf")) if ERD.is_dir() else []
+
+CARTPOLE = """<?xml version="1.0"?>
+<robot name="testcart">
+  <link name="world"/>
+  <joint name="cart_x" type="prismatic">
+    <parent link="world"/><child link="cart"/><axis xyz="{slide}"/>
+    <limit lower="-100" upper="100" effort="10" velocity="10"/>
+  </joint>
+  <link name="cart"><inertial><mass value="1.0"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="pole" type="revolute">
+    <parent link="cart"/><child link="pole"/><axis xyz="{hinge}"/>
+    <limit lower="-4" upper="4" effort="0" velocity="10"/>
+  </joint>
+  <link name="pole"><inertial><origin xyz="0 0 {com}"/><mass value="0.1"/>
+    <inertia ixx="0.008333" ixy="0" ixz="0" iyy="0.008333" iyz="0" izz="0.00001"/></inertial></link>
+</robot>
+"""
+
+
+def cartpole(tmp_path, slide="1 0 0", hinge="0 1 0", com="0.5", name="testcart.urdf") -> Path:
+    path = tmp_path / name
+    path.write_text(CARTPOLE.format(slide=slide, hinge=hinge, com=com))
+    return path
+
+
+@pytest.mark.parametrize("name", shapeplan.bundled_robots())
+def test_every_bundled_robot_passes_every_property(name):
+    report = shapeplan.check(shapeplan.load(name))
+    assert [p.id for p in report.properties] == list(PROPERTY_IDS)
+    assert report.holds, report.table()
+    assert all(p.reason == "" for p in report.properties)
+
+
+def test_ballbot_static_gain_matches_closed_form():
+    # METHOD eq. 14: K = m_b g l / ((m_w + m_b) r^2 + I_w + m_b r l), robots/README.md parameters.
+    m_w, I_w, r, m_b, l, g = 2.44, 0.0174, 0.1058, 51.66, 0.69, 9.81
+    closed = m_b * g * l / ((m_w + m_b) * r**2 + I_w + m_b * r * l)
+    assert closed == pytest.approx(79.58, abs=0.01)
+    evidence = shapeplan.check(shapeplan.load("ballbot"))["viii"].evidence
+    K = np.array(evidence["K_qs_to_qddx"])
+    K0 = np.array(evidence["K0"])
+    # Diagonal up to the sign convention of the axes; finite differences: 1e-7 relative.
+    np.testing.assert_allclose(np.abs(np.diag(K)), closed, rtol=1e-7)
+    assert np.abs(K - np.diag(np.diag(K))).max() < 1e-7 * closed
+    np.testing.assert_allclose(np.abs(np.diag(K0)), 1 / closed, rtol=1e-7)
+    assert 1 / closed == pytest.approx(0.01257, abs=1e-5)
+
+
+def test_ballbot_coordinates_remove_input_coupling():
+    system = shapeplan.load("ballbot")
+    np.testing.assert_allclose(system.F, np.vstack([np.eye(2), np.zeros((2, 2))]), atol=1e-12)
+    assert system.coordinates.external_names == ["ball_x", "ball_y"]
+    assert system.coordinates.shape_names == ["lean_y", "lean_x"]
+    # The output is the ball centre r*theta, not the motor angle: y = r (q_x + q_s) per axis.
+    np.testing.assert_allclose(np.abs(system.C), 0.1058 * np.array([[1, 0, 1, 0], [0, 1, 0, 1]]), atol=1e-9)
+
+
+def test_equilibrium_is_found_not_assumed(tmp_path):
+    # Pole modelled hanging down at q = 0: upright is pole = ±π, and everything holds there.
+    system = shapeplan.load(cartpole(tmp_path, com="-0.5"))
+    report = shapeplan.check(system)
+    assert abs(abs(report.origin["pole"]) - np.pi) < 1e-9
+    assert report.holds, report.table()
+
+
+def test_inclined_track_fails_iii_only(tmp_path):
+    # A track rising along x: gravity depends on the external variable.
+    report = shapeplan.check(shapeplan.load(cartpole(tmp_path, slide="1 0 0.3")))
+    failing = [p.id for p in report.failing()]
+    assert "iii" in failing
+    assert "gravity acts on the external variable 'cart_x'" in report["iii"].reason
+
+
+def test_vertical_hinge_fails_gravity_properties(tmp_path):
+    # Pole turning about the vertical: gravity never acts on the shape variable.
+    report = shapeplan.check(shapeplan.load(cartpole(tmp_path, hinge="0 0 1", com="0.5")))
+    if report.shape:  # the inertia depends on the pole angle only through an offset COM
+        assert not report["vii"].holds
+        assert "gravity does not act on the shape variables" in report["vii"].reason
+    else:
+        assert not report.holds
+
+
+def test_actuated_pole_fails_i(tmp_path):
+    report = shapeplan.check(shapeplan.load("cartpole", actuated=["pole"]))
+    assert not report["i"].holds
+    assert "'pole'" in report["i"].reason or "(pole)" in report["i"].reason
+
+
+def _erd(relpath: str) -> Path:
+    path = ERD / relpath
+    if not path.is_file():
+        pytest.skip(f"{relpath} not in this example-robot-data")
+    return path
+
+
+def test_erd_double_pendulum_fails_with_reasons():
+    path = _erd("double_pendulum_description/urdf/double_pendulum.urdf")
+    report = shapeplan.check(shapeplan.load(path))  # both efforts are 0: no input at all
+    assert not report["i"].holds and not report["ii"].holds
+    assert "0 inputs" in report["i"].reason
+    acrobot = shapeplan.check(shapeplan.load(path, actuated=["joint2"]))
+    assert not acrobot["iii"].holds  # gravity depends on the first (external) joint
+    assert not acrobot["i"].holds  # the input acts on the shape variable
+    assert all(p.reason for p in acrobot.failing())
+
+
+def test_erd_fixed_base_arm_fails_with_reasons():
+    report = shapeplan.check(shapeplan.load(_erd("ur_description/urdf/ur5_robot.urdf")))
+    assert not report["i"].holds and not report["ii"].holds
+    assert "6 inputs" in report["i"].reason
+    assert all(p.reason for p in report.failing())
+
+
+@pytest.mark.skipif(not ERD_URDFS, reason="example-robot-data not installed")
+def test_every_erd_urdf_gets_a_verdict():
+    verdicts = {}
+    for path in ERD_URDFS:
+        try:
+            verdicts[path.name] = int(not shapeplan.check(shapeplan.load(path)).holds)
+        except ModelError as exc:
+            assert path.name in str(exc)
+            verdicts[path.name] = 2
+    assert set(verdicts.values()) <= {1, 2}  # none of them is a balancing robot
+    assert list(verdicts.values()).count(1) >= 40  # most real robots are valid models
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "shapeplan", *args], capture_output=True, text=True,
+                          cwd=REPO, timeout=120)
+
+
+def test_cli_check_ballbot_json():
+    result = run_cli("check", "ballbot", "--json")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert set(data) == {"robot", "holds", "external", "shape", "properties"}
+    assert data["holds"] is True and data["external"] == ["ball_x", "ball_y"]
+    assert [p["id"] for p in data["properties"]] == list(PROPERTY_IDS)
+    for p in data["properties"]:
+        assert set(p) == {"id", "holds", "evidence", "reason"} and "tolerance" in p["evidence"]
+
+
+def test_cli_check_exit_1_for_valid_model_of_another_class():
+    result = run_cli("check", str(_erd("ur_description/urdf/ur5_robot.urdf")))
+    assert result.returncode == 1, result.stderr
+    assert "FAILS" in result.stdout and "Traceback" not in result.stderr
+
+
+def test_cli_robots_lists_bundled():
+    result = run_cli("robots")
+    assert result.returncode == 0
+    assert result.stdout.split() == ["ballbot", "cartpole", "cartpole3d", "wheeled_pendulum"]
+
+
+def test_cli_plan_json_and_refuses_overwrite(tmp_path):
+    out = tmp_path / "plan.npz"
+    result = run_cli("plan", "cartpole", "line", "--json", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert set(data) == {"robot", "motion", "method", "success", "rmse_m", "max_error_m", "internal_rmse_m",
+                         "internal_max_error_m", "max_shape_rad", "max_torque", "plan_time_s", "iterations"}
+    assert data["rmse_m"] < 1e-5
+    before = out.read_bytes()
+    again = run_cli("plan", "cartpole", "line", "--out", str(out))
+    assert again.returncode == 2 and "--force" in again.stderr
+    assert out.read_bytes() == before
+
+
+def test_cli_plan_refused_robot_exit_1():
+    result = run_cli("plan", "cartpole", "line", "--actuated", "pole")
+    assert result.returncode == 1
+    assert "property (i)" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_cli_plan_bad_motion_exit_2():
+    result = run_cli("plan", "ballbot", "spiral")
+    assert result.returncode == 2
+    assert "spiral" in result.stderr and "line" in result.stderr
