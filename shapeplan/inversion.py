@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sfft
 
-from .dynamic_constraint import Linearization, OutputConstraint, output_constraint
+from .dynamic_constraint import Linearization
 from .errors import PlanningError
 from .system import System
 from .trajectories import Trajectory
@@ -43,6 +43,8 @@ __all__ = ["InversionResult", "solve_stable_inversion", "EPSILON"]
 
 #: Relative size of the bounded solution at the window ends (sets the pre/post windows).
 EPSILON = 1e-10
+#: Update size [rad] at which the coarse pre-solve hands over to the fine grid.
+COARSE_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -52,27 +54,32 @@ class InversionResult:
     Attributes:
         t: Grid times [s], shape (N,).
         qs, dqs, ddqs: Shape trajectory and its spectral derivatives, (N, m), in [rad], [rad/s], [rad/s^2].
-        ydd: Desired output acceleration used as forcing [m/s^2], (N, m).
-        constraint: The dynamic constraint evaluated at the solution (B, r on the grid).
+        desired: Desired output and its first two derivatives on the grid, (3, N, m), in
+            [m], [m/s], [m/s^2] (the forcing is ``desired[2]``, faded outside the plan when
+            the motion does not start and end at rest).
+        M_sx: The coupling block M_sx(q_s(t)) along the solution, (N, m, m) (spectrally
+            interpolated from the coarse grid; it multiplies only tiny residuals downstream).
         periodic: Whether periodic boundary conditions were used.
         iterations: Chord iterations (coarse + fine).
         converged: Whether the last update was below the tolerance.
         update: Size of the last update [rad].
         pre, post: Pre- and post-actuation windows [s].
+        coarse_step: Sample period of the grid the dynamics were evaluated on [s].
     """
 
     t: np.ndarray
     qs: np.ndarray
     dqs: np.ndarray
     ddqs: np.ndarray
-    ydd: np.ndarray
-    constraint: OutputConstraint
+    desired: np.ndarray
+    M_sx: np.ndarray
     periodic: bool
     iterations: int
     converged: bool
     update: float
     pre: float
     post: float
+    coarse_step: float
 
 
 def _is_periodic(trajectory: Trajectory) -> bool:
@@ -100,6 +107,11 @@ def _fade(t: np.ndarray, start: float, stop: float, length: float) -> np.ndarray
     return step((t - (start - length)) / length) * step(((stop + length) - t) / length)
 
 
+def _resample(x: np.ndarray, n: int) -> np.ndarray:
+    """Trigonometric interpolation of periodic samples ``x`` (N, ...) onto ``n`` samples."""
+    return sfft.irfft(sfft.rfft(x, axis=0), n=n, axis=0) * (n / x.shape[0])
+
+
 class _Spectral:
     """Spectral derivatives and the inverse linearised operator on a periodic grid of N samples."""
 
@@ -124,12 +136,31 @@ class _Spectral:
         return sfft.irfft(np.einsum("kij,kj->ki", self.op_inv, rh), n=self.N, axis=0)
 
 
-def _chord(system, spectral: _Spectral, ydd, q, tol, max_iter):
-    update = np.inf
+def _coefficients(system: System, qs, dqs):
+    """Output-form coefficients ``(B, A, h, M_sx)`` at shape states (each (N, m))."""
+    M_sx, M_ss, h = system.shape_coefficients(qs, dqs)
+    B = M_sx @ np.linalg.inv(system.C_x)
+    return B, M_ss - B @ system.C_s, h, M_sx
+
+
+def _residual(B, A, h, ddq, ydd):
+    return np.einsum("nij,nj->ni", A, ddq) + h + np.einsum("nij,nj->ni", B, ydd)
+
+
+def _chord(system, spectral: _Spectral, ydd, q, tol, max_iter, stride: int = 1):
+    """Chord iterations; the coefficients are evaluated every ``stride`` samples and interpolated.
+
+    Returns ``(q, M_sx, iterations, converged, update)`` with ``M_sx`` on the evaluation
+    samples (every ``stride``-th), from the last iteration.
+    """
+    update, k, M_sx = np.inf, 0, None
+    N = q.shape[0]
     for k in range(1, max_iter + 1):
         dq, ddq = spectral.derivatives(q)
-        c = output_constraint(system, q, dq, ddq)
-        delta = spectral.correction(c.residual(ydd))
+        B, A, h, M_sx = _coefficients(system, q[::stride], dq[::stride])
+        if stride > 1:
+            B, A, h = (_resample(c, N) for c in (B, A, h))
+        delta = spectral.correction(_residual(B, A, h, ddq, ydd))
         q = q - delta
         update = float(np.abs(delta).max())
         if not np.isfinite(update) or update > 10.0:
@@ -138,8 +169,30 @@ def _chord(system, spectral: _Spectral, ydd, q, tol, max_iter):
                 f"(update {update:.3g} rad at iteration {k}); slow the motion down or reduce its accelerations"
             )
         if update <= tol:
-            return q, k, True, update
-    return q, max_iter, False, update
+            return q, M_sx, k, True, update
+    return q, M_sx, k, False, update
+
+
+def _grid(trajectory: Trajectory, lin: Linearization, dt: float, coarse_dt: float | None):
+    """Window start, length, fine sample count N, stride c (N = c * Nc), pre/post, fade."""
+    lam_min, lam_max = float(lin.rates.min()), float(lin.rates.max())
+    coarse_dt = coarse_dt if coarse_dt is not None else min(0.2, 0.6 / lam_max)
+    target = max(1, int(coarse_dt / dt))
+    if _is_periodic(trajectory):
+        length = float(trajectory.period)
+        N = max(16, int(round(length / dt)))
+        stride = max(c for c in range(1, target + 1) if N % c == 0)
+        return 0.0, length, N, stride, 0.0, 0.0, None
+    pre = float(np.log(1.0 / EPSILON) / lam_min)
+    taper = 0.0 if (_at_rest(trajectory, 0.0) and _at_rest(trajectory, trajectory.duration)) else pre
+    span = trajectory.duration + 2 * (pre + taper)
+    Nc = sfft.next_fast_len(max(16, int(np.ceil(span / (target * dt)))), real=True)
+    N = target * Nc
+    length = N * dt
+    # The window is rounded up to a fast FFT length; the extra time lies beyond the fade,
+    # where the forcing is zero, and is not part of the plan (post-actuation stays = pre).
+    fade = (-pre, trajectory.duration + pre, taper) if taper > 0 else None
+    return -pre - taper, length, N, target, pre, pre, fade
 
 
 def solve_stable_inversion(
@@ -154,6 +207,12 @@ def solve_stable_inversion(
 ) -> InversionResult:
     """Solve for the bounded shape trajectory that makes the output follow ``trajectory`` exactly.
 
+    The dynamics are evaluated with Pinocchio on a coarse grid (stride ``c`` samples of the
+    fine one): first the whole problem is solved there, then on the fine grid with the
+    constraint's coefficients (smooth in time) evaluated on the coarse samples and
+    interpolated spectrally, while the accelerations, which carry the desired motion's
+    kinks, stay on the fine grid.
+
     Args:
         system: The system (decoupled coordinates).
         trajectory: Desired output, dim m.
@@ -161,7 +220,8 @@ def solve_stable_inversion(
         dt: Output sample period [s].
         tol: Stop when the largest chord update is below this [rad].
         max_iter: Iteration limit per grid.
-        coarse_dt: Sample period of the coarse pre-solve [s]; default from the zero-dynamics rate.
+        coarse_dt: Sample period of the coarse grid [s]; default min(0.2, 0.6/λ_max): the
+            constraint's coefficients vary on the zero-dynamics time scale 1/λ or slower.
     """
     rates = lin.rates
     if np.any(rates <= 0):
@@ -169,45 +229,26 @@ def solve_stable_inversion(
             f"the zero dynamics are not unstable-hyperbolic (rates {rates}): stable inversion needs "
             "∂G_s/∂q_s negative definite at the origin (an upright balancing system)"
         )
-    lam_min, lam_max = float(rates.min()), float(rates.max())
-    periodic = _is_periodic(trajectory)
-    if periodic:
-        start, length = 0.0, float(trajectory.period)
-        N = max(16, int(round(length / dt)))
-        pre = post = 0.0
-        fade = None
-    else:
-        pre = post = float(np.log(1.0 / EPSILON) / lam_min)
-        taper = 0.0 if (_at_rest(trajectory, 0.0) and _at_rest(trajectory, trajectory.duration)) else pre
-        start = -pre - taper
-        N = sfft.next_fast_len(int(np.ceil((trajectory.duration + 2 * (pre + taper)) / dt)), real=True)
-        length = N * dt
-        post = length - trajectory.duration - pre - 2 * taper
-        fade = (0.0 - pre, trajectory.duration + pre, taper) if taper > 0 else None
+    start, length, N, stride, pre, post, fade = _grid(trajectory, lin, dt, coarse_dt)
     t = start + np.arange(N) * (length / N)
-
-    def forcing(times):
-        ydd = trajectory.evaluate(times, 2)
-        if fade is not None:
-            ydd = ydd * _fade(times, *fade)[:, None]
-        return ydd
-
-    ydd = forcing(t)
+    desired = trajectory.derivatives(t, 2)
+    ydd = desired[2] if fade is None else desired[2] * _fade(t, *fade)[:, None]
     m = system.n_s
-    # Coarse pre-solve: the residual is smooth in time, so most iterations run on few samples.
-    coarse_dt = coarse_dt if coarse_dt is not None else min(0.05, 0.15 / lam_max)
     iterations = 0
     q = np.zeros((N, m))
-    if coarse_dt > 1.5 * length / N:
-        Nc = sfft.next_fast_len(max(16, int(np.ceil(length / coarse_dt))), real=True)
-        tc = start + np.arange(Nc) * (length / Nc)
-        coarse = _Spectral(Nc, length, lin)
-        qc, it, _, _ = _chord(system, coarse, forcing(tc), np.zeros((Nc, m)), tol * 1e3, max_iter)
+    if stride > 1:
+        coarse = _Spectral(N // stride, length, lin)
+        # The coarse forcing is the fine one low-passed, so the coarse solution is the fine one's
+        # smooth part and the fine stage only adds what the coarse grid cannot represent.
+        qc, _, it, _, _ = _chord(system, coarse, _resample(ydd, N // stride), np.zeros((N // stride, m)),
+                                 COARSE_TOL, max_iter)
         iterations += it
-        q = sfft.irfft(sfft.rfft(qc, axis=0), n=N, axis=0) * (N / Nc)
+        q = _resample(qc, N)
     fine = _Spectral(N, length, lin)
-    q, it, converged, update = _chord(system, fine, ydd, q, tol, max_iter)
+    q, M_sx, it, converged, update = _chord(system, fine, ydd, q, tol, max_iter, stride)
     iterations += it
     dq, ddq = fine.derivatives(q)
-    constraint = output_constraint(system, q, dq, ddq)
-    return InversionResult(t, q, dq, ddq, ydd, constraint, periodic, iterations, converged, update, pre, post)
+    if stride > 1:
+        M_sx = _resample(M_sx, N)
+    return InversionResult(t, q, dq, ddq, desired, M_sx, _is_periodic(trajectory), iterations, converged, update,
+                           pre, post, length / N * stride)

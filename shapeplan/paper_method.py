@@ -48,7 +48,7 @@ MAPS = ("tied", "free")
 _PANEL = 1.0  # quadrature panel [s]; the desired motions vary on the scale of seconds
 _NODES = 4
 #: Sample period [s] of the grid the tied map is fitted on.
-FIT_STEP = 0.05
+FIT_STEP = 0.1
 #: Relative weight of the pull towards K⁰ that fixes the directions a motion does not excite.
 PRIOR_WEIGHT = 1e-3
 

@@ -22,9 +22,9 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from .dynamic_constraint import check_output, linearize, output_constraint
-from .errors import PlanningError, PropertyError, ShapeplanError
+from .errors import PlanningError, PropertyError, TrajectoryError
 from .inversion import solve_stable_inversion
-from .paper_method import fit_paper_maps
+from .paper_method import MAPS, fit_paper_maps
 from .properties import PLANNER_PROPERTIES, check
 from .shape_plan import ShapePlan
 from .system import System
@@ -70,6 +70,47 @@ def evaluate_output(t, ydd_planned, y_desired, ydot_desired) -> tuple[np.ndarray
     return y, ydot, float(np.sqrt(np.mean(err**2))), float(err.max())
 
 
+def _coupling_along(system: System, t, qs, dqs, stride: int) -> np.ndarray:
+    """M_sx(q_s(t)) on the grid ``t``: Pinocchio every ``stride`` samples, quintic spline between.
+
+    M_sx is a smooth function of the shape, which is smooth in time; it only multiplies the
+    shape-row residual in :func:`_through_dynamics`.
+    """
+    idx = np.unique(np.r_[np.arange(0, t.size, stride), t.size - 1])
+    M_sx = system.shape_coefficients(qs[idx], dqs[idx])[0]
+    if idx.size == t.size:
+        return M_sx
+    k = min(5, idx.size - 1)
+    return make_interp_spline(t[idx], M_sx.reshape(idx.size, -1), k=k)(t).reshape(t.size, *M_sx.shape[1:])
+
+
+def _through_dynamics(system: System, qs, dqs, ddqs, M_sx, d) -> tuple[np.ndarray, np.ndarray]:
+    """What a planned shape trajectory does: output acceleration and input torques at every sample.
+
+    One batched inverse-dynamics pass (Pinocchio RNEA at every sample) along the state that
+    follows the desired output with the planned shape gives the generalized forces
+    ``f = [τ_d; f_s]``. The shape rows must vanish, so the external acceleration the shape
+    really produces differs by ``δq̈_x = −M_sx⁻¹ f_s`` (eq. 18 is linear in q̈_x), and the
+    torques by ``M_xx δq̈_x`` (M_xx constant, h independent of q̇_x: properties iv–v).
+
+    Args:
+        qs, dqs, ddqs: Planned shape and its true time derivatives, (N, m).
+        M_sx: M_sx along the plan, (N, m, m).
+        d: Desired output and its first two derivatives, (3, N, p).
+
+    Returns:
+        ``(ÿ, τ)``: physical output acceleration [m/s^2] (N, p) and torques (N, m).
+    """
+    Cx_inv = np.linalg.inv(system.C_x)
+    q_x = (d[0] - system.y0 - qs @ system.C_s.T) @ Cx_inv.T
+    dq_x = (d[1] - dqs @ system.C_s.T) @ Cx_inv.T
+    ddq_x = (d[2] - ddqs @ system.C_s.T) @ Cx_inv.T
+    f = system.inverse_dynamics(np.hstack([q_x, qs]), np.hstack([dq_x, dqs]), np.hstack([ddq_x, ddqs]))
+    m = system.m
+    delta = -np.linalg.solve(M_sx, f[:, m:, None])[..., 0]
+    return d[2] + delta @ system.C_x.T, f[:, :m] + delta @ system.M_xx.T
+
+
 def _require_properties(system: System) -> None:
     report = system.property_report()
     for pid in PLANNER_PROPERTIES:
@@ -90,7 +131,7 @@ def _fit_trajectory(system: System, trajectory: Trajectory) -> Trajectory:
         return trajectory
     if trajectory.dim > p:
         return trajectory.select(list(range(p)))  # planar systems use the x component
-    raise ShapeplanError(
+    raise TrajectoryError(
         f"{system.name} tracks a {p}-dimensional output ({', '.join(system.output_axes)}) but the trajectory has "
         f"{trajectory.dim} component(s)"
     )
@@ -136,6 +177,8 @@ def plan(
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    if maps not in MAPS:
+        raise ValueError(f"maps must be one of {', '.join(MAPS)}; got {maps!r}")
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
     _require_properties(system)
@@ -147,21 +190,22 @@ def plan(
     start = time.perf_counter()
     lin = system.output_linearization()
     K = np.zeros((0, system.m, system.m))
+    a_internal = None
     if method == "exact":
         res = solve_stable_inversion(system, trajectory, lin, dt)
-        t, qs, dqs, ddqs = res.t, res.qs, res.dqs, res.ddqs
-        a_phys = res.constraint.output_acceleration()
+        t, qs, dqs, ddqs, M_sx = res.t, res.qs, res.dqs, res.ddqs, res.M_sx
         if res.periodic:
             cycles = int(round(trajectory.duration / trajectory.period))
             N = t.size
-            step = t[1] - t[0]
-            t = np.arange(cycles * N + 1) * step
+            t = np.arange(cycles * N + 1) * (t[1] - t[0])
             idx = np.arange(t.size) % N
-            qs, dqs, ddqs, a_phys = qs[idx], dqs[idx], ddqs[idx], a_phys[idx]
         else:
-            keep = (t >= -res.pre - 1e-12) & (t <= trajectory.duration + res.post + 1e-12)
-            t, qs, dqs, ddqs, a_phys = t[keep], qs[keep], dqs[keep], ddqs[keep], a_phys[keep]
-        a_internal = a_phys
+            idx = np.flatnonzero((t >= -res.pre - 1e-9) & (t <= trajectory.duration + res.post + 1e-9))
+        t, qs, dqs, ddqs, M_sx = (t if res.periodic else t[idx]), qs[idx], dqs[idx], ddqs[idx], M_sx[idx]
+        d = res.desired[:, idx]
+        if res.periodic:  # later cycles: same derivatives, positions from the trajectory itself
+            d = d.copy()
+            d[0] = trajectory.evaluate(t, 0)
         success, message, status, iterations = res.converged, (
             f"stable inversion converged (last update {res.update:.2g} rad)" if res.converged
             else f"stable inversion stopped at the iteration limit (last update {res.update:.2g} rad)"
@@ -169,21 +213,19 @@ def plan(
     else:
         fit = fit_paper_maps(system, trajectory, lin, maps=maps)
         K = fit.K
-        N = int(round(trajectory.duration / dt)) + 1
-        t = np.linspace(0.0, trajectory.duration, N)
+        t = np.linspace(0.0, trajectory.duration, int(round(trajectory.duration / dt)) + 1)
         d = trajectory.derivatives(t)
         Kq, Kv, Ka = fit.K
         qs, dqs, ddqs = d[2] @ Kq.T, d[3] @ Kq.T, d[4] @ Kq.T
-        a_phys = output_constraint(system, qs, dqs, ddqs).output_acceleration()
-        if maps == "tied":
-            a_internal = a_phys
-        else:
+        M_sx = _coupling_along(system, t, qs, dqs, stride=max(1, int(0.1 / dt)))
+        if maps == "free":  # the paper's own number: the maps' derivatives, not the true ones
             a_internal = output_constraint(system, qs, d[3] @ Kv.T, d[4] @ Ka.T).output_acceleration()
         success, message, status, iterations = fit.success, fit.message, fit.status, fit.iterations
-    d = trajectory.derivatives(t, 2)
+        d = d[:3]
     y_des, ydot_des = d[0], d[1]
+    a_phys, tau = _through_dynamics(system, qs, dqs, ddqs, M_sx, d)
     y_p, ydot_p, rmse, max_err = evaluate_output(t, a_phys, y_des, ydot_des)
-    if a_internal is a_phys:
+    if a_internal is None:
         y_i, irmse, imax = y_p, rmse, max_err
     else:
         y_i, _, irmse, imax = evaluate_output(t, a_internal, y_des, ydot_des)
@@ -191,7 +233,6 @@ def plan(
     q_x = (y_p - system.y0 - qs @ system.C_s.T) @ Cx_inv.T
     dq_x = (ydot_p - dqs @ system.C_s.T) @ Cx_inv.T
     ddq_x = (a_phys - ddqs @ system.C_s.T) @ Cx_inv.T
-    tau = system.inverse_dynamics(np.hstack([q_x, qs]), np.hstack([dq_x, dqs]), np.hstack([ddq_x, ddqs]))[:, : system.m]
     elapsed = time.perf_counter() - start
     _warn_initial_state(trajectory, float(t[0]), qs[0], dqs[0], method)
     if not np.all(np.isfinite(y_p)):

@@ -331,6 +331,36 @@ class System:
             M_sx[:, :, k] = self._rnea(Qf, Z, np.ascontiguousarray(A)) @ Ps - grav
         return M_sx, rest
 
+    def shape_coefficients(self, qs, dqs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The coefficients of the dynamic constraint, which are smooth functions of time.
+
+        ``M_sx q̈_x + M_ss q̈_s + h_s = 0`` is linear in the accelerations; its coefficients
+        depend only on the shape state. Planners evaluate them on a coarse grid and
+        interpolate, while the accelerations (which carry the desired motion's kinks) stay
+        on the fine grid.
+
+        Args:
+            qs, dqs: Shape trajectory and velocity, each (N, n_s).
+
+        Returns:
+            ``(M_sx, M_ss, h_s)``: (N, n_s, n_x), (N, n_s, n_s), (N, n_s). Costs ``n + 2``
+            batched RNEA calls.
+        """
+        q = self._shape_full(qs)
+        N = q.shape[0]
+        dq = np.zeros_like(q)
+        dq[:, self.n_x :] = _as_batch(dqs, self.n_s, "dq_s")
+        Qf = self.to_configuration(q)
+        Ps = self.P[:, self.n_x :]
+        Z = np.zeros((N, self.P.shape[0]))
+        grav = self._rnea(Qf, Z, Z) @ Ps
+        h_s = self._rnea(Qf, dq @ self.P.T, Z) @ Ps
+        M_s = np.empty((N, self.n_s, self.n))
+        for k in range(self.n):
+            A = np.ascontiguousarray(np.broadcast_to(self.P[:, k], (N, self.P.shape[0])))
+            M_s[:, :, k] = self._rnea(Qf, Z, A) @ Ps - grav
+        return M_s[:, :, : self.n_x], M_s[:, :, self.n_x :], h_s
+
     # ------------------------------------------------------------------ output
     def _output_raw(self, q: np.ndarray) -> np.ndarray:
         """World position of the output link, shape (N, 3)."""
