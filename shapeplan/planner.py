@@ -239,7 +239,7 @@ def plan(
         raise PlanningError(f"the {method} plan is not finite")
     return ShapePlan(
         robot=system.name, motion=motion, method=method, t=t, q_s=qs, dq_s=dqs, ddq_s=ddqs,
-        q_x=q_x, dq_x=dq_x, ddq_x=ddq_x, y_desired=y_des, y_planned=y_p, y_internal=y_i, tau=tau, K=K,
+        q_x=q_x, dq_x=dq_x, ddq_x=ddq_x, y_desired=y_des, dy_desired=ydot_des, y_planned=y_p, y_internal=y_i, tau=tau, K=K,
         rmse_m=rmse, max_error_m=max_err, internal_rmse_m=irmse, internal_max_error_m=imax,
         max_shape_rad=float(np.abs(qs).max()), max_torque=float(np.abs(tau).max()),
         success=bool(success), message=message, status=int(status), iterations=int(iterations),

@@ -27,7 +27,8 @@ __all__ = ["plot_xy", "plot_shape", "plot_error", "plot_plan", "save_figure", "D
 #: Resolution of :func:`save_figure` [dots per inch].
 DPI = 120
 
-_DESIRED = {"color": "0.25", "linestyle": "--", "linewidth": 1.5}
+# Desired is drawn on top (zorder) so it stays visible where the plan tracks it exactly.
+_DESIRED = {"color": "0.15", "linestyle": "--", "linewidth": 1.5, "zorder": 2.5}
 _PLANNED = {"color": "C0", "linestyle": "-", "linewidth": 1.5}
 _INTERNAL = {"color": "C3", "linestyle": ":", "linewidth": 1.5}
 _OUTSIDE = {"color": "0.5", "alpha": 0.12, "linewidth": 0}

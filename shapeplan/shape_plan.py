@@ -11,7 +11,7 @@ import numpy as np
 
 __all__ = ["ShapePlan"]
 
-_ARRAYS = ("t", "q_s", "dq_s", "ddq_s", "q_x", "dq_x", "ddq_x", "y_desired", "y_planned", "y_internal", "tau", "K")
+_ARRAYS = ("t", "q_s", "dq_s", "ddq_s", "q_x", "dq_x", "ddq_x", "y_desired", "dy_desired", "y_planned", "y_internal", "tau", "K")
 
 
 @dataclass(frozen=True, eq=False)
@@ -28,6 +28,7 @@ class ShapePlan:
         q_s, dq_s, ddq_s: Planned shape and its true time derivatives, (N, m), [rad], [rad/s], [rad/s^2].
         q_x, dq_x, ddq_x: External variables produced by the planned shape (decoupled coordinates), (N, m).
         y_desired: Desired output [m], (N, p).
+        dy_desired: Desired output velocity [m/s], (N, p).
         y_planned: Output the planned shape produces through the dynamics (eq. 18 with the true
             derivatives, integrated twice from the desired initial state) [m], (N, p): the physical plan.
         y_internal: The optimiser's own planned output (eq. 18 with the maps' derivatives) [m], (N, p).
@@ -57,6 +58,7 @@ class ShapePlan:
     dq_x: np.ndarray
     ddq_x: np.ndarray
     y_desired: np.ndarray
+    dy_desired: np.ndarray
     y_planned: np.ndarray
     y_internal: np.ndarray
     tau: np.ndarray
