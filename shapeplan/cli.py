@@ -1,7 +1,8 @@
 """The ``shapeplan`` command line.
 
-Subcommands: ``robots``, ``check``, ``plan``. Exit codes: 0 success; 1 the model is valid
-but a property fails (``check``), or planning failed / the robot was refused (``plan``);
+Subcommands: ``robots``, ``check``, ``plan``, ``simulate``. Exit codes: 0 success; 1 the model is valid
+but a property fails (``check``), planning failed / the robot was refused (``plan``,
+``simulate``), or the simulated robot fell (``simulate``);
 2 unusable input (the message on stderr names the file, element or option at fault);
 3 an internal error (a bug: please report it).
 """
@@ -63,6 +64,34 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--out", metavar="FILE", help="save the plan (.npz)")
     plan.add_argument("--plot", metavar="FILE", help="save a figure of the plan (PNG; needs matplotlib)")
     plan.add_argument("--force", action="store_true", help="overwrite existing --out/--plot files")
+
+    sim = sub.add_parser("simulate", help="simulate a plan under balancing + tracking control",
+                         description="Plan a motion, then simulate the robot tracking it with the balancing and "
+                                     "tracking controllers on the full dynamics. Exit 0 when it stays balanced, 1 when "
+                                     "it falls or planning fails, 2 on bad input.")
+    sim.add_argument("target", metavar="ROBOT", help="a bundled robot name or a URDF path")
+    sim.add_argument("motion", metavar="MOTION", help="line, circle, figure8, join-circle-leave or waypoints")
+    sim.add_argument("--method", choices=("exact", "paper"), default="exact", help="planner (default: exact)")
+    sim.add_argument("--start", choices=("planned", "rest"), default="planned",
+                     help="start in the plan's initial state, or at rest at the motion's initial position")
+    sim.add_argument("--mismatch", type=float, default=0.0, metavar="F",
+                     help="the simulated robot's masses, inertias and COM offsets are (1+F) times the model's")
+    sim.add_argument("--noise", type=float, default=0.0, metavar="SIGMA", help="sensor noise std [rad or m]")
+    sim.add_argument("--push", action="append", default=[], metavar="T,IMPULSE",
+                     help="horizontal impulse on the body at time T [s]: IMPULSE [N s] (x) or IX,IY (repeatable)")
+    sim.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: three laps / the plan)")
+    sim.add_argument("--control-period", type=float, default=0.002, metavar="S", help="controller period [s]")
+    sim.add_argument("--torque-limit", type=float, metavar="TAU", help="saturation of every input")
+    sim.add_argument("--points", metavar="X,Y;X,Y;...", help="waypoints for MOTION=waypoints [m]")
+    sim.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="override a motion parameter")
+    sim.add_argument("--dt", type=float, default=0.01, help="plan sample period [s] (default 0.01)")
+    sim.add_argument("--actuated", type=_csv, metavar="J,...", help="actuated joints (overrides transmissions and sidecar)")
+    sim.add_argument("--spec", metavar="FILE", help="sidecar file")
+    sim.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    sim.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+    sim.add_argument("--out", metavar="FILE", help="save the rollout (.npz)")
+    sim.add_argument("--plot", metavar="FILE", help="save a figure of the rollout (PNG; needs matplotlib)")
+    sim.add_argument("--force", action="store_true", help="overwrite existing --out/--plot files")
     return parser
 
 
@@ -168,7 +197,69 @@ def _cmd_plan(args) -> int:
     return EXIT_OK if result.success else EXIT_FAILED
 
 
-_COMMANDS = {"robots": _cmd_robots, "check": _cmd_check, "plan": _cmd_plan}
+def _pushes(items):
+    from .errors import ShapeplanError
+    from .simulate import Push
+
+    pushes = []
+    for item in items:
+        try:
+            values = [float(v) for v in item.split(",")]
+        except ValueError:
+            values = []
+        if len(values) < 2:
+            raise ShapeplanError(f"--push {item!r}: expected T,IMPULSE or T,IX,IY (time [s], impulse [N s])")
+        pushes.append(Push(values[0], tuple(values[1:])))
+    return pushes
+
+
+def _cmd_simulate(args) -> int:
+    import warnings
+
+    from .errors import PlanningError, PropertyError, ShapeplanError
+    from .loading import load
+    from .planner import InitialStateWarning, plan
+    from .simulate import simulate
+    from .trajectories import paper_motion
+
+    _refuse_overwrite([args.out, args.plot], args.force)
+    for name, value in (("--mismatch", args.mismatch), ("--noise", args.noise)):
+        if not np.isfinite(value) or value < 0 or (name == "--mismatch" and value >= 1):
+            raise ShapeplanError(f"{name} {value}: expected a number in [0, 1)" if name == "--mismatch"
+                                 else f"{name} {value}: expected a non-negative number")
+    trajectory = paper_motion(args.motion, **_motion_params(args))
+    pushes = _pushes(args.push)
+    system = load(args.target, actuated=args.actuated, spec=args.spec)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", InitialStateWarning)  # the start option decides the initial state
+            planned = plan(system, trajectory, args.method, dt=args.dt, motion=args.motion)
+        rollout = simulate(system, planned, start=args.start, duration=args.duration, mismatch=args.mismatch,
+                           noise=args.noise, pushes=pushes, control_period=args.control_period,
+                           torque_limit=args.torque_limit, seed=args.seed)
+    except (PropertyError, PlanningError) as exc:
+        print(f"shapeplan: {system.name} refused: {exc}" if isinstance(exc, PropertyError)
+              else f"shapeplan: failed: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    if args.out:
+        rollout.save(args.out)
+    if args.plot:
+        from .plots import plot_rollout, save_figure
+
+        save_figure(plot_rollout(rollout, system), args.plot)
+    s = rollout.summary()
+    if args.json:
+        print(json.dumps(s))
+    else:
+        print(f"{s['robot']} {s['motion']} from {s['start']}: {rollout.message}")
+        settle = "never" if s["settle_time_s"] is None else f"{s['settle_time_s']:.3g} s"
+        print(f"  output error RMSE {s['rmse_m']:.3g} m, max {s['max_error_m']:.3g} m, "
+              f"final {s['final_error_m']:.3g} m; below 1 cm after {settle}")
+        print(f"  peak lean {np.degrees(s['max_shape_rad']):.3g} deg, peak torque {s['max_torque']:.3g}")
+    return EXIT_OK if rollout.balanced else EXIT_FAILED
+
+
+_COMMANDS = {"robots": _cmd_robots, "check": _cmd_check, "plan": _cmd_plan, "simulate": _cmd_simulate}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

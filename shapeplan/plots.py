@@ -22,7 +22,7 @@ import numpy as np
 
 from .shape_plan import ShapePlan
 
-__all__ = ["plot_xy", "plot_shape", "plot_error", "plot_plan", "save_figure", "DPI"]
+__all__ = ["plot_xy", "plot_shape", "plot_error", "plot_plan", "plot_rollout", "save_figure", "DPI"]
 
 #: Resolution of :func:`save_figure` [dots per inch].
 DPI = 120
@@ -227,6 +227,59 @@ def plot_plan(plan: ShapePlan, system=None):
     ax_err.set_title("output error")
     status = "converged" if plan.success else "NOT converged"
     fig.suptitle(f"{_title(plan)}, {status}; plan time {1e3 * plan.plan_time_s:.0f} ms")
+    return fig
+
+
+def plot_rollout(rollout, system=None):
+    """A closed-loop run in the style of the seed's Fig. 11: desired vs actual output, lean, error.
+
+    Args:
+        rollout: A :class:`~shapeplan.rollout.Rollout` (from :func:`shapeplan.simulate.simulate`).
+        system: The system simulated, for the shape joint names (optional).
+
+    Returns:
+        The :class:`matplotlib.figure.Figure`; its axes are ``[output, shape, error]``.
+    """
+    plt = _pyplot()
+    fig = plt.figure(figsize=(13.0, 6.0), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.25))
+    ax_xy = fig.add_subplot(grid[:, 0])
+    ax_shape = fig.add_subplot(grid[0, 1])
+    ax_err = fig.add_subplot(grid[1, 1], sharex=ax_shape)
+    y, yd = rollout.y, rollout.y_desired
+    if y.shape[1] >= 2:
+        ax_xy.plot(yd[:, 0], yd[:, 1], label="desired", **_DESIRED)
+        ax_xy.plot(y[:, 0], y[:, 1], label="actual", **_PLANNED)
+        ax_xy.plot(y[0, 0], y[0, 1], "o", color="C0", label="start")
+        ax_xy.set_xlabel("x [m]")
+        ax_xy.set_ylabel("y [m]")
+        ax_xy.set_aspect("equal", adjustable="datalim")
+    else:
+        ax_xy.plot(rollout.t, yd[:, 0], label="desired", **_DESIRED)
+        ax_xy.plot(rollout.t, y[:, 0], label="actual", **_PLANNED)
+        ax_xy.set_xlabel("t [s]")
+        ax_xy.set_ylabel("x [m]")
+    ax_xy.legend()
+    ax_xy.grid(True, alpha=0.3)
+    ax_xy.set_title("output: desired vs actual")
+    n_s = rollout.q.shape[1] - y.shape[1] if system is None else system.n_s
+    names = list(system.coordinates.shape_names) if system is not None else [f"q_s[{i}]" for i in range(n_s)]
+    for i, name in enumerate(names):
+        ax_shape.plot(rollout.t, np.degrees(rollout.q[:, -n_s + i]), label=name)
+    ax_shape.set_ylabel("lean [deg]")
+    ax_shape.legend()
+    ax_shape.grid(True, alpha=0.3)
+    ax_shape.set_title(f"shape (peak {np.degrees(rollout.max_shape_rad):.3g} deg)")
+    ax_err.semilogy(rollout.t, np.maximum(rollout.error, 1e-12), color="C3")
+    ax_err.axhline(0.01, color="0.5", linestyle=":", label="1 cm")
+    ax_err.set_xlabel("t [s]")
+    ax_err.set_ylabel("|y - y_d| [m]")
+    ax_err.legend()
+    ax_err.grid(True, which="both", alpha=0.3)
+    ax_err.set_title("output error")
+    state = "balanced" if rollout.balanced else "FELL"
+    fig.suptitle(f"{rollout.robot}: {rollout.motion} from {rollout.start}, closed loop, {state}; "
+                 f"final error {rollout.final_error_m:.2g} m")
     return fig
 
 

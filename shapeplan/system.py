@@ -23,6 +23,7 @@ All inputs are validated for shape and finiteness; all outputs are batched ``(N,
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,6 +57,18 @@ class Chart:
                 self.general = True
         self._lin = (np.array(lin_q, int), np.array(lin_v, int))
         self._cont = (np.array(cont_q, int), np.array(cont_v, int))
+
+    def single(self, u: np.ndarray) -> np.ndarray:
+        """``u`` (nv_full,) -> ``q`` (nq,), without batch overhead (for control loops)."""
+        if self.general:
+            return pin.integrate(self.model, self.neutral, u)
+        q = self.neutral.copy()
+        lq, lv = self._lin
+        q[lq] += u[lv]
+        cq, cv = self._cont
+        q[cq] = np.cos(u[cv])
+        q[cq + 1] = np.sin(u[cv])
+        return q
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
         """``u`` (N, nv_full) -> ``q`` (N, nq)."""
@@ -411,6 +424,29 @@ class System:
     def C_s(self) -> np.ndarray:
         """Output sensitivity to the shape variables, shape (p, n_s)."""
         return self.C[:, self.n_x :]
+
+    def perturbed(self, *, mass: float = 1.0, inertia: float = 1.0, com: float = 1.0) -> "System":
+        """The same robot with every body's mass, rotational inertia and COM offset scaled.
+
+        Used to simulate model mismatch: the structure (coordinates, actuation, output) is
+        kept, the Pinocchio model's inertias change. Factors are dimensionless (1.2 = 20 %
+        larger).
+        """
+        for name, value in (("mass", mass), ("inertia", inertia), ("com", com)):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} factor must be a positive number, got {value!r}")
+        model = pin.Model(self.model)
+        for j in range(1, model.njoints):
+            body = model.inertias[j]
+            model.inertias[j] = pin.Inertia(body.mass * mass, body.lever * com, body.inertia * inertia)
+        twin = copy.copy(self)
+        twin.model = model
+        twin._data = model.createData()
+        twin._pool = pin.ModelPool(model, 1)
+        twin._chart = Chart(model)
+        twin._report = None
+        twin._linearization = None
+        return twin
 
     def property_report(self):
         """The checker's report for this system (computed once, then cached)."""

@@ -1,0 +1,205 @@
+"""Balancing and tracking controllers (METHOD.md §6, the seed's Fig. 10), designed from a System.
+
+Two loops, as on the CMU ballbot:
+
+* **Balancing** (inner): LQR on the linearisation about upright of the state
+  ``z = (q_s, q̇_x, q̇_s)`` — the external *position* does not enter the dynamics
+  (kinetic symmetry, property iii), so it is left to the outer loop. It tracks the shape
+  reference ``q_s^d = q_s^p + q_s^c`` and the planned velocities, on top of the plan's
+  feed-forward torques. Weights follow Bryson's rule from physical scales (a lean of
+  0.05 rad, a lean rate of 0.5 rad/s, an output speed of 0.2 m/s, the torque of a 1 m/s²
+  acceleration), so nothing is tuned per robot.
+* **Tracking** (outer): the output error ``e = y_d − y`` becomes the lean compensation
+  ``q_s^c = K⁰ (k_p e + k_d ė)`` — the lean that, held still, would produce the output
+  acceleration ``k_p e + k_d ė`` (eq. 15). The response of the output to the lean has a
+  right-half-plane zero at the zero-dynamics rate λ (the robot must first move the wrong
+  way to lean), which caps the outer bandwidth: with the lean tracked perfectly, a PD
+  through K⁰ is unstable for *every* gain, and it is the inner loop's velocity feedback
+  that makes the cascade work; too much derivative gain destabilises it. So the gains are
+  chosen, not guessed: over a logarithmic grid of ``k_p ∈ λ²·[1e-3, 1]`` and
+  ``k_d ∈ λ·[1e-3, 3]`` (refined twice), the pair that maximises the slowest decay rate of
+  the linearised closed loop of both loops, among the pairs that keep it stable at half and
+  at twice the gains (a gain margin of 2 each way; every eigenvalue checked).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_continuous_are
+
+from .errors import PlanningError
+from .system import System
+
+__all__ = ["LinearModel", "linear_model", "BalancingController", "TrackingController", "design_controllers"]
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """The system linearised at the upright equilibrium: ``M0 q̈ + K_G q = F τ``.
+
+    Attributes:
+        M0: Inertia at the origin, (n, n).
+        K_G: ∂G/∂q at the origin, (n, n) (zero columns for the external variables).
+        F: Actuation, (n, m).
+        A, B: First-order form in ``x = (q, q̇)``: (2n, 2n), (2n, m).
+    """
+
+    M0: np.ndarray
+    K_G: np.ndarray
+    F: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+
+
+def linear_model(system: System, step: float = 1e-6) -> LinearModel:
+    """Linearise ``system`` at its origin (central differences of Pinocchio's gravity)."""
+    n = system.n
+    M0 = system.mass_matrix(np.zeros(n))[0]
+    E = np.eye(n) * step
+    K_G = ((system.gravity(E) - system.gravity(-E)) / (2 * step)).T
+    Minv = np.linalg.inv(M0)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K_G, np.zeros((n, n))]])
+    B = np.vstack([np.zeros((n, system.m)), Minv @ system.F])
+    return LinearModel(M0, K_G, system.F, A, B)
+
+
+def _reduced_indices(n_x: int, n: int) -> np.ndarray:
+    """Indices of z = (q_s, q̇_x, q̇_s) in x = (q_x, q_s, q̇_x, q̇_s)."""
+    return np.r_[n_x:n, n : 2 * n]
+
+
+@dataclass(frozen=True)
+class BalancingController:
+    """LQR on ``z = (q_s − q_s^d, q̇_x − q̇_x^d, q̇_s − q̇_s^d)``: ``τ = τ_ff − K z``.
+
+    Attributes:
+        K: Gain, (m, 3m), in [N m / rad], [N m s / rad] (or [N], [N s / m] for carts).
+        Q, R: The LQR weights used (Bryson's rule), (3m, 3m) and (m, m).
+        eigenvalues: Closed-loop eigenvalues of the balancing loop on z [1/s], (3m,).
+    """
+
+    K: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    eigenvalues: np.ndarray
+
+    def torque(self, tau_ff: np.ndarray, z_error: np.ndarray) -> np.ndarray:
+        """Input torques (m,) from the feed-forward (m,) and the state error z (3m,)."""
+        return tau_ff - self.K @ z_error
+
+
+@dataclass(frozen=True)
+class TrackingController:
+    """Outer PD on the output error through K⁰: ``q_s^c = K⁰ (k_p e + k_d ė)``.
+
+    Attributes:
+        kp, kd: Gains in [1/s^2] and [1/s].
+        K0: Static lean per output acceleration [rad per m/s^2], (m, m).
+        omega: sqrt(kp), the outer loop's natural frequency [rad/s]; ``fraction`` = omega / λ.
+        zero_rate: λ, the right-half-plane zero of lean → output [1/s].
+        gain_margin: Largest factor on (kp, kd) found to keep both loops stable (≥ 2 by design,
+            checked up to 8); the loop is also stable at half the gains.
+        eigenvalues: Closed-loop eigenvalues of both loops together [1/s], (2n,).
+        decay_rate: Slowest closed-loop decay rate −max Re λ [1/s].
+    """
+
+    kp: float
+    kd: float
+    K0: np.ndarray
+    omega: float
+    fraction: float
+    zero_rate: float
+    gain_margin: float
+    eigenvalues: np.ndarray
+    decay_rate: float
+
+    def compensation(self, error: np.ndarray, error_rate: np.ndarray) -> np.ndarray:
+        """Lean compensation q_s^c [rad], (m,), from the output error [m] and its rate [m/s]."""
+        return self.K0 @ (self.kp * error + self.kd * error_rate)
+
+
+def _closed_loop(lin: LinearModel, system: System, K: np.ndarray, K0: np.ndarray, kp: float, kd: float) -> np.ndarray:
+    """Linear closed loop of both controllers regulating to the origin, (2n, 2n)."""
+    n, nx = system.n, system.n_x
+    idx = _reduced_indices(nx, n)
+    C = np.hstack([system.C, np.zeros_like(system.C)])  # y = C q
+    Cdot = np.hstack([np.zeros_like(system.C), system.C])  # ẏ = C q̇
+    # q_s^d = K0 (kp (0 - y) + kd (0 - ẏ));  z = S x - [q_s^d; 0; 0]
+    S = np.eye(2 * n)[idx]
+    shape_ref = np.zeros((len(idx), 2 * n))
+    shape_ref[: system.n_s] = -K0 @ (kp * C + kd * Cdot)
+    return lin.A - lin.B @ K @ (S - shape_ref)
+
+
+def design_controllers(
+    system: System,
+    *,
+    lean_scale: float = 0.05,
+    rate_scale: float = 0.5,
+    speed_scale: float = 0.2,
+) -> tuple[BalancingController, TrackingController]:
+    """Design both loops from the System (see module docstring for the choices).
+
+    Args:
+        lean_scale: Acceptable lean [rad] (Bryson weight on q_s).
+        rate_scale: Acceptable lean rate [rad/s].
+        speed_scale: Acceptable output speed error [m/s].
+    """
+    from .dynamic_constraint import check_output
+
+    check_output(system)
+    lin = linear_model(system)
+    n, nx, m = system.n, system.n_x, system.m
+    idx = _reduced_indices(nx, n)
+    A_r, B_r = lin.A[np.ix_(idx, idx)], lin.B[idx]
+    # q̇_x scale from the output speed scale: y = C_x q_x + ...
+    qdx_scale = speed_scale / np.abs(system.C_x).max(axis=0)
+    # torque scale: what accelerates the output at 1 m/s^2 from rest with the shape held
+    acc = np.zeros((m, n))
+    acc[:, :nx] = np.linalg.inv(system.C_x)
+    tau_scale = max(float(np.abs(system.inverse_dynamics(np.zeros((m, n)), np.zeros((m, n)), acc)[:, :m]).max()), 1e-6)
+    Q = np.diag(np.r_[np.full(system.n_s, lean_scale**-2), qdx_scale**-2, np.full(system.n_s, rate_scale**-2)])
+    R = np.eye(m) * tau_scale**-2
+    P = solve_continuous_are(A_r, B_r, Q, R)
+    K = np.linalg.solve(R, B_r.T @ P)
+    eig_inner = np.linalg.eigvals(A_r - B_r @ K)
+    if not np.all(eig_inner.real < 0):
+        raise PlanningError(f"the balancing LQR did not stabilise {system.name}: eigenvalues {eig_inner}")
+    balancing = BalancingController(K, Q, R, eig_inner)
+
+    olin = system.output_linearization()
+    K0, lam = olin.K0, float(olin.rates.min())
+
+    def decay(kp, kd):
+        """Slowest closed-loop decay rate [1/s] if stable at 0.5x, 1x and 2x the gains, else -inf."""
+        rates = []
+        for factor in (0.5, 1.0, 2.0):
+            re = np.linalg.eigvals(_closed_loop(lin, system, K, K0, factor * kp, factor * kd)).real.max()
+            if re >= 0:
+                return -np.inf
+            rates.append(-re)
+        return rates[1]
+
+    best = (-np.inf, None, None)
+    for kp in lam**2 * np.geomspace(1e-3, 1.0, 16):
+        for kd in lam * np.geomspace(1e-3, 3.0, 16):
+            best = max(best, (decay(kp, kd), kp, kd), key=lambda b: b[0])
+    if not np.isfinite(best[0]):
+        raise PlanningError(f"no outer tracking gains keep {system.name} stable with a gain margin of 2")
+    for _ in range(2):  # refine around the best grid point
+        _, kp0, kd0 = best
+        for kp in kp0 * np.geomspace(0.6, 1.6, 7):
+            for kd in kd0 * np.geomspace(0.6, 1.6, 7):
+                best = max(best, (decay(kp, kd), kp, kd), key=lambda b: b[0])
+    rate, kp, kd = best
+    margin = 2.0
+    for factor in (3.0, 4.0, 6.0, 8.0):
+        if np.linalg.eigvals(_closed_loop(lin, system, K, K0, factor * kp, factor * kd)).real.max() < 0:
+            margin = factor
+        else:
+            break
+    eig = np.linalg.eigvals(_closed_loop(lin, system, K, K0, kp, kd))
+    return balancing, TrackingController(kp, kd, K0, float(np.sqrt(kp)), float(np.sqrt(kp) / lam), lam, margin, eig, float(rate))
+

@@ -1,0 +1,87 @@
+"""``Rollout``: a closed-loop simulation's record, saved to and loaded from ``.npz``."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Rollout"]
+
+_ARRAYS = ("t", "q", "dq", "tau", "y", "y_desired", "error")
+
+
+@dataclass(frozen=True, eq=False)
+class Rollout:
+    """What the simulated robot did.
+
+    Attributes:
+        robot, motion, start: Robot name, motion name, ``"planned"`` or ``"rest"``.
+        t: Times [s], (N,), one per control period.
+        q, dq: State in the System's coordinates, (N, n).
+        tau: Applied inputs (after saturation), (N, m).
+        y, y_desired: Actual and desired output [m], (N, p).
+        error: |y − y_desired| [m], (N,).
+        balanced: False if the robot fell (lean past the limit or a non-finite state).
+        fell_at: Time of the fall [s], or None.
+        message: What happened, in words.
+        rmse_m, max_error_m: Output error over the run [m].
+        final_error_m: Largest error over the last lap (periodic motions) or the last 20 % [m].
+        settle_time_s: Time after which the error stays below 1 cm [s], or None.
+        max_shape_rad: Peak |q_s| [rad].
+        max_torque: Peak |tau|.
+        lap: Period of the motion [s] (None if not periodic).
+    """
+
+    robot: str
+    motion: str
+    start: str
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    tau: np.ndarray
+    y: np.ndarray
+    y_desired: np.ndarray
+    error: np.ndarray
+    balanced: bool
+    fell_at: float | None
+    message: str
+    rmse_m: float
+    max_error_m: float
+    final_error_m: float
+    settle_time_s: float | None
+    max_shape_rad: float
+    max_torque: float
+    lap: float | None = None
+    extra: dict = field(default_factory=dict)
+
+    def configurations(self, system) -> np.ndarray:
+        """Pinocchio joint configurations for playback, (N, nq)."""
+        return system.to_configuration(self.q)
+
+    def summary(self) -> dict:
+        """The CLI's JSON record."""
+        return {
+            "robot": self.robot, "motion": self.motion, "start": self.start, "balanced": self.balanced,
+            "rmse_m": self.rmse_m, "max_error_m": self.max_error_m, "final_error_m": self.final_error_m,
+            "settle_time_s": self.settle_time_s, "max_shape_rad": self.max_shape_rad, "max_torque": self.max_torque,
+        }
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the rollout to ``path`` (``.npz``)."""
+        path = Path(path)
+        meta = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in _ARRAYS}
+        with open(path, "wb") as fh:
+            np.savez(fh, meta=np.array(json.dumps(meta)), **{k: np.asarray(getattr(self, k)) for k in _ARRAYS})
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "Rollout":
+        """Read a rollout written by :meth:`save`."""
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            arrays = {k: data[k] for k in _ARRAYS}
+        return cls(**arrays, **meta)

@@ -1,0 +1,237 @@
+"""``simulate``: a plan tracked by the balancing + tracking controllers on the full dynamics.
+
+The plant is the System's full Pinocchio dynamics (``M(q) q̈ + h(q, q̇) = F τ``, with
+couplings), integrated by classical Runge–Kutta at the control period with the inputs
+held (zero-order hold), as on a real robot whose controller runs every ``control_period``.
+Optionally the plant is a *perturbed* robot (masses, inertias, COM offsets scaled) while
+the controllers and the plan use the nominal model; sensors may be noisy; pushes are
+horizontal impulses on the body. A fall (lean past ``fall_lean`` or a non-finite state)
+ends the run and is reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg.lapack import dposv
+
+from .control import BalancingController, TrackingController, design_controllers
+from .rollout import Rollout
+from .shape_plan import ShapePlan
+from .system import System
+
+__all__ = ["Push", "Plant", "simulate", "STARTS"]
+
+STARTS = ("planned", "rest")
+#: The error below which the output counts as settled [m].
+SETTLE_TOLERANCE = 0.01
+
+
+@dataclass(frozen=True)
+class Push:
+    """A horizontal impulse on the body at time ``time`` [s]: ``impulse`` (p,) in [N s]."""
+
+    time: float
+    impulse: tuple[float, ...]
+
+
+class Plant:
+    """Single-state forward dynamics of a System, fast enough for a control loop."""
+
+    def __init__(self, system: System):
+        self.system = system
+        self.model = system.model
+        self.data = system.model.createData()
+        self.P = system.P
+        self.u0 = system._u0
+        self.F = system.F
+        self.n = system.n
+        self._body = self._heaviest_shape_body()
+
+    def configuration(self, q: np.ndarray) -> np.ndarray:
+        return self.system._chart.single(self.P @ q + self.u0)
+
+    def acceleration(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """q̈ (n,) from q, q̇ (n,) and inputs τ (m,)."""
+        qf = self.configuration(q)
+        M = self.P.T @ pin.crba(self.model, self.data, qf) @ self.P
+        h = self.P.T @ pin.nonLinearEffects(self.model, self.data, qf, self.P @ dq)
+        # LAPACK's Cholesky solve directly: numpy's solve costs 5x more at this size
+        _, a, info = dposv(M, self.F @ tau - h)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"the inertia matrix of {self.system.name} is not positive definite here")
+        return a
+
+    def step(self, q, dq, tau, h):
+        """One classical Runge–Kutta step of length ``h`` [s] with ``tau`` held."""
+        a1 = self.acceleration(q, dq, tau)
+        q2, v2 = q + 0.5 * h * dq, dq + 0.5 * h * a1
+        a2 = self.acceleration(q2, v2, tau)
+        q3, v3 = q + 0.5 * h * v2, dq + 0.5 * h * a2
+        a3 = self.acceleration(q3, v3, tau)
+        q4, v4 = q + h * v3, dq + h * a3
+        a4 = self.acceleration(q4, v4, tau)
+        return (q + h / 6 * (dq + 2 * v2 + 2 * v3 + v4), dq + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4))
+
+    def energy(self, q, dq) -> float:
+        return float(self.system.energy(q, dq)[0])
+
+    def _heaviest_shape_body(self) -> tuple[int, np.ndarray] | None:
+        names = self.system.coordinates.shape_names
+        ids = [self.model.getJointId(n.split("[")[0]) for n in names if self.model.existJointName(n.split("[")[0])]
+        moved = {j for i in ids for j in self.model.subtrees[i]}
+        if not moved:
+            return None
+        body = max(moved, key=lambda j: self.model.inertias[j].mass)
+        return body, np.array(self.model.inertias[body].lever)
+
+    def push(self, q, dq, impulse: np.ndarray) -> np.ndarray:
+        """Velocity after a horizontal impulse [N s] at the body's centre of mass."""
+        if self._body is None:
+            raise ValueError(f"{self.system.name} has no body moved by its shape variables to push")
+        jid, lever = self._body
+        qf = self.configuration(q)
+        pin.computeJointJacobians(self.model, self.data, qf)
+        J = pin.getJointJacobian(self.model, self.data, jid, pin.LOCAL_WORLD_ALIGNED)
+        r = self.data.oMi[jid].rotation @ lever
+        J_point = J[:3] - pin.skew(r) @ J[3:]
+        force = np.zeros(3)
+        axes = {"x": 0, "y": 1}
+        for value, axis in zip(np.atleast_1d(impulse), self.system.output_axes):
+            force[axes[axis]] = value
+        generalized = (J_point @ self.P).T @ force
+        qf_M = self.P.T @ pin.crba(self.model, self.data, qf) @ self.P
+        return dq + np.linalg.solve(qf_M, generalized)
+
+
+def _reference(plan: ShapePlan, times: np.ndarray) -> dict[str, np.ndarray]:
+    """The plan sampled at ``times`` (linear interpolation; periodic plans wrap, others hold their ends)."""
+    t = times
+    if plan.periodic:
+        t = plan.t[0] + np.mod(times - plan.t[0], plan.duration)
+    columns = {"q_s": plan.q_s, "dq_s": plan.dq_s, "dq_x": plan.dq_x, "tau": plan.tau,
+               "y": plan.y_desired, "dy": plan.dy_desired}
+    return {key: np.stack([np.interp(t, plan.t, arr[:, k]) for k in range(arr.shape[1])], axis=1)
+            for key, arr in columns.items()}
+
+
+def simulate(
+    system: System,
+    plan: ShapePlan,
+    *,
+    start: str = "planned",
+    duration: float | None = None,
+    control_period: float = 0.002,
+    torque_limit: float | Sequence[float] | None = None,
+    noise: float = 0.0,
+    pushes: Sequence[Push] = (),
+    mismatch: float = 0.0,
+    fall_lean: float = 0.5,
+    max_compensation: float = 0.15,
+    seed: int = 0,
+    controllers: tuple[BalancingController, TrackingController] | None = None,
+) -> Rollout:
+    """Simulate ``plan`` tracked by the balancing and tracking controllers.
+
+    Args:
+        system: The nominal system (used by the controllers, and as the plant unless ``mismatch``).
+        plan: A plan of ``system`` (:func:`shapeplan.plan`).
+        start: ``"planned"`` (the plan's initial state) or ``"rest"`` (at rest, upright, at
+            the motion's initial position, whatever its initial velocity).
+        duration: Simulated time [s] from the plan's start; default three laps for periodic
+            motions, the whole plan (with pre- and post-actuation) otherwise.
+        control_period: Controller period [s]; inputs are held in between.
+        torque_limit: Saturation of each input (scalar or (m,)), or None.
+        noise: Standard deviation of the sensor noise on every measured coordinate [rad or
+            m]; velocities get ``10 * noise`` [rad/s or m/s].
+        pushes: Impulses on the body (:class:`Push`).
+        mismatch: Relative model error of the plant: masses, inertias and COM offsets are
+            ``1 + mismatch`` times what the controllers believe.
+        fall_lean: Lean [rad] past which the robot has fallen.
+        max_compensation: Limit on the tracking loop's lean compensation [rad].
+        seed: Seed of the sensor noise.
+        controllers: Pre-designed controllers (default: :func:`~shapeplan.control.design_controllers`).
+    """
+    if start not in STARTS:
+        raise ValueError(f"start must be one of {', '.join(STARTS)}; got {start!r}")
+    if not (np.isfinite(control_period) and control_period > 0):
+        raise ValueError(f"control_period must be a positive number of seconds, got {control_period!r}")
+    if plan.robot != system.name:
+        raise ValueError(f"the plan is for robot {plan.robot!r}, not {system.name!r}")
+    balancing, tracking = controllers if controllers is not None else design_controllers(system)
+    plant_system = system.perturbed(mass=1 + mismatch, inertia=1 + mismatch, com=1 + mismatch) if mismatch else system
+    plant = Plant(plant_system)
+    n, m, nx = system.n, system.m, system.n_x
+    limit = None if torque_limit is None else np.broadcast_to(np.asarray(torque_limit, float), (m,))
+    t0 = float(plan.t[0])
+    if duration is None:
+        duration = 3 * plan.duration if plan.periodic else float(plan.t[-1] - plan.t[0])
+    steps = int(round(duration / control_period))
+    ref = _reference(plan, t0 + control_period * np.arange(steps + 1))
+    q = plan.q[0].copy()
+    dq = plan.dq[0].copy()
+    if start == "rest":
+        q[nx:] = 0.0
+        q[:nx] = np.linalg.solve(system.C_x, plan.y_desired[0] - system.y0)
+        dq[:] = 0.0
+    rng = np.random.default_rng(seed)
+    pending = sorted(pushes, key=lambda p: p.time)
+    T = np.empty(steps + 1)
+    Q = np.empty((steps + 1, n))
+    DQ = np.empty((steps + 1, n))
+    TAU = np.zeros((steps + 1, m))
+    Y = np.empty((steps + 1, system.C.shape[0]))
+    fell_at, message = None, "balanced throughout"
+    k_last = steps
+    for k in range(steps + 1):
+        t = t0 + k * control_period
+        T[k], Q[k], DQ[k] = t, q, dq
+        Y[k] = system.C @ q + system.y0
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+            fell_at, message, k_last = t, f"the state became non-finite at t = {t:.3f} s", k
+            break
+        lean = float(np.abs(q[nx:]).max())
+        if lean > fall_lean:
+            fell_at, k_last = t, k
+            message = f"fell at t = {t:.3f} s: lean {np.degrees(lean):.1f} deg past the {np.degrees(fall_lean):.0f} deg limit"
+            break
+        if k == steps:
+            break
+        while pending and pending[0].time <= t:
+            dq = plant.push(q, dq, np.asarray(pending.pop(0).impulse, float))
+        q_meas = q + (rng.normal(0.0, noise, n) if noise > 0 else 0.0)
+        dq_meas = dq + (rng.normal(0.0, 10 * noise, n) if noise > 0 else 0.0)
+        y = system.C @ q_meas + system.y0
+        dy = system.C @ dq_meas
+        comp = np.clip(tracking.compensation(ref["y"][k] - y, ref["dy"][k] - dy), -max_compensation, max_compensation)
+        z = np.concatenate([q_meas[nx:] - (ref["q_s"][k] + comp), dq_meas[:nx] - ref["dq_x"][k],
+                            dq_meas[nx:] - ref["dq_s"][k]])
+        tau = balancing.torque(ref["tau"][k], z)
+        if limit is not None:
+            tau = np.clip(tau, -limit, limit)
+        TAU[k] = tau
+        q, dq = plant.step(q, dq, tau, control_period)
+    sl = slice(0, k_last + 1)
+    T, Q, DQ, TAU, Y, YD = T[sl], Q[sl], DQ[sl], TAU[sl], Y[sl], ref["y"][sl]
+    err = np.linalg.norm(Y - YD, axis=1)
+    balanced = fell_at is None
+    lap = plan.duration if plan.periodic else None
+    t_end = T[-1]
+    tail = T >= (t_end - lap if lap is not None else T[0] + 0.8 * (t_end - T[0]))
+    above = np.flatnonzero(err >= SETTLE_TOLERANCE)
+    if not balanced or (above.size and above[-1] == err.size - 1):
+        settle = None
+    else:
+        settle = float(T[above[-1] + 1] - T[0]) if above.size else 0.0
+    return Rollout(
+        robot=system.name, motion=plan.motion, start=start, t=T, q=Q, dq=DQ, tau=TAU, y=Y, y_desired=YD,
+        error=err, balanced=balanced, fell_at=fell_at, message=message,
+        rmse_m=float(np.sqrt(np.mean(err**2))), max_error_m=float(err.max()),
+        final_error_m=float(err[tail].max()), settle_time_s=settle,
+        max_shape_rad=float(np.abs(Q[:, nx:]).max()), max_torque=float(np.abs(TAU).max()), lap=lap,
+        extra={"mismatch": mismatch, "noise": noise, "control_period": control_period,
+               "pushes": [[p.time, list(np.atleast_1d(p.impulse))] for p in pushes]},
+    )
