@@ -32,7 +32,10 @@ SETTLE_TOLERANCE = 0.01
 
 @dataclass(frozen=True)
 class Push:
-    """A horizontal impulse on the body at time ``time`` [s]: ``impulse`` (p,) in [N s]."""
+    """A horizontal impulse ``impulse`` (p,) [N s] on the body at ``time`` [s] of the plan's clock.
+
+    The motion runs on [0, duration]; an exact plan's pre-actuation is at negative times.
+    """
 
     time: float
     impulse: tuple[float, ...]
