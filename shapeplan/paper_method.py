@@ -25,8 +25,9 @@ So ``maps="tied"`` (the default) fits one map ``K = K_q = K_q̇ = K_q̈`` by
 Levenberg–Marquardt from K⁰ to the *position* error of eq. (18) integrated twice from the
 desired initial state, on a grid of :data:`FIT_STEP` seconds (the integrand is smooth on the
 scale of seconds, so the result does not depend on the output sample period), normalised
-by the motion's size so that tolerances are unit-free. Its internal and physical errors
-coincide. ``maps="free"`` is the paper as written (three maps, cost (22) by Gauss–Legendre
+by the motion's size so that tolerances are unit-free; the dynamics' coefficients come from
+Pinocchio along the current plan and are refreshed until K is a fixed point (see
+:func:`_fit_tied`). Its internal and physical errors coincide. ``maps="free"`` is the paper as written (three maps, cost (22) by Gauss–Legendre
 quadrature), kept to show the degeneracy: its internal and physical errors differ.
 """
 
@@ -35,6 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import make_interp_spline
 from scipy.optimize import least_squares
 
 from .dynamic_constraint import Linearization, output_constraint
@@ -48,7 +50,10 @@ MAPS = ("tied", "free")
 _PANEL = 1.0  # quadrature panel [s]; the desired motions vary on the scale of seconds
 _NODES = 4
 #: Sample period [s] of the grid the tied map is fitted on.
-FIT_STEP = 0.1
+FIT_STEP = 0.25
+#: Largest number of coefficient re-evaluations, and the relative change of K that ends them.
+MAX_PASSES = 10
+PASS_TOL = 1e-9
 #: Relative weight of the pull towards K⁰ that fixes the directions a motion does not excite.
 PRIOR_WEIGHT = 1e-3
 
@@ -63,7 +68,8 @@ class PaperFit:
         K0: The initial guess (inverse static Jacobian), (m, m).
         maps: ``"tied"`` or ``"free"``.
         cost: Final normalised cost (mean square residual / mean square ÿ_d).
-        iterations: Function evaluations used by Levenberg–Marquardt.
+        iterations: For ``"tied"``: evaluations of the dynamics' coefficients with Pinocchio
+            (passes of the fixed point); for ``"free"``: function evaluations of Levenberg–Marquardt.
         status: scipy's status code; ``message`` its text.
         result: The raw ``scipy.optimize.OptimizeResult``.
     """
@@ -90,54 +96,102 @@ def _quadrature(duration: float) -> tuple[np.ndarray, np.ndarray]:
     return t, weights
 
 
+def _double_integration_operator(t: np.ndarray) -> np.ndarray:
+    """W (N, N) with ``integrate_twice(t, a, 0, 0)[0] == W @ a`` (the same quintic spline, linear in a)."""
+    spline = make_interp_spline(t, np.eye(t.size), k=5)
+    v = spline.antiderivative(1)
+    y = spline.antiderivative(2)
+    return y(t) - y(t[0]) - (t - t[0])[:, None] * v(t[0])[None, :]
+
+
+def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: float) -> PaperFit:
+    """The tied map K by Levenberg–Marquardt from K⁰ on the position error (module docstring).
+
+    The constraint's coefficients (B, A and h_s of :mod:`shapeplan.dynamic_constraint`)
+    depend on the plan only through the small shape ``K ÿ_d``: they are evaluated with
+    Pinocchio along the current plan and held while Levenberg–Marquardt adjusts K, with
+    gravity's dependence on the shape kept to first order (∂G_s/∂q_s). The coefficients are
+    then re-evaluated at the new K, until K stops changing (a fixed point, typically 2–3
+    passes): at convergence the residual is the true one, from Pinocchio at every node.
+    """
+    m = system.n_s
+    K0 = lin.K0
+    n_fit = max(64, int(np.ceil(trajectory.duration / FIT_STEP)) + 1)
+    t = np.linspace(0.0, trajectory.duration, n_fit)
+    y, yd, ydd, y3, y4 = trajectory.derivatives(t)
+    size = max(float(np.abs(y - y[0]).max()), float(np.abs(ydd).max()), 1e-9)
+    scale_res = 1.0 / (size * np.sqrt(n_fit))
+    prior = PRIOR_WEIGHT / np.abs(K0).max()
+    W = _double_integration_operator(t)
+    free_motion = y[0] + (t - t[0])[:, None] * yd[0]
+    Cx_inv = np.linalg.inv(system.C_x)
+    K = K0.copy()
+    sol, passes, settled = None, 0, False
+    for passes in range(1, MAX_PASSES + 1):
+        qs_ref = ydd @ K.T
+        M_sx, M_ss, h = system.shape_coefficients(qs_ref, y3 @ K.T)
+        B = M_sx @ Cx_inv
+        B_inv = np.linalg.inv(B)
+        A = M_ss - B @ system.C_s
+        h_ref = h - qs_ref @ lin.G0.T  # gravity at the current shape, re-linearised around it
+
+        def residual(x):
+            Kx = x.reshape(m, m)
+            rhs = np.einsum("nij,nj->ni", A, y4 @ Kx.T) + h_ref + (ydd @ Kx.T) @ lin.G0.T
+            a = -np.einsum("nij,nj->ni", B_inv, rhs)
+            return np.concatenate([scale_res * (W @ a + free_motion - y).ravel(), prior * (x - K0.ravel())])
+
+        sol = least_squares(residual, K.ravel(), method="lm", xtol=tol, ftol=tol, gtol=tol, max_nfev=100 * m * m)
+        K_new = sol.x.reshape(m, m)
+        change = float(np.abs(K_new - K).max() / np.abs(K0).max())
+        K = K_new
+        if change < PASS_TOL:
+            settled = True
+            break
+    if not np.all(np.isfinite(K)):
+        raise PlanningError("Levenberg–Marquardt produced non-finite maps")
+    return PaperFit(
+        K=np.stack([K, K, K]),
+        K0=K0,
+        maps="tied",
+        cost=float(np.sum(sol.fun**2)),
+        iterations=passes,
+        status=int(sol.status) if settled else 0,
+        message=(f"{sol.message} (coefficients re-evaluated {passes} times)" if settled
+                 else f"K still changing after {passes} coefficient passes"),
+        success=bool(sol.success and settled),
+        result=sol,
+    )
+
+
 def fit_paper_maps(
     system: System, trajectory: Trajectory, lin: Linearization, *, maps: str = "tied", tol: float = 1e-12
 ) -> PaperFit:
     """Fit the paper's constant maps by Levenberg–Marquardt from K⁰ (see module docstring)."""
     if maps not in MAPS:
         raise ValueError(f"maps must be one of {MAPS}, got {maps!r}")
-    from .planner import integrate_twice  # the same integrator that judges every plan
-
+    if maps == "tied":
+        return _fit_tied(system, trajectory, lin, tol)
+    # maps == "free": the paper as written, three maps and cost (22) by quadrature
     m = system.n_s
     K0 = lin.K0
-    if maps == "tied":
-        n_fit = max(64, int(np.ceil(trajectory.duration / FIT_STEP)) + 1)
-        t = np.linspace(0.0, trajectory.duration, n_fit)
-        d = trajectory.derivatives(t)
-        y, yd, ydd, y3, y4 = d
-        size = max(float(np.abs(y - y[0]).max()), float(np.abs(ydd).max()), 1e-9)
-        scale_res = 1.0 / (size * np.sqrt(n_fit))
-        prior = PRIOR_WEIGHT / np.abs(K0).max()
-        x0 = K0.ravel()
+    t, w = _quadrature(trajectory.duration)
+    d = trajectory.derivatives(t)
+    ydd, y3, y4 = d[2], d[3], d[4]
+    mean_square = float(np.sum(w[:, None] * ydd**2) / trajectory.duration)
+    if mean_square == 0.0:
+        raise PlanningError("the desired output never accelerates: nothing to plan (the plan is to stay upright)")
+    sqrt_w = np.sqrt(w / (trajectory.duration * mean_square))[:, None]
+    x0 = np.tile(K0.ravel(), 3)
 
-        def unpack(x):
-            K = x.reshape(m, m)
-            return K, K, K
+    def unpack(x):
+        Kq, Kv, Ka = x.reshape(3, m, m)
+        return Kq, Kv, Ka
 
-        def residual(x):
-            K = x.reshape(m, m)
-            a = output_constraint(system, ydd @ K.T, y3 @ K.T, y4 @ K.T).output_acceleration()
-            pos, _ = integrate_twice(t, a, y[0], yd[0])
-            return np.concatenate([scale_res * (pos - y).ravel(), prior * (x - x0)])
-
-    else:
-        t, w = _quadrature(trajectory.duration)
-        d = trajectory.derivatives(t)
-        ydd, y3, y4 = d[2], d[3], d[4]
-        mean_square = float(np.sum(w[:, None] * ydd**2) / trajectory.duration)
-        if mean_square == 0.0:
-            raise PlanningError("the desired output never accelerates: nothing to plan (the plan is to stay upright)")
-        sqrt_w = np.sqrt(w / (trajectory.duration * mean_square))[:, None]
-        x0 = np.tile(K0.ravel(), 3)
-
-        def unpack(x):
-            Kq, Kv, Ka = x.reshape(3, m, m)
-            return Kq, Kv, Ka
-
-        def residual(x):
-            Kq, Kv, Ka = unpack(x)
-            c = output_constraint(system, ydd @ Kq.T, y3 @ Kv.T, y4 @ Ka.T)
-            return (sqrt_w * (c.output_acceleration() - ydd)).ravel()
+    def residual(x):
+        Kq, Kv, Ka = unpack(x)
+        c = output_constraint(system, ydd @ Kq.T, y3 @ Kv.T, y4 @ Ka.T)
+        return (sqrt_w * (c.output_acceleration() - ydd)).ravel()
 
     sol = least_squares(residual, x0, method="lm", xtol=tol, ftol=tol, gtol=tol, max_nfev=200 * x0.size)
     if not np.all(np.isfinite(sol.x)):
