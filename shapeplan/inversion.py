@@ -44,7 +44,7 @@ __all__ = ["InversionResult", "solve_stable_inversion", "EPSILON"]
 #: Relative size of the bounded solution at the window ends (sets the pre/post windows).
 EPSILON = 1e-10
 #: Update size [rad] at which the coarse pre-solve hands over to the fine grid.
-COARSE_TOL = 1e-10
+COARSE_TOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -201,7 +201,7 @@ def solve_stable_inversion(
     lin: Linearization,
     dt: float,
     *,
-    tol: float = 1e-13,
+    tol: float = 1e-11,
     max_iter: int = 60,
     coarse_dt: float | None = None,
 ) -> InversionResult:

@@ -120,7 +120,7 @@ class Coordinates:
     def describe(self, digits: int = 6) -> list[str]:
         """One line per decoupled coordinate, e.g. ``"q_x[0] = 9.45 ball_x - 1 lean_y"``."""
         lines = []
-        n_x = len(self.external) if self.decoupled else len(self.external)
+        n_x = len(self.external)
         for i, row in enumerate(self.T):
             label = f"q_x[{i}]" if i < n_x else f"q_s[{i - n_x}]"
             terms = [
