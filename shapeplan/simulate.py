@@ -131,7 +131,7 @@ def simulate(
     torque_limit: float | Sequence[float] | None = None,
     noise: float = 0.0,
     pushes: Sequence[Push] = (),
-    mismatch: float = 0.0,
+    mismatch: float | tuple[float, float, float] = 0.0,
     fall_lean: float = 0.5,
     max_compensation: float = 0.15,
     seed: int = 0,
@@ -151,8 +151,9 @@ def simulate(
         noise: Standard deviation of the sensor noise on every measured coordinate [rad or
             m]; velocities get ``10 * noise`` [rad/s or m/s].
         pushes: Impulses on the body (:class:`Push`).
-        mismatch: Relative model error of the plant: masses, inertias and COM offsets are
-            ``1 + mismatch`` times what the controllers believe.
+        mismatch: Relative model error of the plant: a number (masses, inertias and COM
+            offsets all ``1 + mismatch`` times what the controllers believe) or a
+            ``(mass, inertia, com)`` triple of relative errors, each above -1.
         fall_lean: Lean [rad] past which the robot has fallen.
         max_compensation: Limit on the tracking loop's lean compensation [rad].
         seed: Seed of the sensor noise.
@@ -165,7 +166,11 @@ def simulate(
     if plan.robot != system.name:
         raise ValueError(f"the plan is for robot {plan.robot!r}, not {system.name!r}")
     balancing, tracking = controllers if controllers is not None else design_controllers(system)
-    plant_system = system.perturbed(mass=1 + mismatch, inertia=1 + mismatch, com=1 + mismatch) if mismatch else system
+    errors = (mismatch,) * 3 if np.ndim(mismatch) == 0 else tuple(mismatch)
+    if len(errors) != 3 or not all(np.isfinite(e) and e > -1 for e in errors):
+        raise ValueError(f"mismatch must be a number or a (mass, inertia, com) triple above -1, got {mismatch!r}")
+    errors = tuple(float(e) for e in errors)
+    plant_system = system.perturbed(mass=1 + errors[0], inertia=1 + errors[1], com=1 + errors[2]) if any(errors) else system
     plant = Plant(plant_system)
     n, m, nx = system.n, system.m, system.n_x
     limit = None if torque_limit is None else np.broadcast_to(np.asarray(torque_limit, float), (m,))
@@ -235,6 +240,6 @@ def simulate(
         rmse_m=float(np.sqrt(np.mean(err**2))), max_error_m=float(err.max()),
         final_error_m=float(err[tail].max()), settle_time_s=settle,
         max_shape_rad=float(np.abs(Q[:, nx:]).max()), max_torque=float(np.abs(TAU).max()), lap=lap,
-        extra={"mismatch": mismatch, "noise": noise, "control_period": control_period,
+        extra={"mismatch": list(errors), "noise": noise, "control_period": control_period,
                "pushes": [[p.time, list(np.atleast_1d(p.impulse))] for p in pushes]},
     )
