@@ -63,7 +63,10 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
     plan.add_argument("--out", metavar="FILE", help="save the plan (.npz)")
     plan.add_argument("--plot", metavar="FILE", help="save a figure of the plan (PNG; needs matplotlib)")
-    plan.add_argument("--force", action="store_true", help="overwrite existing --out/--plot files")
+    plan.add_argument("--html", metavar="FILE", help="save a self-contained HTML playback of the plan (meshcat)")
+    plan.add_argument("--view", action="store_true",
+                      help="play the plan in a local meshcat viewer after the summary (until Ctrl-C)")
+    plan.add_argument("--force", action="store_true", help="overwrite existing --out/--plot/--html files")
 
     sim = sub.add_parser("simulate", help="simulate a plan under balancing + tracking control",
                          description="Plan a motion, then simulate the robot tracking it with the balancing and "
@@ -91,7 +94,10 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
     sim.add_argument("--out", metavar="FILE", help="save the rollout (.npz)")
     sim.add_argument("--plot", metavar="FILE", help="save a figure of the rollout (PNG; needs matplotlib)")
-    sim.add_argument("--force", action="store_true", help="overwrite existing --out/--plot files")
+    sim.add_argument("--html", metavar="FILE", help="save a self-contained HTML playback of the rollout (meshcat)")
+    sim.add_argument("--view", action="store_true",
+                     help="play the rollout in a local meshcat viewer after the summary (until Ctrl-C)")
+    sim.add_argument("--force", action="store_true", help="overwrite existing --out/--plot/--html files")
     return parser
 
 
@@ -163,7 +169,7 @@ def _cmd_plan(args) -> int:
     from .planner import InitialStateWarning, plan
     from .trajectories import paper_motion
 
-    _refuse_overwrite([args.out, args.plot], args.force)
+    _refuse_overwrite([args.out, args.plot, args.html], args.force)
     trajectory = paper_motion(args.motion, **_motion_params(args))
     system = load(args.target, actuated=args.actuated, spec=args.spec)
     with warnings.catch_warnings(record=True) as caught:
@@ -182,6 +188,10 @@ def _cmd_plan(args) -> int:
         from .plots import plot_plan, save_figure
 
         save_figure(plot_plan(result, system), args.plot)
+    if args.html:
+        from .visualize import write_html
+
+        write_html(system, result, args.html)
     if args.json:
         print(json.dumps(result.summary()))
     else:
@@ -191,9 +201,14 @@ def _cmd_plan(args) -> int:
         print(f"  internal error  RMSE {s['internal_rmse_m']:.3g} m, max {s['internal_max_error_m']:.3g} m")
         print(f"  peak lean {np.degrees(s['max_shape_rad']):.3g} deg, peak torque {s['max_torque']:.3g}, "
               f"plan time {1e3 * s['plan_time_s']:.1f} ms, {s['iterations']} iterations")
-        for path, what in ((args.out, "plan"), (args.plot, "figure")):
+        for path, what in ((args.out, "plan"), (args.plot, "figure"), (args.html, "playback")):
             if path:
                 print(f"  {what} written to {path}")
+    if args.view:
+        from .visualize import serve
+
+        sys.stdout.flush()
+        serve(system, result)
     return EXIT_OK if result.success else EXIT_FAILED
 
 
@@ -222,7 +237,7 @@ def _cmd_simulate(args) -> int:
     from .simulate import simulate
     from .trajectories import paper_motion
 
-    _refuse_overwrite([args.out, args.plot], args.force)
+    _refuse_overwrite([args.out, args.plot, args.html], args.force)
     for name, value in (("--mismatch", args.mismatch), ("--noise", args.noise)):
         if not np.isfinite(value) or value < 0 or (name == "--mismatch" and value >= 1):
             raise ShapeplanError(f"{name} {value}: expected a number in [0, 1)" if name == "--mismatch"
@@ -247,6 +262,10 @@ def _cmd_simulate(args) -> int:
         from .plots import plot_rollout, save_figure
 
         save_figure(plot_rollout(rollout, system), args.plot)
+    if args.html:
+        from .visualize import write_html
+
+        write_html(system, rollout, args.html)
     s = rollout.summary()
     if args.json:
         print(json.dumps(s))
@@ -256,6 +275,11 @@ def _cmd_simulate(args) -> int:
         print(f"  output error RMSE {s['rmse_m']:.3g} m, max {s['max_error_m']:.3g} m, "
               f"final {s['final_error_m']:.3g} m; below 1 cm after {settle}")
         print(f"  peak lean {np.degrees(s['max_shape_rad']):.3g} deg, peak torque {s['max_torque']:.3g}")
+    if args.view:
+        from .visualize import serve
+
+        sys.stdout.flush()
+        serve(system, rollout)
     return EXIT_OK if rollout.balanced else EXIT_FAILED
 
 
