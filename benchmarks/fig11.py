@@ -33,7 +33,7 @@ import pinocchio as pin
 import shapeplan
 from shapeplan.control import design_controllers
 from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.simulate import simulate
+from shapeplan.simulation import simulate
 from shapeplan.trajectories import paper_motion
 
 ROBOT = "ballbot"

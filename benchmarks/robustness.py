@@ -1,7 +1,7 @@
 """Monte Carlo robustness of the closed loop: every bundled robot on every paper motion.
 
 Each trial plans the motion on the nominal model (exact method), then simulates it with
-:func:`shapeplan.simulate.simulate` on a plant that differs from what the controllers
+:func:`shapeplan.simulation.simulate` on a plant that differs from what the controllers
 believe, with three disturbances drawn at once:
 
 - **model error**: three independent relative errors, uniform in [-0.2, 0.2], on the plant's
@@ -50,7 +50,7 @@ import pinocchio as pin
 import shapeplan
 from shapeplan.control import design_controllers
 from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.simulate import Push, simulate
+from shapeplan.simulation import Push, simulate
 from shapeplan.trajectories import paper_motion
 
 MOTIONS = ("line", "circle", "figure8", "join-circle-leave")

@@ -8,6 +8,10 @@ tracking by stable inversion, on models loaded with Pinocchio.
     >>> report = shapeplan.check(system)
     >>> report.holds
     True
+    >>> from shapeplan.trajectories import paper_motion
+    >>> p = shapeplan.plan(system, paper_motion("line"))
+    >>> p.rmse_m < 1e-5
+    True
 """
 
 from __future__ import annotations
@@ -22,8 +26,12 @@ from .errors import (
     TrajectoryError,
 )
 from .loading import load
+from .planner import plan
 from .properties import PropertyReport, PropertyResult, check
 from .robots import bundled_robots
+from .rollout import Rollout
+from .shape_plan import ShapePlan
+from .simulation import Push, simulate
 from .system import System
 
 __version__ = "0.1.0"
@@ -35,6 +43,9 @@ __all__ = [
     "PropertyError",
     "PropertyReport",
     "PropertyResult",
+    "Push",
+    "Rollout",
+    "ShapePlan",
     "ShapeplanError",
     "SpecError",
     "System",
@@ -43,4 +54,6 @@ __all__ = [
     "bundled_robots",
     "check",
     "load",
+    "plan",
+    "simulate",
 ]

@@ -214,7 +214,7 @@ def _cmd_plan(args) -> int:
 
 def _pushes(items):
     from .errors import ShapeplanError
-    from .simulate import Push
+    from .simulation import Push
 
     pushes = []
     for item in items:
@@ -234,7 +234,7 @@ def _cmd_simulate(args) -> int:
     from .errors import PlanningError, PropertyError, ShapeplanError
     from .loading import load
     from .planner import InitialStateWarning, plan
-    from .simulate import simulate
+    from .simulation import simulate
     from .trajectories import paper_motion
 
     _refuse_overwrite([args.out, args.plot, args.html], args.force)

@@ -63,7 +63,7 @@ def evaluate_output(t, ydd_planned, y_desired, ydot_desired) -> tuple[np.ndarray
 
     Returns:
         ``(y, ydot, rmse, max_error)``: positions and velocities (N, p), RMS and maximum of the
-        Euclidean error |y − y_desired| over the grid [m].
+        Euclidean error ``|y − y_desired|`` over the grid [m].
     """
     y, ydot = integrate_twice(t, ydd_planned, y_desired[0], ydot_desired[0])
     err = np.linalg.norm(y - y_desired, axis=1)

@@ -170,7 +170,7 @@ def plot_shape(plan: ShapePlan, system=None, ax=None):
 
 
 def plot_error(plan: ShapePlan, ax=None):
-    """Output error |y − y_desired| [m] against time, on a log scale.
+    """Output error ``|y − y_desired|`` [m] against time, on a log scale.
 
     The physical error (the planned shape with its true derivatives pushed through the
     dynamics) solid; the optimiser's internal error dotted when it differs. Samples where an
@@ -234,7 +234,7 @@ def plot_rollout(rollout, system=None):
     """A closed-loop run in the style of the seed's Fig. 11: desired vs actual output, lean, error.
 
     Args:
-        rollout: A :class:`~shapeplan.rollout.Rollout` (from :func:`shapeplan.simulate.simulate`).
+        rollout: A :class:`~shapeplan.rollout.Rollout` (from :func:`shapeplan.simulation.simulate`).
         system: The system simulated, for the shape joint names (optional).
 
     Returns:

@@ -8,7 +8,7 @@ a seeded generator. Derivatives are central differences of Pinocchio quantities 
 Tolerances (all relative, so that the verdict does not depend on units or robot size):
 
 * "independent of" / "constant" / "symmetric": largest deviation ≤ ``1e-7`` × the matrix
-  scale (max |M| for inertia terms, max |M|·g for gravity terms), per unit of coordinate;
+  scale (max ``|M|`` for inertia terms, max ``|M|``·g for gravity terms), per unit of coordinate;
 * "rank m" / "invertible": smallest singular value ≥ ``1e-8`` × the largest, and the
   largest not negligible against the same scales;
 * "non-zero": norm ≥ ``1e-8`` × scale.
@@ -257,7 +257,7 @@ def check(system: System, *, samples: int = 24, radius: float = 0.1, seed: int =
         "no external variables" if nx == 0 else
         f"gravity acts on the external variable '{ext_names[worst] if worst is not None else '?'}' "
         f"(|G_x| up to {Gx:.3g}, |dG/dq_x| up to {dG:.3g}): the potential energy changes when the robot moves "
-        "(a slope, or a joint axis that is not vertical)",
+        "(a slope, or an external joint whose axis is tilted against gravity)",
     ))
 
     # (iv), (v): derivatives of M over the neighbourhood ---------------------------------

@@ -24,15 +24,15 @@ class Rollout:
         q, dq: State in the System's coordinates, (N, n).
         tau: Applied inputs (after saturation), (N, m).
         y, y_desired: Actual and desired output [m], (N, p).
-        error: |y − y_desired| [m], (N,).
+        error: ``|y − y_desired|`` [m], (N,).
         balanced: False if the robot fell (lean past the limit or a non-finite state).
         fell_at: Time of the fall [s], or None.
         message: What happened, in words.
         rmse_m, max_error_m: Output error over the run [m].
         final_error_m: Largest error over the last lap (periodic motions) or the last 20 % [m].
         settle_time_s: Time after which the error stays below 1 cm [s], or None.
-        max_shape_rad: Peak |q_s| [rad].
-        max_torque: Peak |tau|.
+        max_shape_rad: Peak ``|q_s|`` [rad].
+        max_torque: Peak ``|tau|``.
         lap: Period of the motion [s] (None if not periodic).
     """
 

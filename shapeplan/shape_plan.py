@@ -34,10 +34,10 @@ class ShapePlan:
         y_internal: The optimiser's own planned output (eq. 18 with the maps' derivatives) [m], (N, p).
         tau: Input torques from inverse dynamics along the plan [N m] (or [N]), (N, m).
         K: The paper's maps (K_q, K_q̇, K_q̈), (3, m, m); empty for ``exact``.
-        rmse_m, max_error_m: Physical error |y_planned − y_desired|: RMS and max over the grid [m].
+        rmse_m, max_error_m: Physical error ``|y_planned − y_desired|``: RMS and max over the grid [m].
         internal_rmse_m, internal_max_error_m: Same for y_internal (the paper's reported number) [m].
-        max_shape_rad: Peak |q_s| [rad].
-        max_torque: Peak |tau| [N m] (or [N]).
+        max_shape_rad: Peak ``|q_s|`` [rad].
+        max_torque: Peak ``|tau|`` [N m] (or [N]).
         success: Whether the planner converged.
         message: Solver message.
         status: Solver status code.

@@ -22,7 +22,7 @@ __all__ = [
     "decoupling_transform",
 ]
 
-#: A coordinate is external when max |∂M/∂r_k| <= SPLIT_TOLERANCE * max |M| (per unit of r_k).
+#: A coordinate is external when max ``|∂M/∂r_k|`` <= SPLIT_TOLERANCE * max ``|M|`` (per unit of r_k).
 SPLIT_TOLERANCE = 1e-7
 _FD_STEP = 1e-6
 
@@ -49,8 +49,8 @@ def split_external_shape(
             everywhere for these analytic functions, so any spread of samples will do.
 
     Returns:
-        ``(external, shape, max_dM, scale)``: index lists, the largest |∂M/∂r_k| found per
-        coordinate (n,), and the scale max |M| the tolerance is relative to.
+        ``(external, shape, max_dM, scale)``: index lists, the largest ``|∂M/∂r_k|`` found per
+        coordinate (n,), and the scale max ``|M|`` the tolerance is relative to.
     """
     n = samples.shape[1]
     max_dM = np.zeros(n)
@@ -71,7 +71,7 @@ class Equilibrium:
 
     Attributes:
         r: Equilibrium in the independent coordinates, shape (n,) (external ones at 0).
-        residual: |Nᵀ G(r)| at the solution: gravity not balanced by the inputs [N or N m].
+        residual: ``|Nᵀ G(r)|`` at the solution: gravity not balanced by the inputs [N or N m].
         potential: Potential energy there [J].
         candidates: Number of distinct equilibria found by the multi-start search.
         found: False when no start converged (``r`` is then the zero configuration).

@@ -201,7 +201,7 @@ class System:
         self._output_frame = output_frame
         #: The upright equilibrium found by the loader (:class:`shapeplan.structure.Equilibrium`).
         self.equilibrium = equilibrium
-        #: max |M| over the samples used to find the structure (scale of the tolerances).
+        #: max ``|M|`` over the samples used to find the structure (scale of the tolerances).
         self.inertia_scale = inertia_scale
         #: Magnitude of gravity [m/s^2].
         self.gravity_magnitude = float(np.linalg.norm(model.gravity.linear))

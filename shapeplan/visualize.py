@@ -106,7 +106,7 @@ def _record_arrays(system, record, fps) -> tuple[np.ndarray, np.ndarray, np.ndar
     if not isinstance(record, (ShapePlan, Rollout)):
         raise TypeError(
             "record must be a ShapePlan (from shapeplan.planner.plan) or a Rollout "
-            f"(from shapeplan.simulate.simulate), got {type(record).__name__}"
+            f"(from shapeplan.simulation.simulate), got {type(record).__name__}"
         )
     kind = type(record).__name__
     if record.robot != system.name:

@@ -19,7 +19,7 @@ pytestmark = pytest.mark.skipif(_MISSING is not None, reason=f"browser test skip
 
 import shapeplan  # noqa: E402  (after the skip: nothing to do without a browser)
 from shapeplan.planner import plan  # noqa: E402
-from shapeplan.simulate import simulate  # noqa: E402
+from shapeplan.simulation import simulate  # noqa: E402
 from shapeplan.trajectories import paper_motion  # noqa: E402
 from shapeplan.visualize import write_html  # noqa: E402
 

@@ -16,7 +16,7 @@ import shapeplan
 from shapeplan.control import _closed_loop, design_controllers, linear_model
 from shapeplan.planner import InitialStateWarning, plan
 from shapeplan.rollout import Rollout
-from shapeplan.simulate import Plant, Push, simulate
+from shapeplan.simulation import Plant, Push, simulate
 from shapeplan.trajectories import paper_motion
 
 REPO = Path(__file__).resolve().parents[1]

@@ -32,7 +32,7 @@ import shapeplan
 from shapeplan import visualize
 from shapeplan.cli import main
 from shapeplan.planner import plan
-from shapeplan.simulate import simulate
+from shapeplan.simulation import simulate
 from shapeplan.trajectories import paper_motion
 from shapeplan.visualize import DESIRED_Z, TRACE_Z, playback_html, serve, write_html
 
