@@ -72,6 +72,8 @@ class PaperFit:
             (passes of the fixed point); for ``"free"``: function evaluations of Levenberg–Marquardt.
         status: scipy's status code; ``message`` its text.
         result: The raw ``scipy.optimize.OptimizeResult``.
+        nodes, coupling: For ``"tied"``: the fit's time nodes [s] (M,) and M_sx along the
+            final plan there (M, m, m), from Pinocchio (reused to judge the plan).
     """
 
     K: np.ndarray
@@ -83,6 +85,8 @@ class PaperFit:
     message: str
     success: bool
     result: object
+    nodes: np.ndarray | None = None
+    coupling: np.ndarray | None = None
 
 
 def _quadrature(duration: float) -> tuple[np.ndarray, np.ndarray]:
@@ -141,7 +145,16 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
             a = -np.einsum("nij,nj->ni", B_inv, rhs)
             return np.concatenate([scale_res * (W @ a + free_motion - y).ravel(), prior * (x - K0.ravel())])
 
-        sol = least_squares(residual, K.ravel(), method="lm", xtol=tol, ftol=tol, gtol=tol, max_nfev=100 * m * m)
+        # The held model is affine in K: its Jacobian is exact and constant within a pass.
+        columns = []
+        for i in range(m):
+            for j in range(m):
+                rhs = A[:, :, i] * y4[:, j : j + 1] + lin.G0[None, :, i] * ydd[:, j : j + 1]
+                da = -np.einsum("nij,nj->ni", B_inv, rhs)
+                columns.append(np.concatenate([scale_res * (W @ da).ravel(), prior * np.eye(m * m)[i * m + j]]))
+        jacobian = np.stack(columns, axis=1)
+        sol = least_squares(residual, K.ravel(), jac=lambda x: jacobian, method="lm", xtol=tol, ftol=tol, gtol=tol,
+                            max_nfev=100 * m * m)
         K_new = sol.x.reshape(m, m)
         change = float(np.abs(K_new - K).max() / np.abs(K0).max())
         K = K_new
@@ -161,6 +174,8 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
                  else f"K still changing after {passes} coefficient passes"),
         success=bool(sol.success and settled),
         result=sol,
+        nodes=t,
+        coupling=M_sx,
     )
 
 

@@ -217,7 +217,11 @@ def plan(
         d = trajectory.derivatives(t)
         Kq, Kv, Ka = fit.K
         qs, dqs, ddqs = d[2] @ Kq.T, d[3] @ Kq.T, d[4] @ Kq.T
-        M_sx = _coupling_along(system, t, qs, dqs, stride=max(1, int(0.1 / dt)))
+        if fit.coupling is not None:  # M_sx at the fit's nodes, from the last pass: smooth in time
+            M_sx = make_interp_spline(fit.nodes, fit.coupling.reshape(fit.nodes.size, -1), k=5)(t).reshape(
+                t.size, *fit.coupling.shape[1:])
+        else:
+            M_sx = _coupling_along(system, t, qs, dqs, stride=max(1, int(0.1 / dt)))
         if maps == "free":  # the paper's own number: the maps' derivatives, not the true ones
             a_internal = output_constraint(system, qs, d[3] @ Kv.T, d[4] @ Ka.T).output_acceleration()
         success, message, status, iterations = fit.success, fit.message, fit.status, fit.iterations
