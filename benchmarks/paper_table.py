@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import sys
 import warnings
@@ -27,6 +26,7 @@ import numpy as np
 import shapeplan
 from shapeplan.planner import InitialStateWarning, plan
 from shapeplan.trajectories import paper_motion
+from machine import machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 ROBOT = "ballbot"
 MOTIONS = ("line", "circle", "figure8", "join-circle-leave")
@@ -45,29 +45,6 @@ VARIANTS = (
     ("paper, free maps", "paper", "free"),
     ("exact", "exact", "tied"),
 )
-
-
-def cpu_model() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo), else what :mod:`platform` knows."""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def machine_facts() -> str:
-    import pinocchio as pin
-
-    cpus = os.cpu_count()
-    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else cpus
-    return (
-        f"Python {platform.python_version()}, pinocchio {pin.__version__}, numpy {np.__version__}, "
-        f"{platform.system()} {platform.machine()} ({cpu_model()}), {cpus} CPUs ({usable} usable)"
-    )
 
 
 def run_plan(system, motion: str, method: str, maps: str, dt: float):

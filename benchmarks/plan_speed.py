@@ -21,20 +21,18 @@ from __future__ import annotations
 
 import argparse
 import builtins
-import os
-import platform
 import statistics
 import sys
 import time
 import warnings
 from pathlib import Path
 
-import numpy as np
 import pinocchio as pin
 
 import shapeplan
 from shapeplan.planner import InitialStateWarning, plan
 from shapeplan.trajectories import Circle, FigureEight, Nonic, paper_motion
+from machine import machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 ROBOT = "ballbot"
 MOTIONS = ("line", "circle", "figure8", "join-circle-leave")
@@ -50,27 +48,6 @@ DOUBLINGS = (
     ("line 10 s -> 20 s, 2x distance", Nonic((0.0, 0.0), (2.0, 2.0), 10.0), Nonic((0.0, 0.0), (4.0, 4.0), 20.0)),
     ("figure-8 40 s -> 80 s", FigureEight(duration=40.0), FigureEight(duration=80.0)),
 )
-
-
-def cpu_model() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo), else what :mod:`platform` knows."""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def machine_facts() -> str:
-    cpus = os.cpu_count()
-    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else cpus
-    return (
-        f"Python {platform.python_version()}, pinocchio {pin.__version__}, numpy {np.__version__}, "
-        f"{platform.system()} {platform.machine()} ({cpu_model()}), {cpus} CPUs ({usable} usable)"
-    )
 
 
 def timed_plan(system, trajectory, method: str, dt: float, motion: str):

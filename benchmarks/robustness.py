@@ -33,8 +33,6 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
-import os
-import platform
 import shlex
 import statistics
 import sys
@@ -45,13 +43,13 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 import shapeplan
 from shapeplan.control import design_controllers
 from shapeplan.planner import InitialStateWarning, plan
 from shapeplan.simulation import Push, simulate
 from shapeplan.trajectories import paper_motion
+from machine import machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 MOTIONS = ("line", "circle", "figure8", "join-circle-leave")
 
@@ -76,27 +74,6 @@ CALIBRATION_PUSH_S = 5.0
 CALIBRATION_DURATION_S = 15.0
 #: The error below which a pushed robot counts as recovered [m] (simulate's settle tolerance).
 RECOVERED_M = 0.01
-
-
-def cpu_model() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo), else what :mod:`platform` knows."""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def machine_facts() -> str:
-    cpus = os.cpu_count()
-    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else cpus
-    return (
-        f"Python {platform.python_version()}, pinocchio {pin.__version__}, numpy {np.__version__}, "
-        f"{platform.system()} {platform.machine()} ({cpu_model()}), {cpus} CPUs ({usable} usable)"
-    )
 
 
 # --- per-process cache: each worker loads, designs and plans once per robot and motion ---
@@ -350,8 +327,8 @@ def main(argv=None) -> int:
         f"`{command}` — seed {args.seed}, {args.workers} workers — {machine_facts()}.",
         f"Wall time {wall:.0f} s ({cpu_s:.0f} s of simulation summed over trials).",
         "",
-        f"Every trial: the exact plan of the nominal model, tracked by the controllers designed from "
-        f"the nominal model (`design_controllers`), on a perturbed plant (`simulate`, RK4 at 2 ms), with",
+        "Every trial: the exact plan of the nominal model, tracked by the controllers designed from "
+        "the nominal model (`design_controllers`), on a perturbed plant (`simulate`, RK4 at 2 ms), with",
         "",
         f"- **model error**: independent relative errors uniform in [{-MISMATCH:g}, {MISMATCH:g}] on the masses, "
         "the rotational inertias and the COM offsets of every body (`mismatch=(mass, inertia, com)`);",

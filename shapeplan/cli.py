@@ -33,6 +33,27 @@ def _csv(text: str) -> list[str]:
     return items
 
 
+def _add_motion_options(parser: argparse.ArgumentParser, record: str) -> None:
+    """Options shared by ``plan`` and ``simulate``; ``record`` names what --out/--html save."""
+    parser.add_argument("target", metavar="ROBOT", help="a bundled robot name or a URDF path")
+    parser.add_argument("motion", metavar="MOTION", help="line, circle, figure8, join-circle-leave or waypoints")
+    parser.add_argument("--method", choices=("exact", "paper"), default="exact", help="planner (default: exact)")
+    parser.add_argument("--points", metavar="X,Y;X,Y;...", help="waypoints for MOTION=waypoints [m]")
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a motion parameter, e.g. radius=1.5, duration=30, goal=3,1 (repeatable)")
+    parser.add_argument("--dt", type=float, default=0.01, help="plan sample period [s] (default 0.01)")
+    parser.add_argument("--actuated", type=_csv, metavar="J,...",
+                        help="actuated joints (overrides transmissions and sidecar)")
+    parser.add_argument("--spec", metavar="FILE", help="sidecar file (default: <stem>.shapeplan.toml beside the URDF)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+    parser.add_argument("--out", metavar="FILE", help=f"save the {record} (.npz)")
+    parser.add_argument("--plot", metavar="FILE", help=f"save a figure of the {record} (PNG; needs matplotlib)")
+    parser.add_argument("--html", metavar="FILE", help=f"save a self-contained HTML playback of the {record} (meshcat)")
+    parser.add_argument("--view", action="store_true",
+                        help=f"play the {record} in a local meshcat viewer after the summary (until Ctrl-C)")
+    parser.add_argument("--force", action="store_true", help="overwrite existing --out/--plot/--html files")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="shapeplan", description="Shape-trajectory planning for underactuated balancing robots.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -51,30 +72,13 @@ def _parser() -> argparse.ArgumentParser:
                           description="Plan the shape trajectory that makes a robot's ground-plane output follow a "
                                       "motion. Exit 0 on success, 1 when planning fails or the robot is refused, "
                                       "2 on bad input.")
-    plan.add_argument("target", metavar="ROBOT", help="a bundled robot name or a URDF path")
-    plan.add_argument("motion", metavar="MOTION", help="line, circle, figure8, join-circle-leave or waypoints")
-    plan.add_argument("--method", choices=("exact", "paper"), default="exact", help="planner (default: exact)")
-    plan.add_argument("--points", metavar="X,Y;X,Y;...", help="waypoints for MOTION=waypoints [m]")
-    plan.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                      help="override a motion parameter, e.g. radius=1.5, duration=30, goal=3,1 (repeatable)")
-    plan.add_argument("--dt", type=float, default=0.01, help="output sample period [s] (default 0.01)")
-    plan.add_argument("--actuated", type=_csv, metavar="J,...", help="actuated joints (overrides transmissions and sidecar)")
-    plan.add_argument("--spec", metavar="FILE", help="sidecar file (default: <stem>.shapeplan.toml beside the URDF)")
-    plan.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
-    plan.add_argument("--out", metavar="FILE", help="save the plan (.npz)")
-    plan.add_argument("--plot", metavar="FILE", help="save a figure of the plan (PNG; needs matplotlib)")
-    plan.add_argument("--html", metavar="FILE", help="save a self-contained HTML playback of the plan (meshcat)")
-    plan.add_argument("--view", action="store_true",
-                      help="play the plan in a local meshcat viewer after the summary (until Ctrl-C)")
-    plan.add_argument("--force", action="store_true", help="overwrite existing --out/--plot/--html files")
+    _add_motion_options(plan, "plan")
 
     sim = sub.add_parser("simulate", help="simulate a plan under balancing + tracking control",
                          description="Plan a motion, then simulate the robot tracking it with the balancing and "
                                      "tracking controllers on the full dynamics. Exit 0 when it stays balanced, 1 when "
                                      "it falls or planning fails, 2 on bad input.")
-    sim.add_argument("target", metavar="ROBOT", help="a bundled robot name or a URDF path")
-    sim.add_argument("motion", metavar="MOTION", help="line, circle, figure8, join-circle-leave or waypoints")
-    sim.add_argument("--method", choices=("exact", "paper"), default="exact", help="planner (default: exact)")
+    _add_motion_options(sim, "rollout")
     sim.add_argument("--start", choices=("planned", "rest"), default="planned",
                      help="start in the plan's initial state, or at rest at the motion's initial position")
     sim.add_argument("--mismatch", type=float, default=0.0, metavar="F",
@@ -85,19 +89,7 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: three laps / the plan)")
     sim.add_argument("--control-period", type=float, default=0.002, metavar="S", help="controller period [s]")
     sim.add_argument("--torque-limit", type=float, metavar="TAU", help="saturation of every input")
-    sim.add_argument("--points", metavar="X,Y;X,Y;...", help="waypoints for MOTION=waypoints [m]")
-    sim.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="override a motion parameter")
-    sim.add_argument("--dt", type=float, default=0.01, help="plan sample period [s] (default 0.01)")
-    sim.add_argument("--actuated", type=_csv, metavar="J,...", help="actuated joints (overrides transmissions and sidecar)")
-    sim.add_argument("--spec", metavar="FILE", help="sidecar file")
     sim.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
-    sim.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
-    sim.add_argument("--out", metavar="FILE", help="save the rollout (.npz)")
-    sim.add_argument("--plot", metavar="FILE", help="save a figure of the rollout (PNG; needs matplotlib)")
-    sim.add_argument("--html", metavar="FILE", help="save a self-contained HTML playback of the rollout (meshcat)")
-    sim.add_argument("--view", action="store_true",
-                     help="play the rollout in a local meshcat viewer after the summary (until Ctrl-C)")
-    sim.add_argument("--force", action="store_true", help="overwrite existing --out/--plot/--html files")
     return parser
 
 
@@ -161,6 +153,20 @@ def _refuse_overwrite(paths, force: bool) -> None:
             os.makedirs(os.path.dirname(path), exist_ok=True)
 
 
+def _write_outputs(args, system, record, figure: str) -> None:
+    """``--out`` (the record), ``--plot`` (``shapeplan.plots.<figure>``) and ``--html`` (playback)."""
+    if args.out:
+        record.save(args.out)
+    if args.plot:
+        from . import plots
+
+        plots.save_figure(getattr(plots, figure)(record, system), args.plot)
+    if args.html:
+        from .visualize import write_html
+
+        write_html(system, record, args.html)
+
+
 def _cmd_plan(args) -> int:
     import warnings
 
@@ -182,16 +188,7 @@ def _cmd_plan(args) -> int:
             return EXIT_FAILED
     for w in caught:
         print(f"shapeplan: warning: {w.message}", file=sys.stderr)
-    if args.out:
-        result.save(args.out)
-    if args.plot:
-        from .plots import plot_plan, save_figure
-
-        save_figure(plot_plan(result, system), args.plot)
-    if args.html:
-        from .visualize import write_html
-
-        write_html(system, result, args.html)
+    _write_outputs(args, system, result, "plot_plan")
     if args.json:
         print(json.dumps(result.summary()))
     else:
@@ -238,10 +235,10 @@ def _cmd_simulate(args) -> int:
     from .trajectories import paper_motion
 
     _refuse_overwrite([args.out, args.plot, args.html], args.force)
-    for name, value in (("--mismatch", args.mismatch), ("--noise", args.noise)):
-        if not np.isfinite(value) or value < 0 or (name == "--mismatch" and value >= 1):
-            raise ShapeplanError(f"{name} {value}: expected a number in [0, 1)" if name == "--mismatch"
-                                 else f"{name} {value}: expected a non-negative number")
+    if not (np.isfinite(args.mismatch) and -1 < args.mismatch < 1):
+        raise ShapeplanError(f"--mismatch {args.mismatch}: expected a relative error in (-1, 1), e.g. 0.2")
+    if not (np.isfinite(args.noise) and args.noise >= 0):
+        raise ShapeplanError(f"--noise {args.noise}: expected a non-negative standard deviation")
     trajectory = paper_motion(args.motion, **_motion_params(args))
     pushes = _pushes(args.push)
     system = load(args.target, actuated=args.actuated, spec=args.spec)
@@ -256,16 +253,7 @@ def _cmd_simulate(args) -> int:
         print(f"shapeplan: {system.name} refused: {exc}" if isinstance(exc, PropertyError)
               else f"shapeplan: failed: {exc}", file=sys.stderr)
         return EXIT_FAILED
-    if args.out:
-        rollout.save(args.out)
-    if args.plot:
-        from .plots import plot_rollout, save_figure
-
-        save_figure(plot_rollout(rollout, system), args.plot)
-    if args.html:
-        from .visualize import write_html
-
-        write_html(system, rollout, args.html)
+    _write_outputs(args, system, rollout, "plot_rollout")
     s = rollout.summary()
     if args.json:
         print(json.dumps(s))

@@ -21,11 +21,11 @@ import warnings
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
-from .dynamic_constraint import check_output, linearize, output_constraint
+from .dynamic_constraint import check_output, output_constraint
 from .errors import PlanningError, PropertyError, TrajectoryError
 from .inversion import solve_stable_inversion
 from .paper_method import MAPS, fit_paper_maps
-from .properties import PLANNER_PROPERTIES, check
+from .properties import PLANNER_PROPERTIES
 from .shape_plan import ShapePlan
 from .system import System
 from .trajectories import Trajectory

@@ -192,7 +192,6 @@ def check(system: System, *, samples: int = 24, radius: float = 0.1, seed: int =
     Q = np.zeros((samples, n))
     Q[:, :nx] = rng.uniform(-1.0, 1.0, size=(samples, nx))
     Q[:, nx:] = rng.uniform(-radius, radius, size=(samples, ns))
-    Qs = Q[:, nx:]
     mass = lambda q: system.mass_matrix(q)[0]
     grav = lambda q: system.gravity(q)[0]
     results: list[PropertyResult] = []

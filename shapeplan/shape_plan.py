@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import os
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .record_file import load_record, save_record
 
 __all__ = ["ShapePlan"]
 
@@ -114,17 +115,9 @@ class ShapePlan:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the plan to ``path`` (``.npz``); returns the path written."""
-        path = Path(path)
-        meta = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in _ARRAYS}
-        arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAYS}
-        with open(path, "wb") as fh:
-            np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
-        return path
+        return save_record(self, path, _ARRAYS)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "ShapePlan":
         """Read a plan written by :meth:`save`."""
-        with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
-            arrays = {name: data[name] for name in _ARRAYS}
-        return cls(**arrays, **meta)
+        return load_record(cls, path, _ARRAYS)
