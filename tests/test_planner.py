@@ -209,7 +209,8 @@ def test_cartpole_K0_is_the_first_order_static_map():
 def test_ballbot_gain_is_ball_radius_times_checker_gain():
     s = system("ballbot")
     K_check = np.array(shapeplan.check(s)["viii"].evidence["K_qs_to_qddx"])
-    # The brief's number, 79.58 (m/s² per rad of ball angle), to its 4 digits.
+    # Closed form m_b g l / ((m_w + m_b) r² + I_w + m_b r l) = 79.58 rad/s² of the decoupled ball angle per rad
+    # of lean, to its 4 digits.
     np.testing.assert_allclose(np.abs(np.diag(K_check)), 79.58, atol=5e-3)
     K = linearize(s).K
     # Static shape: ÿ = C_x q̈_x, so K_y = C_x K_qx exactly; C_x = r diag(1, −1) carries the axis signs.
