@@ -34,6 +34,7 @@ quadrature), kept to show the degeneracy: its internal and physical errors diffe
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -101,11 +102,24 @@ def _quadrature(duration: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _double_integration_operator(t: np.ndarray) -> np.ndarray:
-    """W (N, N) with ``integrate_twice(t, a, 0, 0)[0] == W @ a`` (the same quintic spline, linear in a)."""
-    spline = make_interp_spline(t, np.eye(t.size), k=5)
+    """W (N, N) with ``integrate_twice(t, a, 0, 0)[0] == W @ a`` on a uniform grid ``t``.
+
+    The same quintic spline as :func:`shapeplan.planner.integrate_twice`, which is linear in
+    ``a``. Spline interpolation commutes with scaling time, so W is ``T²`` times the
+    operator of the unit interval, which depends on N only and is computed once per N.
+    """
+    return (t[-1] - t[0]) ** 2 * _unit_double_integration(t.size)
+
+
+@lru_cache(maxsize=16)
+def _unit_double_integration(n: int) -> np.ndarray:
+    s = np.linspace(0.0, 1.0, n)
+    spline = make_interp_spline(s, np.eye(n), k=5)
     v = spline.antiderivative(1)
     y = spline.antiderivative(2)
-    return y(t) - y(t[0]) - (t - t[0])[:, None] * v(t[0])[None, :]
+    W = y(s) - y(0.0) - s[:, None] * v(0.0)[None, :]
+    W.setflags(write=False)
+    return W
 
 
 def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: float) -> PaperFit:

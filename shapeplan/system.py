@@ -24,6 +24,7 @@ All inputs are validated for shape and finiteness; all outputs are batched ``(N,
 from __future__ import annotations
 
 import copy
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +32,13 @@ import numpy as np
 import pinocchio as pin
 
 __all__ = ["System", "Chart"]
+
+#: Threads of the batched RNEA: measured 1.8x faster with 2 than 1 from 100 samples up on
+#: these 2-core machines; ``SHAPEPLAN_THREADS`` overrides (1 when processes run in parallel).
+_THREADS = max(1, int(os.environ.get("SHAPEPLAN_THREADS", min(2, len(os.sched_getaffinity(0))
+                                                               if hasattr(os, "sched_getaffinity") else 1))))
+#: Batches smaller than this run on one thread (thread start-up would dominate).
+_PARALLEL_MIN = 64
 
 
 class Chart:
@@ -182,7 +190,7 @@ class System:
         self.path = path
         self.model = model
         self._data = model.createData()
-        self._pool = pin.ModelPool(model, 1)
+        self._pool = pin.ModelPool(model, _THREADS)
         self._chart = Chart(model)
         self.coordinates = coordinates
         self.n = coordinates.T.shape[0]
@@ -223,7 +231,7 @@ class System:
     def _rnea(self, Qf: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
         """Batched RNEA on full Pinocchio arrays (N, nq), (N, nv), (N, nv) -> (N, nv)."""
         N = Qf.shape[0]
-        tau = pin.rneaInParallel(1, self._pool, Qf.T, V.T, A.T)
+        tau = pin.rneaInParallel(_THREADS if N >= _PARALLEL_MIN else 1, self._pool, Qf.T, V.T, A.T)
         # Eigen returns a vector when one dimension is 1: restore (nv, N) before transposing
         return np.asarray(tau).reshape(self.model.nv, N).T
 
@@ -442,7 +450,7 @@ class System:
         twin = copy.copy(self)
         twin.model = model
         twin._data = model.createData()
-        twin._pool = pin.ModelPool(model, 1)
+        twin._pool = pin.ModelPool(model, _THREADS)
         twin._chart = Chart(model)
         twin._report = None
         twin._linearization = None

@@ -485,3 +485,17 @@ def test_rest_to_rest_line_does_not_warn(method):
     with warnings.catch_warnings():
         warnings.simplefilter("error", InitialStateWarning)
         plan(system("ballbot"), paper_motion("line"), method)
+
+
+def test_paper_fit_integration_operator_matches_the_judging_integrator():
+    # The fit's cached unit-interval operator, scaled by T², must be the same linear map as
+    # integrate_twice, which judges every plan (quintic spline; agreement to rounding).
+    from shapeplan.paper_method import _double_integration_operator
+    from shapeplan.planner import integrate_twice
+
+    rng = np.random.default_rng(3)
+    for duration, n in ((10.0, 64), (37.3, 150)):
+        t = np.linspace(0.0, duration, n)
+        a = rng.standard_normal((n, 2))
+        expected = integrate_twice(t, a, np.zeros(2), np.zeros(2))[0]
+        np.testing.assert_allclose(_double_integration_operator(t) @ a, expected, atol=1e-10 * np.abs(expected).max())
