@@ -27,3 +27,19 @@ def test_readme_quick_start_is_what_ci_runs():
     assert len(commands) == 2
     for command in commands:
         assert command in ci
+
+
+def test_readme_python_example_runs(tmp_path, monkeypatch):
+    import re
+    import warnings
+
+    readme = (ROOT / "README.md").read_text()
+    example = re.search(r"## Python\n\n```python\n(.*?)```", readme, re.S).group(1)
+    monkeypatch.chdir(tmp_path)  # it writes figure8.npz and waypoints.html
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the figure-8 starts moving: InitialStateWarning by design
+        namespace: dict = {}
+        exec(compile(example, "README.md", "exec"), namespace)
+    assert namespace["p"].rmse_m < 1e-5
+    assert namespace["r"].balanced and namespace["r"].final_error_m < 1e-3
+    assert (tmp_path / "figure8.npz").is_file() and (tmp_path / "waypoints.html").is_file()
