@@ -201,6 +201,16 @@ def plot_error(plan: ShapePlan, ax=None):
     return fig
 
 
+def _three_panels():
+    """A figure with the output path on the left, shape and error against time on the right."""
+    fig = _pyplot().figure(figsize=(13.0, 6.0), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.25))
+    ax_xy = fig.add_subplot(grid[:, 0])
+    ax_shape = fig.add_subplot(grid[0, 1])
+    ax_err = fig.add_subplot(grid[1, 1], sharex=ax_shape)
+    return fig, (ax_xy, ax_shape, ax_err)
+
+
 def plot_plan(plan: ShapePlan, system=None):
     """One figure with three panels: output (:func:`plot_xy`), shape (:func:`plot_shape`), error (:func:`plot_error`).
 
@@ -212,12 +222,7 @@ def plot_plan(plan: ShapePlan, system=None):
         The :class:`matplotlib.figure.Figure`; its axes are ``[output, shape, error]``.
     """
     plan = _check_plan(plan)
-    plt = _pyplot()
-    fig = plt.figure(figsize=(13.0, 6.0), layout="constrained")
-    grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.25))
-    ax_xy = fig.add_subplot(grid[:, 0])
-    ax_shape = fig.add_subplot(grid[0, 1])
-    ax_err = fig.add_subplot(grid[1, 1], sharex=ax_shape)
+    fig, (ax_xy, ax_shape, ax_err) = _three_panels()
     plot_xy(plan, ax=ax_xy)
     plot_shape(plan, system, ax=ax_shape)
     plot_error(plan, ax=ax_err)
@@ -240,12 +245,7 @@ def plot_rollout(rollout, system=None):
     Returns:
         The :class:`matplotlib.figure.Figure`; its axes are ``[output, shape, error]``.
     """
-    plt = _pyplot()
-    fig = plt.figure(figsize=(13.0, 6.0), layout="constrained")
-    grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.25))
-    ax_xy = fig.add_subplot(grid[:, 0])
-    ax_shape = fig.add_subplot(grid[0, 1])
-    ax_err = fig.add_subplot(grid[1, 1], sharex=ax_shape)
+    fig, (ax_xy, ax_shape, ax_err) = _three_panels()
     y, yd = rollout.y, rollout.y_desired
     if y.shape[1] >= 2:
         ax_xy.plot(yd[:, 0], yd[:, 1], label="desired", **_DESIRED)

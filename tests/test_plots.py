@@ -186,3 +186,18 @@ def test_missing_matplotlib_names_the_extra(exact_plan, tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
     result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert "pip install 'shapeplan[plot]'" in result.stdout, result.stdout + result.stderr
+
+
+def test_plot_rollout_has_labelled_output_shape_and_error_panels(mpl, cartpole, exact_plan):
+    from shapeplan.plots import plot_rollout
+
+    r = shapeplan.simulate(cartpole, exact_plan, duration=3.0)
+    fig = plot_rollout(r, cartpole)
+    ax_out, ax_shape, ax_err = fig.axes[:3]
+    assert labelled(ax_out) and labelled(ax_err)
+    assert units(ax_out) == ("[s]", "[m]")  # planar: x against time
+    assert units(ax_err) == ("[s]", "[m]")
+    assert ax_shape.get_ylabel() == "lean [deg]" and ax_shape.get_legend() is not None
+    assert [line.get_label() for line in ax_shape.get_lines()] == ["pole"]
+    np.testing.assert_allclose(ax_shape.get_lines()[0].get_ydata(), np.degrees(r.q[:, -1]))
+    assert {line.get_label() for line in ax_out.get_lines()} >= {"desired", "actual"}
