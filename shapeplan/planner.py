@@ -191,19 +191,21 @@ def plan(
     lin = system.output_linearization()
     K = np.zeros((0, system.m, system.m))
     a_internal = None
+    periodic = False
     if method == "exact":
         res = solve_stable_inversion(system, trajectory, lin, dt)
-        t, qs, dqs, ddqs, M_sx = res.t, res.qs, res.dqs, res.ddqs, res.M_sx
-        if res.periodic:
+        periodic = res.periodic
+        if periodic:  # one period solved, repeated over the motion's cycles
             cycles = int(round(trajectory.duration / trajectory.period))
-            N = t.size
-            t = np.arange(cycles * N + 1) * (t[1] - t[0])
+            N = res.t.size
+            t = np.arange(cycles * N + 1) * (res.t[1] - res.t[0])
             idx = np.arange(t.size) % N
         else:
-            idx = np.flatnonzero((t >= -res.pre - 1e-9) & (t <= trajectory.duration + res.post + 1e-9))
-        t, qs, dqs, ddqs, M_sx = (t if res.periodic else t[idx]), qs[idx], dqs[idx], ddqs[idx], M_sx[idx]
+            idx = np.flatnonzero((res.t >= -res.pre - 1e-9) & (res.t <= trajectory.duration + res.post + 1e-9))
+            t = res.t[idx]
+        qs, dqs, ddqs, M_sx = res.qs[idx], res.dqs[idx], res.ddqs[idx], res.M_sx[idx]
         d = res.desired[:, idx]
-        if res.periodic:  # later cycles: same derivatives, positions from the trajectory itself
+        if periodic:  # later cycles: same derivatives, positions from the trajectory itself
             d = d.copy()
             d[0] = trajectory.evaluate(t, 0)
         success, message, status, iterations = res.converged, (
@@ -247,6 +249,6 @@ def plan(
         rmse_m=rmse, max_error_m=max_err, internal_rmse_m=irmse, internal_max_error_m=imax,
         max_shape_rad=float(np.abs(qs).max()), max_torque=float(np.abs(tau).max()),
         success=bool(success), message=message, status=int(status), iterations=int(iterations),
-        plan_time_s=float(elapsed), duration=float(trajectory.duration), periodic=bool(method == "exact" and res.periodic),
+        plan_time_s=float(elapsed), duration=float(trajectory.duration), periodic=bool(periodic),
         extra={"maps": maps if method == "paper" else None},
     )
