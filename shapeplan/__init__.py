@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from .errors import (
     ActuationError,
+    InputError,
     ModelError,
     PlanningError,
     PropertyError,
@@ -38,6 +39,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ActuationError",
+    "InputError",
     "ModelError",
     "PlanningError",
     "PropertyError",

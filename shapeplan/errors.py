@@ -15,6 +15,7 @@ __all__ = [
     "PropertyError",
     "TrajectoryError",
     "PlanningError",
+    "InputError",
 ]
 
 
@@ -72,3 +73,15 @@ class TrajectoryError(ShapeplanError, ValueError):
 
 class PlanningError(ShapeplanError, RuntimeError):
     """A planner could not produce a plan."""
+
+
+class InputError(ShapeplanError, ValueError):
+    """A value given by the caller is unusable: a time step, duration, period, impulse or parameter.
+
+    Attributes:
+        option: The parameter or CLI option at fault, e.g. ``"dt"`` or ``"--duration"``.
+    """
+
+    def __init__(self, message: str, *, option: str | None = None):
+        self.option = option
+        super().__init__(message)
