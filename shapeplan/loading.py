@@ -288,6 +288,7 @@ def load(
         output_frame=model.getFrameId(output_link, pin.BODY),
         equilibrium=equilibrium,
         inertia_scale=scale,
+        urdf_xml=description.xml,
     )
     return system
 

@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .model_info import ModelInfo
+
 __all__ = ["System", "Chart"]
 
 #: Threads of the batched RNEA: measured 1.8x faster with 2 than 1 from 100 samples up on
@@ -185,9 +187,15 @@ class System:
         output_frame: int,
         equilibrium=None,
         inertia_scale: float = 1.0,
+        urdf_xml: str = "",
+        model_info=None,
     ):
         self.name = name
         self.path = path
+        #: The URDF text the model was built from (re-rooted when the file's root is a free body).
+        self.urdf_xml = urdf_xml
+        #: What the loader did to the file (:class:`shapeplan.model_info.ModelInfo`).
+        self.model_info = model_info if model_info is not None else ModelInfo()
         self.model = model
         self._data = model.createData()
         self._pool = pin.ModelPool(model, _THREADS)
