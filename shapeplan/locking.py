@@ -1,0 +1,187 @@
+"""Locking joints: holding the joints that are not part of the balancing problem at a pose.
+
+Published robots carry arms, hands, turrets, camera tilts, hips and knees. For planning they
+are held still: ``--lock 'JRA*,JLA*' --lock turret_pan=0.3`` on the CLI, a ``[lock]`` table in
+the sidecar (``"JRA*" = 0.0``) or ``shapeplan.load(path, lock={"JRA*": 0.0})``. Patterns are
+:func:`fnmatch.fnmatchcase` patterns on joint names; values are in [rad] (revolute,
+continuous, each angle of a spherical joint) or [m] (prismatic).
+
+Resolution rules (:func:`resolve_locks`):
+
+- every pattern must match at least one lockable joint (1-DoF or spherical), else the error
+  names the pattern and lists the movable joints;
+- an exact joint name beats a wildcard pattern; two wildcards giving one joint different
+  values are an error (the result would depend on their order);
+- a value must be finite and inside the joint's ``<limit lower upper>`` when it has one;
+- couplings (``<mimic>`` and sidecar ``[[coupling]]``) stay consistent: a joint whose leaders
+  are all locked is locked at ``sum_k multiplier_k * value_k + offset``; a joint that follows
+  a joint left free cannot be locked (lock its leader instead).
+
+The loader applies the result with Pinocchio's ``buildReducedModel``.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import math
+from typing import Iterable, Mapping
+
+from .errors import InputError
+
+__all__ = ["LOCKABLE_TYPES", "parse_lock_options", "resolve_locks", "reduce_couplings"]
+
+#: Joint types a single value can hold still.
+LOCKABLE_TYPES = ("revolute", "continuous", "prismatic", "spherical")
+#: Slack on a joint's position limits when checking a lock value [rad or m].
+_LIMIT_SLACK = 1e-12
+_WILDCARDS = set("*?[")
+
+
+def parse_lock_options(entries: Iterable[str], *, option: str = "--lock") -> dict[str, float]:
+    """CLI ``--lock`` entries -> ``{pattern: value}``.
+
+    Each entry is a comma-separated list of ``PATTERN`` or ``PATTERN=VALUE`` (VALUE in [rad]
+    or [m], default 0). A later entry for the same pattern replaces an earlier one.
+
+    Raises:
+        InputError: An empty pattern, or a VALUE that is not a finite number.
+    """
+    out: dict[str, float] = {}
+    for entry in entries:
+        for item in str(entry).split(","):
+            item = item.strip()
+            if not item:
+                raise InputError(f"{option} '{entry}' has an empty item; write PATTERN or PATTERN=VALUE, "
+                                 "separated by commas", option=option)
+            pattern, sep, text = item.partition("=")
+            pattern = pattern.strip()
+            if not pattern:
+                raise InputError(f"{option} '{item}' has no joint pattern before '='", option=option)
+            value = 0.0
+            if sep:
+                try:
+                    value = float(text)
+                except ValueError:
+                    value = math.nan
+                if not math.isfinite(value):
+                    raise InputError(f"{option} '{item}': value '{text.strip()}' is not a finite number "
+                                     "(give the joint position in rad or m, e.g. turret_pan=0.3)",
+                                     option=option)
+            out[pattern] = value
+    return out
+
+
+def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapping | None = None,
+                  option: str = "--lock") -> dict[str, float]:
+    """Patterns -> the joints they lock and the value each is held at.
+
+    Args:
+        description: A :class:`~shapeplan.description.Description`.
+        patterns: ``{pattern: value}``; fnmatch patterns on joint names, values in [rad] or [m].
+        couplings: Resolved couplings ``{joint: ({leader: multiplier}, offset)}`` as returned by
+            :func:`shapeplan.spec.resolve_couplings`; by default the URDF's ``<mimic>`` elements.
+        option: The option or table named in messages (``"--lock"``, ``"[lock]"``, ``"lock"``).
+
+    Returns:
+        ``{joint: value}`` in URDF joint order, including the followers of locked leaders.
+
+    Raises:
+        InputError: A pattern matches no lockable joint, a value is not a finite number or lies
+            outside the joint's limits, two wildcards disagree, or a follower of a free joint
+            is locked. The message names the pattern or joint and what to do.
+    """
+    if couplings is None:
+        from .spec import resolve_couplings  # spec imports description only; no cycle at call time
+        couplings = resolve_couplings(description)
+    joints = description.joints
+    movable = [j.name for j in joints.values() if j.movable]
+    exact: dict[str, tuple[float, str]] = {}
+    wild: dict[str, tuple[float, str]] = {}
+    for pattern, value in patterns.items():
+        if not isinstance(pattern, str) or not pattern:
+            raise InputError(f"{option}: a joint pattern must be a non-empty string, got {pattern!r}",
+                             option=option)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise InputError(f"{option} '{pattern}': value {value!r} is not a finite number "
+                             "(the joint position in rad or m)", option=option)
+        matched = [name for name in joints if fnmatch.fnmatchcase(name, pattern)]
+        lockable = [n for n in matched if joints[n].type in LOCKABLE_TYPES]
+        if not lockable:
+            if matched:
+                kinds = ", ".join(f"'{n}' ({joints[n].type})" for n in matched[:6])
+                raise InputError(f"{option} '{pattern}' matches only joints that cannot be locked: {kinds}; "
+                                 f"lockable types are {', '.join(LOCKABLE_TYPES)}", option=option)
+            raise InputError(f"{option} '{pattern}' matches no joint of robot '{description.name}'; "
+                             f"movable joints: {', '.join(movable) or '(none)'}", option=option)
+        is_exact = not (_WILDCARDS & set(pattern))
+        for name in lockable:
+            table = exact if is_exact else wild
+            if name in table and table[name][0] != float(value):
+                raise InputError(f"{option}: patterns '{table[name][1]}' and '{pattern}' both lock joint "
+                                 f"'{name}', at {table[name][0]:g} and {float(value):g}; "
+                                 f"name the joint exactly to choose", option=option)
+            table.setdefault(name, (float(value), pattern))
+    chosen = {**wild, **exact}
+    for name, (value, pattern) in chosen.items():
+        j = joints[name]
+        if j.type in ("revolute", "prismatic") and j.lower is not None and j.upper is not None \
+                and j.upper > j.lower and not (j.lower - _LIMIT_SLACK <= value <= j.upper + _LIMIT_SLACK):
+            unit = "m" if j.type == "prismatic" else "rad"
+            raise InputError(f"{option} '{pattern}': value {value:g} {unit} for joint '{name}' is outside "
+                             f"its limits [{j.lower:g}, {j.upper:g}] {unit}", option=option)
+
+    locked = {name: value for name, (value, _) in chosen.items()}
+    # Followers: derived from their leaders; an explicit value must agree with it.
+    changed = True
+    while changed:
+        changed = False
+        for name, (leaders, offset) in couplings.items():
+            if not all(leader in locked for leader in leaders):
+                continue
+            value = sum(k * locked[leader] for leader, k in leaders.items()) + offset
+            if name in locked:
+                given, pattern = chosen[name] if name in chosen else (locked[name], None)
+                if pattern is not None and not _WILDCARDS & set(pattern) and abs(given - value) > 1e-9:
+                    raise InputError(f"{option} '{pattern}': joint '{name}' follows "
+                                     f"{_leaders_text(leaders)}, which are locked, so it is held at "
+                                     f"{value:.9g}, not {given:g}", option=option)
+                if locked[name] != value:
+                    locked[name] = value
+                    changed = True
+            else:
+                locked[name] = value
+                changed = True
+    for name in locked:
+        if name in couplings:
+            leaders = couplings[name][0]
+            free = [leader for leader in leaders if leader not in locked]
+            if free:
+                raise InputError(f"{option} '{chosen[name][1]}': joint '{name}' follows "
+                                 f"{_leaders_text(leaders)} (a <mimic> or [[coupling]]), and "
+                                 f"{', '.join(free)} is not locked; lock the joint(s) it follows instead",
+                                 option=option)
+    return {name: locked[name] for name in joints if name in locked}
+
+
+def reduce_couplings(couplings: Mapping, locked: Mapping[str, float]) -> dict:
+    """Couplings that remain once ``locked`` joints are held: locked leaders move into the offset.
+
+    Args:
+        couplings: ``{joint: ({leader: multiplier}, offset)}``.
+        locked: ``{joint: value}`` from :func:`resolve_locks` (followers of locked leaders included).
+
+    Returns:
+        The couplings of joints that are not locked, over leaders that are not locked.
+    """
+    out = {}
+    for name, (leaders, offset) in couplings.items():
+        if name in locked:
+            continue
+        free = {leader: k for leader, k in leaders.items() if leader not in locked}
+        offset = offset + sum(k * locked[leader] for leader, k in leaders.items() if leader in locked)
+        out[name] = (free, offset)
+    return out
+
+
+def _leaders_text(leaders: Mapping[str, float]) -> str:
+    return ", ".join(f"'{n}'" for n in leaders)
