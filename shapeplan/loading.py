@@ -89,8 +89,9 @@ def _independent_coordinates(model: pin.Model, couplings: dict) -> tuple[list[st
         jname = model.names[jid]
         joint = model.joints[jid]
         if jname in couplings:
-            leader, multiplier, off = couplings[jname]
-            Gc[joint.idx_v, columns[leader]] = multiplier
+            leaders, off = couplings[jname]
+            for leader, multiplier in leaders.items():
+                Gc[joint.idx_v, columns[leader]] += multiplier
             offset[joint.idx_v] = off
         elif joint.nv > 0:
             for k in range(joint.nv):

@@ -16,6 +16,12 @@ optional TOML file beside the URDF, ``<stem>.shapeplan.toml``::
     multiplier = 10.0        # 1 / wheel radius [1/m]
     offset = 0.0
 
+    # a coupling that follows several joints: q[joint] = sum_k c_k q[k] + offset, e.g. a wheel
+    # joint measured relative to the body (wheel = x / r - lean)
+    [[coupling]]
+    joint = "wheel"
+    follows = { base_x = 12.5, lean = -1.0 }
+
     # an actuator: its torque tau does virtual work tau * sum_j c_j dq_j
     [[actuator]]
     name = "motor"
@@ -32,6 +38,7 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Mapping
 
 from .description import ONE_DOF_TYPES, Description
 from .errors import ModelError, SpecError
@@ -43,12 +50,24 @@ SPEC_SUFFIX = ".shapeplan.toml"
 
 @dataclass(frozen=True)
 class Coupling:
-    """q[joint] = multiplier * q[follows] + offset, in [rad] or [m]."""
+    """q[joint] = multiplier * q[follows] + offset, in [rad] or [m].
+
+    ``follows`` is one joint name, or a mapping ``{leader: coefficient}`` for a joint that
+    follows several: q[joint] = sum_k coefficient_k * q[leader_k] + offset (``multiplier``
+    then stays 1.0 and is not applied).
+    """
 
     joint: str
-    follows: str
+    follows: str | Mapping[str, float]
     multiplier: float = 1.0
     offset: float = 0.0
+
+    @property
+    def leaders(self) -> dict[str, float]:
+        """``{leader: multiplier}``: the joints this one follows and their coefficients."""
+        if isinstance(self.follows, str):
+            return {self.follows: self.multiplier}
+        return dict(self.follows)
 
 
 @dataclass(frozen=True)
@@ -215,6 +234,13 @@ def _read_coupling(c: _Checker, i: int, entry: dict) -> Coupling:
         element += f" (joint '{entry['joint']}')"
     c.keys(entry, _COUPLING_KEYS, element, line)
     joint = c.string(entry, "joint", element, line)
+    if isinstance(entry.get("follows"), dict):
+        offset = c.number(entry.get("offset", 0.0), "offset", element, line)
+        c.joint(joint, "names joint", element, line, "a coupled joint")
+        return _read_several_leaders(c, entry, joint, offset, element, line)
+    if "follows" in entry and not isinstance(entry["follows"], str):
+        raise c.error(f"'follows' must be a joint name or a table {{ joint = coefficient }}, "
+                      f"got {entry['follows']!r}", element, line)
     follows = c.string(entry, "follows", element, line)
     multiplier = c.number(entry.get("multiplier", 1.0), "multiplier", element, line)
     offset = c.number(entry.get("offset", 0.0), "offset", element, line)
@@ -226,6 +252,27 @@ def _read_coupling(c: _Checker, i: int, entry: dict) -> Coupling:
     c.joint(joint, "names joint", element, line, "a coupled joint")
     c.joint(follows, "follows joint", element, line, "the joint it follows")
     return Coupling(joint=joint, follows=follows, multiplier=multiplier, offset=offset)
+
+
+def _read_several_leaders(c: _Checker, entry: dict, joint: str, offset: float, element: str,
+                          line: int | None) -> Coupling:
+    """``follows = { base_x = 12.5, lean = -1.0 }``: q[joint] = sum of coefficient * q[leader] + offset."""
+    if "multiplier" in entry:
+        raise c.error("'multiplier' does not go with a table 'follows'; the table's values are the "
+                      "multipliers (follows = { base_x = 12.5, lean = -1.0 })", element, line)
+    follows = entry["follows"]
+    if not follows:
+        raise c.error("'follows' is an empty table; name at least one joint", element, line)
+    leaders: dict[str, float] = {}
+    for name, coefficient in follows.items():
+        if name == joint:
+            raise c.error(f"joint '{joint}' follows itself", element, line)
+        c.joint(name, "follows joint", element, line, "a joint it follows")
+        leaders[name] = c.number(coefficient, f"coefficient of joint '{name}' in 'follows'", element, line)
+    if not any(leaders.values()):
+        raise c.error("all coefficients in 'follows' are 0: that fixes the joint, it does not couple it "
+                      "(lock it, or make it fixed in the URDF)", element, line)
+    return Coupling(joint=joint, follows=leaders, offset=offset)
 
 
 def _check_couplings(c: _Checker, couplings: tuple[Coupling, ...]) -> None:
@@ -267,17 +314,18 @@ def _read_actuator(c: _Checker, i: int, entry: dict) -> Actuator:
     return Actuator(name=name, joints=coefficients)
 
 
-def resolve_couplings(description: Description, spec: Spec | None = None) -> dict[str, tuple[str, float, float]]:
-    """Every dependent joint, expressed in an independent one.
+def resolve_couplings(description: Description, spec: Spec | None = None) -> dict[str, tuple[dict[str, float], float]]:
+    """Every dependent joint, expressed in independent ones.
 
     Combines the URDF's ``<mimic>`` elements and the sidecar's couplings (both mean
-    ``q[joint] = multiplier * q[follows] + offset``) and resolves chains: if A follows B
-    with ``(k1, o1)`` and B follows C with ``(k2, o2)``, A follows C with
-    ``(k1 * k2, k1 * o2 + o1)``.
+    ``q[joint] = sum_k multiplier_k * q[leader_k] + offset``) and resolves chains: if A
+    follows B with ``(k1, o1)`` and B follows C with ``(k2, o2)``, A follows C with
+    ``(k1 * k2, k1 * o2 + o1)``; a joint following several leaders sums their expansions.
 
     Returns:
-        ``{dependent: (independent, multiplier, offset)}``, in URDF joint order then
-        sidecar order; ``offset`` in [rad] or [m], ``multiplier`` in the ratio of the units.
+        ``{dependent: ({independent: multiplier}, offset)}``, in URDF joint order then
+        sidecar order; ``offset`` in [rad] or [m], each multiplier in the ratio of the units.
+        Leaders whose multipliers cancel along different chains are kept with 0.0.
 
     Raises:
         SpecError: A joint is coupled twice (including mimic plus coupling), or names an
@@ -286,39 +334,47 @@ def resolve_couplings(description: Description, spec: Spec | None = None) -> dic
             not made by :func:`~shapeplan.description.parse_urdf`, which rejects it).
     """
     path = spec.path if spec is not None else None
-    edges: dict[str, tuple[str, float, float, bool]] = {}  # joint -> (follows, k, o, from_sidecar)
+    edges: dict[str, tuple[dict[str, float], float, bool]] = {}  # joint -> (leaders, offset, from_sidecar)
     for j in description.joints.values():
         if j.mimic is not None:
-            edges[j.name] = (j.mimic.joint, j.mimic.multiplier, j.mimic.offset, False)
+            edges[j.name] = ({j.mimic.joint: j.mimic.multiplier}, j.mimic.offset, False)
     for cp in spec.couplings if spec is not None else ():
-        for name in (cp.joint, cp.follows):
+        for name in (cp.joint, *cp.leaders):
             if name not in description.joints:
                 raise SpecError(f"coupling names joint '{name}', which is not in the URDF",
                                 path=path, element=f"coupling (joint '{cp.joint}')")
         if cp.joint in edges:
-            how = "has a <mimic> in the URDF" if not edges[cp.joint][3] else "is coupled twice"
+            how = "has a <mimic> in the URDF" if not edges[cp.joint][2] else "is coupled twice"
             raise SpecError(f"joint '{cp.joint}' {how}; couple it in one place only",
                             path=path, element=f"coupling (joint '{cp.joint}')")
-        edges[cp.joint] = (cp.follows, cp.multiplier, cp.offset, True)
+        edges[cp.joint] = (cp.leaders, cp.offset, True)
 
-    resolved: dict[str, tuple[str, float, float]] = {}
-    for start in edges:
-        chain = [start]
-        while chain[-1] in edges:
-            nxt = edges[chain[-1]][0]
-            if nxt in chain:
-                loop = chain[chain.index(nxt):]
-                text = " -> ".join(loop + [nxt])
-                if any(edges[n][3] for n in loop):
+    resolved: dict[str, tuple[dict[str, float], float]] = {}
+
+    def expand(name: str, chain: list[str]) -> tuple[dict[str, float], float]:
+        if name in resolved:
+            return resolved[name]
+        leaders, offset, _ = edges[name]
+        total: dict[str, float] = {}
+        for leader, k in leaders.items():
+            if leader in chain or leader == name:
+                loop = (chain + [name])[(chain + [name]).index(leader):]
+                text = " -> ".join(loop + [leader])
+                if any(edges[n][2] for n in loop):
                     raise SpecError(f"couplings form a cycle: {text} (each follows the next)",
-                                    path=path, element=f"joint '{nxt}'")
+                                    path=path, element=f"joint '{leader}'")
                 raise ModelError(f"<mimic> elements form a cycle: {text}", path=description.path,
-                                 element=f"joint '{nxt}'")
-            chain.append(nxt)
-        # Compose from the independent end: q_chain[i] = k q_chain[-1] + o.
-        k, o = 1.0, 0.0
-        for name in reversed(chain[:-1]):
-            ki, oi = edges[name][1], edges[name][2]
-            k, o = ki * k, ki * o + oi
-        resolved[start] = (chain[-1], k, o)
-    return resolved
+                                 element=f"joint '{leader}'")
+            if leader in edges:
+                sub, sub_offset = expand(leader, chain + [name])
+                for independent, ks in sub.items():
+                    total[independent] = total.get(independent, 0.0) + k * ks
+                offset += k * sub_offset
+            else:
+                total[leader] = total.get(leader, 0.0) + k
+        resolved[name] = (total, offset)
+        return resolved[name]
+
+    for start in edges:
+        expand(start, [])
+    return {name: resolved[name] for name in edges}

@@ -643,7 +643,7 @@ def test_valid_sidecar(tmp_path, cartpole):
     assert spec.output_link == "cart"
     assert spec.couplings == (Coupling(joint="wheel", follows="slider", multiplier=10.0, offset=0.0),)
     assert [(a.name, a.joints) for a in spec.actuators] == [("motor", {"slider": 1.0})]
-    assert resolve_couplings(cartpole, spec) == {"wheel": ("slider", 10.0, 0.0)}
+    assert resolve_couplings(cartpole, spec) == {"wheel": ({"slider": 10.0}, 0.0)}
 
 
 def test_empty_sidecar_is_valid(tmp_path, cartpole):
@@ -827,16 +827,16 @@ def test_resolve_chain_transitively(tmp_path):
     spec = load_spec(sidecar(tmp_path, coupling(extra="multiplier = 10.0\noffset = 0.1")), d)
     k1, o1, k2, o2 = -0.5, 0.25, 10.0, 0.1
     resolved = resolve_couplings(d, spec)
-    assert resolved == {"hinge": ("slider", pytest.approx(k1 * k2), pytest.approx(k1 * o2 + o1)),
-                        "wheel": ("slider", 10.0, 0.1)}
+    assert resolved == {"hinge": ({"slider": pytest.approx(k1 * k2)}, pytest.approx(k1 * o2 + o1)),
+                        "wheel": ({"slider": 10.0}, 0.1)}
     # q_hinge computed both ways at a sample slider position.
     x = 0.37
-    assert resolved["hinge"][1] * x + resolved["hinge"][2] == pytest.approx(k1 * (k2 * x + o2) + o1)
+    assert resolved["hinge"][0]["slider"] * x + resolved["hinge"][1] == pytest.approx(k1 * (k2 * x + o2) + o1)
 
 
 def test_resolve_without_spec_uses_mimic_only(tmp_path):
     d = parse_urdf(write(tmp_path, with_wheel_mimic('<mimic joint="slider" multiplier="4" offset="1"/>')))
-    assert resolve_couplings(d) == {"wheel": ("slider", 4.0, 1.0)}
+    assert resolve_couplings(d) == {"wheel": ({"slider": 4.0}, 1.0)}
     assert resolve_couplings(d, None) == resolve_couplings(d, Spec())
 
 
