@@ -147,7 +147,7 @@ def design_controllers(
         rate_scale: Acceptable lean rate [rad/s].
         speed_scale: Acceptable output speed error [m/s].
     """
-    from .dynamic_constraint import check_output
+    from .dynamic_constraint import check_output, output_linearization
 
     check_output(system)
     lin = linear_model(system)
@@ -169,7 +169,7 @@ def design_controllers(
         raise PlanningError(f"the balancing LQR did not stabilise {system.name}: eigenvalues {eig_inner}")
     balancing = BalancingController(K, Q, R, eig_inner)
 
-    olin = system.output_linearization()
+    olin = output_linearization(system)
     K0, lam = olin.K0, float(olin.rates.min())
 
     def decay(kp, kd):

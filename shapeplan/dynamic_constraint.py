@@ -13,6 +13,7 @@ so that the output acceleration a shape trajectory produces is
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +21,10 @@ import numpy as np
 from .errors import PlanningError
 from .system import System
 
-__all__ = ["OutputConstraint", "output_constraint", "Linearization", "linearize"]
+__all__ = ["OutputConstraint", "output_constraint", "Linearization", "linearize", "output_linearization"]
+
+#: Linearisations already computed, per System (a System's model does not change after loading).
+_LINEARIZATIONS: "weakref.WeakKeyDictionary[System, Linearization]" = weakref.WeakKeyDictionary()
 
 
 @dataclass(frozen=True)
@@ -96,3 +100,11 @@ def linearize(system: System, step: float = 1e-6) -> Linearization:
     mu = np.linalg.eigvals(-np.linalg.solve(A0, G0))
     rates = np.sqrt(np.abs(mu.real)) * np.sign(mu.real)
     return Linearization(A0, B0, G0, K, np.linalg.inv(K), rates)
+
+
+def output_linearization(system: System) -> Linearization:
+    """:func:`linearize` for ``system``, computed once per System and then cached."""
+    lin = _LINEARIZATIONS.get(system)
+    if lin is None:
+        lin = _LINEARIZATIONS[system] = linearize(system)
+    return lin

@@ -21,11 +21,11 @@ import warnings
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
-from .dynamic_constraint import check_output, output_constraint
+from .dynamic_constraint import check_output, output_constraint, output_linearization
 from .errors import PlanningError, PropertyError, TrajectoryError
 from .inversion import solve_stable_inversion
 from .paper_method import MAPS, fit_paper_maps
-from .properties import PLANNER_PROPERTIES
+from .properties import PLANNER_PROPERTIES, property_report
 from .shape_plan import ShapePlan
 from .system import System
 from .trajectories import Trajectory
@@ -112,7 +112,7 @@ def _through_dynamics(system: System, qs, dqs, ddqs, M_sx, d) -> tuple[np.ndarra
 
 
 def _require_properties(system: System) -> None:
-    report = system.property_report()
+    report = property_report(system)
     for pid in PLANNER_PROPERTIES:
         p = report[pid]
         if not p.holds:
@@ -188,7 +188,7 @@ def plan(
         raise ValueError(f"dt = {dt} s is too coarse for a {trajectory.duration} s motion")
     motion = motion or type(trajectory).__name__
     start = time.perf_counter()
-    lin = system.output_linearization()
+    lin = output_linearization(system)
     K = np.zeros((0, system.m, system.m))
     a_internal = None
     periodic = False

@@ -16,6 +16,7 @@ Tolerances (all relative, so that the verdict does not depend on units or robot 
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,7 +24,7 @@ import numpy as np
 
 from .system import System
 
-__all__ = ["PropertyResult", "PropertyReport", "check", "PROPERTY_IDS", "PROPERTY_TITLES"]
+__all__ = ["PropertyResult", "PropertyReport", "check", "property_report", "PROPERTY_IDS", "PROPERTY_TITLES"]
 
 PROPERTY_IDS = ("kinetic_symmetry", "i", "ii", "iii", "iv", "v", "vi", "vii", "viii", "ix", "x", "xi")
 PROPERTY_TITLES = {
@@ -383,3 +384,15 @@ def check(system: System, *, samples: int = 24, radius: float = 0.1, seed: int =
     eq = system.equilibrium
     origin_names = {c.independent[k]: float(eq.r[k]) for k in c.shape} if eq is not None else {}
     return PropertyReport(system.name, ext_names, shape_names, tuple(results), origin_names)
+
+
+#: Reports already computed with the default arguments, per System.
+_REPORTS: "weakref.WeakKeyDictionary[System, PropertyReport]" = weakref.WeakKeyDictionary()
+
+
+def property_report(system: System) -> PropertyReport:
+    """:func:`check` with its default arguments, computed once per System and then cached."""
+    report = _REPORTS.get(system)
+    if report is None:
+        report = _REPORTS[system] = check(system)
+    return report

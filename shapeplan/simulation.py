@@ -49,13 +49,12 @@ class Plant:
         self.model = system.model
         self.data = system.model.createData()
         self.P = system.P
-        self.u0 = system._u0
         self.F = system.F
         self.n = system.n
         self._body = self._heaviest_shape_body()
 
     def configuration(self, q: np.ndarray) -> np.ndarray:
-        return self.system._chart.single(self.P @ q + self.u0)
+        return self.system.configuration(q)
 
     def acceleration(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """q̈ (n,) from q, q̇ (n,) and inputs τ (m,)."""

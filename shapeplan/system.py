@@ -222,8 +222,6 @@ class System:
         #: Magnitude of gravity [m/s^2].
         self.gravity_magnitude = float(np.linalg.norm(model.gravity.linear))
         self._fit_output()
-        self._report = None
-        self._linearization = None
 
     @property
     def actuation(self) -> np.ndarray:
@@ -235,6 +233,13 @@ class System:
         """Pinocchio joint configuration for display, shape (N, nq)."""
         q = _as_batch(q, self.n, "q")
         return self._chart(q @ self.P.T + self._u0)
+
+    def configuration(self, q) -> np.ndarray:
+        """Pinocchio joint configuration of one state ``q`` (n,), shape (nq,), without batch overhead.
+
+        For control loops; :meth:`to_configuration` is the batched, validated form.
+        """
+        return self._chart.single(self.P @ q + self._u0)
 
     def _rnea(self, Qf: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
         """Batched RNEA on full Pinocchio arrays (N, nq), (N, nv), (N, nv) -> (N, nv)."""
@@ -460,25 +465,7 @@ class System:
         twin._data = model.createData()
         twin._pool = pin.ModelPool(model, _THREADS)
         twin._chart = Chart(model)
-        twin._report = None
-        twin._linearization = None
         return twin
-
-    def property_report(self):
-        """The checker's report for this system (computed once, then cached)."""
-        if self._report is None:
-            from .properties import check
-
-            self._report = check(self)
-        return self._report
-
-    def output_linearization(self):
-        """The output-form constraint linearised at the origin (computed once, then cached)."""
-        if self._linearization is None:
-            from .dynamic_constraint import linearize
-
-            self._linearization = linearize(self)
-        return self._linearization
 
     def __repr__(self) -> str:
         return (

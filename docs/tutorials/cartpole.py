@@ -25,6 +25,7 @@
 import numpy as np
 
 import shapeplan
+from shapeplan.dynamic_constraint import output_linearization
 from shapeplan.planner import plan
 from shapeplan.plots import plot_plan, plot_rollout
 from shapeplan.simulation import Push, simulate
@@ -55,7 +56,7 @@ print("output: link", system.output_link, "axes", system.output_axes)
 # %%
 line = paper_motion("line")
 p = plan(system, line, motion="line")
-lam = system.output_linearization().rates.min()
+lam = output_linearization(system).rates.min()
 print(f"lambda = {lam:.3f} 1/s: plan grid {p.t[0]:.2f} s .. {p.t[-1]:.2f} s "
       f"for a motion on [0, {p.duration:g}] s")
 print(f"physical RMSE {p.rmse_m:.1e} m, "

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 import shapeplan
+from shapeplan.dynamic_constraint import output_linearization
 from shapeplan.planner import plan
 from shapeplan.plots import plot_plan
 from shapeplan.trajectories import paper_motion
@@ -126,7 +127,7 @@ assert report.holds
 # the trolley. The zero-dynamics rate λ and the static lean per acceleration `K⁰`:
 
 # %%
-lin = system.output_linearization()
+lin = output_linearization(system)
 print("\n".join(system.coordinates.describe()))
 print("output: link", system.output_link, "axes", system.output_axes)
 print(f"lambda = {lin.rates.min():.3f} 1/s, K0 = {lin.K0[0, 0]:.4f} rad per m/s^2")
@@ -240,4 +241,4 @@ sidecar.write_text(sidecar_text.replace(between, "joints = { wheel = 1.0 }"))
 grounded = shapeplan.load(wheeled)
 print(shapeplan.check(grounded).table().splitlines()[-1])
 for label, robot in (("between wheel and body", system), ("grounded", grounded)):
-    print(f"K0, motor {label}: {robot.output_linearization().K0[0, 0]:.4f} rad per m/s^2")
+    print(f"K0, motor {label}: {output_linearization(robot).K0[0, 0]:.4f} rad per m/s^2")
