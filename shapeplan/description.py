@@ -6,11 +6,34 @@ This module reads the file with :mod:`xml.etree.ElementTree`, checks everything 
 relies on, and raises :class:`~shapeplan.errors.ModelError` naming the file, line and
 element at fault.
 
+Published files follow conventions urdfdom (inside Pinocchio) refuses or misreads. Each is
+accepted with one warning line (:attr:`Description.warnings`) naming the element and what
+was assumed, and the text handed to Pinocchio (:attr:`Description.xml`) is normalised from
+the parsed tree:
+
+- ``spherical`` joints (pybullet): replaced by three revolute joints ``<joint>_x``,
+  ``<joint>_y``, ``<joint>_z`` about x, y, z (intrinsic x-y-z angles) through massless links
+  ``<joint>_link_x``, ``<joint>_link_y``; :attr:`Description.joints` keeps the declared
+  ``spherical`` type;
+- a root link written with mass 0 and a non-zero inertia (pybullet's static base): a
+  massless frame;
+- ``prismatic``/``revolute`` joints without ``<limit>`` (Drake): unbounded and without a
+  motor; ``<limit>`` without ``effort`` or ``velocity``, or with negative values (``-1``):
+  no effort limit, so no motor unless the joint is named (``--actuated``, a transmission,
+  the sidecar);
+- a link of negligible mass (below :data:`NEGLIGIBLE_MASS_RATIO` of the total) whose inertia
+  is not positive semi-definite (sensor links): massless;
+- a default XML namespace on ``<robot>`` (Drake's ``xmlns="http://drake.mit.edu"``): ignored.
+
+What leaves the model ambiguous (a duplicate joint name, a missing parent, a loop) is an
+error naming the culprit.
+
 The dataclasses below are the contract between parsing and :mod:`shapeplan.system`.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 import re
@@ -36,10 +59,14 @@ __all__ = [
     "read_description",
 ]
 
-#: Joint types of the URDF specification.
-JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+#: Joint types of the URDF specification, and pybullet's ``spherical``.
+JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar", "spherical")
 #: Joint types with at least one degree of freedom.
-MOVABLE_TYPES = ("revolute", "continuous", "prismatic", "floating", "planar")
+MOVABLE_TYPES = ("revolute", "continuous", "prismatic", "floating", "planar", "spherical")
+#: A link lighter than this fraction of the robot's total mass, with an invalid inertia, is massless.
+NEGLIGIBLE_MASS_RATIO = 1e-6
+#: Position limit written into the XML for Pinocchio for a joint declared without one [rad or m].
+UNBOUNDED_LIMIT = 1e6
 
 
 @dataclass(frozen=True)
@@ -88,8 +115,9 @@ class Joint:
         parent, child: Link names.
         axis: Unit axis in the joint frame, shape (3,) (``(1, 0, 0)`` when absent).
         xyz, rpy: Joint origin in the parent link frame, in [m] and [rad].
-        effort: ``<limit effort>`` in [N] or [N m]; ``None`` when there is no ``<limit>``.
-        lower, upper: Position limits in [rad] or [m]; ``None`` when absent.
+        effort: ``<limit effort>`` in [N] or [N m]; ``None`` when the file gives none (no
+            ``<limit>``, no ``effort``, or a negative one).
+        lower, upper: Position limits in [rad] or [m]; ``None`` when absent (unbounded).
         mimic: The ``<mimic>`` element, or ``None``.
         line: 1-based line number of the ``<joint>`` element.
     """
@@ -123,7 +151,10 @@ class Description:
         joints: Joints by name, in file order.
         root: Name of the root link.
         transmissions: Names of the joints named in ``<transmission>`` elements, in file order.
-        xml: The URDF text as read (for Pinocchio's ``buildModelFromXML``).
+        xml: The URDF text Pinocchio gets (``buildModelFromXML``): the text as read when it
+            needs no normalisation, else the parsed tree with the conventions above resolved.
+        source_xml: The URDF text as read (the declared tree, ``spherical`` joints included).
+        warnings: One line per convention accepted (see the module docstring).
     """
 
     path: Path | None
@@ -133,6 +164,8 @@ class Description:
     root: str
     transmissions: tuple[str, ...] = field(default=())
     xml: str = ""
+    source_xml: str = ""
+    warnings: tuple[str, ...] = field(default=())
 
     def movable_joints(self) -> list[Joint]:
         """Movable joints in file order."""
@@ -163,6 +196,14 @@ class _Reader:
         self.path = path
         self.lines = lines
         self.label = path.name if path is not None else "<string>"
+        #: One line per convention accepted.
+        self.warnings: list[str] = []
+        #: Changes to the tree for the text Pinocchio gets, applied once validation is done.
+        self.edits: list = []
+
+    def warn(self, who: str, el: ET.Element | None, message: str) -> None:
+        line = self.lines.get(el) if el is not None else None
+        self.warnings.append(f"{who}{f' (line {line})' if line else ''}: {message}")
 
     def error(self, message: str, el: ET.Element | None = None, element: str | None = None) -> ModelError:
         line = self.lines.get(el) if el is not None else None
@@ -255,7 +296,8 @@ def parse_urdf(source: str | bytes | os.PathLike, *, path: str | os.PathLike | N
             always taken as text.
 
     Returns:
-        The validated :class:`Description`; ``xml`` is the text as read.
+        The validated :class:`Description`; ``source_xml`` is the text as read, ``xml`` the
+        text for Pinocchio.
 
     Raises:
         ModelError: On any problem with the file or its content (never another exception
@@ -291,19 +333,40 @@ def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
     if not robot_name:
         raise r.error("<robot> has no 'name' attribute (urdfdom requires one)", root)
 
-    links = _read_links(root, r)
+    namespace = root.get("xmlns")
+    if namespace is not None:
+        r.warn("<robot>", root, f'default XML namespace xmlns="{namespace}" ignored (read as plain URDF)')
+        r.edits.append(lambda: root.attrib.pop("xmlns"))
+    links, questionable = _read_links(root, r)
     joints = _read_joints(root, r, links)
     root_link = _check_tree(root, r, links, joints)
+    _settle_questionable_inertials(root, r, links, questionable, root_link)
     _check_mimics(r, joints)
     transmissions = _read_transmissions(root, r, joints)
     if not any(j.movable for j in joints.values()):
         raise r.error(f"robot '{robot_name}' has no movable joint: nothing to plan", root)
+    _expand_spherical(root, r, links, joints)
+    normalized = xml
+    if r.edits:
+        for edit in r.edits:
+            edit()
+        normalized = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
     return Description(path=r.path, name=robot_name, links=links, joints=joints, root=root_link,
-                       transmissions=transmissions, xml=xml)
+                       transmissions=transmissions, xml=normalized, source_xml=xml,
+                       warnings=tuple(r.warnings))
 
 
-def _read_links(root: ET.Element, r: _Reader) -> dict[str, Link]:
+class _Questionable(Exception):
+    """An <inertial> that is an error unless its link turns out to be the root or negligible."""
+
+    def __init__(self, error: ModelError, kind: str, mass: float, el: ET.Element):
+        super().__init__(str(error))
+        self.error, self.kind, self.mass, self.el = error, kind, mass, el
+
+
+def _read_links(root: ET.Element, r: _Reader) -> tuple[dict[str, Link], dict[str, _Questionable]]:
     links: dict[str, Link] = {}
+    questionable: dict[str, _Questionable] = {}
     for el in root.findall("link"):
         name = el.get("name")
         if not name:
@@ -312,11 +375,36 @@ def _read_links(root: ET.Element, r: _Reader) -> dict[str, Link]:
             raise r.error(f"duplicate link name '{name}' (first defined at line {links[name].line})",
                           el, f"link '{name}'")
         inertial_el = el.find("inertial")
-        inertial = None if inertial_el is None else _read_inertial(inertial_el, r, f"link '{name}'")
+        inertial = None
+        if inertial_el is not None:
+            try:
+                inertial = _read_inertial(inertial_el, r, f"link '{name}'")
+            except _Questionable as q:
+                questionable[name] = q
         links[name] = Link(name=name, inertial=inertial, line=r.lines.get(el))
     if not links:
         raise r.error("<robot> defines no <link>", root)
-    return links
+    return links, questionable
+
+
+def _settle_questionable_inertials(root: ET.Element, r: _Reader, links: dict[str, Link],
+                                   questionable: dict[str, _Questionable], root_link: str) -> None:
+    """A static root of mass 0 (pybullet) and negligible links with bad inertias become massless."""
+    total = sum(link.inertial.mass for link in links.values() if link.inertial is not None)
+    total += sum(q.mass for q in questionable.values() if q.mass > 0.0)
+    for name, q in questionable.items():
+        who = f"link '{name}'"
+        if q.kind == "zero_mass" and name == root_link:
+            r.warn(who, q.el, "root link with mass 0 and a non-zero inertia (a static base): taken as a "
+                   "massless frame")
+        elif q.kind == "inertia" and q.mass < NEGLIGIBLE_MASS_RATIO * total:
+            r.warn(who, q.el, f"mass {q.mass:.3g} kg is below {NEGLIGIBLE_MASS_RATIO:g} of the robot's "
+                   f"{total:.6g} kg and its inertia is not positive semi-definite: taken as massless")
+        else:
+            raise q.error
+        link_el = next(el for el in root.findall("link") if el.get("name") == name)
+        links[name] = Link(name=name, inertial=None, line=links[name].line)
+        r.edits.append(lambda link_el=link_el, el=q.el: link_el.remove(el))
 
 
 def _read_inertial(el: ET.Element, r: _Reader, who: str) -> Inertial | None:
@@ -337,17 +425,22 @@ def _read_inertial(el: ET.Element, r: _Reader, who: str) -> Inertial | None:
     if mass == 0.0 and not inertia.any():
         # ROS files write massless frames (ee_link, imu) as an all-zero <inertial>: a frame.
         return None
-    if mass <= 0.0:
+    if mass < 0.0:
         raise r.error(f"mass must be positive, got {mass_el.get('value').strip()} [kg] "
                       "(a massless frame has no <inertial> element, or an all-zero one)", mass_el, who)
+    if mass == 0.0:
+        raise _Questionable(r.error(f"mass must be positive, got {mass_el.get('value').strip()} [kg] "
+                                    "(a massless frame has no <inertial> element, or an all-zero one)",
+                                    mass_el, who), "zero_mass", mass, el)
     eig = np.linalg.eigvalsh(inertia)
     shown = ", ".join(f"{e:.6g}" for e in eig)
     # A point mass (all zero) or a rod (one zero moment) is a legitimate idealisation;
     # a negative principal moment is not, beyond rounding of the file's digits.
     if eig[0] < -(INERTIA_RTOL * abs(eig[-1]) + INERTIA_ATOL):
-        raise r.error(f"inertia is not positive definite: eigenvalues [{shown}] [kg m^2] "
-                      "(a negative principal moment; check the signs of ixx, iyy, izz and the products)",
-                      inertia_el, who)
+        raise _Questionable(r.error(
+            f"inertia is not positive definite: eigenvalues [{shown}] [kg m^2] "
+            "(a negative principal moment; check the signs of ixx, iyy, izz and the products)",
+            inertia_el, who), "inertia", mass, el)
     return Inertial(mass=mass, com=com, inertia=inertia, rpy=rpy)
 
 
@@ -383,24 +476,7 @@ def _read_joints(root: ET.Element, r: _Reader, links: dict[str, Link]) -> dict[s
         xyz = r.vector(origin, "xyz", who)
         rpy = r.vector(origin, "rpy", who)
         axis = _read_axis(el, r, who, jtype)
-        effort = lower = upper = None
-        limit = el.find("limit")
-        if limit is None and jtype in ("revolute", "prismatic"):
-            raise r.error(f"is {jtype} but has no <limit>; urdfdom requires one: add "
-                          '<limit lower="..." upper="..." effort="..." velocity="..."/>', el, who)
-        if limit is not None:
-            lower = r.number(limit, "lower", who, default=0.0)
-            upper = r.number(limit, "upper", who, default=0.0)
-            for attr in ("effort", "velocity"):
-                if limit.get(attr) is None:
-                    raise r.error(f"<limit> has no '{attr}' attribute; urdfdom requires "
-                                  "effort and velocity", limit, who)
-            effort = r.number(limit, "effort", who)
-            r.number(limit, "velocity", who)
-            if jtype in ("revolute", "prismatic") and lower > upper:
-                raise r.error(f"<limit> has lower {lower:g} > upper {upper:g}", limit, who)
-            if jtype not in ("revolute", "prismatic"):
-                lower = upper = None  # urdfdom ignores position limits on other types
+        effort, lower, upper = _read_limit(el, r, who, jtype)
         mimic = None
         mimic_el = el.find("mimic")
         # A <mimic> on a fixed joint couples nothing; urdfdom and Pinocchio ignore it (talos_reduced has some).
@@ -415,6 +491,84 @@ def _read_joints(root: ET.Element, r: _Reader, links: dict[str, Link]) -> dict[s
                              axis=axis, xyz=xyz, rpy=rpy, effort=effort, lower=lower, upper=upper,
                              mimic=mimic, line=r.lines.get(el))
     return joints
+
+
+def _read_limit(el: ET.Element, r: _Reader, who: str, jtype: str) -> tuple[float | None, float | None, float | None]:
+    """``(effort, lower, upper)``; a missing or incomplete <limit> is accepted with a warning."""
+    limit = el.find("limit")
+    bounded = jtype in ("revolute", "prismatic")
+    if limit is None:
+        if bounded:
+            r.warn(who, el, f"{jtype} without <limit>: taken as unbounded, with no motor unless named")
+            r.edits.append(lambda: ET.SubElement(el, "limit", {
+                "lower": f"{-UNBOUNDED_LIMIT:g}", "upper": f"{UNBOUNDED_LIMIT:g}", "effort": "0", "velocity": "0"}))
+        return None, None, None
+    lower = upper = None
+    if bounded and limit.get("lower") is None and limit.get("upper") is None:
+        r.warn(who, limit, f"{jtype} <limit> without lower and upper: taken as unbounded (not the range [0, 0])")
+        limit_el = limit
+        r.edits.append(lambda: limit_el.attrib.update(lower=f"{-UNBOUNDED_LIMIT:g}", upper=f"{UNBOUNDED_LIMIT:g}"))
+    else:
+        lower = r.number(limit, "lower", who, default=0.0)
+        upper = r.number(limit, "upper", who, default=0.0)
+    values = {attr: (r.number(limit, attr, who) if limit.get(attr) is not None else None)
+              for attr in ("effort", "velocity")}
+    missing = [a for a, v in values.items() if v is None]
+    negative = [a for a, v in values.items() if v is not None and v < 0.0]
+    if missing or negative:
+        said = [f"no '{a}'" for a in missing] + [f"{a}=\"{limit.get(a)}\"" for a in negative]
+        r.warn(who, limit, f"<limit> with {' and '.join(said)}: taken as no "
+               f"{'effort limit, so no motor unless named' if 'effort' in missing + negative else 'velocity limit'}")
+        for a in missing + negative:
+            r.edits.append(lambda a=a, limit=limit: limit.set(a, "0"))
+    effort = values["effort"] if "effort" not in negative else None
+    if bounded and lower is not None and lower > upper:
+        raise r.error(f"<limit> has lower {lower:g} > upper {upper:g}", limit, who)
+    if not bounded:
+        lower = upper = None  # urdfdom ignores position limits on other types
+    return effort, lower, upper
+
+
+def _expand_spherical(root: ET.Element, r: _Reader, links: dict[str, Link], joints: dict[str, Joint]) -> None:
+    """Schedule the replacement of each spherical joint by revolute joints about x, y, z."""
+    for j in joints.values():
+        if j.type != "spherical":
+            continue
+        who = f"joint '{j.name}'"
+        new_joints = [f"{j.name}_{a}" for a in "xyz"]
+        new_links = [f"{j.name}_link_{a}" for a in "xy"]
+        for n in new_joints + new_links:
+            if n in joints or n in links:
+                raise ModelError(f"{who}: spherical joints are expanded into joints {', '.join(new_joints)} "
+                                 f"and links {', '.join(new_links)}, but '{n}' already exists; rename it",
+                                 path=r.path, element=who, line=j.line)
+        el = next(e for e in root.findall("joint") if e.get("name") == j.name)
+        r.warn(who, el, f"spherical (pybullet's extension, which Pinocchio does not read): modelled as "
+               f"revolute joints {', '.join(new_joints)} about x, y, z through massless links")
+        r.edits.append(lambda el=el, j=j, new_joints=new_joints, new_links=new_links:
+                       _replace_spherical(root, el, j, new_joints, new_links))
+
+
+def _replace_spherical(root: ET.Element, el: ET.Element, j: Joint, new_joints: list[str],
+                       new_links: list[str]) -> None:
+    index = list(root).index(el)
+    root.remove(el)
+    parents = [j.parent, *new_links]
+    children = [*new_links, j.child]
+    elements = [ET.Element("link", {"name": n}) for n in new_links]
+    for k, (name, axis) in enumerate(zip(new_joints, ("1 0 0", "0 1 0", "0 0 1"))):
+        joint = ET.Element("joint", {"name": name, "type": "revolute"})
+        ET.SubElement(joint, "parent", {"link": parents[k]})
+        ET.SubElement(joint, "child", {"link": children[k]})
+        if k == 0:
+            ET.SubElement(joint, "origin", {"xyz": " ".join(repr(float(v)) for v in j.xyz),
+                                            "rpy": " ".join(repr(float(v)) for v in j.rpy)})
+        ET.SubElement(joint, "axis", {"xyz": axis})
+        ET.SubElement(joint, "limit", {"lower": f"{-UNBOUNDED_LIMIT:g}", "upper": f"{UNBOUNDED_LIMIT:g}",
+                                       "effort": "0", "velocity": "0"})
+        elements.append(joint)
+    for offset, new in enumerate(elements):
+        root.insert(index + offset, new)
 
 
 def _read_axis(el: ET.Element, r: _Reader, who: str, jtype: str) -> np.ndarray:

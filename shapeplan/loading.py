@@ -6,8 +6,13 @@ Order of authority for which joints are actuated:
    unit generalized force; every other joint is passive.
 2. ``[[actuator]]`` entries of the sidecar and ``<transmission>`` elements of the URDF: in a
    file that has either, every other movable joint is passive.
-3. Otherwise every independent 1-DoF joint is actuated unless its ``<limit effort="0">``
-   says it has no motor. Floating and planar joints are never actuated by default.
+3. Otherwise every independent 1-DoF joint with a ``<limit effort>`` > 0 is actuated; a joint
+   with ``effort="0"`` or no ``effort`` at all has no motor. Floating, planar and spherical
+   joints are never actuated by default.
+
+Locked joints (``lock=``, the sidecar's ``[lock]``) are removed first: their transmissions and
+actuator terms are dropped with a warning, and a file whose transmissions were all on locked
+joints (fingers, say) falls back to rule 3.
 """
 
 from __future__ import annotations
@@ -15,13 +20,15 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
 
 from .description import Description, read_description
 from .errors import ActuationError, ModelError
+from .locking import drop_locked_actuation, lock_model, reduce_couplings, resolve_locks
+from .model_info import ModelInfo
 from .robots import bundled_robots, bundled_urdf
 from .spec import Spec, find_spec, load_spec, resolve_couplings
 from .structure import decoupling_transform, find_equilibrium, split_external_shape
@@ -113,6 +120,9 @@ def _actuation(
                 element=f"joint '{joint_name}'",
             )
         joint = description.joints[joint_name]
+        if joint.movable and not model.existJointName(joint_name) and joint.type != "spherical":
+            raise ActuationError(f"{origin} names joint '{joint_name}', which is locked; unlock it or "
+                                 "actuate another joint", path=description.path, element=f"joint '{joint_name}'")
         if not joint.movable:
             raise ActuationError(
                 f"{origin} names joint '{joint_name}', which is {joint.type} and cannot be actuated",
@@ -155,9 +165,11 @@ def _actuation(
                 unit(joint_name, "a <transmission>")
     else:
         for joint in description.movable_joints():
-            if joint.name in couplings or joint.type in ("floating", "planar"):
+            if joint.name in couplings or joint.type in ("floating", "planar", "spherical"):
                 continue
-            if joint.effort is not None and joint.effort == 0.0:
+            if not model.existJointName(joint.name):  # locked
+                continue
+            if joint.effort is None or joint.effort == 0.0:  # no <limit effort>: no motor
                 continue
             unit(joint.name, "the URDF")
     if not columns:  # a valid model with no motor: the checker says which properties that breaks
@@ -205,6 +217,7 @@ def load(
     actuated: Sequence[str] | None = None,
     spec: str | os.PathLike | None = None,
     seed: int = 0,
+    lock: Mapping[str, float] | None = None,
 ) -> System:
     """Load a robot as a :class:`~shapeplan.system.System`.
 
@@ -213,6 +226,9 @@ def load(
         actuated: Joint names to actuate, overriding transmissions and the sidecar.
         spec: Sidecar file; by default ``<stem>.shapeplan.toml`` beside the URDF, if present.
         seed: Seed of the samples used to find the structure.
+        lock: Joints to hold still, ``{pattern: value}`` (fnmatch patterns on joint names,
+            values in [rad] or [m]); entries override the sidecar's ``[lock]`` for the same
+            pattern. See :mod:`shapeplan.locking`.
 
     Raises:
         ModelError: The file, a link, a joint, the sidecar or the actuation is unusable; the
@@ -225,7 +241,11 @@ def load(
         raise ModelError(f"sidecar file '{spec_path}' does not exist", path=None)
     sidecar = load_spec(spec_path, description) if spec_path is not None else Spec()
     couplings = resolve_couplings(description, sidecar)
-    model = _build_model(description)
+    patterns = {**sidecar.locks, **dict(lock or {})}
+    locked = resolve_locks(description, patterns, couplings=couplings, option="lock") if patterns else {}
+    model = lock_model(_build_model(description), locked)
+    couplings = reduce_couplings(couplings, locked)
+    description, sidecar, lock_warnings = drop_locked_actuation(description, sidecar, locked)
     names, Gc, offset = _independent_coordinates(model, couplings)
     B_full, input_names = _actuation(description, model, sidecar, couplings, actuated)
     B_r = Gc.T @ B_full
@@ -290,6 +310,7 @@ def load(
         equilibrium=equilibrium,
         inertia_scale=scale,
         urdf_xml=description.xml,
+        model_info=ModelInfo(locked=locked, warnings=description.warnings + lock_warnings),
     )
     return system
 

@@ -28,7 +28,8 @@ from typing import Iterable, Mapping
 
 from .errors import InputError
 
-__all__ = ["LOCKABLE_TYPES", "parse_lock_options", "resolve_locks", "reduce_couplings"]
+__all__ = ["LOCKABLE_TYPES", "parse_lock_options", "resolve_locks", "reduce_couplings", "lock_model",
+           "model_joint_names", "drop_locked_actuation"]
 
 #: Joint types a single value can hold still.
 LOCKABLE_TYPES = ("revolute", "continuous", "prismatic", "spherical")
@@ -181,6 +182,80 @@ def reduce_couplings(couplings: Mapping, locked: Mapping[str, float]) -> dict:
         offset = offset + sum(k * locked[leader] for leader, k in leaders.items() if leader in locked)
         out[name] = (free, offset)
     return out
+
+
+def model_joint_names(model, name: str) -> list[str]:
+    """The Pinocchio joints that stand for URDF joint ``name``: itself, or ``name_x/_y/_z`` for a
+    spherical joint (see :mod:`shapeplan.description`); ``[]`` when the model has none."""
+    if model.existJointName(name):
+        return [name]
+    return [f"{name}_{axis}" for axis in "xyz" if model.existJointName(f"{name}_{axis}")]
+
+
+def lock_model(model, locked: Mapping[str, float]):
+    """``model`` with the ``locked`` joints held at their values, by ``pin.buildReducedModel``.
+
+    Args:
+        model: A ``pinocchio.Model`` built from the URDF (spherical joints as ``_x/_y/_z``).
+        locked: ``{joint: value}`` from :func:`resolve_locks`, in [rad] or [m] (a continuous
+            joint's angle; each of a spherical joint's three angles).
+
+    Returns:
+        The reduced ``pinocchio.Model`` (``model`` itself when nothing is locked).
+    """
+    import numpy as np
+    import pinocchio as pin
+
+    if not locked:
+        return model
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, value in locked.items():
+        for jname in model_joint_names(model, name):
+            jid = model.getJointId(jname)
+            joint = model.joints[jid]
+            if joint.nq == 2 and joint.nv == 1:  # continuous: (cos, sin)
+                q_ref[joint.idx_q:joint.idx_q + 2] = (np.cos(value), np.sin(value))
+            else:
+                q_ref[joint.idx_q] = value
+            ids.append(jid)
+    return pin.buildReducedModel(model, sorted(set(ids)), q_ref)
+
+
+def drop_locked_actuation(description, spec, locked: Mapping[str, float]):
+    """Transmissions and sidecar actuators without the locked joints, and a warning for each drop.
+
+    A locked joint does no work, so its ``<transmission>`` is dropped; a sidecar actuator keeps
+    its coefficients on the joints left free, and is dropped when none is left.
+
+    Returns:
+        ``(description, spec, warnings)``: copies without the locked joints' actuation, and one
+        line per dropped element.
+    """
+    from dataclasses import replace
+
+    warnings: list[str] = []
+    transmissions = []
+    for name in description.transmissions:
+        if name in locked:
+            warnings.append(f"<transmission> of joint '{name}' dropped: the joint is locked")
+        else:
+            transmissions.append(name)
+    actuators = []
+    for act in spec.actuators:
+        gone = [j for j in act.joints if j in locked]
+        kept = {j: c for j, c in act.joints.items() if j not in locked}
+        if gone and not any(kept.values()):
+            warnings.append(f"actuator '{act.name}' dropped: it acts only on locked joint(s) {', '.join(gone)}")
+            continue
+        if gone:
+            warnings.append(f"actuator '{act.name}': its terms on locked joint(s) {', '.join(gone)} dropped")
+            act = replace(act, joints=kept)
+        actuators.append(act)
+    if not warnings:
+        return description, spec, ()
+    return (replace(description, transmissions=tuple(transmissions)),
+            replace(spec, actuators=tuple(actuators)), tuple(warnings))
 
 
 def _leaders_text(leaders: Mapping[str, float]) -> str:

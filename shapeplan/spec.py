@@ -27,6 +27,18 @@ optional TOML file beside the URDF, ``<stem>.shapeplan.toml``::
     name = "motor"
     joints = { wheel = 1.0, lean = -1.0 }   # motor between wheel and body
 
+    # joints held still: fnmatch patterns on joint names -> value [rad] or [m]
+    [lock]
+    "JRA*" = 0.0
+    turret_pan = 0.3
+
+    # a URDF rooted at its body stands on the ground; its contact is found from the collision
+    # geometry, or given here (any of the three; needed when the contact geometry is a mesh)
+    [ground]
+    link = "left_wheel"
+    radius = 0.08            # rolling radius [m]
+    kind = "wheel"           # "ball" | "wheel"
+
 A URDF that needs neither needs no sidecar.
 """
 
@@ -36,14 +48,15 @@ import math
 import os
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Mapping
 
 from .description import ONE_DOF_TYPES, Description
-from .errors import ModelError, SpecError
+from .errors import InputError, ModelError, SpecError
+from .locking import resolve_locks
 
-__all__ = ["Coupling", "Actuator", "Spec", "find_spec", "load_spec", "resolve_couplings", "SPEC_SUFFIX"]
+__all__ = ["Coupling", "Actuator", "GroundSpec", "Spec", "find_spec", "load_spec", "resolve_couplings", "SPEC_SUFFIX"]
 
 SPEC_SUFFIX = ".shapeplan.toml"
 
@@ -83,6 +96,27 @@ class Actuator:
     joints: dict[str, float]
 
 
+#: Kinds of ground contact a ``[ground]`` table may name.
+GROUND_KINDS = ("ball", "wheel")
+
+
+@dataclass(frozen=True)
+class GroundSpec:
+    """``[ground]``: the ground contact of a URDF rooted at its body (any field may be ``None``).
+
+    Attributes:
+        link: Link that touches the ground (the ball, or one wheel of the axle).
+        radius: Rolling radius [m], > 0.
+        kind: ``"ball"`` or ``"wheel"``.
+        path: The sidecar it came from (for messages).
+    """
+
+    link: str | None = None
+    radius: float | None = None
+    kind: str | None = None
+    path: Path | None = None
+
+
 @dataclass(frozen=True)
 class Spec:
     """A parsed and validated sidecar."""
@@ -91,13 +125,17 @@ class Spec:
     output_link: str | None = None
     couplings: tuple[Coupling, ...] = field(default=())
     actuators: tuple[Actuator, ...] = field(default=())
+    #: ``[ground]``: the contact of a free-root URDF, or ``None`` (found from the collisions).
+    ground: GroundSpec | None = None
+    #: ``[lock]``: joint-name pattern -> value held [rad] or [m] (see :mod:`shapeplan.locking`).
+    locks: dict[str, float] = field(default_factory=dict)
 
 
 # --------------------------------------------------------------------------------------
 # Finding, reading and validating a sidecar
 # --------------------------------------------------------------------------------------
 
-_TOP_KEYS = ("output_link", "coupling", "actuator")
+_TOP_KEYS = ("output_link", "coupling", "actuator", "ground", "lock")
 _COUPLING_KEYS = ("joint", "follows", "multiplier", "offset")
 _ACTUATOR_KEYS = ("name", "joints")
 
@@ -216,8 +254,54 @@ def load_spec(path: str | os.PathLike, description: Description) -> Spec:
                           f"actuator '{a.name}'", c.header_line("actuator", i))
         seen[a.name] = i
     spec = Spec(path=file, output_link=output_link, couplings=couplings, actuators=actuators)
-    resolve_couplings(description, spec)  # rejects cycles through <mimic> and couplings together
+    resolved = resolve_couplings(description, spec)  # rejects cycles through <mimic> and couplings together
+    locks = _read_locks(c, data.get("lock"), resolved)
+    if locks:
+        spec = Spec(path=file, output_link=output_link, couplings=couplings, actuators=actuators, locks=locks)
+    ground = _read_ground(c, data.get("ground"))
+    if ground is not None:
+        spec = replace(spec, ground=ground)
     return spec
+
+
+def _read_ground(c: _Checker, table) -> GroundSpec | None:
+    """``[ground]``: any of ``link`` (a link of the URDF), ``radius`` [m] > 0, ``kind`` ball | wheel."""
+    if table is None:
+        return None
+    m = re.search(r"^[ \t]*\[[ \t]*ground[ \t]*\]", c.text, re.MULTILINE)
+    line = c.text.count("\n", 0, m.start()) + 1 if m else None
+    if not isinstance(table, dict):
+        raise c.error(f"'ground' must be a table with any of link, radius, kind, got {table!r}", "[ground]", line)
+    c.keys(table, ("link", "radius", "kind"), "[ground]", line)
+    link = c.string(table, "link", "[ground]", line) if "link" in table else None
+    if link is not None and link not in c.d.links:
+        raise c.error(f"link '{link}' is not a link of {c.urdf}; links are: {', '.join(c.d.links)}",
+                      "[ground] link", line)
+    radius = c.number(table["radius"], "radius", "[ground] radius", line) if "radius" in table else None
+    if radius is not None and not radius > 0.0:
+        raise c.error(f"radius must be positive [m], got {radius:g}", "[ground] radius", line)
+    kind = table.get("kind")
+    if kind is not None and kind not in GROUND_KINDS:
+        raise c.error(f"kind must be one of {', '.join(repr(k) for k in GROUND_KINDS)}, got {kind!r}",
+                      "[ground] kind", line)
+    return GroundSpec(link=link, radius=radius, kind=kind, path=c.path)
+
+
+def _read_locks(c: _Checker, table, couplings: dict) -> dict[str, float]:
+    """``[lock]``: ``"pattern" = value``; every pattern must lock a joint of the URDF."""
+    if table is None:
+        return {}
+    m = re.search(r"^[ \t]*\[[ \t]*lock[ \t]*\]", c.text, re.MULTILINE)
+    line = c.text.count("\n", 0, m.start()) + 1 if m else None
+    if not isinstance(table, dict):
+        raise c.error(f"'lock' must be a table of joint pattern = value, got {table!r}", "[lock]", line)
+    locks = {pattern: c.number(value, f"value of '{pattern}' (the joint position in rad or m)", "[lock]", line)
+             for pattern, value in table.items()}
+    try:
+        resolve_locks(c.d, locks, couplings=couplings, option="[lock]")
+    except InputError as exc:
+        raise c.error(str(exc), "[lock]", line) from None
+    return locks
 
 
 def _tables(c: _Checker, data: dict, key: str) -> list[dict]:

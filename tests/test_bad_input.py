@@ -381,23 +381,26 @@ def test_joint_with_same_parent_and_child(tmp_path):
         parse_urdf(bad_urdf(tmp_path, ('<child link="pole"/>', '<child link="cart"/>')))
 
 
-def test_revolute_without_limit(tmp_path):
-    with pytest.raises(
-        ModelError,
-        match=r"cartpole\.urdf:\d+: joint 'hinge': is revolute but has no <limit>; urdfdom requires one: "
-        r"add <limit lower=.*upper=.*effort=.*velocity=",
-    ):
-        parse_urdf(bad_urdf(tmp_path, ('<limit lower="-3" upper="3" effort="0" velocity="10"/>', "")))
+def test_revolute_without_limit_is_unbounded_with_a_warning(tmp_path):
+    # Drake writes revolute joints without <limit>: accepted, unbounded, no motor, one warning.
+    d = parse_urdf(bad_urdf(tmp_path, ('<limit lower="-3" upper="3" effort="0" velocity="10"/>', "")))
+    hinge = d.joints["hinge"]
+    assert (hinge.lower, hinge.upper, hinge.effort) == (None, None, None)
+    assert [w for w in d.warnings if "'hinge'" in w] == [
+        f"joint 'hinge' (line {hinge.line}): revolute without <limit>: taken as unbounded, with no motor unless named"]
+    assert '<limit lower="-1e+06" upper="1e+06" effort="0" velocity="0"' in d.xml
 
 
-def test_prismatic_without_limit(tmp_path):
-    with pytest.raises(ModelError, match=r"joint 'slider': is prismatic but has no <limit>"):
-        parse_urdf(bad_urdf(tmp_path, ('<limit lower="-2" upper="2" effort="20" velocity="5"/>', "")))
+def test_prismatic_without_limit_is_unbounded_with_a_warning(tmp_path):
+    d = parse_urdf(bad_urdf(tmp_path, ('<limit lower="-2" upper="2" effort="20" velocity="5"/>', "")))
+    assert d.joints["slider"].effort is None
+    assert any(w.startswith("joint 'slider'") and "prismatic without <limit>" in w for w in d.warnings)
 
 
-def test_limit_without_effort(tmp_path):
-    with pytest.raises(ModelError, match=r"joint 'hinge': <limit> has no 'effort' attribute"):
-        parse_urdf(bad_urdf(tmp_path, ('effort="0" velocity="10"', 'velocity="10"')))
+def test_limit_without_effort_is_passive_with_a_warning(tmp_path):
+    d = parse_urdf(bad_urdf(tmp_path, ('effort="0" velocity="10"', 'velocity="10"')))
+    assert d.joints["hinge"].effort is None
+    assert any("joint 'hinge'" in w and "<limit> with no 'effort'" in w for w in d.warnings)
 
 
 def test_limit_lower_above_upper(tmp_path):
@@ -980,7 +983,7 @@ def assert_bad_input(result: subprocess.CompletedProcess, *culprits: str) -> Non
         ('<mass value="0.1"/>', '<mass value="0"/>', ["cartpole.urdf", "link 'pole'", "mass must be positive"]),
         ('<mass value="0.1"/>', '<mass value="-1"/>', ["cartpole.urdf", "link 'pole'", "-1"]),
         ('ixx="0.0083"', 'ixx="-0.0083"', ["cartpole.urdf", "link 'pole'", "not positive definite"]),
-        ('<limit lower="-3" upper="3" effort="0" velocity="10"/>', "", ["cartpole.urdf", "joint 'hinge'", "<limit>"]),
+        ('<joint name="wheel"', '<joint name="hinge"', ["cartpole.urdf", "duplicate joint name 'hinge'"]),
         ('<joint name="slider">\n      <hardware', '<joint name="slide">\n      <hardware', ["cartpole.urdf", "transmission 'slider_trans'", "'slide'"]),
         (_WHEEL_END, '<axis xyz="0 1 0"/><mimic joint="nosuch"/></joint>\n  <joint name="hinge"', ["cartpole.urdf", "joint 'wheel'", "'nosuch'"]),
     ],
