@@ -9,19 +9,37 @@ output ``y = C_x q_x + C_s q_s + y0`` (ground-plane position of ball, wheel or c
 so that the output acceleration a shape trajectory produces is
 
     ÿ = Γ'_y(q_s, q̇_s, q̈_s) = −B⁻¹ (A q̈_s + h_s)                       (18, for y)
+
+This module is the one home of that form: the coefficients (:func:`output_coefficients`,
+:func:`output_constraint`), the external variables a shape and an output imply
+(:func:`external_from_output`), and the double integration of an output acceleration
+(:func:`integrate_twice`, and its matrix form :func:`double_integration_operator`).
 """
 
 from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+from scipy.interpolate import make_interp_spline
 
 from .errors import PlanningError
 from .system import System
 
-__all__ = ["OutputConstraint", "output_constraint", "Linearization", "linearize", "output_linearization"]
+__all__ = [
+    "OutputConstraint",
+    "output_constraint",
+    "OutputCoefficients",
+    "output_coefficients",
+    "external_from_output",
+    "integrate_twice",
+    "double_integration_operator",
+    "Linearization",
+    "linearize",
+    "output_linearization",
+]
 
 #: Linearisations already computed, per System (a System's model does not change after loading).
 _LINEARIZATIONS: "weakref.WeakKeyDictionary[System, Linearization]" = weakref.WeakKeyDictionary()
@@ -57,13 +75,106 @@ def check_output(system: System) -> None:
         )
 
 
+def output_coupling(system: System, M_sx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``B = M_sx C_x⁻¹`` and ``B C_s`` for a batch ``M_sx`` (N, m, n_x); each (N, m, p), (N, m, m)."""
+    B = M_sx @ np.linalg.inv(system.C_x)
+    return B, B @ system.C_s
+
+
 def output_constraint(system: System, qs, dqs, ddqs) -> OutputConstraint:
     """Evaluate the output-form dynamic constraint on a batch of shape states (each (N, m))."""
     M_sx, rest = system.shape_rows(qs, dqs, ddqs)
-    Cx_inv = np.linalg.inv(system.C_x)
-    B = M_sx @ Cx_inv
+    B = output_coupling(system, M_sx)[0]
     r = rest - np.einsum("nij,jk,nk->ni", B, system.C_s, np.asarray(ddqs, float).reshape(len(B), -1))
     return OutputConstraint(B, r)
+
+
+@dataclass(frozen=True)
+class OutputCoefficients:
+    """The coefficients of ``B ÿ + A q̈_s + h_s = 0`` at a batch of shape states.
+
+    They depend on the shape state only (not on the accelerations), so planners evaluate
+    them on a coarse grid and interpolate.
+
+    Attributes:
+        B: ``M_sx C_x⁻¹``, (N, m, p).
+        A: ``M_ss − B C_s``, (N, m, m).
+        h: ``h_s(q_s, q̇_s)``, (N, m).
+        M_sx: The coupling block in the System's coordinates, (N, m, n_x).
+    """
+
+    B: np.ndarray
+    A: np.ndarray
+    h: np.ndarray
+    M_sx: np.ndarray
+
+    def residual(self, ddqs: np.ndarray, ydd: np.ndarray) -> np.ndarray:
+        """``A q̈_s + h_s + B ÿ`` for shape and output accelerations (N, m), (N, p)."""
+        return np.einsum("nij,nj->ni", self.A, ddqs) + self.h + np.einsum("nij,nj->ni", self.B, ydd)
+
+
+def output_coefficients(system: System, qs, dqs) -> OutputCoefficients:
+    """:class:`OutputCoefficients` at shape states ``qs``, ``dqs`` (each (N, m)); ``n + 2`` batched RNEA calls."""
+    M_sx, M_ss, h = system.shape_coefficients(qs, dqs)
+    B, BC_s = output_coupling(system, M_sx)
+    return OutputCoefficients(B, M_ss - BC_s, h, M_sx)
+
+
+def external_from_output(system: System, y: np.ndarray, qs: np.ndarray, *, position: bool = True) -> np.ndarray:
+    """The external variables (or a derivative of them) that output ``y`` implies at shape ``qs``.
+
+    ``q_x = C_x⁻¹ (y − y0 − C_s q_s)``; for velocities and accelerations (``position=False``)
+    the offset ``y0`` drops out.
+
+    Args:
+        y: Output [m] (or [m/s], [m/s^2]), (N, p).
+        qs: Shape [rad] (or its derivative), (N, m).
+
+    Returns:
+        (N, n_x).
+    """
+    offset = y - system.y0 if position else y
+    return (offset - qs @ system.C_s.T) @ np.linalg.inv(system.C_x).T
+
+
+def integrate_twice(t: np.ndarray, a: np.ndarray, y0: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate an acceleration twice on a grid (quintic spline, error ~dt^6).
+
+    Args:
+        t: Times [s], (N,), increasing.
+        a: Acceleration samples, (N, p).
+        y0, v0: Position and velocity at ``t[0]``, (p,).
+
+    Returns:
+        Position and velocity, each (N, p).
+    """
+    spline = make_interp_spline(t, a, k=5)
+    v = spline.antiderivative(1)
+    y = spline.antiderivative(2)
+    vel = v(t) - v(t[0]) + v0
+    pos = y(t) - y(t[0]) - (t - t[0])[:, None] * v(t[0]) + y0 + (t - t[0])[:, None] * v0
+    return pos, vel
+
+
+def double_integration_operator(t: np.ndarray) -> np.ndarray:
+    """W (N, N) with ``integrate_twice(t, a, 0, 0)[0] == W @ a`` on a uniform grid ``t``.
+
+    The same quintic spline as :func:`integrate_twice`, which is linear in ``a``. Spline
+    interpolation commutes with scaling time, so W is ``T²`` times the operator of the unit
+    interval, which depends on N only and is computed once per N.
+    """
+    return (t[-1] - t[0]) ** 2 * _unit_double_integration(t.size)
+
+
+@lru_cache(maxsize=16)
+def _unit_double_integration(n: int) -> np.ndarray:
+    s = np.linspace(0.0, 1.0, n)
+    spline = make_interp_spline(s, np.eye(n), k=5)
+    v = spline.antiderivative(1)
+    y = spline.antiderivative(2)
+    W = y(s) - y(0.0) - s[:, None] * v(0.0)[None, :]
+    W.setflags(write=False)
+    return W
 
 
 @dataclass(frozen=True)
@@ -90,10 +201,8 @@ def linearize(system: System, step: float = 1e-6) -> Linearization:
     """Linearise the output-form constraint at the origin (central differences of G_s)."""
     m = system.n_s
     zero = np.zeros((1, m))
-    c = output_constraint(system, zero, zero, zero)
-    B0 = c.B[0]
-    M_ss0 = system.M_ss(zero)[0]
-    A0 = M_ss0 - B0 @ system.C_s
+    c = output_coefficients(system, zero, zero)
+    B0, A0 = c.B[0], c.A[0]
     E = np.eye(m) * step
     G0 = ((system.G_s(E) - system.G_s(-E)) / (2 * step)).T
     K = -np.linalg.solve(B0, G0)

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sfft
 
-from .dynamic_constraint import Linearization
+from .dynamic_constraint import Linearization, OutputCoefficients, output_coefficients
 from .errors import PlanningError
 from .system import System
 from .trajectories import Trajectory
@@ -136,17 +136,6 @@ class _Spectral:
         return sfft.irfft(np.einsum("kij,kj->ki", self.op_inv, rh), n=self.N, axis=0)
 
 
-def _coefficients(system: System, qs, dqs):
-    """Output-form coefficients ``(B, A, h, M_sx)`` at shape states (each (N, m))."""
-    M_sx, M_ss, h = system.shape_coefficients(qs, dqs)
-    B = M_sx @ np.linalg.inv(system.C_x)
-    return B, M_ss - B @ system.C_s, h, M_sx
-
-
-def _residual(B, A, h, ddq, ydd):
-    return np.einsum("nij,nj->ni", A, ddq) + h + np.einsum("nij,nj->ni", B, ydd)
-
-
 def _chord(system, spectral: _Spectral, ydd, q, tol, max_iter, stride: int = 1):
     """Chord iterations; the coefficients are evaluated every ``stride`` samples and interpolated.
 
@@ -157,10 +146,11 @@ def _chord(system, spectral: _Spectral, ydd, q, tol, max_iter, stride: int = 1):
     N = q.shape[0]
     for k in range(1, max_iter + 1):
         dq, ddq = spectral.derivatives(q)
-        B, A, h, M_sx = _coefficients(system, q[::stride], dq[::stride])
+        c = output_coefficients(system, q[::stride], dq[::stride])
+        M_sx = c.M_sx
         if stride > 1:
-            B, A, h = (_resample(c, N) for c in (B, A, h))
-        delta = spectral.correction(_residual(B, A, h, ddq, ydd))
+            c = OutputCoefficients(*(_resample(x, N) for x in (c.B, c.A, c.h)), M_sx)
+        delta = spectral.correction(c.residual(ddq, ydd))
         q = q - delta
         update = float(np.abs(delta).max())
         if not np.isfinite(update) or update > 10.0:

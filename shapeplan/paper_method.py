@@ -34,13 +34,10 @@ quadrature), kept to show the degeneracy: its internal and physical errors diffe
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
-
 import numpy as np
-from scipy.interpolate import make_interp_spline
 from scipy.optimize import least_squares
 
-from .dynamic_constraint import Linearization, output_constraint
+from .dynamic_constraint import Linearization, double_integration_operator, output_coefficients, output_constraint
 from .errors import PlanningError
 from .system import System
 from .trajectories import Trajectory
@@ -101,27 +98,6 @@ def _quadrature(duration: float) -> tuple[np.ndarray, np.ndarray]:
     return t, weights
 
 
-def _double_integration_operator(t: np.ndarray) -> np.ndarray:
-    """W (N, N) with ``integrate_twice(t, a, 0, 0)[0] == W @ a`` on a uniform grid ``t``.
-
-    The same quintic spline as :func:`shapeplan.planner.integrate_twice`, which is linear in
-    ``a``. Spline interpolation commutes with scaling time, so W is ``T²`` times the
-    operator of the unit interval, which depends on N only and is computed once per N.
-    """
-    return (t[-1] - t[0]) ** 2 * _unit_double_integration(t.size)
-
-
-@lru_cache(maxsize=16)
-def _unit_double_integration(n: int) -> np.ndarray:
-    s = np.linspace(0.0, 1.0, n)
-    spline = make_interp_spline(s, np.eye(n), k=5)
-    v = spline.antiderivative(1)
-    y = spline.antiderivative(2)
-    W = y(s) - y(0.0) - s[:, None] * v(0.0)[None, :]
-    W.setflags(write=False)
-    return W
-
-
 def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: float) -> PaperFit:
     """The tied map K by Levenberg–Marquardt from K⁰ on the position error (module docstring).
 
@@ -140,18 +116,16 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
     size = max(float(np.abs(y - y[0]).max()), float(np.abs(ydd).max()), 1e-9)
     scale_res = 1.0 / (size * np.sqrt(n_fit))
     prior = PRIOR_WEIGHT / np.abs(K0).max()
-    W = _double_integration_operator(t)
+    W = double_integration_operator(t)
     free_motion = y[0] + (t - t[0])[:, None] * yd[0]
-    Cx_inv = np.linalg.inv(system.C_x)
     K = K0.copy()
     sol, passes, settled = None, 0, False
     for passes in range(1, MAX_PASSES + 1):
         qs_ref = ydd @ K.T
-        M_sx, M_ss, h = system.shape_coefficients(qs_ref, y3 @ K.T)
-        B = M_sx @ Cx_inv
-        B_inv = np.linalg.inv(B)
-        A = M_ss - B @ system.C_s
-        h_ref = h - qs_ref @ lin.G0.T  # gravity at the current shape, re-linearised around it
+        coefficients = output_coefficients(system, qs_ref, y3 @ K.T)
+        A, M_sx = coefficients.A, coefficients.M_sx
+        B_inv = np.linalg.inv(coefficients.B)
+        h_ref = coefficients.h - qs_ref @ lin.G0.T  # gravity at the current shape, re-linearised around it
 
         def residual(x):
             Kx = x.reshape(m, m)

@@ -21,7 +21,13 @@ import warnings
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
-from .dynamic_constraint import check_output, output_constraint, output_linearization
+from .dynamic_constraint import (
+    check_output,
+    external_from_output,
+    integrate_twice,
+    output_constraint,
+    output_linearization,
+)
 from .errors import PlanningError, PropertyError, TrajectoryError
 from .inversion import solve_stable_inversion
 from .paper_method import MAPS, fit_paper_maps
@@ -37,25 +43,6 @@ METHODS = ("exact", "paper")
 
 class InitialStateWarning(UserWarning):
     """The plan starts from a state a robot at rest is not in; the message gives the expected error."""
-
-
-def integrate_twice(t: np.ndarray, a: np.ndarray, y0: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Integrate an acceleration twice on a grid (quintic spline, error ~dt^6).
-
-    Args:
-        t: Times [s], (N,), increasing.
-        a: Acceleration samples, (N, p).
-        y0, v0: Position and velocity at ``t[0]``, (p,).
-
-    Returns:
-        Position and velocity, each (N, p).
-    """
-    spline = make_interp_spline(t, a, k=5)
-    v = spline.antiderivative(1)
-    y = spline.antiderivative(2)
-    vel = v(t) - v(t[0]) + v0
-    pos = y(t) - y(t[0]) - (t - t[0])[:, None] * v(t[0]) + y0 + (t - t[0])[:, None] * v0
-    return pos, vel
 
 
 def evaluate_output(t, ydd_planned, y_desired, ydot_desired) -> tuple[np.ndarray, np.ndarray, float, float]:
@@ -101,10 +88,9 @@ def _through_dynamics(system: System, qs, dqs, ddqs, M_sx, d) -> tuple[np.ndarra
     Returns:
         ``(ÿ, τ)``: physical output acceleration [m/s^2] (N, p) and torques (N, m).
     """
-    Cx_inv = np.linalg.inv(system.C_x)
-    q_x = (d[0] - system.y0 - qs @ system.C_s.T) @ Cx_inv.T
-    dq_x = (d[1] - dqs @ system.C_s.T) @ Cx_inv.T
-    ddq_x = (d[2] - ddqs @ system.C_s.T) @ Cx_inv.T
+    q_x = external_from_output(system, d[0], qs)
+    dq_x = external_from_output(system, d[1], dqs, position=False)
+    ddq_x = external_from_output(system, d[2], ddqs, position=False)
     f = system.inverse_dynamics(np.hstack([q_x, qs]), np.hstack([dq_x, dqs]), np.hstack([ddq_x, ddqs]))
     m = system.m
     delta = -np.linalg.solve(M_sx, f[:, m:, None])[..., 0]
@@ -235,10 +221,9 @@ def plan(
         y_i, irmse, imax = y_p, rmse, max_err
     else:
         y_i, _, irmse, imax = evaluate_output(t, a_internal, y_des, ydot_des)
-    Cx_inv = np.linalg.inv(system.C_x)
-    q_x = (y_p - system.y0 - qs @ system.C_s.T) @ Cx_inv.T
-    dq_x = (ydot_p - dqs @ system.C_s.T) @ Cx_inv.T
-    ddq_x = (a_phys - ddqs @ system.C_s.T) @ Cx_inv.T
+    q_x = external_from_output(system, y_p, qs)
+    dq_x = external_from_output(system, ydot_p, dqs, position=False)
+    ddq_x = external_from_output(system, a_phys, ddqs, position=False)
     elapsed = time.perf_counter() - start
     _warn_initial_state(trajectory, float(t[0]), qs[0], dqs[0], method)
     if not np.all(np.isfinite(y_p)):

@@ -490,8 +490,8 @@ def test_rest_to_rest_line_does_not_warn(method):
 def test_paper_fit_integration_operator_matches_the_judging_integrator():
     # The fit's cached unit-interval operator, scaled by T², must be the same linear map as
     # integrate_twice, which judges every plan (quintic spline; agreement to rounding).
-    from shapeplan.paper_method import _double_integration_operator
-    from shapeplan.planner import integrate_twice
+    from shapeplan.dynamic_constraint import double_integration_operator as _double_integration_operator
+    from shapeplan.dynamic_constraint import integrate_twice
 
     rng = np.random.default_rng(3)
     for duration, n in ((10.0, 64), (37.3, 150)):
