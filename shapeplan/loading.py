@@ -19,14 +19,16 @@ from __future__ import annotations
 
 import os
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
 
-from .description import Description, read_description
-from .errors import ActuationError, ModelError
+from .description import Description, parse_urdf, read_description
+from .errors import ActuationError, ModelError, SpecError
+from .ground import Rerooted, find_free_root, reroot
 from .locking import drop_locked_actuation, lock_model, reduce_couplings, resolve_locks
 from .model_info import ModelInfo
 from .robots import bundled_robots, bundled_urdf
@@ -107,9 +109,14 @@ def _independent_coordinates(model: pin.Model, couplings: dict) -> tuple[list[st
 
 
 def _actuation(
-    description: Description, model: pin.Model, spec: Spec, couplings: dict, actuated: Sequence[str] | None
+    description: Description, model: pin.Model, spec: Spec, couplings: dict, actuated: Sequence[str] | None,
+    ground: Rerooted | None = None,
 ) -> tuple[np.ndarray, list[str]]:
-    """Input matrix over full joint velocities, shape (nv, m), and input names."""
+    """Input matrix over full joint velocities, shape (nv, m), and input names.
+
+    On a re-rooted free root, the joints that drive the contact (a body-ball joint, the wheel
+    joints) become the ground model's inputs (:meth:`shapeplan.ground.Rerooted.drive_actuators`).
+    """
 
     def idx_v(joint_name: str, origin: str) -> int:
         if joint_name not in description.joints:
@@ -141,8 +148,12 @@ def _actuation(
 
     columns: list[np.ndarray] = []
     names: list[str] = []
+    drives: list[str] = list(ground.transmitted) if ground is not None and actuated is None else []
 
     def unit(joint_name: str, origin: str) -> None:
+        if ground is not None and joint_name in ground.drive_joints:
+            drives.append(joint_name)
+            return
         col = np.zeros(model.nv)
         col[idx_v(joint_name, origin)] = 1.0
         columns.append(col)
@@ -172,9 +183,35 @@ def _actuation(
             if joint.effort is None or joint.effort == 0.0:  # no <limit effort>: no motor
                 continue
             unit(joint.name, "the URDF")
+        if ground is not None:  # wheel joints follow the rolling, yet a wheel with an effort limit is a motor
+            drives.extend(j for j in ground.drive_joints
+                          if j in description.joints and (description.joints[j].effort or 0.0) > 0.0)
+    for act in ground.drive_actuators(drives) if ground is not None else ():
+        col = np.zeros(model.nv)
+        for joint_name, coefficient in act.joints.items():
+            col[idx_v(joint_name, f"the ground drive '{act.name}'")] += coefficient
+        columns.append(col)
+        names.append(act.name)
     if not columns:  # a valid model with no motor: the checker says which properties that breaks
         return np.zeros((model.nv, 0)), names
     return np.stack(columns, axis=1), names
+
+
+def _stand_on_ground(description: Description, sidecar: Spec,
+                     locked: dict) -> tuple[Description, Spec, Rerooted | None]:
+    """A free root re-rooted at its ground contact (:mod:`shapeplan.ground`); a world-rooted file as it is."""
+    free = find_free_root(description)
+    if free is None:
+        if sidecar.ground is not None:
+            raise SpecError(f"[ground] is for a URDF whose root is a free body, but the root link "
+                            f"'{description.root}' is fixed to the world; remove [ground]",
+                            path=sidecar.path, element="[ground]")
+        return description, sidecar, None
+    rerooted = reroot(description, sidecar.ground, locked=locked, free=free)
+    description = parse_urdf(rerooted.xml, path=description.path)
+    sidecar = replace(sidecar, couplings=sidecar.couplings + rerooted.couplings,
+                      output_link=sidecar.output_link or rerooted.output_link)
+    return description, sidecar, rerooted
 
 
 def _search_bounds(description: Description, model: pin.Model, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -243,11 +280,14 @@ def load(
     couplings = resolve_couplings(description, sidecar)
     patterns = {**sidecar.locks, **dict(lock or {})}
     locked = resolve_locks(description, patterns, couplings=couplings, option="lock") if patterns else {}
+    description, sidecar, rerooted = _stand_on_ground(description, sidecar, locked)
+    if rerooted is not None:
+        couplings = resolve_couplings(description, sidecar)
     model = lock_model(_build_model(description), locked)
     couplings = reduce_couplings(couplings, locked)
     description, sidecar, lock_warnings = drop_locked_actuation(description, sidecar, locked)
     names, Gc, offset = _independent_coordinates(model, couplings)
-    B_full, input_names = _actuation(description, model, sidecar, couplings, actuated)
+    B_full, input_names = _actuation(description, model, sidecar, couplings, actuated, rerooted)
     B_r = Gc.T @ B_full
 
     chart = Chart(model)
@@ -310,7 +350,10 @@ def load(
         equilibrium=equilibrium,
         inertia_scale=scale,
         urdf_xml=description.xml,
-        model_info=ModelInfo(locked=locked, warnings=description.warnings + lock_warnings),
+        model_info=ModelInfo(root="world" if rerooted is None else "floating",
+                             ground=None if rerooted is None else rerooted.contact, locked=locked,
+                             warnings=description.warnings + lock_warnings
+                             + (() if rerooted is None else rerooted.warnings)),
     )
     return system
 

@@ -1,0 +1,643 @@
+"""A free root stands on the ground: find its contact and re-root the URDF there.
+
+Published URDFs of balancing robots are rooted at the body (``base_link``, with mass, no
+``world`` link; or ``world`` -floating-> body): the simulator gives the body six free DoF and
+the ground holds it up. shapeplan plans on a world-rooted tree, so :func:`reroot` writes one:
+
+* **ball** (the contact is a collision sphere): ``world -P(x)-> -P(y)-> centre`` at height
+  ``r``, ``centre -lean_y(R,y)-> -lean_x(R,x)-> body`` (the file's root link, with its whole
+  subtree) and ``centre -R(y)-> -R(x)-> ball`` with the rolling couplings
+  ``ball_ry = x / r``, ``ball_rx = -y / r`` (absolute ball angles, no spin about the vertical),
+  exactly as ``robots/ballbot/ballbot.urdf``. The joint between body and ball (a pybullet
+  ``spherical`` joint) is removed; named in ``--actuated`` it is the ball drive, one input
+  about each horizontal axis acting between ball and body.
+* **wheel(s)** (horizontal collision cylinders on one axle): ``world -P(h)-> axle centre`` at
+  height ``r``, heading ``h = a x z`` for the axle axis ``a``, ``axle -lean(R about a)-> body``.
+  The wheel joints stay where the file puts them, under the body, so each follows two leaders:
+  ``theta_j = s_j (x / r - lean)`` with ``s_j = +-1`` from the joint's axis. Coaxial wheels act
+  as one: their motors are summed into one input (a unit input is a unit total torque about
+  ``a``) and yaw is not modelled.
+
+Every link, visual and collision of the file is kept as written; only the joints between world,
+body and contact change. The re-rooted text then goes through the ordinary loading pipeline.
+The reference pose that places the contact has every joint at 0 (or at its locked value) and
+the root where the file (or its floating joint) puts it, with gravity along -z.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from typing import Iterable, Mapping
+
+import numpy as np
+import pinocchio as pin
+
+from .description import Description
+from .errors import ModelError, SpecError
+from .model_info import GroundContact
+from .spec import SPEC_SUFFIX, Actuator, Coupling, GroundSpec
+
+__all__ = ["FreeRoot", "Rerooted", "find_free_root", "reroot"]
+
+#: A cylinder is a wheel when its axis is within this of horizontal (|a_z|; 1.5708 for pi/2 gives 4e-6).
+HORIZONTAL_TOL = 1e-3
+#: Geometry whose lowest point is within this of the lowest one touches the ground too [m].
+CONTACT_TOL = 1e-4
+#: A wheel's centre must lie within this of its joint's axis line [m].
+AXLE_TOL = 1e-4
+#: Limits written on the generated joints: ground translations [m], leans [rad], ball angles [rad].
+_GROUND_LIMIT, _LEAN_LIMIT, _BALL_LIMIT = 100.0, 0.5 * math.pi, 1.0e6
+
+
+@dataclass(frozen=True)
+class FreeRoot:
+    """The free body of a URDF and where the reference pose puts it.
+
+    Attributes:
+        link: The link that becomes the child of the lean joint(s) (the file's root link, or
+            the child of a ``floating`` joint from ``world``).
+        pose: Its placement in the world at the reference pose, shape (4, 4) [m].
+        removed_links: The ``world`` link(s) dropped from the tree.
+        removed_joints: The ``floating`` joint dropped from the tree.
+        why: How the free root was recognised (for messages).
+    """
+
+    link: str
+    pose: np.ndarray
+    removed_links: tuple[str, ...] = ()
+    removed_joints: tuple[str, ...] = ()
+    why: str = ""
+
+
+@dataclass(frozen=True)
+class Rerooted:
+    """A free-root URDF re-rooted at its ground contact.
+
+    Attributes:
+        xml: World-rooted URDF text (every link, visual and collision of the file kept).
+        couplings: The rolling couplings (one leader for a ball, two for a wheel joint).
+        output_link: The contact body's centre (ball centre, axle centre).
+        contact: The ground contact, for :class:`~shapeplan.model_info.ModelInfo`.
+        warnings: One line for each modelling decision a user should know.
+        drive_joints: Joints of the file that are motors only through the ground model (the
+            body-ball joint, the wheel joints); see :meth:`drive_actuators`.
+        transmitted: Drive joints whose ``<transmission>`` was removed with the joint (a
+            body-ball joint): they are motors unless ``--actuated`` says otherwise.
+        ball_drive: The two inputs of the body-ball joint, about y then x.
+        wheel_signs: Wheel joint -> +-1, its axis along or against the axle axis.
+    """
+
+    xml: str
+    couplings: tuple[Coupling, ...]
+    output_link: str
+    contact: GroundContact
+    warnings: tuple[str, ...] = ()
+    drive_joints: tuple[str, ...] = ()
+    transmitted: tuple[str, ...] = ()
+    ball_drive: tuple[Actuator, ...] = field(default=())
+    wheel_signs: dict[str, float] = field(default_factory=dict)
+
+    def drive_actuators(self, requested: Iterable[str]) -> list[Actuator]:
+        """The inputs made by the requested drive joints (named, with a transmission or an effort).
+
+        A body-ball joint gives two inputs (about y, then about x); the requested wheels of an
+        axle give one, ``sum_j s_j e_j / k`` over the ``k`` requested wheels, so that a unit
+        input is a unit total torque about the axle.
+        """
+        requested = set(requested)
+        out: list[Actuator] = []
+        if self.ball_drive and self.drive_joints[0] in requested:
+            out.extend(self.ball_drive)
+        motors = [j for j in self.wheel_signs if j in requested]
+        if motors:
+            out.append(Actuator(name="+".join(motors), joints={j: self.wheel_signs[j] / len(motors) for j in motors}))
+        return out
+
+
+# --------------------------------------------------------------------------------------
+# Is the root free?
+# --------------------------------------------------------------------------------------
+
+
+def _fixed_cluster(description: Description, link: str) -> list[str]:
+    """``link`` and every link welded to it by fixed joints below it."""
+    out, stack = [link], [link]
+    while stack:
+        parent = stack.pop()
+        for j in description.joints.values():
+            if j.parent == parent and j.type == "fixed":
+                out.append(j.child)
+                stack.append(j.child)
+    return out
+
+
+def find_free_root(description: Description) -> FreeRoot | None:
+    """The free body of the URDF, or ``None`` when its root is fixed to the world.
+
+    The root is free when its link (with the links fixed to it, e.g. a massless
+    ``base_footprint`` over ``base_link``) carries mass and is not ``world``, or when a
+    ``floating`` joint leaves it. A massless root with no floating joint (``world``, a static
+    ``slideBar``) is the world.
+
+    Raises:
+        ModelError: Several floating joints leave the root, or the ``world`` link carries other
+            links besides the floating body.
+    """
+    root = description.root
+    cluster = _fixed_cluster(description, root)
+    floating = [j for j in description.joints.values() if j.parent in cluster and j.type == "floating"]
+    massive = [n for n in cluster if description.links[n].inertial is not None]
+    if root != "world" and massive and not floating:
+        what = f"root link '{root}' has mass" if root in massive else \
+            f"root link '{root}' is fixed to link '{massive[0]}', which has mass"
+        return FreeRoot(link=root, pose=np.eye(4), why=f"{what} and no joint to 'world'")
+    if not floating:
+        return None
+    if len(floating) > 1:
+        names = ", ".join(f"'{j.name}'" for j in floating)
+        raise ModelError(f"floating joints {names} all leave the root: a robot on the ground has one free body",
+                         path=description.path, element=f"joint '{floating[1].name}'", line=floating[1].line)
+    joint = floating[0]
+    others = [j for j in description.joints.values() if j.parent in cluster and j is not joint]
+    if others or massive:
+        what = f"joint '{others[0].name}'" if others else f"link '{massive[0]}' (with mass)"
+        raise ModelError(f"floating joint '{joint.name}' makes '{joint.child}' a free body, but root link "
+                         f"'{root}' also carries {what}; the world can carry nothing else",
+                         path=description.path, element=f"joint '{joint.name}'", line=joint.line)
+    return FreeRoot(link=joint.child, pose=_transform(joint.xyz, joint.rpy), removed_links=tuple(cluster),
+                    removed_joints=(joint.name,), why=f"joint '{joint.name}' is floating")
+
+
+# --------------------------------------------------------------------------------------
+# Reference pose and collision geometry
+# --------------------------------------------------------------------------------------
+
+
+def _transform(xyz, rpy) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = pin.rpy.rpyToMatrix(*map(float, rpy))
+    T[:3, 3] = np.asarray(xyz, dtype=float)
+    return T
+
+
+def _joint_motion(joint, value: float) -> np.ndarray:
+    T = np.eye(4)
+    if joint.type in ("revolute", "continuous"):
+        T[:3, :3] = pin.AngleAxis(value, np.asarray(joint.axis, dtype=float)).matrix()
+    elif joint.type == "prismatic":
+        T[:3, 3] = value * np.asarray(joint.axis, dtype=float)
+    return T
+
+
+def _placements(description: Description, free: FreeRoot, locked: Mapping[str, float]) -> dict[str, np.ndarray]:
+    """World placement (4, 4) of every link of the free body's tree at the reference pose."""
+    out = {free.link: free.pose}
+    stack = [free.link]
+    while stack:
+        parent = stack.pop()
+        for j in description.joints.values():
+            if j.parent == parent:
+                out[j.child] = out[parent] @ _transform(j.xyz, j.rpy) @ _joint_motion(j, locked.get(j.name, 0.0))
+                stack.append(j.child)
+    return out
+
+
+def _local(tag: str) -> str:
+    return tag.rsplit("}", 1)[-1]
+
+
+def _tree(description: Description) -> ET.Element:
+    """The file's XML as declared, without namespaces (Drake writes a default one)."""
+    text = getattr(description, "source_xml", "") or description.xml
+    root = ET.fromstring(text.encode("utf-8"))
+    for el in root.iter():
+        if isinstance(el.tag, str):
+            el.tag = _local(el.tag)
+            el.attrib = {_local(k): v for k, v in el.attrib.items()}
+    return root
+
+
+@dataclass(frozen=True)
+class _Shape:
+    """One collision geometry at the reference pose (world frame)."""
+
+    link: str
+    geometry: str  # sphere | cylinder | box | mesh | ...
+    centre: np.ndarray
+    axis: np.ndarray  # the cylinder's axis (local z), unit
+    radius: float | None
+    lowest: float | None  # world z of its lowest point [m]; None for a mesh
+
+    @property
+    def horizontal(self) -> bool:
+        return self.geometry == "cylinder" and abs(self.axis[2]) < HORIZONTAL_TOL
+
+    def describe(self) -> str:
+        if self.geometry == "cylinder":
+            tilt = math.degrees(math.acos(min(1.0, abs(self.axis[2]))))
+            return f"a collision cylinder of link '{self.link}' whose axis is {90 - tilt:.3g} deg from vertical"
+        return f"a collision {self.geometry} of link '{self.link}'"
+
+
+def _numbers(el: ET.Element | None, attr: str, n: int, default: float, who: str, description: Description):
+    if el is None or el.get(attr) is None:
+        return np.full(n, default)
+    try:
+        values = np.array([float(v) for v in el.get(attr).split()])
+    except ValueError:
+        values = np.array([])
+    if values.size != n or not np.all(np.isfinite(values)):
+        raise ModelError(f"{who}: <{el.tag} {attr}=\"{el.get(attr)}\"> must be {n} finite number(s)",
+                         path=description.path, element=who)
+    return values
+
+
+def _shapes(description: Description, tree: ET.Element, placements: Mapping[str, np.ndarray]) -> list[_Shape]:
+    shapes = []
+    for link_el in tree.findall("link"):
+        name = link_el.get("name")
+        if name not in placements:
+            continue
+        for col in link_el.findall("collision"):
+            who = f"link '{name}'"
+            origin = col.find("origin")
+            T = placements[name] @ _transform(_numbers(origin, "xyz", 3, 0.0, who, description),
+                                              _numbers(origin, "rpy", 3, 0.0, who, description))
+            geometry = col.find("geometry")
+            shape = next(iter(geometry), None) if geometry is not None else None
+            if shape is None:
+                continue
+            centre, R = T[:3, 3], T[:3, :3]
+            axis = R[:, 2]
+            kind, radius, lowest = shape.tag, None, None
+            if kind == "sphere":
+                radius = float(_numbers(shape, "radius", 1, 0.0, who, description)[0])
+                lowest = centre[2] - radius
+            elif kind == "cylinder":
+                radius = float(_numbers(shape, "radius", 1, 0.0, who, description)[0])
+                length = float(_numbers(shape, "length", 1, 0.0, who, description)[0])
+                lowest = centre[2] - radius * math.sqrt(max(0.0, 1.0 - axis[2] ** 2)) - 0.5 * length * abs(axis[2])
+            elif kind == "box":
+                half = 0.5 * _numbers(shape, "size", 3, 0.0, who, description)
+                lowest = centre[2] - float(np.abs(R[2]) @ half)
+            if radius is not None and not radius > 0.0:
+                raise ModelError(f"collision {kind} has radius {radius:g}; it must be positive",
+                                 path=description.path, element=who)
+            shapes.append(_Shape(link=name, geometry=kind, centre=centre, axis=axis, radius=radius, lowest=lowest))
+    return shapes
+
+
+# --------------------------------------------------------------------------------------
+# The contact
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Contact:
+    kind: str
+    links: tuple[str, ...]
+    centre: np.ndarray  # world, at the reference pose (midpoint of coaxial wheels)
+    radius: float
+    axis: np.ndarray  # wheel: unit horizontal axle axis (heading = axis x z along the body's +x)
+    source: str
+
+
+def _sidecar_name(description: Description) -> str:
+    if description.path is None:
+        return f"the sidecar ({SPEC_SUFFIX})"
+    name = description.path.name
+    stem = name[: -len(".urdf")] if name.lower().endswith(".urdf") else description.path.stem
+    return stem + SPEC_SUFFIX
+
+
+def _add_ground_hint(description: Description) -> str:
+    return (f'add [ground] link = "...", radius = ..., kind = "ball" | "wheel" to '
+            f"{_sidecar_name(description)}")
+
+
+def _find_contact(description: Description, shapes: list[_Shape], placements, ground: GroundSpec | None,
+                  free: FreeRoot) -> _Contact:
+    spec_path = ground.path if ground is not None else None
+    if ground is not None and ground.link is not None:
+        if ground.link not in placements:
+            raise SpecError(f"[ground] link '{ground.link}' is not a link of the free body '{free.link}'; "
+                            f"links: {', '.join(placements)}", path=spec_path, element="[ground] link")
+        candidates = [s for s in shapes if s.link == ground.link]
+    else:
+        candidates = shapes
+    wanted = {"ball": ("sphere",), "wheel": ("cylinder",)}.get(ground.kind if ground else None, ("sphere", "cylinder"))
+    known = [s for s in candidates if s.lowest is not None]
+    if ground is not None and ground.link is not None:
+        usable = [s for s in known if s.geometry in wanted and (s.geometry == "sphere" or s.horizontal)]
+        if usable:
+            return _contact_from(description, min(usable, key=lambda s: s.lowest), shapes, placements, ground)
+        return _contact_from_link(description, ground, placements, shapes)
+    if not known:
+        hint = _add_ground_hint(description)
+        have = sorted({s.link for s in shapes})
+        with_mesh = f" (links with mesh-only collisions: {', '.join(have)})" if have else " (the file has no <collision>)"
+        raise ModelError(f"the robot stands on the ground ({free.why}), but no collision sphere or horizontal "
+                         f"cylinder found to stand on{with_mesh}; {hint}", path=description.path)
+    lowest = min(known, key=lambda s: s.lowest)
+    if lowest.geometry not in wanted or (lowest.geometry == "cylinder" and not lowest.horizontal):
+        why = "not a wheel: a wheel's axis is horizontal" if lowest.geometry == "cylinder" else \
+            "only a sphere (ball) or a horizontal cylinder (wheel) can roll on the ground"
+        raise ModelError(f"the robot stands on the ground ({free.why}); the lowest collision geometry is "
+                         f"{lowest.describe()} ({why}); no collision sphere or horizontal cylinder found "
+                         f"lowest; {_add_ground_hint(description)}", path=description.path,
+                         element=f"link '{lowest.link}'")
+    return _contact_from(description, lowest, shapes, placements, ground)
+
+
+def _wheel_axis(description: Description, link: str, placements, shape_axis: np.ndarray | None) -> tuple[np.ndarray, str]:
+    """The world axis of the joint that turns wheel ``link``, and that joint's name."""
+    parent = {j.child: j for j in description.joints.values()}
+    joint = parent.get(link)
+    while joint is not None and joint.type == "fixed":  # a tyre fixed to a hub
+        joint = parent.get(joint.parent)
+    if joint is None or joint.type not in ("continuous", "revolute"):
+        raise ModelError(f"wheel link '{link}' is not turned by a continuous or revolute joint, so it cannot roll; "
+                         "put it on a continuous joint", path=description.path, element=f"link '{link}'")
+    axis = placements[joint.child][:3, :3] @ np.asarray(joint.axis, dtype=float)
+    if shape_axis is not None and np.linalg.norm(np.cross(axis, shape_axis)) > HORIZONTAL_TOL:
+        raise ModelError(f"joint '{joint.name}' turns wheel '{link}' about {np.round(axis, 6).tolist()}, not about "
+                         f"its cylinder's axis {np.round(shape_axis, 6).tolist()}; the wheel cannot roll",
+                         path=description.path, element=f"joint '{joint.name}'", line=joint.line)
+    return axis, joint.name
+
+
+def _contact_from(description, lowest: _Shape, shapes, placements, ground: GroundSpec | None) -> _Contact:
+    radius = ground.radius if ground is not None and ground.radius is not None else lowest.radius
+    source = f"collision {lowest.geometry} of link '{lowest.link}'"
+    if ground is not None and (ground.link or ground.radius or ground.kind):
+        given = ", ".join(k for k in ("link", "radius", "kind") if getattr(ground, k) is not None)
+        source += f"; sidecar [ground] {given}"
+    touching = [s for s in shapes if s.lowest is not None and s.lowest <= lowest.lowest + CONTACT_TOL
+                and s is not lowest and s.link != lowest.link]
+    if lowest.geometry == "sphere":
+        if touching and (ground is None or ground.link is None):
+            raise ModelError(f"the ball '{lowest.link}' and {touching[0].describe()} both touch the ground; "
+                             f"a ballbot stands on one ball; {_add_ground_hint(description)}",
+                             path=description.path, element=f"link '{touching[0].link}'")
+        return _Contact("ball", (lowest.link,), lowest.centre, radius, np.zeros(3), source)
+    axis, _ = _wheel_axis(description, lowest.link, placements, lowest.axis)
+    links, centres = [lowest.link], [lowest.centre]
+    for s in touching:
+        off_axle = np.linalg.norm(np.cross(s.centre - lowest.centre, axis))
+        if not (s.horizontal and np.linalg.norm(np.cross(s.axis, axis)) < HORIZONTAL_TOL and off_axle < AXLE_TOL
+                and abs(s.radius - lowest.radius) < CONTACT_TOL):
+            if ground is not None and ground.link is not None:
+                continue  # the user chose the axle; other contacts are theirs to judge
+            raise ModelError(f"wheel '{lowest.link}' and {s.describe()} both touch the ground but are not coaxial "
+                             f"({off_axle:.4g} m off the axle of '{lowest.link}'); shapeplan models "
+                             f"robots balancing on one axle; {_add_ground_hint(description)}",
+                             path=description.path, element=f"link '{s.link}'")
+        if s.link not in links:
+            _wheel_axis(description, s.link, placements, s.axis)
+            links.append(s.link)
+            centres.append(s.centre)
+    if len(links) > 1:
+        source = source.replace(f"collision cylinder of link '{lowest.link}'",
+                                "collision cylinders of links " + ", ".join(f"'{n}'" for n in links))
+    return _Contact("wheel", tuple(links), np.mean(centres, axis=0), radius, axis, source)
+
+
+def _contact_from_link(description, ground: GroundSpec, placements, shapes) -> _Contact:
+    """[ground] link with no usable sphere/cylinder (a mesh): centre at the link frame, radius and kind given."""
+    missing = [k for k in ("radius", "kind") if getattr(ground, k) is None]
+    if missing:
+        raise SpecError(f"[ground] link '{ground.link}' has no collision sphere or horizontal cylinder to take "
+                        f"the {' and '.join(missing)} from; add {', '.join(f'{k} = ...' for k in missing)} "
+                        f"to [ground]", path=ground.path, element="[ground]")
+    centre = placements[ground.link][:3, 3]
+    source = "sidecar [ground] link, radius, kind (centre at the link's frame)"
+    if ground.kind == "ball":
+        return _Contact("ball", (ground.link,), centre, ground.radius, np.zeros(3), source)
+    axis, joint = _wheel_axis(description, ground.link, placements, None)
+    links, centres = [ground.link], [centre]
+    for j in description.joints.values():  # coaxial partners: other wheels on the same axle line
+        if j.child == ground.link or j.type not in ("continuous", "revolute") or j.child not in placements:
+            continue
+        p = placements[j.child][:3, 3]
+        a = placements[j.child][:3, :3] @ np.asarray(j.axis, dtype=float)
+        if np.linalg.norm(np.cross(a, axis)) < HORIZONTAL_TOL and np.linalg.norm(np.cross(p - centre, axis)) < AXLE_TOL:
+            links.append(j.child)
+            centres.append(p)
+    return _Contact("wheel", tuple(links), np.mean(centres, axis=0), ground.radius, axis, source)
+
+
+# --------------------------------------------------------------------------------------
+# Re-rooting
+# --------------------------------------------------------------------------------------
+
+
+def _fmt(values) -> str:
+    return " ".join(repr(float(v)) for v in np.atleast_1d(values))
+
+
+def _path(description: Description, top: str, link: str):
+    """Joints from link ``top`` down to ``link`` (``top`` must be an ancestor)."""
+    parent = {j.child: j for j in description.joints.values()}
+    out = []
+    while link != top:
+        joint = parent[link]
+        out.append(joint)
+        link = joint.parent
+    return out[::-1]
+
+
+class _Writer:
+    """Appends generated links and joints to the tree with names not used by the file."""
+
+    def __init__(self, tree: ET.Element):
+        self.tree = tree
+        self.used = {el.get("name") for el in tree if el.tag in ("link", "joint")}
+
+    def name(self, wanted: str) -> str:
+        name = wanted
+        while name in self.used:
+            name += "_ground"
+        self.used.add(name)
+        return name
+
+    def world(self) -> str:
+        """The world link (first in the file, so that it is the root)."""
+        name = self.name("world")
+        self.tree.insert(0, ET.Element("link", name=name))
+        return name
+
+    def link(self, wanted: str) -> str:
+        name = self.name(wanted)
+        ET.SubElement(self.tree, "link", name=name)
+        return name
+
+    def joint(self, wanted: str, jtype: str, parent: str, child: str, xyz, rpy, axis, limit: float) -> str:
+        name = self.name(wanted)
+        el = ET.SubElement(self.tree, "joint", name=name, type=jtype)
+        ET.SubElement(el, "parent", link=parent)
+        ET.SubElement(el, "child", link=child)
+        ET.SubElement(el, "origin", xyz=_fmt(xyz), rpy=_fmt(rpy))
+        if jtype != "fixed":
+            ET.SubElement(el, "axis", xyz=_fmt(axis))
+            ET.SubElement(el, "limit", lower=repr(-limit), upper=repr(limit), effort="0.0", velocity="1000.0")
+        return name
+
+    def hang(self, parent: str, child: str, T_child: np.ndarray, centre: np.ndarray) -> None:
+        """Fix ``child`` (world pose ``T_child`` at the reference) under the world-aligned frame ``parent`` at ``centre``.
+
+        A URDF joint turns about its child's frame origin: the generated joints end in massless
+        frames at the centre, and the file's links hang from them by fixed joints.
+        """
+        xyz, rpy = _placement_xml(T_child, centre)
+        self.joint(f"{child}_mount", "fixed", parent, child, xyz, rpy, (1, 0, 0), 0.0)
+
+
+def _remove(tree: ET.Element, tag: str, names: Iterable[str]) -> None:
+    names = set(names)
+    for el in [el for el in tree if el.tag == tag and el.get("name") in names]:
+        tree.remove(el)
+
+
+def _placement_xml(T_child: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Origin (xyz, rpy) of a child at world pose ``T_child`` under a world-aligned frame at ``centre``."""
+    return T_child[:3, 3] - centre, pin.rpy.matrixToRpy(T_child[:3, :3])
+
+
+def reroot(description: Description, ground: GroundSpec | None = None, *,
+           locked: Mapping[str, float] | None = None, free: FreeRoot | None = None) -> Rerooted:
+    """Re-root a free-root URDF at its ground contact (see the module docstring).
+
+    Args:
+        description: The validated URDF (its declared tree: ``source_xml`` when present).
+        ground: The sidecar's ``[ground]`` table, if any.
+        locked: Locked joints ``{joint: value}`` [rad or m]: the reference pose holds them there.
+        free: The free root (by default :func:`find_free_root`).
+
+    Raises:
+        ModelError: No contact can be found (the message says what to add to the sidecar), the
+            contact is not coaxial wheels or one ball, or a joint between body and contact is free.
+        SpecError: A ``[ground]`` entry does not fit the file.
+    """
+    locked = dict(locked or {})
+    free = free or find_free_root(description)
+    if free is None:
+        raise ModelError("the root is fixed to the world; there is no ground contact to re-root at",
+                         path=description.path)
+    tree = _tree(description)
+    placements = _placements(description, free, locked)
+    contact = _find_contact(description, _shapes(description, tree, placements), placements, ground, free)
+    r = float(contact.radius)
+    _remove(tree, "link", free.removed_links)
+    _remove(tree, "joint", free.removed_joints)
+    w = _Writer(tree)
+    warnings: list[str] = []
+    if contact.kind == "ball":
+        result = _reroot_ball(description, tree, w, free, contact, placements, locked, warnings)
+    else:
+        result = _reroot_wheels(description, tree, w, free, contact, placements, locked, warnings)
+    couplings, output_link, drive_joints, ball_drive, signs, transmitted = result
+    xml = '<?xml version="1.0"?>\n' + ET.tostring(tree, encoding="unicode") + "\n"
+    info = GroundContact(link=contact.links[0], kind=contact.kind, radius_m=r, source=contact.source,
+                         links=contact.links)
+    return Rerooted(xml=xml, couplings=tuple(couplings), output_link=output_link, contact=info,
+                    warnings=tuple(warnings), drive_joints=tuple(drive_joints), transmitted=tuple(transmitted),
+                    ball_drive=tuple(ball_drive),
+                    wheel_signs=signs)
+
+
+def _refuse_free_joints(description, path, contact_link: str, allowed: Iterable[str], locked) -> None:
+    for j in path:
+        if j.type != "fixed" and j.name not in locked and j.name not in allowed:
+            raise ModelError(f"joint '{j.name}' ({j.type}) lies between the body and the ground contact "
+                             f"'{contact_link}': on the ground the robot closes a loop through it; lock it "
+                             f"(--lock '{j.name}=VALUE' or [lock] in {_sidecar_name(description)})",
+                             path=description.path, element=f"joint '{j.name}'", line=j.line)
+
+
+def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contact, placements, locked, warnings):
+    ball = contact.links[0]
+    r = contact.radius
+    c = contact.centre
+    path = _path(description, free.link, ball)
+    turning = [j for j in path if j.type in ("spherical", "floating") and j.name not in locked]
+    if ball == free.link or not turning:
+        where = "is the root link" if ball == free.link else f"is fixed to the body '{free.link}'"
+        raise ModelError(f"the ball '{ball}' {where}; a ballbot's ball turns under the body on a spherical "
+                         "joint (pybullet's way)", path=description.path, element=f"link '{ball}'")
+    sph = turning[-1]
+    _refuse_free_joints(description, path, ball, [sph.name], locked)
+    _remove(tree, "joint", [sph.name])
+    transmitted = []
+    for tr in [el for el in tree if el.tag == "transmission"]:
+        if any((jel.get("name") or (jel.text or "").strip()) == sph.name for jel in tr.findall("joint")):
+            tree.remove(tr)
+            transmitted = [sph.name]
+    world = w.world()
+    gx_link = w.link("ground_x_link")
+    centre = w.link(f"{ball}_center")
+    gx = w.joint("ground_x", "prismatic", world, gx_link, (0, 0, r), (0, 0, 0), (1, 0, 0), _GROUND_LIMIT)
+    gy = w.joint("ground_y", "prismatic", gx_link, centre, (0, 0, 0), (0, 0, 0), (0, 1, 0), _GROUND_LIMIT)
+    lean_y_link = w.link("lean_y_link")
+    lean_y = w.joint("lean_y", "revolute", centre, lean_y_link, (0, 0, 0), (0, 0, 0), (0, 1, 0), _LEAN_LIMIT)
+    lean_x_link = w.link("lean_x_link")
+    lean_x = w.joint("lean_x", "revolute", lean_y_link, lean_x_link, (0, 0, 0), (0, 0, 0), (1, 0, 0), _LEAN_LIMIT)
+    w.hang(lean_x_link, free.link, free.pose, c)
+    ry_link = w.link(f"{ball}_ry_link")
+    ry = w.joint(f"{ball}_ry", "revolute", centre, ry_link, (0, 0, 0), (0, 0, 0), (0, 1, 0), _BALL_LIMIT)
+    rx_link = w.link(f"{ball}_rx_link")
+    rx = w.joint(f"{ball}_rx", "revolute", ry_link, rx_link, (0, 0, 0), (0, 0, 0), (1, 0, 0), _BALL_LIMIT)
+    w.hang(rx_link, sph.child, placements[sph.child], c)
+    # a rotation w about +y moves the centre by w y x (0, 0, r) = (w r, 0, 0); about +x by (0, -w r, 0)
+    couplings = [Coupling(joint=ry, follows={gx: 1.0 / r}), Coupling(joint=rx, follows={gy: -1.0 / r})]
+    # the planar-decoupled motors of robots/ballbot: torque between ball and body about y, then x
+    drive = (Actuator(name=f"{sph.name}_y", joints={ry: 1.0, lean_y: -1.0}),
+             Actuator(name=f"{sph.name}_x", joints={rx: 1.0, lean_x: -1.0}))
+    warnings.append(f"ball '{ball}' rolls without slip and does not spin about the vertical; its drive "
+                    f"'{sph.name}' (named in --actuated) acts about y and x between ball and body")
+    _check_ball_inertia(description, sph.child, warnings)
+    return couplings, centre, [sph.name], drive, {}, transmitted
+
+
+def _check_ball_inertia(description, ball: str, warnings) -> None:
+    inertial = description.links[ball].inertial
+    if inertial is None:
+        return
+    eig = np.linalg.eigvalsh(inertial.inertia)
+    if eig[-1] - eig[0] > 1e-6 * max(eig[-1], 1e-300) or np.linalg.norm(inertial.com) > 1e-6:
+        warnings.append(f"ball '{ball}' is not a uniform sphere about its centre (inertia or COM off): its "
+                        "orientation is modelled by two angles, exact only for an isotropic ball")
+
+
+def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Contact, placements, locked, warnings):
+    r = contact.radius
+    c = contact.centre
+    a = np.array([contact.axis[0], contact.axis[1], 0.0])
+    a /= np.linalg.norm(a)
+    h = np.cross(a, (0.0, 0.0, 1.0))
+    forward = free.pose[:3, 0] if abs(free.pose[0, 0]) > 1e-9 else free.pose[:3, 1]
+    if h @ forward < 0:  # head along the body's +x
+        a, h = -a, -h
+    world = w.world()
+    gx_link_name = w.link("axle_center")
+    gx = w.joint("ground_x", "prismatic", world, gx_link_name, (0, 0, r), (0, 0, 0), h, _GROUND_LIMIT)
+    lean_link = w.link("lean_link")
+    lean = w.joint("lean", "revolute", gx_link_name, lean_link, (0, 0, 0), (0, 0, 0), a, _LEAN_LIMIT)
+    w.hang(lean_link, free.link, free.pose, c)
+    couplings, signs = [], {}
+    for link in contact.links:
+        axis, joint_name = _wheel_axis(description, link, placements, None)
+        joint = description.joints[joint_name]
+        path = _path(description, free.link, joint.child)
+        _refuse_free_joints(description, path, link, [joint_name], locked)
+        s = 1.0 if axis @ a > 0 else -1.0
+        signs[joint_name] = s
+        # the wheel's angle about a is lean + s theta = x / r (rolling): theta = s (x / r - lean)
+        couplings.append(Coupling(joint=joint_name, follows={gx: s / r, lean: -s}))
+    if len(contact.links) > 1:
+        warnings.append("wheels " + ", ".join(f"'{n}'" for n in contact.links) + " on one axle act as one: "
+                        "the model is planar along the heading and yaw (turning) is not modelled")
+    else:
+        warnings.append(f"wheel '{contact.links[0]}' rolls in the plane of its heading; yaw is not modelled")
+    return couplings, gx_link_name, list(signs), (), signs, []
