@@ -33,6 +33,35 @@ def _csv(text: str) -> list[str]:
     return items
 
 
+def _add_lock_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--lock", action="append", default=[], metavar="PATTERN[=VALUE]",
+                        help="hold the joints matching PATTERN (fnmatch, comma-separated) at VALUE [rad or m, "
+                             "default 0], e.g. --lock 'JRA*,JLA*' --lock turret_pan=0.3 (repeatable; overrides "
+                             "the sidecar's [lock] for the same pattern)")
+
+
+def _load(args):
+    """The System for ``args.target`` (with --actuated, --spec, --lock); its model warnings go to stderr."""
+    from .loading import load
+    from .locking import parse_lock_options
+
+    system = load(args.target, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock))
+    for line in system.model_info.warnings:
+        print(f"shapeplan: warning: {line}", file=sys.stderr)
+    return system
+
+
+def _package_dir(text: str) -> tuple[str, str]:
+    """``--package-dir NAME=DIR`` -> (NAME, DIR), DIR an existing folder."""
+    name, sep, folder = text.partition("=")
+    name, folder = name.strip(), folder.strip()
+    if not sep or not name or "/" in name or not folder:
+        raise argparse.ArgumentTypeError(f"'{text}' is not NAME=DIR (the folder of package://NAME/...)")
+    if not os.path.isdir(folder):
+        raise argparse.ArgumentTypeError(f"'{text}': {folder} is not a directory")
+    return name, folder
+
+
 def _add_motion_options(parser: argparse.ArgumentParser, record: str) -> None:
     """Options shared by ``plan`` and ``simulate``; ``record`` names what --out/--html save."""
     parser.add_argument("target", metavar="ROBOT", help="a bundled robot name or a URDF path")
@@ -45,6 +74,7 @@ def _add_motion_options(parser: argparse.ArgumentParser, record: str) -> None:
     parser.add_argument("--actuated", type=_csv, metavar="J,...",
                         help="actuated joints (overrides transmissions and sidecar)")
     parser.add_argument("--spec", metavar="FILE", help="sidecar file (default: <stem>.shapeplan.toml beside the URDF)")
+    _add_lock_option(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
     parser.add_argument("--out", metavar="FILE", help=f"save the {record} (.npz)")
     parser.add_argument("--plot", metavar="FILE", help=f"save a figure of the {record} (PNG; needs matplotlib)")
@@ -52,6 +82,9 @@ def _add_motion_options(parser: argparse.ArgumentParser, record: str) -> None:
     parser.add_argument("--view", action="store_true",
                         help=f"play the {record} in a local meshcat viewer after the summary (until Ctrl-C)")
     parser.add_argument("--force", action="store_true", help="overwrite existing --out/--plot/--html files")
+    parser.add_argument("--package-dir", type=_package_dir, action="append", default=[], metavar="NAME=DIR",
+                        help="folder of package NAME for package://NAME/... meshes in --html/--view (repeatable; "
+                             "ROS_PACKAGE_PATH is searched too)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -66,6 +99,7 @@ def _parser() -> argparse.ArgumentParser:
     check.add_argument("target", metavar="TARGET", help="a bundled robot name or a URDF path")
     check.add_argument("--actuated", type=_csv, metavar="J,...", help="actuated joints (overrides transmissions and sidecar)")
     check.add_argument("--spec", metavar="FILE", help="sidecar file (default: <stem>.shapeplan.toml beside the URDF)")
+    _add_lock_option(check)
     check.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
 
     plan = sub.add_parser("plan", help="plan a shape trajectory for a motion",
@@ -102,10 +136,9 @@ def _cmd_robots(args) -> int:
 
 
 def _cmd_check(args) -> int:
-    from .loading import load
     from .properties import check
 
-    system = load(args.target, actuated=args.actuated, spec=args.spec)
+    system = _load(args)
     report = check(system)
     if args.json:
         print(json.dumps(report.to_dict()))
@@ -153,6 +186,18 @@ def _refuse_overwrite(paths, force: bool) -> None:
             os.makedirs(os.path.dirname(path), exist_ok=True)
 
 
+def _play(call, args, system, record, *extra) -> None:
+    """``write_html`` or ``serve`` with ``--package-dir``; warnings (unread meshes) go to stderr as they come."""
+    import warnings
+
+    from .visualize import MeshWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", MeshWarning)
+        warnings.showwarning = lambda message, *_, **__: print(f"shapeplan: warning: {message}", file=sys.stderr)
+        call(system, record, *extra, package_dirs=dict(args.package_dir))
+
+
 def _write_outputs(args, system, record, figure: str) -> None:
     """``--out`` (the record), ``--plot`` (``shapeplan.plots.<figure>``) and ``--html`` (playback)."""
     if args.out:
@@ -164,20 +209,19 @@ def _write_outputs(args, system, record, figure: str) -> None:
     if args.html:
         from .visualize import write_html
 
-        write_html(system, record, args.html)
+        _play(write_html, args, system, record, args.html)
 
 
 def _cmd_plan(args) -> int:
     import warnings
 
     from .errors import PlanningError, PropertyError
-    from .loading import load
     from .planner import InitialStateWarning, plan
     from .trajectories import paper_motion
 
     _refuse_overwrite([args.out, args.plot, args.html], args.force)
     trajectory = paper_motion(args.motion, **_motion_params(args))
-    system = load(args.target, actuated=args.actuated, spec=args.spec)
+    system = _load(args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", InitialStateWarning)
         try:
@@ -205,7 +249,7 @@ def _cmd_plan(args) -> int:
         from .visualize import serve
 
         sys.stdout.flush()
-        serve(system, result)
+        _play(serve, args, system, result)
     return EXIT_OK if result.success else EXIT_FAILED
 
 
@@ -229,7 +273,6 @@ def _cmd_simulate(args) -> int:
     import warnings
 
     from .errors import PlanningError, PropertyError, ShapeplanError
-    from .loading import load
     from .planner import InitialStateWarning, plan
     from .simulation import simulate
     from .trajectories import paper_motion
@@ -241,7 +284,7 @@ def _cmd_simulate(args) -> int:
         raise ShapeplanError(f"--noise {args.noise}: expected a non-negative standard deviation")
     trajectory = paper_motion(args.motion, **_motion_params(args))
     pushes = _pushes(args.push)
-    system = load(args.target, actuated=args.actuated, spec=args.spec)
+    system = _load(args)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", InitialStateWarning)  # the start option decides the initial state
@@ -267,7 +310,7 @@ def _cmd_simulate(args) -> int:
         from .visualize import serve
 
         sys.stdout.flush()
-        serve(system, rollout)
+        _play(serve, args, system, rollout)
     return EXIT_OK if rollout.balanced else EXIT_FAILED
 
 

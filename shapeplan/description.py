@@ -350,6 +350,7 @@ def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
     if r.edits:
         for edit in r.edits:
             edit()
+        ET.indent(root, space="  ")
         normalized = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
     return Description(path=r.path, name=robot_name, links=links, joints=joints, root=root_link,
                        transmissions=transmissions, xml=normalized, source_xml=xml,

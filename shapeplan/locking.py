@@ -96,6 +96,12 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
         couplings = resolve_couplings(description)
     joints = description.joints
     movable = [j.name for j in joints.values() if j.movable]
+    # A spherical joint is locked whole, or one of the revolute joints it is modelled by.
+    types: dict[str, str] = {}
+    for j in joints.values():
+        types[j.name] = j.type
+        if j.type == "spherical":
+            types.update({f"{j.name}_{axis}": "revolute" for axis in "xyz"})
     exact: dict[str, tuple[float, str]] = {}
     wild: dict[str, tuple[float, str]] = {}
     for pattern, value in patterns.items():
@@ -105,11 +111,11 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise InputError(f"{option} '{pattern}': value {value!r} is not a finite number "
                              "(the joint position in rad or m)", option=option)
-        matched = [name for name in joints if fnmatch.fnmatchcase(name, pattern)]
-        lockable = [n for n in matched if joints[n].type in LOCKABLE_TYPES]
+        matched = [name for name in types if fnmatch.fnmatchcase(name, pattern)]
+        lockable = [n for n in matched if types[n] in LOCKABLE_TYPES]
         if not lockable:
             if matched:
-                kinds = ", ".join(f"'{n}' ({joints[n].type})" for n in matched[:6])
+                kinds = ", ".join(f"'{n}' ({types[n]})" for n in matched[:6])
                 raise InputError(f"{option} '{pattern}' matches only joints that cannot be locked: {kinds}; "
                                  f"lockable types are {', '.join(LOCKABLE_TYPES)}", option=option)
             raise InputError(f"{option} '{pattern}' matches no joint of robot '{description.name}'; "
@@ -124,7 +130,14 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
             table.setdefault(name, (float(value), pattern))
     chosen = {**wild, **exact}
     for name, (value, pattern) in chosen.items():
-        j = joints[name]
+        j = joints.get(name)
+        if j is None:  # one axis of a spherical joint: unbounded
+            whole = chosen.get(name.rsplit("_", 1)[0])
+            if whole is not None and whole[0] != value:
+                raise InputError(f"{option}: '{whole[1]}' locks spherical joint '{name.rsplit('_', 1)[0]}' at "
+                                 f"{whole[0]:g} and '{pattern}' its axis '{name}' at {value:g}; lock one or the "
+                                 "other", option=option)
+            continue
         if j.type in ("revolute", "prismatic") and j.lower is not None and j.upper is not None \
                 and j.upper > j.lower and not (j.lower - _LIMIT_SLACK <= value <= j.upper + _LIMIT_SLACK):
             unit = "m" if j.type == "prismatic" else "rad"
@@ -161,7 +174,7 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
                                  f"{_leaders_text(leaders)} (a <mimic> or [[coupling]]), and "
                                  f"{', '.join(free)} is not locked; lock the joint(s) it follows instead",
                                  option=option)
-    return {name: locked[name] for name in joints if name in locked}
+    return {name: locked[name] for name in types if name in locked}
 
 
 def reduce_couplings(couplings: Mapping, locked: Mapping[str, float]) -> dict:

@@ -238,7 +238,7 @@ def check(system: System, *, samples: int = 24, radius: float = 0.1, seed: int =
         0.0,
         f"{n} coordinates with {m} inputs: the class needs n = 2m, as many shape variables "
         f"({ns}: {', '.join(shape_names) or 'none'}) and external variables ({nx}: {', '.join(ext_names) or 'none'}) "
-        f"as inputs ({m})",
+        f"as inputs ({m})" + _lock_hint(shape_names, ns - nx),
     ))
 
     # (iii): V independent of q_x  <=>  G_x = ∂V/∂q_x vanishes everywhere (then G is too) ----
@@ -396,3 +396,13 @@ def property_report(system: System) -> PropertyReport:
     if report is None:
         report = _REPORTS[system] = check(system)
     return report
+
+
+def _lock_hint(shape_names, extra: int) -> str:
+    """For (ii): with more shape than external variables, the joints that could be locked."""
+    if extra <= 0:
+        return ""
+    joints = list(dict.fromkeys(name.split("[")[0] for name in shape_names))
+    return (f"; {extra} shape variable(s) too many: lock the joints that are not part of the balancing "
+            f"problem (--lock PATTERN[=VALUE] or the sidecar's [lock]); joints that could be locked: "
+            f"{', '.join(joints)}")
