@@ -140,10 +140,11 @@ def _cmd_check(args) -> int:
 
     system = _load(args)
     report = check(system)
-    if args.json:
-        print(json.dumps(report.to_dict()))
+    if args.json:  # "model": what the loader did to the file (root, ground contact, locks, warnings)
+        print(json.dumps({**report.to_dict(), "model": system.model_info.to_dict()}))
     else:
         print(report.table())
+        print("\n".join(system.model_info.lines()))
     return EXIT_OK if report.holds else EXIT_FAILED
 
 

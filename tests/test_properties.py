@@ -154,7 +154,8 @@ def test_cli_check_ballbot_json():
     result = run_cli("check", "ballbot", "--json")
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
-    assert set(data) == {"robot", "holds", "external", "shape", "properties"}
+    assert set(data) == {"robot", "holds", "external", "shape", "properties", "model"}
+    assert data["model"]["root"] == "world" and data["model"]["ground"] is None
     assert data["holds"] is True and data["external"] == ["ball_x", "ball_y"]
     assert [p["id"] for p in data["properties"]] == list(PROPERTY_IDS)
     for p in data["properties"]:
