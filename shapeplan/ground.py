@@ -235,9 +235,11 @@ class _Shape:
         return self.geometry == "cylinder" and abs(self.axis[2]) < HORIZONTAL_TOL
 
     def describe(self) -> str:
+        if self.horizontal:
+            return f"a horizontal collision cylinder of link '{self.link}'"
         if self.geometry == "cylinder":
             tilt = math.degrees(math.acos(min(1.0, abs(self.axis[2]))))
-            return f"a collision cylinder of link '{self.link}' whose axis is {90 - tilt:.3g} deg from vertical"
+            return f"a collision cylinder of link '{self.link}' whose axis is {tilt:.3g} deg from vertical"
         return f"a collision {self.geometry} of link '{self.link}'"
 
 
@@ -344,9 +346,11 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
     if lowest.geometry not in wanted or (lowest.geometry == "cylinder" and not lowest.horizontal):
         why = "not a wheel: a wheel's axis is horizontal" if lowest.geometry == "cylinder" else \
             "only a sphere (ball) or a horizontal cylinder (wheel) can roll on the ground"
+        meshes = sorted({s.link for s in shapes if s.lowest is None})
+        also = f"; links with mesh collisions, whose shape is not read: {', '.join(meshes)}" if meshes else ""
         raise ModelError(f"the robot stands on the ground ({free.why}); the lowest collision geometry is "
-                         f"{lowest.describe()} ({why}); no collision sphere or horizontal cylinder found "
-                         f"lowest; {_add_ground_hint(description)}", path=description.path,
+                         f"{lowest.describe()} ({why}{also}); no collision sphere or horizontal cylinder "
+                         f"found lowest; {_add_ground_hint(description)}", path=description.path,
                          element=f"link '{lowest.link}'")
     return _contact_from(description, lowest, shapes, placements, ground)
 
@@ -563,7 +567,9 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     path = _path(description, free.link, ball)
     turning = [j for j in path if j.type in ("spherical", "floating") and j.name not in locked]
     if ball == free.link or not turning:
-        where = "is the root link" if ball == free.link else f"is fixed to the body '{free.link}'"
+        joints = ", ".join(f"'{j.name}' ({j.type}{', locked' if j.name in locked else ''})" for j in path)
+        where = "is the root link" if ball == free.link else \
+            f"is not on a spherical joint below the body '{free.link}' (joints between them: {joints})"
         raise ModelError(f"the ball '{ball}' {where}; a ballbot's ball turns under the body on a spherical "
                          "joint (pybullet's way)", path=description.path, element=f"link '{ball}'")
     sph = turning[-1]

@@ -31,7 +31,7 @@ from .dynamic_constraint import (
 from .errors import PlanningError, PropertyError, TrajectoryError
 from .inversion import solve_stable_inversion
 from .paper_method import MAPS, fit_paper_maps
-from .properties import PLANNER_PROPERTIES, property_report
+from .properties import property_report, required_properties
 from .shape_plan import ShapePlan
 from .system import System
 from .trajectories import Trajectory
@@ -97,13 +97,13 @@ def _through_dynamics(system: System, qs, dqs, ddqs, M_sx, d) -> tuple[np.ndarra
     return d[2] + delta @ system.C_x.T, f[:, :m] + delta @ system.M_xx.T
 
 
-def _require_properties(system: System) -> None:
+def _require_properties(system: System, method: str) -> None:
     report = property_report(system)
-    for pid in PLANNER_PROPERTIES:
+    for pid in required_properties(method):
         p = report[pid]
         if not p.holds:
             raise PropertyError(
-                f"{system.name}: property ({pid}) — {p.title} — fails, and the planner needs it: {p.reason}",
+                f"{system.name}: property ({pid}) — {p.title} — fails, and the {method} planner needs it: {p.reason}",
                 property_id=pid,
                 reason=p.reason,
             )
@@ -167,7 +167,7 @@ def plan(
         raise ValueError(f"maps must be one of {', '.join(MAPS)}; got {maps!r}")
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
-    _require_properties(system)
+    _require_properties(system, method)
     check_output(system)
     trajectory = _fit_trajectory(system, trajectory)
     if dt > trajectory.duration / 8:

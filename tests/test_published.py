@@ -1,0 +1,321 @@
+"""Published URDFs as they come: a free root stands on the ground (issue 9 §1).
+
+Each bundled robot has a twin in ``tests/fixtures/published/`` written the way a pybullet, Gazebo
+or Drake user publishes it (body as root on a spherical ball joint or two coaxial wheels, no
+world, no sidecar; or Drake's and pybullet's world-rooted quirks). The twin must have the same
+physics as the bundled robot after the coordinate map: the decoupled coordinates of both are
+``q = T (r - r_eq)`` over corresponding independent coordinates, so the test checks that T,
+r_eq, F and the output map agree, then compares M, h, G and the shape-row blocks at seeded
+random states, K⁰, the zero-dynamics rates and a plan.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import shapeplan
+from shapeplan.cli import main
+from shapeplan.dynamic_constraint import linearize
+from shapeplan.errors import ModelError, SpecError
+from shapeplan.planner import plan
+from shapeplan.trajectories import paper_motion
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures" / "published"
+BALLBOT = FIXTURES / "ballbot_pybullet.urdf"
+TWO_WHEELER = FIXTURES / "wheeled_pendulum_gazebo.urdf"
+
+#: bundled robot, its published twin, load options
+TWINS = [
+    ("ballbot", BALLBOT, {"actuated": ["ball_joint"]}),
+    ("wheeled_pendulum", TWO_WHEELER, {}),
+    ("cartpole", FIXTURES / "cartpole_drake.urdf", {}),
+    ("cartpole3d", FIXTURES / "cartpole3d_pybullet.urdf", {}),
+]
+IDS = [t[0] for t in TWINS]
+TOL = 1e-10
+
+
+@pytest.fixture(scope="module", params=TWINS, ids=IDS)
+def twins(request):
+    bundled, path, options = request.param
+    return shapeplan.load(bundled), shapeplan.load(path, **options)
+
+
+def _close(a, b, what: str, tol: float = TOL) -> None:
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.shape == b.shape, (what, a.shape, b.shape)
+    scale = max(1.0, float(np.abs(a).max(initial=0.0)))
+    assert np.abs(a - b).max(initial=0.0) <= tol * scale, (what, np.abs(a - b).max())
+
+
+def test_twin_has_the_bundled_coordinates_actuation_and_output(twins):
+    a, b = twins
+    assert (a.n, a.m, a.n_x, a.n_s) == (b.n, b.m, b.n_x, b.n_s)
+    _close(a.coordinates.T, b.coordinates.T, "T")
+    _close(a.coordinates.r_eq, b.coordinates.r_eq, "r_eq")
+    _close(a.F, b.F, "F")
+    _close(a.C, b.C, "C")
+    _close(a.y0, b.y0, "y0")
+    assert a.output_axes == b.output_axes
+
+
+def test_twin_has_the_bundled_dynamics(twins):
+    a, b = twins
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-0.4, 0.4, size=(6, a.n))
+    dq = rng.normal(size=(6, a.n))
+    qs, dqs = q[:, a.n_x:], dq[:, a.n_x:]
+    _close(a.mass_matrix(q), b.mass_matrix(q), "M")
+    _close(a.bias(q, dq), b.bias(q, dq), "h")
+    _close(a.gravity(q), b.gravity(q), "G")
+    _close(a.M_xx, b.M_xx, "M_xx")
+    _close(a.M_sx(qs), b.M_sx(qs), "M_sx")
+    _close(a.M_ss(qs), b.M_ss(qs), "M_ss")
+    _close(a.h_s(qs, dqs), b.h_s(qs, dqs), "h_s")
+    _close(a.G_s(qs), b.G_s(qs), "G_s")
+    _close(a.output(q), b.output(q), "y")
+
+
+def test_twin_has_the_bundled_K0_and_zero_dynamics_rates(twins):
+    a, b = twins
+    la, lb = linearize(a), linearize(b)
+    _close(la.K0, lb.K0, "K0")
+    _close(la.rates, lb.rates, "rates")
+    assert np.all(lb.rates > 0)  # hyperbolic zero dynamics: the balancing robot's unstable rate
+
+
+def test_twin_plans_like_the_bundled(twins):
+    a, b = twins
+    line = paper_motion("line", duration=3.0)
+    pa, pb = plan(a, line), plan(b, line)
+    assert pa.success and pb.success
+    assert abs(pa.rmse_m - pb.rmse_m) <= 1e-9
+    assert np.abs(np.asarray(pa.y_planned) - np.asarray(pb.y_planned)).max() <= 1e-9
+
+
+# --------------------------------------------------------------------------------------
+# What the loader says about a free root
+# --------------------------------------------------------------------------------------
+
+
+def test_free_root_is_reported_with_its_ground_model():
+    wheels = shapeplan.load(TWO_WHEELER)
+    info = wheels.model_info
+    assert info.root == "floating"
+    assert (info.ground.kind, info.ground.radius_m) == ("wheel", 0.08)
+    assert info.ground.links == ("left_wheel", "right_wheel")
+    assert "cylinders" in info.ground.source
+    assert any("yaw" in w for w in info.warnings)
+    assert wheels.output_link == "axle_center" and wheels.coordinates.actuators == ("left_wheel_joint+right_wheel_joint",)
+    ball = shapeplan.load(BALLBOT, actuated=["ball_joint"]).model_info
+    assert (ball.root, ball.ground.kind, ball.ground.link, ball.ground.radius_m) == ("floating", "ball", "ball", 0.1058)
+
+
+def test_check_json_and_table_carry_the_model(capsys):
+    assert main(["check", str(TWO_WHEELER), "--json"]) == 0
+    model = json.loads(capsys.readouterr().out)["model"]
+    assert model["root"] == "floating"
+    assert model["ground"] == {"link": "left_wheel", "kind": "wheel", "radius_m": 0.08,
+                               "source": "collision cylinders of links 'left_wheel', 'right_wheel'",
+                               "links": ["left_wheel", "right_wheel"]}
+    assert main(["check", "cartpole", "--json"]) == 0
+    model = json.loads(capsys.readouterr().out)["model"]
+    assert model["root"] == "world" and model["ground"] is None
+    assert main(["check", str(BALLBOT), "--actuated", "ball_joint"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert "root: floating" in out
+    assert "ground: ball 'ball', radius 0.1058 m (collision sphere of link 'ball')" in out
+
+
+def test_rerooted_text_keeps_every_link_and_is_what_the_system_holds():
+    system = shapeplan.load(TWO_WHEELER)
+    rerooted = shapeplan.description.parse_urdf(system.urdf_xml)
+    original = shapeplan.description.parse_urdf(TWO_WHEELER)
+    assert set(original.links) <= set(rerooted.links) and rerooted.root == "world"
+    assert set(original.joints) <= set(rerooted.joints)
+    assert rerooted.joints["left_wheel_joint"].parent == "base_link"  # wheels stay under the body
+    assert system.urdf_xml.count("<collision>") == TWO_WHEELER.read_text().count("<collision>")
+
+
+# --------------------------------------------------------------------------------------
+# Other ways files write a free root
+# --------------------------------------------------------------------------------------
+
+
+def _variant(tmp_path: Path, source: Path, *edits: tuple[str, str], name: str | None = None,
+             sidecar: str | None = None) -> Path:
+    text = source.read_text()
+    for old, new in edits:
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    path = tmp_path / (name or source.name)
+    path.write_text(text)
+    if sidecar is not None:
+        path.with_name(path.name[: -len(".urdf")] + ".shapeplan.toml").write_text(sidecar)
+    return path
+
+
+def _same_mass_matrix(bundled: str, system) -> None:
+    ref = shapeplan.load(bundled)
+    q = np.random.default_rng(3).uniform(-0.4, 0.4, size=(4, ref.n))
+    _close(ref.mass_matrix(q), system.mass_matrix(q), "M")
+    _close(ref.gravity(q), system.gravity(q), "G")
+    _close(ref.F, system.F, "F")
+
+
+def test_floating_joint_from_world_is_a_free_root(tmp_path):
+    path = _variant(tmp_path, TWO_WHEELER, ('<robot name="wheeled_pendulum_gazebo">',
+                    '<robot name="wheeled_pendulum_gazebo">\n  <link name="world"/>\n'
+                    '  <joint name="free" type="floating"><parent link="world"/><child link="base_link"/>'
+                    '<origin xyz="1.5 -2.0 0.18" rpy="0 0 0"/></joint>'))
+    system = shapeplan.load(path)
+    assert system.model_info.root == "floating"
+    _same_mass_matrix("wheeled_pendulum", system)
+
+
+def test_massless_footprint_root_fixed_to_the_body_is_a_free_root(tmp_path):
+    path = _variant(tmp_path, TWO_WHEELER, ('<robot name="wheeled_pendulum_gazebo">',
+                    '<robot name="wheeled_pendulum_gazebo">\n  <link name="base_footprint"/>\n'
+                    '  <joint name="footprint" type="fixed"><parent link="base_footprint"/><child link="base_link"/>'
+                    '<origin xyz="0 0 0.18" rpy="0 0 0"/></joint>'))
+    system = shapeplan.load(path)
+    assert system.model_info.root == "floating"
+    _same_mass_matrix("wheeled_pendulum", system)
+
+
+MESH = '<geometry><mesh filename="meshes/wheel.stl"/></geometry>'
+CYLINDER = '<geometry><cylinder radius="0.08" length="0.03"/></geometry>'
+
+
+def _mesh_wheels(tmp_path: Path, sidecar: str | None = None) -> Path:
+    text = TWO_WHEELER.read_text().replace(CYLINDER, MESH)
+    return _variant(tmp_path, TWO_WHEELER, (TWO_WHEELER.read_text(), text), name="mesh_wheels.urdf", sidecar=sidecar)
+
+
+def test_mesh_wheels_load_with_a_ground_table(tmp_path):
+    path = _mesh_wheels(tmp_path, '[ground]\nlink = "left_wheel"\nradius = 0.08\nkind = "wheel"\n')
+    system = shapeplan.load(path)
+    assert system.model_info.ground.links == ("left_wheel", "right_wheel")
+    assert system.model_info.ground.source.startswith("sidecar [ground]")
+    _same_mass_matrix("wheeled_pendulum", system)
+
+
+KNEE = ('''  <joint name="left_wheel_joint" type="continuous">
+    <parent link="base_link"/>''', '''  <joint name="knee" type="revolute">
+    <parent link="base_link"/>
+    <child link="shank"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="20" velocity="5"/>
+  </joint>
+  <link name="shank"/>
+  <joint name="left_wheel_joint" type="continuous">
+    <parent link="shank"/>''')
+
+
+def test_joint_between_body_and_wheel_must_be_locked(tmp_path, capsys):
+    path = _variant(tmp_path, TWO_WHEELER, KNEE, name="knee.urdf")
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "joint 'knee'" in err and "--lock 'knee=VALUE'" in err
+    assert shapeplan.load(path, lock={"knee": 0.0}).model_info.locked == {"knee": 0.0}
+
+
+def test_locked_knee_places_the_contact_and_the_upright_leans(tmp_path):
+    # the left wheel swings 0.1 m * sin(0.3) forward; the axle centre is the wheels' midpoint
+    path = _variant(tmp_path, TWO_WHEELER, KNEE, name="knee.urdf")
+    system = shapeplan.load(path, lock={"knee": 0.3})
+    model, data = system.model, system.model.createData()
+    q = system.to_configuration(np.zeros(system.n))[0]
+    pin.framesForwardKinematics(model, data, q)
+    com = pin.centerOfMass(model, data, q)
+    axle = data.oMf[model.getFrameId("axle_center")].translation
+    assert abs(com[0] - axle[0]) < 1e-9  # the upright equilibrium: COM above the axle
+    assert abs(system.coordinates.r_eq[1]) > 1e-3  # at a non-zero lean
+    assert abs(axle[2] - 0.08) < 1e-12
+
+
+# --------------------------------------------------------------------------------------
+# Bad input: exit 2 naming what to add or fix
+# --------------------------------------------------------------------------------------
+
+
+def _check_fails(capsys, path: Path, *needles: str, extra=()) -> None:
+    assert main(["check", str(path), *extra]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in err, (needle, err)
+
+
+def test_free_root_without_collision_names_the_ground_table(tmp_path, capsys):
+    text = TWO_WHEELER.read_text()
+    import re
+
+    bare = re.sub(r"\s*<collision>.*?</collision>", "", text, flags=re.S)
+    path = _variant(tmp_path, TWO_WHEELER, (text, bare))
+    _check_fails(capsys, path, "no collision sphere or horizontal cylinder found",
+                 'add [ground] link = "...", radius = ..., kind = "ball" | "wheel" to '
+                 "wheeled_pendulum_gazebo.shapeplan.toml")
+    with pytest.raises(ModelError, match=r"\(the file has no <collision>\)"):
+        shapeplan.load(path)
+
+
+def test_mesh_wheels_without_ground_table_exit_2(tmp_path, capsys):
+    _check_fails(capsys, _mesh_wheels(tmp_path), "the lowest collision geometry is a collision box of link "
+                 "'base_link'", "links with mesh collisions, whose shape is not read: left_wheel, right_wheel",
+                 "[ground]")
+
+
+@pytest.mark.parametrize("table, needles", [
+    ('kind = "skate"', ["[ground] kind", "'skate'", "'ball', 'wheel'"]),
+    ("radius = -0.08", ["[ground] radius", "must be positive"]),
+    ('link = "nosuch"', ["[ground] link", "'nosuch'", "left_wheel"]),
+    ("diameter = 0.16", ["unknown key 'diameter'", "link, radius, kind"]),
+    ('radius = "8 cm"', ["radius must be a number"]),
+])
+def test_bad_ground_table_exit_2(tmp_path, capsys, table, needles):
+    path = _variant(tmp_path, TWO_WHEELER, ("<robot", "<robot"), sidecar=f"[ground]\n{table}\n")
+    _check_fails(capsys, path, "wheeled_pendulum_gazebo.shapeplan.toml", *needles)
+
+
+def test_mesh_ground_link_needs_radius_and_kind(tmp_path):
+    path = _mesh_wheels(tmp_path, '[ground]\nlink = "left_wheel"\n')
+    with pytest.raises(SpecError, match=r"\[ground\] link 'left_wheel' has no collision sphere or horizontal "
+                                        r"cylinder to take the radius and kind from; add radius = \.\.\., kind"):
+        shapeplan.load(path)
+
+
+def test_ground_table_on_a_world_rooted_urdf_exit_2(tmp_path, capsys):
+    source = FIXTURES / "cartpole_drake.urdf"
+    path = _variant(tmp_path, source, ("<robot", "<robot"), sidecar='[ground]\nkind = "wheel"\n')
+    _check_fails(capsys, path, "[ground] is for a URDF whose root is a free body", "remove [ground]")
+
+
+def test_vertical_cylinder_is_not_a_wheel(tmp_path, capsys):
+    edits = [(f'<origin xyz="0 0 0" rpy="1.5708 0 0"/>\n      {CYLINDER}', f'<origin xyz="0 0 0" rpy="0 0 0"/>\n      {CYLINDER}')]
+    text = TWO_WHEELER.read_text()
+    for old, new in edits:
+        text = text.replace(old, new)  # both wheels' collisions stand on end
+    path = _variant(tmp_path, TWO_WHEELER, (TWO_WHEELER.read_text(), text))
+    _check_fails(capsys, path, "lowest collision geometry is a collision cylinder of link",
+                 "not a wheel: a wheel's axis is horizontal", "[ground]")
+
+
+def test_wheels_not_coaxial_exit_2(tmp_path, capsys):
+    path = _variant(tmp_path, TWO_WHEELER, ('<origin xyz="0 -0.18 -0.1" rpy="0 0 0"/>',
+                                            '<origin xyz="0.05 -0.18 -0.1" rpy="0 0 0"/>'))
+    _check_fails(capsys, path, "wheel 'left_wheel' and a horizontal collision cylinder of link 'right_wheel' both touch the "
+                 "ground but are not coaxial (0.05 m off the axle")
+
+
+def test_ball_not_on_a_spherical_joint_exit_2(tmp_path, capsys):
+    path = _variant(tmp_path, BALLBOT, ('<joint name="ball_joint" type="spherical">',
+                                        '<joint name="ball_joint" type="continuous"><axis xyz="0 1 0"/>'))
+    _check_fails(capsys, path, "the ball 'ball' is not on a spherical joint below the body 'base_link' "
+                 "(joints between them: 'ball_joint' (continuous))")
