@@ -319,6 +319,11 @@ def _add_ground_hint(description: Description) -> str:
             f"{_sidecar_name(description)}")
 
 
+def _bolted_hint(free: FreeRoot) -> str:
+    return (f'; if the robot is bolted to the world instead, add <link name="world"/> and a fixed joint '
+            f"from it to '{free.link}'")
+
+
 def _find_contact(description: Description, shapes: list[_Shape], placements, ground: GroundSpec | None,
                   free: FreeRoot) -> _Contact:
     spec_path = ground.path if ground is not None else None
@@ -341,7 +346,7 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
         have = sorted({s.link for s in shapes})
         with_mesh = f" (links with mesh-only collisions: {', '.join(have)})" if have else " (the file has no <collision>)"
         raise ModelError(f"the robot stands on the ground ({free.why}), but no collision sphere or horizontal "
-                         f"cylinder found to stand on{with_mesh}; {hint}", path=description.path)
+                         f"cylinder found to stand on{with_mesh}; {hint}{_bolted_hint(free)}", path=description.path)
     lowest = min(known, key=lambda s: s.lowest)
     if lowest.geometry not in wanted or (lowest.geometry == "cylinder" and not lowest.horizontal):
         why = "not a wheel: a wheel's axis is horizontal" if lowest.geometry == "cylinder" else \
@@ -350,7 +355,7 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
         also = f"; links with mesh collisions, whose shape is not read: {', '.join(meshes)}" if meshes else ""
         raise ModelError(f"the robot stands on the ground ({free.why}); the lowest collision geometry is "
                          f"{lowest.describe()} ({why}{also}); no collision sphere or horizontal cylinder "
-                         f"found lowest; {_add_ground_hint(description)}", path=description.path,
+                         f"found lowest; {_add_ground_hint(description)}{_bolted_hint(free)}", path=description.path,
                          element=f"link '{lowest.link}'")
     return _contact_from(description, lowest, shapes, placements, ground)
 

@@ -114,8 +114,13 @@ def _erd(relpath: str) -> Path:
     return path
 
 
-def test_erd_double_pendulum_fails_with_reasons():
-    path = _erd("double_pendulum_description/urdf/double_pendulum.urdf")
+def test_erd_double_pendulum_fails_with_reasons(tmp_path):
+    free = _erd("double_pendulum_description/urdf/double_pendulum.urdf")
+    with pytest.raises(ModelError, match=r"root link 'base_link' has mass.*\[ground\].*fixed joint from it to 'base_link'"):
+        shapeplan.load(free)  # its root is a free body with nothing to roll on
+    path = tmp_path / "double_pendulum.urdf"  # bolted to the world, as the file means it
+    path.write_text(free.read_text().replace("<link", '<link name="world"/><joint name="bolt" type="fixed">'
+                    '<parent link="world"/><child link="base_link"/></joint>\n  <link', 1))
     report = shapeplan.check(shapeplan.load(path))  # both efforts are 0: no input at all
     assert not report["i"].holds and not report["ii"].holds
     assert "0 inputs" in report["i"].reason
@@ -142,7 +147,8 @@ def test_every_erd_urdf_gets_a_verdict():
             assert path.name in str(exc)
             verdicts[path.name] = 2
     assert set(verdicts.values()) <= {1, 2}  # none of them is a balancing robot
-    assert list(verdicts.values()).count(1) >= 40  # most real robots are valid models
+    # the world-rooted ones are valid models; a free root with no ball or axle to stand on exits 2
+    assert list(verdicts.values()).count(1) >= 10
 
 
 def run_cli(*args):
