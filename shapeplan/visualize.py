@@ -4,15 +4,23 @@ A *motion record* is a :class:`~shapeplan.shape_plan.ShapePlan` or a
 :class:`~shapeplan.rollout.Rollout`; every function here takes either, for any robot that
 :func:`shapeplan.load` accepts. The scene holds
 
-* the robot's visual geometry from its URDF (``<robot>/visuals/<geometry>``, the node names
-  of :class:`pinocchio.visualize.MeshcatVisualizer`), animated in real time;
+* the robot's visual geometry (``<robot>/visuals/<link>_<k>`` for the k-th ``<visual>`` of a
+  link, Pinocchio's names), read from the URDF text the model was built from
+  (``System.urdf_xml``), animated in real time. Boxes, spheres and cylinders are drawn as
+  such; STL, OBJ and DAE meshes (relative paths, ``package://``) are loaded with trimesh and
+  sent as triangles, so the page needs no file. Meshes are read only from the URDF's folder
+  and the package folders (``package_dirs``, ``ROS_PACKAGE_PATH``); any other is drawn as
+  its link's collision primitive, with a :class:`MeshWarning`;
 * the desired output path drawn on the floor (``paths/desired``, at ``DESIRED_Z``), and the
   planned output of a plan (``paths/planned``) or the simulated output of a rollout
   (``paths/simulated``), at ``TRACE_Z``;
 * meshcat's floor grid, and a camera placed to frame the whole motion.
 
-meshcat (a dependency of shapeplan) and Pinocchio's meshcat viewer are imported only when a
-function here is called, so ``import shapeplan.visualize`` costs nothing.
+A ball that rolls on the floor (a ballbot's) turns as rolling without slip turns it, about
+``ẑ × v``: joint angles cannot hold that orientation, since rolling is not integrable.
+
+meshcat (a dependency of shapeplan), and trimesh and yourdfpy (for meshes) are imported
+only when a function here is called, so ``import shapeplan.visualize`` costs nothing.
 
     >>> from shapeplan.visualize import write_html
     >>> write_html(system, p, "playback.html")     # doctest: +SKIP
@@ -35,12 +43,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelError
+from .errors import InputError, ModelError
 from .rollout import Rollout
 from .shape_plan import ShapePlan
 from .system import System
 
-__all__ = ["playback_html", "write_html", "serve", "DESIRED_Z", "TRACE_Z", "MAX_FPS"]
+__all__ = ["playback_html", "write_html", "serve", "MeshWarning", "DESIRED_Z", "TRACE_Z", "MAX_FPS"]
 
 #: Height of the desired path above the floor [m] (clear of the grid, below the trace).
 DESIRED_Z = 0.002
@@ -67,7 +75,8 @@ class _Playback:
     Attributes:
         root: Root node of the robot in the viewer.
         t: Record time of each frame [s], (F,), at ``fps`` from the record's first sample.
-        placements: World placement of each visual geometry at each frame, (F, G, 4, 4).
+        drawables: The robot's shapes, (G,) :class:`_Drawable`.
+        placements: World placement of each shape at each frame, (F, G, 4, 4).
         paths: Node name -> (points (K, 3) in [m], colour).
         centre: World point the camera orbits [m], (3,).
         camera: Camera position relative to ``centre`` in meshcat's Y-up camera frame [m], (3,).
@@ -76,6 +85,7 @@ class _Playback:
 
     root: str
     t: np.ndarray
+    drawables: tuple
     placements: np.ndarray
     paths: dict
     centre: np.ndarray
@@ -84,19 +94,18 @@ class _Playback:
 
 
 def _meshcat():
-    """meshcat and Pinocchio's MeshcatVisualizer, imported on first use."""
+    """meshcat, imported on first use."""
     try:
         with warnings.catch_warnings():  # meshcat 0.3.2 imports a module pyzmq deprecates; not ours to fix
             warnings.filterwarnings("ignore", message="zmq.eventloop.ioloop is deprecated", category=DeprecationWarning)
             import meshcat
             import meshcat.animation  # noqa: F401  (submodules used below)
             import meshcat.geometry  # noqa: F401
-            from pinocchio.visualize import MeshcatVisualizer
     except ImportError as exc:
         raise ImportError(
             "shapeplan.visualize needs meshcat, which is not installed; install it with: pip install 'meshcat>=0.3.2'"
         ) from exc
-    return meshcat, MeshcatVisualizer
+    return meshcat
 
 
 def _record_arrays(system, record, fps) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -113,8 +122,8 @@ def _record_arrays(system, record, fps) -> tuple[np.ndarray, np.ndarray, np.ndar
         raise ValueError(f"the {kind} is for robot {record.robot!r}, not {system.name!r}")
     if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not (0 < fps <= MAX_FPS):
         raise ValueError(f"fps must be a number of frames per second in (0, {MAX_FPS:g}], got {fps!r}")
-    if system.path is None:
-        raise ValueError(f"{system.name} has no URDF file to read its visual geometry from")
+    if system.path is None and not system.urdf_xml:
+        raise ValueError(f"{system.name} has no URDF text or file to read its visual geometry from")
     t = np.asarray(record.t, dtype=float)
     q = np.asarray(record.q, dtype=float)
     y_desired = np.asarray(record.y_desired, dtype=float)
@@ -136,15 +145,363 @@ def _record_arrays(system, record, fps) -> tuple[np.ndarray, np.ndarray, np.ndar
     return t, q, y_desired, trace
 
 
-def _visual_model(system: System) -> pin.GeometryModel:
-    """The URDF's visual geometry; meshes are looked up beside the URDF (``package://`` too)."""
+# --------------------------------------------------------------------------- the robot's visual geometry
+class MeshWarning(UserWarning):
+    """A mesh of the URDF's visual geometry was not drawn; a primitive stands in for it.
+
+    Issued (once per mesh file and reason) when the mesh is missing, has an absolute path or
+    one that leads outside the URDF's folder and the package folders (such files are never
+    opened), names an unknown package, or cannot be read as a triangle mesh.
+    """
+
+
+@dataclass(frozen=True)
+class _Shape:
+    """One drawable geometry in its own frame, as data (no meshcat object yet).
+
+    Attributes:
+        kind: ``"box"``, ``"sphere"``, ``"cylinder"`` (axis z, as in URDF) or ``"mesh"``.
+        size: Box edge lengths (3,), sphere ``(radius,)`` or cylinder ``(radius, length)`` [m];
+            empty for a mesh.
+        vertices: Mesh vertices (V, 3) [m], scaled; ``None`` for primitives.
+        faces: Mesh triangles (T, 3), indices into ``vertices``; ``None`` for primitives.
+    """
+
+    kind: str
+    size: tuple = ()
+    vertices: np.ndarray | None = None
+    faces: np.ndarray | None = None
+
+    def bounds(self) -> tuple[np.ndarray, float]:
+        """Centre (3,) [m] and radius [m] of a ball that holds the shape, in its own frame."""
+        if self.kind == "mesh":
+            lo, hi = self.vertices.min(axis=0), self.vertices.max(axis=0)
+            return 0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo))
+        if self.kind == "box":
+            return np.zeros(3), 0.5 * float(np.linalg.norm(self.size))
+        if self.kind == "sphere":
+            return np.zeros(3), float(self.size[0])
+        return np.zeros(3), float(math.hypot(self.size[0], 0.5 * self.size[1]))
+
+
+@dataclass(frozen=True)
+class _Drawable:
+    """A shape fixed to a link: what the viewer draws and animates at ``<root>/visuals/<name>``.
+
+    Attributes:
+        name: Node name, ``<link>_<k>`` for the k-th ``<visual>`` of the link (Pinocchio's
+            naming); a stand-in for a mesh that was not drawn keeps the name of the visual it
+            replaces (``<link>_<k>_<j>`` for its further pieces).
+        link: The URDF link.
+        frame: Pinocchio frame of the link.
+        local: Placement of the shape in the link frame, (4, 4).
+        shape: The geometry (:class:`_Shape`).
+        color: RGB as ``0xRRGGBB``.
+        opacity: In [0, 1].
+    """
+
+    name: str
+    link: str
+    frame: int
+    local: np.ndarray
+    shape: _Shape
+    color: int = 0xBFBFBF
+    opacity: float = 1.0
+
+
+_MESH_SUFFIXES = (".stl", ".obj", ".dae", ".ply", ".off", ".glb")  # what trimesh reads from bytes alone
+_STAND_IN_EDGE = (0.01, 2.0)  # [m]: smallest and largest edge of a link's stand-in box
+
+
+def _tag(element) -> str:
+    return element.tag.rsplit("}", 1)[-1]  # Drake writes a default namespace
+
+
+def _child(element, tag: str):
+    return next((c for c in element if _tag(c) == tag), None)
+
+
+def _children(element, tag: str) -> list:
+    return [c for c in element if _tag(c) == tag]
+
+
+def _numbers(text, count: int, what: str) -> np.ndarray:
+    values = np.array([float(v) for v in str(text).split()], dtype=float)
+    if values.size == 1 and count == 3 and what == "scale":
+        values = np.repeat(values, 3)  # a few files write one scale for all three axes
+    if values.size != count or not np.all(np.isfinite(values)):
+        raise ValueError(f"{what} '{text}' is not {count} finite number(s)")
+    return values
+
+
+def _origin(element) -> np.ndarray:
+    """A ``<visual>``/``<collision>``/``<inertial>``'s ``<origin xyz rpy>`` as (4, 4)."""
+    origin = _child(element, "origin")
+    out = np.eye(4)
+    if origin is not None:
+        out[:3, :3] = pin.rpy.rpyToMatrix(*_numbers(origin.get("rpy", "0 0 0"), 3, "rpy"))
+        out[:3, 3] = _numbers(origin.get("xyz", "0 0 0"), 3, "xyz")
+    return out
+
+
+def _rgba(material, named: dict) -> tuple[int, float] | None:
+    """``<material>`` (inline ``<color>`` or a name defined at the top) -> (0xRRGGBB, opacity)."""
+    if material is None:
+        return None
+    color = _child(material, "color")
+    if color is not None and color.get("rgba"):
+        try:
+            rgba = np.clip(_numbers(color.get("rgba"), 4, "rgba"), 0.0, 1.0)
+        except ValueError:
+            return None
+        r, g, b = (int(round(255 * c)) for c in rgba[:3])
+        return (r << 16) | (g << 8) | b, float(rgba[3])
+    return named.get(material.get("name"))
+
+
+class _MeshSource:
+    """Where a URDF's mesh files may be read from, and the reading itself.
+
+    Readable files lie inside the URDF's folder or a package folder (from ``package_dirs``
+    or ``ROS_PACKAGE_PATH``), after resolving symbolic links; nothing else is ever opened.
+    """
+
+    def __init__(self, urdf: Path | None, package_dirs: dict[str, Path]):
+        self.folder = urdf.parent.resolve() if urdf is not None else None
+        self.packages = {name: folder.resolve() for name, folder in package_dirs.items()}
+        # ROS 1's convention: each entry is a package, or a folder of packages
+        self.ros_path = [Path(e).expanduser().resolve() for e in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)
+                         if e]
+        self.roots = [*self.packages.values(), *self.ros_path] + ([self.folder] if self.folder else [])
+        self._cache: dict[str, tuple] = {}
+
+    def package(self, name: str) -> Path | None:
+        """The folder of package ``name``: ``package_dirs``, then ``ROS_PACKAGE_PATH``."""
+        if name in self.packages:
+            return self.packages[name]
+        for entry in self.ros_path:
+            if entry.name == name and entry.is_dir():
+                return entry
+            if (entry / name).is_dir():
+                return entry / name
+        return None
+
+    def _inside(self, path: Path) -> bool:
+        return any(path == root or root in path.parents for root in self.roots)
+
+    def resolve(self, filename: str) -> tuple[Path | None, str]:
+        """``filename`` of a ``<mesh>`` -> (a readable file, "") or (None, the reason it is not read)."""
+        import yourdfpy  # its filename handlers: package:// and relative paths, as published files write them
+
+        if filename.startswith("package://"):
+            package = filename[len("package://"):].split("/", 1)[0]
+            folder = self.package(package)
+            hint = ""
+            if folder is None:
+                if self.folder is None:
+                    return None, f"package '{package}' is unknown: pass --package-dir {package}=DIR"
+                folder = self.folder  # the URDF at its package's root, beside meshes/
+                hint = (f"; pass --package-dir {package}=DIR (package_dirs={{'{package}': DIR}}) "
+                        "or add the package's parent folder to ROS_PACKAGE_PATH")
+            candidate = Path(yourdfpy.filename_handler_relative(filename, str(folder)))
+        elif "://" in filename and not filename.startswith("file://"):
+            return None, f"the scheme '{filename.split('://')[0]}://' is not supported; use a relative path"
+        else:
+            path = yourdfpy.filename_handler_ignore_directive(filename)  # file:///a/b -> /a/b
+            if os.path.isabs(path):
+                candidate = Path(path)
+                if not self._inside(candidate.resolve()):
+                    return None, ("it is an absolute path outside the URDF's folder and the package folders; "
+                                  "not read (make it relative to the URDF, or package://)")
+            elif self.folder is None:
+                return None, "the model has no URDF file to resolve a relative path against"
+            else:
+                candidate = Path(yourdfpy.filename_handler_relative(path, str(self.folder)))
+            hint = ""
+        if not filename:
+            return None, "it has no filename"
+        resolved = candidate.resolve()
+        if not self._inside(resolved):
+            return None, "it resolves outside the URDF's folder and the package folders; not read"
+        if not resolved.is_file():
+            return None, f"not found (looked for {resolved}){hint}"
+        if resolved.suffix.lower() not in _MESH_SUFFIXES:
+            return None, (f"the format '{resolved.suffix}' is not supported; supported: "
+                          + ", ".join(_MESH_SUFFIXES))
+        return resolved, ""
+
+    def load(self, filename: str, scale: np.ndarray) -> tuple[_Shape | None, str]:
+        """The mesh of ``filename``, scaled by ``scale`` (3,), or (None, the reason it is not drawn)."""
+        key = filename
+        if key not in self._cache:
+            self._cache[key] = self._read(filename)
+        mesh, reason = self._cache[key]
+        if mesh is None:
+            return None, reason
+        vertices, faces = mesh
+        return _Shape("mesh", vertices=vertices * scale, faces=faces), ""
+
+    def _read(self, filename: str):
+        path, reason = self.resolve(filename)
+        if path is None:
+            return None, reason
+        import trimesh  # installed with yourdfpy; imported only when a URDF has meshes
+
+        data = path.read_bytes()  # the one read: no resolver, so no .mtl or texture is followed
+        kind = path.suffix.lower()[1:]
+        try:
+            mesh = trimesh.load(io.BytesIO(data), file_type=kind, force="mesh")
+        except Exception as exc:  # trimesh and its loaders raise anything on a broken file
+            return None, f"{path} cannot be read as a mesh ({type(exc).__name__}: {exc})"
+        vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=float)
+        faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
+        if faces.ndim != 2 or faces.shape[0] == 0 or not np.all(np.isfinite(vertices)):
+            return None, f"{path} holds no triangles"
+        if kind == "dae":
+            vertices = vertices * _collada_unit(data)
+        return (vertices, faces), ""
+
+
+def _collada_unit(data: bytes) -> float:
+    """``<unit meter="...">`` of a COLLADA file [m per unit] (1 when absent), as RViz applies it."""
+    import re
+
+    match = re.search(rb"<unit\b[^>]*\bmeter\s*=\s*[\"']([^\"']+)[\"']", data[:65536])
     try:
-        return pin.buildGeomFromUrdf(
-            system.model, str(system.path), pin.GeometryType.VISUAL, package_dirs=[str(system.path.parent)]
-        )
-    except ValueError as exc:  # Pinocchio's signal of a missing or unreadable mesh
-        raise ModelError(f"cannot read the visual geometry: {exc} (meshes are looked up in "
-                         f"{system.path.parent})", path=system.path) from None
+        unit = float(match.group(1)) if match else 1.0
+    except ValueError:
+        return 1.0
+    return unit if math.isfinite(unit) and unit > 0 else 1.0
+
+
+def _primitive(geometry) -> _Shape | None:
+    """A ``<geometry>`` box, sphere or cylinder as a :class:`_Shape` (``None`` for anything else)."""
+    box, sphere, cylinder = (_child(geometry, t) for t in ("box", "sphere", "cylinder"))
+    if box is not None:
+        return _Shape("box", tuple(_numbers(box.get("size"), 3, "box size")))
+    if sphere is not None:
+        return _Shape("sphere", tuple(_numbers(sphere.get("radius"), 1, "sphere radius")))
+    if cylinder is not None:
+        return _Shape("cylinder", (float(_numbers(cylinder.get("radius"), 1, "cylinder radius")[0]),
+                                   float(_numbers(cylinder.get("length"), 1, "cylinder length")[0])))
+    return None
+
+
+def _stand_ins(link) -> list[tuple[np.ndarray, _Shape, str]]:
+    """What to draw for a link whose visual mesh is not drawn: its collision primitives, or a box.
+
+    The box has the edge lengths of the uniform box with the link's mass and principal
+    moments of inertia (clipped to ``_STAND_IN_EDGE``), at its centre of mass.
+    """
+    out = []
+    for collision in _children(link, "collision"):
+        geometry = _child(collision, "geometry")
+        try:
+            shape = _primitive(geometry) if geometry is not None else None
+            if shape is not None:
+                out.append((_origin(collision), shape, f"collision {shape.kind}"))
+        except ValueError:
+            continue
+    if out:
+        return out
+    local, edges = np.eye(4), np.full(3, _STAND_IN_EDGE[0])
+    inertial = _child(link, "inertial")
+    try:
+        if inertial is not None:
+            local = _origin(inertial)
+            mass = float(_child(inertial, "mass").get("value"))
+            el = _child(inertial, "inertia")
+            I = np.array([[float(el.get(a, 0)) for a in row] for row in
+                          (("ixx", "ixy", "ixz"), ("ixy", "iyy", "iyz"), ("ixz", "iyz", "izz"))])
+            moments, axes = np.linalg.eigh(I)
+            squares = 6.0 / mass * (moments.sum() - 2.0 * moments)  # box: I_k = m (a_i² + a_j²) / 12
+            if mass > 0 and np.all(np.isfinite(squares)):
+                edges = np.sqrt(np.clip(squares, _STAND_IN_EDGE[0] ** 2, None))
+                local = local @ np.block([[axes * np.sign(np.linalg.det(axes)), np.zeros((3, 1))],
+                                          [np.zeros((1, 3)), np.ones((1, 1))]])
+    except (AttributeError, TypeError, ValueError, np.linalg.LinAlgError):
+        local, edges = np.eye(4), np.full(3, _STAND_IN_EDGE[0])
+    return [(local, _Shape("box", tuple(np.clip(edges, *_STAND_IN_EDGE))), "box of its inertia")]
+
+
+def _drawables(system: System, package_dirs: dict[str, Path]) -> list[_Drawable]:
+    """Every visual of the model's URDF text as a :class:`_Drawable`; meshes loaded, or stood in for.
+
+    The URDF text is the one the Pinocchio model was built from (``system.urdf_xml``), so that
+    links and frames match it even when the loader rewrote the file; relative mesh paths and
+    ``package://`` resolve against the folder of the user's file (``system.path``).
+    """
+    import xml.etree.ElementTree as ET
+
+    text = system.urdf_xml or (system.path.read_text(encoding="utf-8") if system.path is not None else "")
+    try:
+        robot = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ModelError(f"cannot read the visual geometry: {exc}", path=system.path) from None
+    named = {}
+    for material in _children(robot, "material"):
+        rgba = _rgba(material, {})
+        if rgba is not None and material.get("name"):
+            named[material.get("name")] = rgba
+    model, source, out, told = system.model, _MeshSource(system.path, package_dirs), [], set()
+    where = f"{system.path}: " if system.path is not None else ""
+    for link in _children(robot, "link"):
+        name = link.get("name")
+        if not model.existFrame(name):
+            continue  # a link the loader removed (nothing of the model moves it)
+        frame = model.getFrameId(name, pin.BODY) if model.existFrame(name, pin.BODY) else model.getFrameId(name)
+        stood_in = False
+        for k, visual in enumerate(_children(link, "visual")):
+            color, opacity = _rgba(_child(visual, "material"), named) or (0xBFBFBF, 1.0)
+            geometry = _child(visual, "geometry")
+            mesh = _child(geometry, "mesh") if geometry is not None else None
+            try:
+                local = _origin(visual)
+                shape = _primitive(geometry) if geometry is not None else None
+                if mesh is not None:
+                    filename = mesh.get("filename") or ""
+                    shape, reason = source.load(filename, _numbers(mesh.get("scale", "1 1 1"), 3, "scale"))
+                    what = f"mesh '{filename}'"
+                else:
+                    reason, what = "it is not a box, sphere, cylinder or mesh", "geometry"
+            except ValueError as exc:
+                shape, reason, what = None, str(exc), "geometry"
+            if shape is not None:
+                out.append(_Drawable(f"{name}_{k}", name, frame, local, shape, color, opacity))
+                continue
+            if stood_in:
+                drawn = "not drawn (the link's stand-in is drawn once)"
+            else:
+                stand_ins = _stand_ins(link)
+                for j, (placement, stand_in, _) in enumerate(stand_ins):
+                    out.append(_Drawable(f"{name}_{k}" + (f"_{j}" if j else ""), name, frame, placement, stand_in,
+                                         color, opacity))
+                drawn, stood_in = "drawn as its " + " and ".join(d for _, _, d in stand_ins), True
+            message = f"{where}link '{name}': visual {what}: {reason}; {drawn}"
+            if (what, reason) not in told:
+                told.add((what, reason))
+                warnings.warn(message, MeshWarning, stacklevel=2)
+    return out
+
+
+def _package_dirs(package_dirs) -> dict[str, Path]:
+    """Validate ``package_dirs`` ({package name: folder}) before any work."""
+    if package_dirs is None:
+        return {}
+    if not isinstance(package_dirs, dict):
+        raise InputError(f"package_dirs must be a dict {{package name: folder}}, got {type(package_dirs).__name__}",
+                         option="package_dirs")
+    out = {}
+    for name, folder in package_dirs.items():
+        if not isinstance(name, str) or not name or "/" in name or name in (".", ".."):
+            raise InputError(f"package_dirs: {name!r} is not a package name (package://NAME/...)",
+                             option="package_dirs")
+        path = Path(folder).expanduser()
+        if not path.is_dir():
+            raise InputError(f"package_dirs: the folder of package '{name}', {str(folder)!r}, is not a directory",
+                             option="package_dirs")
+        out[name] = path
+    return out
 
 
 def _frames(system: System, t: np.ndarray, q: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
@@ -159,15 +516,82 @@ def _frames(system: System, t: np.ndarray, q: np.ndarray, fps: float) -> tuple[n
     return tf, system.to_configuration(qf)
 
 
-def _placements(system: System, visual: pin.GeometryModel, configurations: np.ndarray) -> np.ndarray:
-    """World placement of every visual geometry at every configuration, (F, G, 4, 4)."""
-    data, gdata = system.model.createData(), visual.createData()
-    out = np.empty((configurations.shape[0], visual.ngeoms, 4, 4))
+def _joint_placements(model: pin.Model, configurations: np.ndarray) -> np.ndarray:
+    """World placement of every joint at every configuration, (F, njoints, 4, 4)."""
+    data = model.createData()
+    out = np.empty((configurations.shape[0], model.njoints, 4, 4))
     for i, qf in enumerate(configurations):
-        pin.forwardKinematics(system.model, data, qf)
-        pin.updateGeometryPlacements(system.model, data, visual, gdata)
-        for g in range(visual.ngeoms):
-            out[i, g] = gdata.oMg[g].homogeneous
+        pin.forwardKinematics(model, data, qf)
+        for j in range(model.njoints):
+            out[i, j] = data.oMi[j].homogeneous
+    return out
+
+
+@dataclass(frozen=True)
+class _Rolling:
+    """A ball that rolls on the floor without slipping: the joint that carries it and its radius [m]."""
+
+    joint: int
+    radius: float
+
+
+def _rolling_ball(system: System) -> _Rolling | None:
+    """The joint of a ball whose angular velocity is the no-slip rolling ``ω = ẑ × v / r``, if any.
+
+    A model can only hold the ball's orientation as joint angles (the bundled ballbot: a
+    rotation about y by x/r, then about x by -y/r), which is right at the origin and turns
+    about the wrong axes away from it: rolling is not integrable. The ball is recognised by
+    its angular velocity at the origin, ``ẑ × v / r`` with ``v`` the output velocity (two
+    ground-plane components), and its displayed orientation is then integrated from the
+    rolling itself (:func:`_roll`).
+    """
+    if len(system.output_axes) != 2:
+        return None  # a planar robot's wheel turns about one fixed axis: its joint angle is exact
+    model, data = system.model, system.model.createData()
+    pin.computeJointJacobians(model, data, system.to_configuration(np.zeros(system.n))[0])
+    C = system.C
+    target = np.vstack([-C[1], C[0], np.zeros(system.n)])  # ẑ × (v_x, v_y, 0) per unit radius
+    scale = float(np.sum(target * target))
+    found = None
+    for j in range(1, model.njoints):
+        W = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[3:] @ system.P
+        k = float(np.sum(W * target)) / scale  # 1 / r
+        if k > 0 and np.linalg.norm(W - k * target) <= 1e-9 * k * math.sqrt(scale):
+            found = _Rolling(j, 1.0 / k)
+    return found
+
+
+def _roll(system: System, rolling: _Rolling, t: np.ndarray, q: np.ndarray, tf: np.ndarray,
+          joints: np.ndarray) -> None:
+    """Replace the ball joint's orientation in ``joints`` (F, njoints, 4, 4) by the rolled one.
+
+    From the record's first sample, each step of the centre ``Δc`` turns the ball by
+    ``exp(ẑ × Δc / r)`` (no slip, no spin about the vertical), exact for a centre moving on
+    straight segments between samples; a frame between two samples turns on from the earlier.
+    """
+    model, data, j, r = system.model, system.model.createData(), rolling.joint, rolling.radius
+    centres = np.empty((t.size, 3))
+    for i, qi in enumerate(system.to_configuration(q)):
+        pin.forwardKinematics(model, data, qi)
+        centres[i] = data.oMi[j].translation
+        if i == 0:
+            start = data.oMi[j].rotation.copy()
+    up = np.array([0.0, 0.0, 1.0])
+    R = np.empty((t.size, 3, 3))
+    R[0] = start
+    for i in range(1, t.size):
+        R[i] = pin.exp3(np.cross(up, centres[i] - centres[i - 1]) / r) @ R[i - 1]
+    before = np.clip(np.searchsorted(t, tf, side="right") - 1, 0, t.size - 1)
+    for f, i in enumerate(before):
+        joints[f, j, :3, :3] = pin.exp3(np.cross(up, joints[f, j, :3, 3] - centres[i]) / r) @ R[i]
+
+
+def _placements(system: System, drawables: list, joints: np.ndarray) -> np.ndarray:
+    """World placement of every drawable at every frame, (F, G, 4, 4), from the joints' (F, njoints, 4, 4)."""
+    out = np.empty((joints.shape[0], len(drawables), 4, 4))
+    for g, d in enumerate(drawables):
+        frame = system.model.frames[d.frame]
+        out[:, g] = joints[:, frame.parentJoint] @ (frame.placement.homogeneous @ d.local)
     return out
 
 
@@ -184,19 +608,14 @@ def _on_floor(system: System, y: np.ndarray, off_axis: np.ndarray, z: float) -> 
     return points[np.r_[np.arange(0, y.shape[0], step), y.shape[0] - 1]] if step > 1 else points
 
 
-def _extent(visual: pin.GeometryModel, placements: np.ndarray) -> np.ndarray:
-    """Points (F*G*2, 3) [m] bounding the space the robot sweeps (centre of each geometry ± its radius)."""
-    centres, radii = [], []
-    for g, obj in enumerate(visual.geometryObjects):
-        geometry = obj.geometry
-        geometry.computeLocalAABB()
-        local = np.append(np.asarray(geometry.aabb_center, dtype=float), 1.0)
-        centres.append(placements[:, g] @ local)
-        radii.append(float(geometry.aabb_radius))  # meshes are loaded scaled: no meshScale here
+def _extent(drawables: list, placements: np.ndarray) -> np.ndarray:
+    """Points (F*G*2, 3) [m] bounding the space the robot sweeps (centre of each shape ± its radius)."""
     points = []
-    for c, r in zip(centres, radii):
-        points += [c[:, :3] - r, c[:, :3] + r]
-    return np.concatenate(points)
+    for g, d in enumerate(drawables):
+        centre, radius = d.shape.bounds()
+        c = placements[:, g, :3, :3] @ centre + placements[:, g, :3, 3]
+        points += [c - radius, c + radius]
+    return np.concatenate(points) if points else np.zeros((0, 3))
 
 
 def _camera(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -230,11 +649,15 @@ def _camera(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return centre, np.array([x, z, -y])
 
 
-def _playback(system, record, fps) -> tuple[_Playback, pin.GeometryModel]:
+def _playback(system, record, fps, package_dirs) -> _Playback:
     t, q, y_desired, trace = _record_arrays(system, record, fps)
-    visual = _visual_model(system)
+    drawables = _drawables(system, _package_dirs(package_dirs))
     tf, configurations = _frames(system, t, q, fps)
-    placements = _placements(system, visual, configurations)
+    joints = _joint_placements(system.model, configurations)
+    rolling = _rolling_ball(system)
+    if rolling is not None:
+        _roll(system, rolling, t, q, tf, joints)
+    placements = _placements(system, drawables, joints)
     data = system.model.createData()
     pin.framesForwardKinematics(system.model, data, configurations[0])
     off_axis = data.oMf[system.model.getFrameId(system.output_link)].translation
@@ -243,11 +666,10 @@ def _playback(system, record, fps) -> tuple[_Playback, pin.GeometryModel]:
         "desired": (_on_floor(system, y_desired, off_axis, DESIRED_Z), _DESIRED_COLOR),
         trace_name: (_on_floor(system, trace, off_axis, TRACE_Z), _TRACE_COLOR),
     }
-    centre, camera = _camera(np.concatenate([_extent(visual, placements), *(pts for pts, _ in paths.values())]))
+    centre, camera = _camera(np.concatenate([_extent(drawables, placements), *(pts for pts, _ in paths.values())]))
     root = system.name.replace("/", "_") or "robot"
-    scene = _Playback(root=root, t=tf, placements=placements, paths=paths, centre=centre, camera=camera,
-                      fps=float(fps))
-    return scene, visual
+    return _Playback(root=root, t=tf, drawables=tuple(drawables), placements=placements, paths=paths,
+                     centre=centre, camera=camera, fps=float(fps))
 
 
 # --------------------------------------------------------------------------- the viewer side
@@ -269,16 +691,38 @@ def _stop_viewer(viewer) -> None:
             proc.wait()
 
 
-def _load(viewer, system: System, visual: pin.GeometryModel, scene: _Playback, visualizer_class) -> None:
+def _meshcat_object(mg, drawable: _Drawable):
+    """The meshcat object of a drawable: its node's transform is the shape's URDF placement."""
+    shape = drawable.shape
+    material = mg.MeshPhongMaterial(color=drawable.color, opacity=drawable.opacity,
+                                    **({"flatShading": True} if shape.kind == "mesh" else {}))  # no normals sent
+    if shape.kind == "box":
+        geometry = mg.Box(list(shape.size))
+    elif shape.kind == "sphere":
+        geometry = mg.Sphere(shape.size[0])
+    elif shape.kind == "cylinder":
+        geometry = _ZCylinder(mg)(shape.size[1], shape.size[0])
+    else:
+        geometry = mg.TriangularMeshGeometry(shape.vertices, shape.faces)
+    return mg.Mesh(geometry, material)
+
+
+def _ZCylinder(mg):
+    """meshcat's cylinder turned from its y axis to URDF's z axis (in the object, not the node)."""
+    turn = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
+    return type("ZCylinder", (mg.Cylinder,), {"intrinsic_transform": lambda self: turn})
+
+
+def _load(viewer, scene: _Playback) -> None:
     """Send the robot, the paths, the camera and the animation to ``viewer``."""
     import meshcat.animation
     import meshcat.geometry as mg
     import meshcat.transformations as tf
 
-    viz = visualizer_class(system.model, None, visual)  # no collision model: only what is drawn
-    viz.initViewer(viewer=viewer)
-    viz.loadViewerModel(rootNodeName=scene.root)
-    nodes = [viz.getViewerNodeName(obj, pin.GeometryType.VISUAL) for obj in visual.geometryObjects]
+    nodes = [f"{scene.root}/visuals/{d.name}" for d in scene.drawables]
+    for g, (node, drawable) in enumerate(zip(nodes, scene.drawables)):
+        viewer[node].set_object(_meshcat_object(mg, drawable))
+        viewer[node].set_transform(scene.placements[0, g])  # the first frame, before the animation plays
     for name, (points, color) in scene.paths.items():
         viewer[f"paths/{name}"].set_object(
             mg.Line(mg.PointsGeometry(points.T.astype(np.float32)), mg.LineBasicMaterial(color=color, linewidth=2))
@@ -289,9 +733,6 @@ def _load(viewer, system: System, visual: pin.GeometryModel, scene: _Playback, v
     for node in ("/meshcat", "/Grid", "/Axes"):
         viewer[node].set_transform(shift)
     viewer["/Cameras/default/rotated/<object>"].set_property("position", scene.camera.tolist())
-    for g, node in enumerate(nodes):  # the first frame, with a mesh's scale (animation frames carry none)
-        scale = np.diag(np.append(visual.geometryObjects[g].meshScale, 1.0))
-        viewer[node].set_transform(scene.placements[0, g] @ scale)
     animation = meshcat.animation.Animation(default_framerate=scene.fps)
     for k in range(scene.t.size):
         with animation.at_frame(viewer, k) as frame:
@@ -300,7 +741,8 @@ def _load(viewer, system: System, visual: pin.GeometryModel, scene: _Playback, v
     viewer.set_animation(animation, play=True, repetitions=math.inf)  # loop until the page is closed
 
 
-def playback_html(system: System, record: ShapePlan | Rollout, *, fps: float = 30) -> str:
+def playback_html(system: System, record: ShapePlan | Rollout, *, fps: float = 30,
+                  package_dirs: dict | None = None) -> str:
     """One self-contained HTML page that plays ``record`` offline, looping, in real time.
 
     The page inlines meshcat's viewer JavaScript (about 0.9 MB) and the scene; it loads
@@ -313,6 +755,13 @@ def playback_html(system: System, record: ShapePlan | Rollout, *, fps: float = 3
             of that robot. A rollout that ends in a non-finite state plays up to its last finite one.
         fps: Frames per second of the animation [1/s], in (0, ``MAX_FPS``]; frames are
             resampled from the record's time grid, one second of motion per second of playback.
+        package_dirs: ``{package name: folder}`` for ``package://NAME/...`` mesh paths (the
+            folder is the package's root); packages not given are looked up in
+            ``ROS_PACKAGE_PATH`` (each entry a package or a folder of packages), then in the
+            URDF's folder. Meshes are read only from inside those folders and the URDF's
+            folder: a mesh that is missing, unreadable, or lies outside them (``../..``,
+            an absolute path elsewhere) is never opened and is drawn as the link's collision
+            primitives (or a box of its inertia) with a :class:`MeshWarning`.
 
     Returns:
         The HTML text.
@@ -320,26 +769,31 @@ def playback_html(system: System, record: ShapePlan | Rollout, *, fps: float = 3
     Raises:
         TypeError: ``system`` or ``record`` is not of the expected type.
         ValueError: The record is for another robot, is malformed, or ``fps`` is out of range.
-        ModelError: A mesh of the URDF's visual geometry cannot be found or read.
+        InputError: ``package_dirs`` is not a dict of package names to existing folders.
+        ModelError: The model's URDF text cannot be parsed.
+
+    Warns:
+        MeshWarning: Once per mesh file that is not drawn, naming the link, the file and why.
     """
-    scene, visual = _playback(system, record, fps)  # validate and compute before starting a server
-    meshcat, MeshcatVisualizer = _meshcat()
+    scene = _playback(system, record, fps, package_dirs)  # validate and compute before starting a server
+    meshcat = _meshcat()
     viewer = _start_viewer(meshcat)
     try:
-        _load(viewer, system, visual, scene, MeshcatVisualizer)
+        _load(viewer, scene)
         return viewer.static_html()
     finally:
         _stop_viewer(viewer)
 
 
-def write_html(system: System, record: ShapePlan | Rollout, path: str | os.PathLike, *, fps: float = 30) -> Path:
+def write_html(system: System, record: ShapePlan | Rollout, path: str | os.PathLike, *, fps: float = 30,
+               package_dirs: dict | None = None) -> Path:
     """Write :func:`playback_html` to ``path`` (overwriting it); returns the path written.
 
     Args:
-        system, record, fps: As for :func:`playback_html`.
+        system, record, fps, package_dirs: As for :func:`playback_html`.
         path: Output file (``.html``); its folder must exist.
     """
-    html = playback_html(system, record, fps=fps)
+    html = playback_html(system, record, fps=fps, package_dirs=package_dirs)
     path = Path(path)
     path.write_text(html, encoding="utf-8")
     return path
@@ -349,7 +803,8 @@ class _Stop(Exception):
     """Raised in the main thread by SIGTERM while :func:`serve` blocks."""
 
 
-def serve(system: System, record: ShapePlan | Rollout, *, fps: float = 30, open_browser: bool = False) -> None:
+def serve(system: System, record: ShapePlan | Rollout, *, fps: float = 30, open_browser: bool = False,
+          package_dirs: dict | None = None) -> None:
     """Play ``record`` in a live meshcat viewer on 127.0.0.1 until Ctrl-C (or SIGTERM).
 
     Starts meshcat's local server, loads the scene, prints the viewer's URL on stderr (so that
@@ -359,14 +814,15 @@ def serve(system: System, record: ShapePlan | Rollout, *, fps: float = 30, open_
     meshcat's exit hook then stops the server.)
 
     Args:
-        system, record, fps: As for :func:`playback_html`.
+        system, record, fps, package_dirs: As for :func:`playback_html`.
         open_browser: Also open the URL in the default web browser.
 
     Raises:
-        TypeError, ValueError, ModelError: As for :func:`playback_html`, before any server is started.
+        TypeError, ValueError, InputError, ModelError: As for :func:`playback_html`, before any
+            server is started (and the same :class:`MeshWarning`).
     """
-    scene, visual = _playback(system, record, fps)
-    meshcat, MeshcatVisualizer = _meshcat()
+    scene = _playback(system, record, fps, package_dirs)
+    meshcat = _meshcat()
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.getsignal(signal.SIGTERM) if in_main else None
 
@@ -378,7 +834,7 @@ def serve(system: System, record: ShapePlan | Rollout, *, fps: float = 30, open_
         if in_main:  # SIGTERM would otherwise end Python without running the finally below
             signal.signal(signal.SIGTERM, stop)
         viewer = _start_viewer(meshcat)
-        _load(viewer, system, visual, scene, MeshcatVisualizer)
+        _load(viewer, scene)
         print(f"shapeplan: playing {record.robot} {record.motion} at {viewer.url()} (Ctrl-C to stop)",
               file=sys.stderr, flush=True)
         if open_browser:

@@ -7,6 +7,7 @@ join-circle-leave plan.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -30,11 +31,10 @@ SCREENSHOT_AT = 30.0  # [s] into the motion: on the circle
 
 
 def geometry_nodes(system) -> list[str]:
-    import pinocchio as pin
-
-    visual = pin.buildGeomFromUrdf(system.model, str(system.path), pin.GeometryType.VISUAL,
-                                   package_dirs=[str(system.path.parent)])
-    return [f"/meshcat/{system.name}/visuals/{obj.name}" for obj in visual.geometryObjects]
+    """``<link>_<k>`` for the k-th ``<visual>`` of each link."""
+    robot = ET.fromstring(system.path.read_text())
+    return [f"/meshcat/{system.name}/visuals/{link.get('name')}_{k}"
+            for link in robot.iter("link") for k, _ in enumerate(link.findall("visual"))]
 
 
 def assert_clean(report: dict) -> None:

@@ -22,6 +22,8 @@ import subprocess
 import sys
 import time
 import urllib.request
+import warnings
+import xml.etree.ElementTree as ET
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -32,9 +34,10 @@ import shapeplan
 from shapeplan import visualize
 from shapeplan.cli import main
 from shapeplan.planner import plan
+from shapeplan.shape_plan import ShapePlan
 from shapeplan.simulation import simulate
 from shapeplan.trajectories import paper_motion
-from shapeplan.visualize import DESIRED_Z, TRACE_Z, playback_html, serve, write_html
+from shapeplan.visualize import DESIRED_Z, TRACE_Z, MeshWarning, playback_html, serve, write_html
 
 umsgpack = pytest.importorskip("umsgpack")  # meshcat's own msgpack, installed with it
 
@@ -84,12 +87,10 @@ def line_points(cmds, path) -> np.ndarray:
 
 
 def geometry_nodes(system) -> list[str]:
-    """The node path of each visual geometry, as pinocchio's MeshcatVisualizer names it."""
-    import pinocchio as pin
-
-    visual = pin.buildGeomFromUrdf(system.model, str(system.path), pin.GeometryType.VISUAL,
-                                   package_dirs=[str(system.path.parent)])
-    return [f"/meshcat/{system.name}/visuals/{obj.name}" for obj in visual.geometryObjects]
+    """The node path of each ``<visual>``: ``<link>_<k>`` for the k-th visual of a link (Pinocchio's names)."""
+    robot = ET.fromstring(system.path.read_text())
+    return [f"/meshcat/{system.name}/visuals/{link.get('name')}_{k}"
+            for link in robot.iter("link") for k, _ in enumerate(link.findall("visual"))]
 
 
 def rotation(quaternion_xyzw: np.ndarray) -> np.ndarray:
@@ -343,6 +344,291 @@ def test_write_html_writes_the_page(tmp_path, ballbot, ballbot_plan):
     assert track["fps"] == 10
 
 
+# --------------------------------------------------------------------------- published robots: meshes
+CART_MM = (400.0, 200.0, 100.0)  # [mm]: the cart's box, written in millimetres as CAD exports do
+POLE_SECTIONS, TIP_RADIUS_CM = 10, 3.0
+
+
+def object_of(cmds, path) -> dict:
+    """The three.js object sent to ``path`` (its geometry and material), decoded."""
+    (cmd,) = [c for c in by_type(cmds, "set_object") if c["path"] == path]
+    obj = cmd["object"]
+    return {"object": obj["object"], "geometry": obj["geometries"][0], "material": obj["materials"][0]}
+
+
+def buffer(packed, dtype) -> np.ndarray:
+    raw = packed["array"]
+    return np.frombuffer(raw.data if hasattr(raw, "data") else raw, dtype=dtype).reshape(-1, packed["itemSize"])
+
+
+def mesh_arrays(cmds, path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V, 3) [m] and triangles (T, 3) of the triangle mesh sent to ``path``."""
+    geometry = object_of(cmds, path)["geometry"]
+    assert geometry["type"] == "BufferGeometry"
+    data = geometry["data"]
+    return buffer(data["attributes"]["position"], np.float32), buffer(data["index"], np.uint32)
+
+
+def write_published_cartpole(root: Path, cart="package://mypkg/meshes/cart.stl", pole="meshes/pole.obj",
+                             tip="meshes/tip.dae", pole_collision=True) -> Path:
+    """The bundled cart-pole as a ROS package would ship it: meshes, not primitives.
+
+    root/src/mypkg/meshes/cart.stl  the cart's box in mm (scale 0.001), through package://mypkg
+    root/robot/cartpole.urdf        the URDF, outside the package
+    root/robot/meshes/pole.obj      a 10-sided rod of half the length (scale 1 1 2), relative path
+    root/robot/meshes/tip.dae       a ball at the pole's tip, in centimetres (<unit meter="0.01">)
+    """
+    import trimesh
+
+    (root / "src" / "mypkg" / "meshes").mkdir(parents=True, exist_ok=True)
+    (root / "robot" / "meshes").mkdir(parents=True, exist_ok=True)
+    trimesh.creation.box(extents=CART_MM).export(root / "src" / "mypkg" / "meshes" / "cart.stl")
+    trimesh.creation.cylinder(radius=0.01, height=0.5, sections=POLE_SECTIONS).export(root / "robot" / "meshes" / "pole.obj")
+    dae = trimesh.creation.icosphere(subdivisions=1, radius=TIP_RADIUS_CM).export(file_type="dae")
+    dae = dae.decode() if isinstance(dae, bytes) else dae
+    (root / "robot" / "meshes" / "tip.dae").write_text(
+        dae.replace("<up_axis>", '<unit meter="0.01" name="centimeter"/><up_axis>'))
+    text = (REPO / "robots" / "cartpole" / "cartpole.urdf").read_text()
+    text = text.replace('<geometry><box size="0.4 0.2 0.1"/></geometry>\n      <material',
+                        f'<geometry><mesh filename="{cart}" scale="0.001 0.001 0.001"/></geometry>\n      <material', 1)
+    text = text.replace('<geometry><cylinder radius="0.01" length="1.0"/></geometry>\n      <material name="pole_orange"/>\n    </visual>',
+                        f'<geometry><mesh filename="{pole}" scale="1 1 2"/></geometry>\n      <material name="pole_orange"/>\n'
+                        f'    </visual>\n    <visual>\n      <origin xyz="0 0 1.0"/>\n'
+                        f'      <geometry><mesh filename="{tip}"/></geometry>\n    </visual>', 1)
+    if not pole_collision:
+        start = text.index("<collision>", text.index('<link name="pole">'))
+        text = text[:start] + text[text.index("</collision>", start) + len("</collision>"):]
+    urdf = root / "robot" / "cartpole.urdf"
+    urdf.write_text(text)
+    return urdf
+
+
+@pytest.fixture(scope="module")
+def published(tmp_path_factory):
+    """(URDF path, its System, a short plan) of the published-style cart-pole."""
+    urdf = write_published_cartpole(tmp_path_factory.mktemp("published"))
+    system = shapeplan.load(urdf)
+    return urdf, system, plan(system, paper_motion("line"), "exact", dt=0.05, motion="line")
+
+
+def test_published_meshes_are_drawn_with_their_vertices_and_scale(published):
+    urdf, system, p = published
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MeshWarning)  # every mesh is found: nothing falls back
+        cmds = commands(playback_html(system, p, package_dirs={"mypkg": urdf.parents[1] / "src" / "mypkg"}))
+    root = "/meshcat/cartpole/visuals"
+    vertices, faces = mesh_arrays(cmds, f"{root}/cart_0")
+    assert vertices.shape == (8, 3) and faces.shape == (12, 3)  # a box, its STL's 36 corners merged
+    np.testing.assert_allclose(np.ptp(vertices, axis=0), np.array(CART_MM) * 1e-3, rtol=1e-6)
+    vertices, faces = mesh_arrays(cmds, f"{root}/pole_0")
+    assert vertices.shape == (2 * POLE_SECTIONS + 2, 3) and faces.shape == (4 * POLE_SECTIONS, 3)
+    np.testing.assert_allclose(np.ptp(vertices, axis=0)[[0, 2]], [0.02, 1.0], rtol=1e-6)  # z scaled by 2
+    vertices, faces = mesh_arrays(cmds, f"{root}/pole_1")
+    assert vertices.shape == (42, 3) and faces.shape == (80, 3)  # icosphere, one subdivision
+    np.testing.assert_allclose(np.linalg.norm(vertices, axis=1), TIP_RADIUS_CM * 0.01, rtol=1e-6)  # cm -> m
+    assert object_of(cmds, f"{root}/cart_0")["material"]["color"] == 0x2659B2  # cart_blue: rgba 0.15 0.35 0.70 x 255, rounded
+    # the meshes move as the primitives they replace: the cart's box centre is the cart
+    anim = the_animation(cmds)
+    cart, tip = anim[f"{root}/cart_0"], anim[f"{root}/pole_1"]
+    t = p.t[0] + cart["frames"] / FPS
+    np.testing.assert_allclose(cart["position"][:, 0], np.interp(t, p.t, p.y_planned[:, 0]), atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(tip["position"] - cart["position"] - [0, 0, HINGE_ABOVE_CART], axis=1),
+                               2 * POLE_HALF_LENGTH, atol=1e-9)  # the tip ball sits at the rod's end
+
+
+@pytest.mark.parametrize("how", ["package_dirs", "--package-dir", "ROS_PACKAGE_PATH folder of packages",
+                                 "ROS_PACKAGE_PATH package"])
+def test_package_folders_come_from_the_caller_or_ros_package_path(how, published, tmp_path, monkeypatch, capsys):
+    urdf, system, p = published
+    src = urdf.parents[1] / "src"
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    if how.startswith("ROS_PACKAGE_PATH"):
+        monkeypatch.setenv("ROS_PACKAGE_PATH", os.pathsep.join([str(tmp_path / "elsewhere"),
+                                                                 str(src if "folder" in how else src / "mypkg")]))
+    page = tmp_path / "p.html"
+    if how == "--package-dir":
+        assert main(["plan", str(urdf), "line", "--dt", "0.05", "--html", str(page),
+                     "--package-dir", f"mypkg={src / 'mypkg'}"]) == 0
+        assert "warning" not in capsys.readouterr().err
+        html = page.read_text(encoding="utf-8")
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", MeshWarning)
+            html = playback_html(system, p, package_dirs={"mypkg": src / "mypkg"} if how == "package_dirs" else None)
+    vertices, _ = mesh_arrays(commands(html), "/meshcat/cartpole/visuals/cart_0")
+    assert vertices.shape == (8, 3)
+
+
+def test_an_unknown_package_falls_back_to_the_collision_box_with_a_warning(published, tmp_path, monkeypatch, capsys):
+    urdf, system, p = published
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    with pytest.warns(MeshWarning) as caught:
+        cmds = commands(playback_html(system, p))
+    (message,) = [str(w.message) for w in caught]  # one line, for the one mesh not found
+    assert message.startswith(f"{urdf}: link 'cart': visual mesh 'package://mypkg/meshes/cart.stl': not found")
+    assert "pass --package-dir mypkg=DIR" in message and message.endswith("drawn as its collision box")
+    cart = object_of(cmds, "/meshcat/cartpole/visuals/cart_0")["geometry"]
+    assert cart["type"] == "BoxGeometry" and [cart[k] for k in ("width", "height", "depth")] == pytest.approx([0.4, 0.2, 0.1])
+    mesh_arrays(cmds, "/meshcat/cartpole/visuals/pole_0")  # the pole's meshes are beside the URDF: drawn
+    # the CLI prints the warning and still writes the page
+    page = tmp_path / "p.html"
+    assert main(["plan", str(urdf), "line", "--dt", "0.05", "--html", str(page)]) == 0
+    err = capsys.readouterr().err
+    assert f"shapeplan: warning: {urdf}: link 'cart': visual mesh 'package://mypkg/meshes/cart.stl'" in err
+    assert page.is_file()
+
+
+@pytest.fixture
+def opened():
+    """Every file opened while the test runs (an audit hook sees builtins.open, io.open and os.open)."""
+    seen, state = [], {"on": True}
+
+    def hook(event, args):
+        if state["on"] and event == "open" and isinstance(args[0], (str, bytes, os.PathLike)):
+            seen.append(os.path.realpath(os.fsdecode(args[0])))
+
+    sys.addaudithook(hook)  # hooks cannot be removed: this one is switched off after the test
+    yield seen
+    state["on"] = False
+
+
+@pytest.mark.parametrize("filename", ["../secret.stl", "../../../../../../../../../../etc/passwd", "/etc/passwd",
+                                      "file:///etc/passwd", "package://mypkg/../../secret.stl",
+                                      "meshes/link.stl", "{outside}"],
+                         ids=["up-one", "up-to-root", "absolute", "file-uri", "package-escape", "symlink-out",
+                              "absolute-outside"])
+def test_meshes_outside_the_urdf_and_package_folders_are_never_opened(filename, tmp_path, opened):
+    """A valid mesh beside (not inside) the robot's folder, named every way a file may lead out of it."""
+    import trimesh
+
+    secret = tmp_path / "secret.stl"
+    trimesh.creation.box(extents=CART_MM).export(secret)
+    urdf = write_published_cartpole(tmp_path, cart=filename.format(outside=secret))
+    (urdf.parent / "meshes" / "link.stl").symlink_to(secret)
+    system = shapeplan.load(urdf)
+    p = plan(system, paper_motion("line"), "exact", dt=0.1, motion="line")
+    opened.clear()
+    with pytest.warns(MeshWarning, match=r"link 'cart': .*(not read|not found).*drawn as its collision box"):
+        cmds = commands(playback_html(system, p, package_dirs={"mypkg": tmp_path / "src" / "mypkg"}))
+    assert str(secret) not in opened and "/etc/passwd" not in opened
+    assert str((urdf.parent / "meshes" / "pole.obj").resolve()) in opened  # the allowed meshes were read
+    assert object_of(cmds, "/meshcat/cartpole/visuals/cart_0")["geometry"]["type"] == "BoxGeometry"
+
+
+def test_an_absolute_path_inside_a_package_folder_is_read(tmp_path):
+    mesh = tmp_path / "src" / "mypkg" / "meshes" / "cart.stl"
+    urdf = write_published_cartpole(tmp_path, cart=str(mesh))
+    system = shapeplan.load(urdf)
+    p = plan(system, paper_motion("line"), "exact", dt=0.1, motion="line")
+    with pytest.warns(MeshWarning, match="absolute path outside"):
+        playback_html(system, p)  # the package folder not given: not read
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MeshWarning)
+        cmds = commands(playback_html(system, p, package_dirs={"mypkg": mesh.parents[1]}))
+    assert mesh_arrays(cmds, "/meshcat/cartpole/visuals/cart_0")[0].shape == (8, 3)
+
+
+def test_broken_missing_and_unknown_meshes_fall_back_and_a_link_without_collision_gets_its_inertia_box(tmp_path):
+    urdf = write_published_cartpole(tmp_path, pole="meshes/missing.stl", tip="meshes/tip.fbx", pole_collision=False)
+    (urdf.parent / "meshes" / "broken.stl").write_bytes(b"solid nothing\nendsolid\n")
+    urdf.write_text(urdf.read_text().replace("package://mypkg/meshes/cart.stl", "meshes/broken.stl"))
+    (urdf.parent / "meshes" / "tip.fbx").write_bytes(b"\0" * 16)
+    system = shapeplan.load(urdf)
+    p = plan(system, paper_motion("line"), "exact", dt=0.1, motion="line")
+    with pytest.warns(MeshWarning) as caught:
+        cmds = commands(playback_html(system, p))
+    messages = [str(w.message) for w in caught]
+    assert len(messages) == 3
+    assert "link 'cart': visual mesh 'meshes/broken.stl': " in messages[0] and "holds no triangles" in messages[0]
+    assert "link 'pole': visual mesh 'meshes/missing.stl': not found" in messages[1]
+    assert messages[1].endswith("drawn as its box of its inertia")
+    assert "the format '.fbx' is not supported" in messages[2] and "drawn once" in messages[2]
+    # the rod (0.1 kg, I = 1/120 kg m^2 across, 5e-6 along) stands in as the uniform box of its inertia:
+    # edges sqrt(6 (I_1 + I_2 - I_3) / m): sqrt(1 - 3e-4) m along the rod, sqrt(3e-4) m across
+    box = object_of(cmds, "/meshcat/cartpole/visuals/pole_0")["geometry"]
+    edges = [box["width"], box["height"], box["depth"]]
+    np.testing.assert_allclose(sorted(edges), [math.sqrt(3e-4)] * 2 + [math.sqrt(1 - 3e-4)], rtol=1e-9)
+    assert "/meshcat/cartpole/visuals/pole_1" not in {c["path"] for c in by_type(cmds, "set_object")}
+    pole = the_animation(cmds)["/meshcat/cartpole/visuals/pole_0"]
+    long_axis = rotation(pole["quaternion"][:1])[0][:, int(np.argmax(edges))]
+    hinge = the_animation(cmds)["/meshcat/cartpole/visuals/cart_0"]["position"][0] + [0, 0, HINGE_ABOVE_CART]
+    np.testing.assert_allclose(pole["position"][0], hinge + POLE_HALF_LENGTH * np.abs(long_axis), atol=1e-9)
+
+
+@pytest.mark.parametrize("package_dirs, match", [
+    (["mypkg"], r"package_dirs must be a dict"),
+    ({"": "."}, r"'' is not a package name"),
+    ({"my/pkg": "."}, r"'my/pkg' is not a package name"),
+    ({"mypkg": "/no/such/folder"}, r"the folder of package 'mypkg', '/no/such/folder', is not a directory"),
+])
+def test_bad_package_dirs_are_refused_before_any_server(package_dirs, match, cartpole, cartpole_rollout):
+    with pytest.raises(shapeplan.InputError, match=match) as info:
+        playback_html(cartpole, cartpole_rollout, package_dirs=package_dirs)
+    assert info.value.option == "package_dirs"
+    assert not meshcat_servers(os.getpid())
+
+
+@pytest.mark.parametrize("value, match", [("mypkg", "is not NAME=DIR"), ("=.", "is not NAME=DIR"),
+                                          ("mypkg=/no/such/folder", "/no/such/folder is not a directory")])
+def test_cli_bad_package_dir_is_bad_input(value, match, tmp_path, capsys):
+    try:
+        code = main(["plan", "cartpole", "line", "--html", str(tmp_path / "p.html"), "--package-dir", value])
+    except SystemExit as exc:  # argparse's own exit for a malformed option
+        code = exc.code
+    assert code == 2
+    assert match in capsys.readouterr().err and not (tmp_path / "p.html").exists()
+
+
+# --------------------------------------------------------------------------- the rolling ball
+def _rolled(ballbot, ballbot_plan, corners) -> tuple[ShapePlan, np.ndarray]:
+    """A plan whose ball centre runs along straight legs between ``corners`` (K, 2) [m], one per second,
+    upright (zero lean); returns it and its sample times of the corners."""
+    corners = np.asarray(corners, dtype=float)
+    t = np.linspace(0.0, corners.shape[0] - 1.0, 30 * (corners.shape[0] - 1) + 1)
+    y = np.column_stack([np.interp(t, np.arange(corners.shape[0]), corners[:, k]) for k in range(2)])
+    q_x = np.linalg.solve(ballbot.C_x, (y - ballbot.y0).T).T  # y = C q + y0 with q_s = 0
+    zeros = np.zeros_like(q_x)
+    record = dataclasses.replace(ballbot_plan, t=t, q_x=q_x, q_s=zeros, y_desired=y, y_planned=y)
+    return record, np.arange(corners.shape[0])
+
+
+def _turn(axis_angle: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the rotation vector ``axis_angle`` (3,) (Rodrigues)."""
+    angle = np.linalg.norm(axis_angle)
+    if angle == 0:
+        return np.eye(3)
+    k = axis_angle / angle
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+@pytest.mark.parametrize("corners", [[(0, 0), (0.6, 0)], [(0, 0), (0, 0.5), (0.6, 0.5)], [(0, 0), (0.5, 0), (0.5, 0.6)],
+                                     [(0, 0), (0.4, 0.4)]],
+                         ids=["+x", "+y then +x", "+x then +y", "diagonal"])
+def test_the_ball_turns_as_rolling_without_slip(corners, ballbot, ballbot_plan):
+    """Each straight leg of length d in direction u turns the ball by d / r about z x u, through its centre,
+    and the ball's point touching the floor is at rest."""
+    record, corner_t = _rolled(ballbot, ballbot_plan, corners)
+    ball = the_animation(commands(playback_html(ballbot, record)))["/meshcat/ballbot/visuals/ball_0"]
+    frame_t = ball["frames"] / FPS
+    R, centre = rotation(ball["quaternion"]), ball["position"]
+    np.testing.assert_allclose(centre[:, 2], BALL_RADIUS, atol=1e-12)
+    expected = np.eye(3)
+    for k in range(1, len(corners)):
+        step = np.subtract(corners[k], corners[k - 1])
+        expected = _turn(np.cross([0, 0, 1], [*step, 0]) / BALL_RADIUS) @ expected
+        i = int(np.argmin(np.abs(frame_t - corner_t[k])))
+        np.testing.assert_allclose(R[i], expected, atol=1e-6)  # to the frames' float32 quaternions
+    # a ball-fixed point: the one touching the floor at frame i has zero velocity there; the top one 2 v
+    dt = 1 / FPS
+    for i in range(1, frame_t.size - 1, 7):
+        for height, speed in ((-BALL_RADIUS, 0.0), (BALL_RADIUS, 2.0)):
+            point = R[i].T @ [0, 0, height]  # in the ball's frame
+            v = ((centre[i + 1] + R[i + 1] @ point) - (centre[i - 1] + R[i - 1] @ point)) / (2 * dt)
+            v_centre = np.linalg.norm(centre[i + 1] - centre[i - 1]) / (2 * dt)
+            assert abs(np.linalg.norm(v) - speed * v_centre) < 2e-2 * v_centre + 1e-9
+
+
 # --------------------------------------------------------------------------- bad input
 @pytest.mark.parametrize("call", [playback_html, serve, lambda s, r, **kw: write_html(s, r, "never.html", **kw)])
 @pytest.mark.parametrize("args, error, match", [
@@ -374,16 +660,6 @@ def test_malformed_records_are_refused(cartpole, cartpole_rollout):
     q = np.full_like(cartpole_rollout.q, np.nan)
     with pytest.raises(ValueError, match=r"has 0 finite sample\(s\)"):
         playback_html(cartpole, dataclasses.replace(cartpole_rollout, q=q))
-
-
-def test_a_missing_mesh_is_bad_input_naming_the_file(tmp_path, capsys):
-    text = (REPO / "robots" / "cartpole" / "cartpole.urdf").read_text()
-    urdf = tmp_path / "meshcart.urdf"
-    urdf.write_text(text.replace('<geometry><box size="0.4 0.2 0.1"/></geometry>',
-                                 '<geometry><mesh filename="package://nowhere/cart.stl"/></geometry>', 1))
-    assert main(["plan", str(urdf), "line", "--dt", "0.05", "--html", str(tmp_path / "p.html")]) == 2
-    err = capsys.readouterr().err
-    assert f"{urdf}: cannot read the visual geometry" in err and "package://nowhere/cart.stl" in err
 
 
 # --------------------------------------------------------------------------- no server left behind
@@ -478,7 +754,7 @@ def test_importing_costs_no_meshcat():
 def test_every_parameter_is_documented():
     for name in visualize.__all__:
         obj = getattr(visualize, name)
-        if callable(obj):
+        if callable(obj) and not isinstance(obj, type):
             doc = inspect.getdoc(obj)
             for param in inspect.signature(obj).parameters:
                 assert param in doc, f"{name}: parameter {param!r} is not documented"
