@@ -9,7 +9,9 @@ continuous, each angle of a spherical joint) or [m] (prismatic).
 Resolution rules (:func:`resolve_locks`):
 
 - every pattern must match at least one lockable joint (1-DoF or spherical), else the error
-  names the pattern and lists the movable joints;
+  names the pattern and lists the movable joints; a spherical joint ``J`` is locked whole
+  (each of its three angles at the value) or by its axes ``J_x``, ``J_y``, ``J_z`` (the
+  revolute joints it is modelled by, see :mod:`shapeplan.description`);
 - an exact joint name beats a wildcard pattern; two wildcards giving one joint different
   values are an error (the result would depend on their order);
 - a value must be finite and inside the joint's ``<limit lower upper>`` when it has one;

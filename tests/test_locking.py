@@ -10,39 +10,22 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 import shapeplan
-from shapeplan.description import parse_urdf, read_description
+from shapeplan.description import read_description
 from shapeplan.errors import InputError, SpecError
 from shapeplan.locking import parse_lock_options, reduce_couplings, resolve_locks
 from shapeplan.spec import Coupling, Spec, resolve_couplings
+from test_conventions import run_cli
+from test_conventions import same_dynamics as max_dynamics_difference
 
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = REPO / "tests" / "fixtures" / "conventions"
 TWO_WHEELER = FIXTURES / "gazebo_two_wheeler.urdf"
 TOL = 1e-12
-
-
-def max_dynamics_difference(a, b, seed=0, samples=8) -> float:
-    np.testing.assert_allclose(a.coordinates.T, b.coordinates.T, atol=TOL)
-    rng = np.random.default_rng(seed)
-    q = rng.uniform(-0.6, 0.6, size=(samples, a.n))
-    dq = rng.uniform(-1.0, 1.0, size=(samples, a.n))
-    return max(float(np.abs(a.mass_matrix(q) - b.mass_matrix(q)).max()),
-               float(np.abs(a.bias(q, dq) - b.bias(q, dq)).max()),
-               float(np.abs(a.gravity(q) - b.gravity(q)).max()),
-               float(np.abs(a.F - b.F).max()))
-
-
-def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "shapeplan", *args], capture_output=True, text=True,
-                          cwd=REPO, timeout=120)
 
 
 def copy_two_wheeler(tmp_path: Path, text: str | None = None, sidecar: str | None = None) -> Path:
