@@ -401,6 +401,11 @@ def _settle_questionable_inertials(root: ET.Element, r: _Reader, links: dict[str
         elif q.kind == "inertia" and q.mass < NEGLIGIBLE_MASS_RATIO * total:
             r.warn(who, q.el, f"mass {q.mass:.3g} kg is below {NEGLIGIBLE_MASS_RATIO:g} of the robot's "
                    f"{total:.6g} kg and its inertia is not positive semi-definite: taken as massless")
+        elif q.kind == "inertia" and q.mass < 1e-3 * total:
+            raise ModelError(f"{q.error} [link of {q.mass:.3g} kg: only links lighter than "
+                             f"{NEGLIGIBLE_MASS_RATIO:g} of the robot's {total:.6g} kg are taken as massless; "
+                             "fix the inertia, or remove the <inertial> of a sensor frame]",
+                             path=q.error.path, element=q.error.element, line=q.error.line) from None
         else:
             raise q.error
         link_el = next(el for el in root.findall("link") if el.get("name") == name)

@@ -8,6 +8,7 @@ ambiguous must still be an error naming the culprit (exit 2 on the CLI).
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -103,6 +104,13 @@ def test_heavy_link_with_invalid_inertia_is_an_error(tmp_path):
     # 1 g is not negligible against 1.1 kg: a bad inertia there is a real error.
     text = (FIXTURES / "pybullet_cartpole.urdf").read_text().replace('<mass value="1e-8"/>', '<mass value="1e-3"/>')
     with pytest.raises(ModelError, match=r"p\.urdf:\d+: link 'imu': inertia is not positive definite"):
+        parse_urdf(text, path=tmp_path / "p.urdf")
+
+
+def test_light_but_not_negligible_link_says_the_threshold(tmp_path):
+    text = (FIXTURES / "pybullet_cartpole.urdf").read_text().replace('<mass value="1e-8"/>', '<mass value="1e-5"/>')
+    with pytest.raises(ModelError, match=r"link 'imu': inertia is not positive definite.*\[link of 1e-05 kg: only links "
+                                         r"lighter than 1e-06 of the robot's 1.10001 kg are taken as massless"):
         parse_urdf(text, path=tmp_path / "p.urdf")
 
 
@@ -219,6 +227,15 @@ def test_ambiguous_files_exit_2(tmp_path, old, new, culprit):
     result = run_cli("check", str(path))
     assert result.returncode == 2, result.stderr
     assert culprit in result.stderr and "Traceback" not in result.stderr
+
+
+def test_check_json_model_carries_warnings_and_locks():
+    result = run_cli("check", str(FIXTURES / "spherical_cartpole.urdf"), "--lock", "hinge_z", "--json")
+    assert result.returncode == 0, result.stderr
+    model = json.loads(result.stdout)["model"]
+    assert model["locked"] == {"hinge_z": 0.0}
+    assert model["warnings"] == list(read_description(FIXTURES / "spherical_cartpole.urdf").warnings)
+    assert model["root"] == "world" and model["ground"] is None
 
 
 def test_cli_prints_each_warning_on_stderr():
