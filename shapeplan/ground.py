@@ -47,6 +47,9 @@ HORIZONTAL_TOL = 1e-3
 CONTACT_TOL = 1e-4
 #: A wheel's centre must lie within this of its joint's axis line [m].
 AXLE_TOL = 1e-4
+#: Another wheel is on the same axle when its centre is within AXLE_TOL + this * r of the axle line
+#: and its radius within this * r (CAD exports place wheels a millimetre apart).
+PARTNER_RTOL = 0.02
 #: Limits written on the generated joints: ground translations [m], leans [rad], ball angles [rad].
 _GROUND_LIMIT, _LEAN_LIMIT, _BALL_LIMIT = 100.0, 0.5 * math.pi, 1.0e6
 
@@ -360,12 +363,19 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
     return _contact_from(description, lowest, shapes, placements, ground)
 
 
-def _wheel_axis(description: Description, link: str, placements, shape_axis: np.ndarray | None) -> tuple[np.ndarray, str]:
-    """The world axis of the joint that turns wheel ``link``, and that joint's name."""
+def _wheel_axis(description: Description, link: str, placements,
+                shape_axis: np.ndarray | None) -> tuple[np.ndarray, str | None]:
+    """The world axis of the joint that turns wheel ``link``, and that joint's name.
+
+    A wheel that is (fixed to) the free root turns with the whole robot: its axis is the
+    cylinder's and there is no joint (``None``).
+    """
     parent = {j.child: j for j in description.joints.values()}
     joint = parent.get(link)
     while joint is not None and joint.type == "fixed":  # a tyre fixed to a hub
         joint = parent.get(joint.parent)
+    if shape_axis is not None and (joint is None or joint.type == "floating"):
+        return shape_axis, None
     if joint is None or joint.type not in ("continuous", "revolute"):
         raise ModelError(f"wheel link '{link}' is not turned by a continuous or revolute joint, so it cannot roll; "
                          "put it on a continuous joint", path=description.path, element=f"link '{link}'")
@@ -375,6 +385,21 @@ def _wheel_axis(description: Description, link: str, placements, shape_axis: np.
                          f"its cylinder's axis {np.round(shape_axis, 6).tolist()}; the wheel cannot roll",
                          path=description.path, element=f"joint '{joint.name}'", line=joint.line)
     return axis, joint.name
+
+
+def _on_axle(description: Description, shape: _Shape, placements) -> np.ndarray:
+    """The wheel's centre on its joint's axis line (CAD exports put a cylinder a little off it)."""
+    axis, joint = _wheel_axis(description, shape.link, placements, shape.axis)
+    if joint is None:
+        return shape.centre
+    origin = placements[description.joints[joint].child][:3, 3]
+    centre = origin + axis * float(axis @ (shape.centre - origin))
+    off = float(np.linalg.norm(shape.centre - centre))
+    if off > AXLE_TOL + PARTNER_RTOL * shape.radius:
+        raise ModelError(f"the collision cylinder of wheel '{shape.link}' is {off:.4g} m off the axis of joint "
+                         f"'{joint}' that turns it; the wheel cannot roll about that axis",
+                         path=description.path, element=f"joint '{joint}'")
+    return centre
 
 
 def _contact_from(description, lowest: _Shape, shapes, placements, ground: GroundSpec | None) -> _Contact:
@@ -392,21 +417,24 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
                              path=description.path, element=f"link '{touching[0].link}'")
         return _Contact("ball", (lowest.link,), lowest.centre, radius, np.zeros(3), source)
     axis, _ = _wheel_axis(description, lowest.link, placements, lowest.axis)
-    links, centres = [lowest.link], [lowest.centre]
-    for s in touching:
-        off_axle = np.linalg.norm(np.cross(s.centre - lowest.centre, axis))
-        if not (s.horizontal and np.linalg.norm(np.cross(s.axis, axis)) < HORIZONTAL_TOL and off_axle < AXLE_TOL
-                and abs(s.radius - lowest.radius) < CONTACT_TOL):
-            if ground is not None and ground.link is not None:
-                continue  # the user chose the axle; other contacts are theirs to judge
-            raise ModelError(f"wheel '{lowest.link}' and {s.describe()} both touch the ground but are not coaxial "
-                             f"({off_axle:.4g} m off the axle of '{lowest.link}'); shapeplan models "
-                             f"robots balancing on one axle; {_add_ground_hint(description)}",
-                             path=description.path, element=f"link '{s.link}'")
-        if s.link not in links:
-            _wheel_axis(description, s.link, placements, s.axis)
+    # coaxial partners: wheels on the same axle line, even a little higher (CAD exports differ by a mm)
+    reach = AXLE_TOL + PARTNER_RTOL * lowest.radius
+    links, centres = [lowest.link], [_on_axle(description, lowest, placements)]
+    for s in shapes:
+        if s.link in links or not s.horizontal or np.linalg.norm(np.cross(s.axis, axis)) >= HORIZONTAL_TOL:
+            continue
+        if np.linalg.norm(np.cross(s.centre - lowest.centre, axis)) < reach \
+                and abs(s.radius - lowest.radius) <= PARTNER_RTOL * lowest.radius:
             links.append(s.link)
-            centres.append(s.centre)
+            centres.append(_on_axle(description, s, placements))
+    for s in touching:
+        if s.link in links or (ground is not None and ground.link is not None):
+            continue  # with [ground] link the user chose the axle; other contacts are theirs to judge
+        off_axle = np.linalg.norm(np.cross(s.centre - lowest.centre, axis))
+        raise ModelError(f"wheel '{lowest.link}' and {s.describe()} both touch the ground but are not coaxial "
+                         f"({off_axle:.4g} m off the axle of '{lowest.link}'); shapeplan models "
+                         f"robots balancing on one axle; {_add_ground_hint(description)}",
+                         path=description.path, element=f"link '{s.link}'")
     if len(links) > 1:
         source = source.replace(f"collision cylinder of link '{lowest.link}'",
                                 "collision cylinders of links " + ", ".join(f"'{n}'" for n in links))
@@ -569,19 +597,20 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     ball = contact.links[0]
     r = contact.radius
     c = contact.centre
-    path = _path(description, free.link, ball)
-    turning = [j for j in path if j.type in ("spherical", "floating") and j.name not in locked]
-    if ball == free.link or not turning:
-        joints = ", ".join(f"'{j.name}' ({j.type}{', locked' if j.name in locked else ''})" for j in path)
-        where = "is the root link" if ball == free.link else \
-            f"is not on a spherical joint below the body '{free.link}' (joints between them: {joints})"
-        raise ModelError(f"the ball '{ball}' {where}; a ballbot's ball turns under the body on a spherical "
-                         "joint (pybullet's way)", path=description.path, element=f"link '{ball}'")
-    sph = turning[-1]
-    _refuse_free_joints(description, path, ball, [sph.name], locked)
-    _remove(tree, "joint", [sph.name])
+    sph = None
+    if ball != free.link:
+        path = _path(description, free.link, ball)
+        turning = [j for j in path if j.type in ("spherical", "floating") and j.name not in locked]
+        if not turning:
+            joints = ", ".join(f"'{j.name}' ({j.type}{', locked' if j.name in locked else ''})" for j in path)
+            raise ModelError(f"the ball '{ball}' is not on a spherical joint below the body '{free.link}' (joints "
+                             f"between them: {joints}); a ballbot's ball turns under the body on a spherical joint "
+                             "(pybullet's way)", path=description.path, element=f"link '{ball}'")
+        sph = turning[-1]
+        _refuse_free_joints(description, path, ball, [sph.name], locked)
+        _remove(tree, "joint", [sph.name])
     transmitted = []
-    for tr in [el for el in tree if el.tag == "transmission"]:
+    for tr in [el for el in tree if el.tag == "transmission" and sph is not None]:
         if any((jel.get("name") or (jel.text or "").strip()) == sph.name for jel in tr.findall("joint")):
             tree.remove(tr)
             transmitted = [sph.name]
@@ -590,24 +619,29 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     centre = w.link(f"{ball}_center")
     gx = w.joint("ground_x", "prismatic", world, gx_link, (0, 0, r), (0, 0, 0), (1, 0, 0), _GROUND_LIMIT)
     gy = w.joint("ground_y", "prismatic", gx_link, centre, (0, 0, 0), (0, 0, 0), (0, 1, 0), _GROUND_LIMIT)
+    ry_link = w.link(f"{ball}_ry_link")
+    ry = w.joint(f"{ball}_ry", "revolute", centre, ry_link, (0, 0, 0), (0, 0, 0), (0, 1, 0), _BALL_LIMIT)
+    rx_link = w.link(f"{ball}_rx_link")
+    rx = w.joint(f"{ball}_rx", "revolute", ry_link, rx_link, (0, 0, 0), (0, 0, 0), (1, 0, 0), _BALL_LIMIT)
+    # a rotation w about +y moves the centre by w y x (0, 0, r) = (w r, 0, 0); about +x by (0, -w r, 0)
+    couplings = [Coupling(joint=ry, follows={gx: 1.0 / r}), Coupling(joint=rx, follows={gy: -1.0 / r})]
+    _check_ball_inertia(description, ball, warnings)
+    if sph is None:  # the ball is the root (a pendulum-driven sphere): what hangs inside turns with it
+        w.hang(rx_link, free.link, free.pose, c)
+        warnings.append(f"ball '{ball}' is the root link: it rolls without slip and does not spin about the "
+                        "vertical, carrying what hangs inside it")
+        return couplings, centre, [], (), {}, transmitted
     lean_y_link = w.link("lean_y_link")
     lean_y = w.joint("lean_y", "revolute", centre, lean_y_link, (0, 0, 0), (0, 0, 0), (0, 1, 0), _LEAN_LIMIT)
     lean_x_link = w.link("lean_x_link")
     lean_x = w.joint("lean_x", "revolute", lean_y_link, lean_x_link, (0, 0, 0), (0, 0, 0), (1, 0, 0), _LEAN_LIMIT)
     w.hang(lean_x_link, free.link, free.pose, c)
-    ry_link = w.link(f"{ball}_ry_link")
-    ry = w.joint(f"{ball}_ry", "revolute", centre, ry_link, (0, 0, 0), (0, 0, 0), (0, 1, 0), _BALL_LIMIT)
-    rx_link = w.link(f"{ball}_rx_link")
-    rx = w.joint(f"{ball}_rx", "revolute", ry_link, rx_link, (0, 0, 0), (0, 0, 0), (1, 0, 0), _BALL_LIMIT)
     w.hang(rx_link, sph.child, placements[sph.child], c)
-    # a rotation w about +y moves the centre by w y x (0, 0, r) = (w r, 0, 0); about +x by (0, -w r, 0)
-    couplings = [Coupling(joint=ry, follows={gx: 1.0 / r}), Coupling(joint=rx, follows={gy: -1.0 / r})]
     # the planar-decoupled motors of robots/ballbot: torque between ball and body about y, then x
     drive = (Actuator(name=f"{sph.name}_y", joints={ry: 1.0, lean_y: -1.0}),
              Actuator(name=f"{sph.name}_x", joints={rx: 1.0, lean_x: -1.0}))
     warnings.append(f"ball '{ball}' rolls without slip and does not spin about the vertical; its drive "
                     f"'{sph.name}' (named in --actuated) acts about y and x between ball and body")
-    _check_ball_inertia(description, sph.child, warnings)
     return couplings, centre, [sph.name], drive, {}, transmitted
 
 
@@ -633,12 +667,22 @@ def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Cont
     world = w.world()
     gx_link_name = w.link("axle_center")
     gx = w.joint("ground_x", "prismatic", world, gx_link_name, (0, 0, r), (0, 0, 0), h, _GROUND_LIMIT)
+    if free.link in contact.links or _wheel_axis(description, contact.links[0], placements, a)[1] is None:
+        # the wheel is the root (a unicycle): it rolls, x = r * angle, carrying what hangs from it
+        roll_link = w.link("roll_link")
+        roll = w.joint("roll", "revolute", gx_link_name, roll_link, (0, 0, 0), (0, 0, 0), a, _BALL_LIMIT)
+        w.hang(roll_link, free.link, free.pose, c)
+        warnings.append(f"wheel '{contact.links[0]}' is the root link: it rolls in the plane of its heading "
+                        "carrying what hangs from it; yaw is not modelled")
+        return [Coupling(joint=roll, follows={gx: 1.0 / r})], gx_link_name, [], (), {}, []
     lean_link = w.link("lean_link")
     lean = w.joint("lean", "revolute", gx_link_name, lean_link, (0, 0, 0), (0, 0, 0), a, _LEAN_LIMIT)
     w.hang(lean_link, free.link, free.pose, c)
     couplings, signs = [], {}
     for link in contact.links:
         axis, joint_name = _wheel_axis(description, link, placements, None)
+        if joint_name in signs:  # two collision links on one wheel joint (a hub and its tyre)
+            continue
         joint = description.joints[joint_name]
         path = _path(description, free.link, joint.child)
         _refuse_free_joints(description, path, link, [joint_name], locked)

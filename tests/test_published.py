@@ -319,3 +319,66 @@ def test_ball_not_on_a_spherical_joint_exit_2(tmp_path, capsys):
                                         '<joint name="ball_joint" type="continuous"><axis xyz="0 1 0"/>'))
     _check_fails(capsys, path, "the ball 'ball' is not on a spherical joint below the body 'base_link' "
                  "(joints between them: 'ball_joint' (continuous))")
+
+
+# --------------------------------------------------------------------------------------
+# Wheel motors from --actuated or transmissions; a ball that is the root
+# --------------------------------------------------------------------------------------
+
+
+def test_one_named_wheel_is_the_axle_motor(tmp_path):
+    # a unit torque on one wheel does the same work as a unit total torque on both
+    system = shapeplan.load(TWO_WHEELER, actuated=["right_wheel_joint"])
+    assert system.coordinates.actuators == ("right_wheel_joint",)
+    _same_mass_matrix("wheeled_pendulum", system)
+
+
+def test_wheel_transmissions_make_the_axle_motor(tmp_path):
+    transmissions = "".join(
+        f'<transmission name="{side}_trans"><type>transmission_interface/SimpleTransmission</type>'
+        f'<joint name="{side}_wheel_joint"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>'
+        f'<actuator name="{side}_motor"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>'
+        for side in ("left", "right"))
+    text = TWO_WHEELER.read_text().replace('effort="10"', 'effort="0"')
+    path = _variant(tmp_path, TWO_WHEELER, (TWO_WHEELER.read_text(), text.replace("</robot>", transmissions + "</robot>")))
+    system = shapeplan.load(path)
+    assert system.coordinates.actuators == ("left_wheel_joint+right_wheel_joint",)
+    _same_mass_matrix("wheeled_pendulum", system)
+    assert shapeplan.load(_variant(tmp_path, TWO_WHEELER, (TWO_WHEELER.read_text(), text), name="passive.urdf")).m == 0
+
+
+SPHERE_BOT = """<?xml version="1.0"?>
+<robot name="sphere_bot">
+  <link name="shell">
+    <inertial><mass value="2.0"/>
+      <inertia ixx="0.05333333333333334" ixy="0" ixz="0" iyy="0.05333333333333334" iyz="0" izz="0.05333333333333334"/>
+    </inertial>
+    <collision><geometry><sphere radius="0.2"/></geometry></collision>
+  </link>
+  <joint name="pendulum_joint" type="continuous">
+    <parent link="shell"/><child link="pendulum"/><axis xyz="0 1 0"/><limit effort="5" velocity="10"/>
+  </joint>
+  <link name="pendulum">
+    <inertial><origin xyz="0 0 -0.1"/><mass value="1.0"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/>
+    </inertial>
+  </link>
+</robot>
+"""
+
+
+def test_ball_that_is_the_root_rolls_with_what_hangs_inside(tmp_path):
+    path = tmp_path / "sphere_bot.urdf"
+    path.write_text(SPHERE_BOT)
+    system = shapeplan.load(path)
+    info = system.model_info
+    assert (info.root, info.ground.kind, info.ground.link, info.ground.radius_m) == ("floating", "ball", "shell", 0.2)
+    c = system.coordinates
+    assert set(c.independent) == {"ground_x", "ground_y", "pendulum_joint"}  # the shell's angles follow the roll
+    # kinetic energy of a unit roll along x at the file's pose, the pendulum held relative to the shell:
+    # the shell turns at 1/r, the pendulum's COM (d below the centre) moves at 1 - d/r
+    dq = c.T[:, c.independent.index("ground_x")]
+    kinetic = 0.5 * dq @ system.mass_matrix(-c.T @ c.r_eq)[0] @ dq
+    r, d = 0.2, 0.1
+    expected = 0.5 * (2.0 + 0.05333333333333334 / r**2 + 1.0 * (1 - d / r) ** 2 + 0.001 / r**2)
+    assert abs(kinetic - expected) < 1e-12
