@@ -197,14 +197,13 @@ class Linearization:
     rates: np.ndarray
 
 
-def linearize(system: System, step: float = 1e-6) -> Linearization:
-    """Linearise the output-form constraint at the origin (central differences of G_s)."""
-    m = system.n_s
+def linearize(system: System) -> Linearization:
+    """Linearise the output-form constraint at the origin (G0 from Pinocchio's gravity derivatives)."""
+    m, nx = system.n_s, system.n_x
     zero = np.zeros((1, m))
     c = output_coefficients(system, zero, zero)
     B0, A0 = c.B[0], c.A[0]
-    E = np.eye(m) * step
-    G0 = ((system.G_s(E) - system.G_s(-E)) / (2 * step)).T
+    G0 = system.gravity_jacobian(np.zeros(system.n))[0][nx:, nx:]
     K = -np.linalg.solve(B0, G0)
     mu = np.linalg.eigvals(-np.linalg.solve(A0, G0))
     rates = np.sqrt(np.abs(mu.real)) * np.sign(mu.real)

@@ -1,9 +1,14 @@
-"""``check``: kinetic symmetry and properties (i)–(xi) of METHOD.md §2, each with evidence.
+"""``check``: kinetic symmetry, properties (i)–(xi) of METHOD.md §2 and the exact planner's need, each with evidence.
+
+The checker is a registry (:data:`REGISTRY`): one function per property, registered with
+:func:`register` under its id with its title and the planners that need it, evaluated in
+order on one :class:`Neighbourhood`. Besides (i)–(xi), ``hyperbolic`` checks what the exact
+planner (stable inversion) needs: zero dynamics about the upright with unstable rates λ > 0.
 
 Everything is evaluated in the System's decoupled coordinates, about the upright
 equilibrium the loader found (not the zero configuration), on a neighbourhood sampled with
-a seeded generator. Derivatives are central differences of Pinocchio quantities with step
-``1e-6``; their error (~1e-10 relative) sits far below the tolerances below.
+a seeded generator. Derivatives of gravity and inertia are Pinocchio's analytic ones
+(:meth:`System.gravity_jacobian`, :meth:`System.mass_derivatives`).
 
 Tolerances (all relative, so that the verdict does not depend on units or robot size):
 
@@ -18,35 +23,31 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
+import pinocchio as pin
 
+from .dynamic_constraint import linearize
 from .system import System
 
-__all__ = ["PropertyResult", "PropertyReport", "check", "property_report", "PROPERTY_IDS", "PROPERTY_TITLES"]
-
-PROPERTY_IDS = ("kinetic_symmetry", "i", "ii", "iii", "iv", "v", "vi", "vii", "viii", "ix", "x", "xi")
-PROPERTY_TITLES = {
-    "kinetic_symmetry": "inertia matrix independent of the external variables",
-    "i": "shape variables unactuated, no input coupling (after a change of coordinates)",
-    "ii": "as many external as shape variables as inputs (n = 2m)",
-    "iii": "gravity independent of the external variables",
-    "iv": "M_xx constant",
-    "v": "rows of M_xs differentially symmetric",
-    "vi": "M_sx full rank near the origin (strong inertial coupling)",
-    "vii": "dG_s/dq_s invertible at the origin",
-    "viii": "d(M_sx^-1 G_s)/dq_s invertible at the origin",
-    "ix": "M_ss full rank near the origin",
-    "x": "d(M_ss^-1 G_s)/dq_s invertible at the origin",
-    "xi": "M_ss^-1 M_sx non-zero at the origin",
-}
-#: The properties the planners rely on (METHOD.md §3–§4).
-PLANNER_PROPERTIES = ("kinetic_symmetry", "i", "ii", "iii", "iv", "v", "vi", "vii", "viii")
+__all__ = [
+    "PropertyResult",
+    "PropertyReport",
+    "Property",
+    "Neighbourhood",
+    "REGISTRY",
+    "register",
+    "check",
+    "property_report",
+    "required_properties",
+    "PROPERTY_IDS",
+    "PROPERTY_TITLES",
+    "PLANNER_PROPERTIES",
+]
 
 RELATIVE_TOL = 1e-7
 RANK_TOL = 1e-8
-_STEP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -157,22 +158,422 @@ def _result(pid: str, holds: bool, evidence: dict, tolerance: float, reason: str
     return PropertyResult(pid, bool(holds), _jsonable(evidence), float(tolerance), "" if holds else reason)
 
 
-def _fd(fun, x: np.ndarray) -> np.ndarray:
-    """Central differences of ``fun`` (n,) -> array, stacked on a leading axis of size n."""
-    out = []
-    for k in range(x.size):
-        e = np.zeros_like(x)
-        e[k] = _STEP
-        out.append((fun(x + e) - fun(x - e)) / (2 * _STEP))
-    return np.stack(out)
-
-
 def _names(labels, indices):
     return ", ".join(f"'{labels[i]}'" for i in indices)
 
 
+class Neighbourhood:
+    """What every property function reads: the system, its scales, the sampled neighbourhood.
+
+    Quantities several properties share (inertia over the samples, its derivatives, gravity's
+    Jacobian at the origin, the output-form linearisation) are computed once, on first use.
+    The verdicts already reached are in ``results`` (properties are evaluated in registry
+    order, and a later one may build on an earlier one: (viii) on (vi), (x) and (xi) on (ix)).
+
+    Attributes:
+        system: The system checked.
+        Q: Neighbourhood samples in the System's coordinates, (samples, n): external
+            variables over ±1, shape variables over ±``radius``.
+        radius: Half-width of the shape-variable neighbourhood [rad] or [m].
+        scale_M: max ``|M|`` (inertia tolerances are relative to it).
+        scale_G: ``scale_M`` times the magnitude of gravity (gravity tolerances).
+        results: Verdicts so far, by property id.
+    """
+
+    def __init__(self, system: System, samples: int, radius: float, seed: int):
+        self.system = system
+        c = system.coordinates
+        self.n, self.m, self.nx, self.ns = system.n, system.m, system.n_x, system.n_s
+        self.ext_names, self.shape_names = c.external_names, c.shape_names
+        self.g = system.gravity_magnitude
+        self.scale_M = max(system.inertia_scale, 1e-12)
+        self.scale_G = self.scale_M * max(self.g, 1e-12)
+        self.tol_M = RELATIVE_TOL * self.scale_M
+        self.tol_G = RELATIVE_TOL * self.scale_G
+        rng = np.random.default_rng(seed)
+        self.Q = np.zeros((samples, self.n))
+        self.Q[:, : self.nx] = rng.uniform(-1.0, 1.0, size=(samples, self.nx))
+        self.Q[:, self.nx :] = rng.uniform(-radius, radius, size=(samples, self.ns))
+        self.radius = radius
+        self.results: dict[str, PropertyResult] = {}
+        self._cache: dict[str, Any] = {}
+
+    def _once(self, key, compute):
+        if key not in self._cache:
+            self._cache[key] = compute()
+        return self._cache[key]
+
+    @property
+    def inertia(self) -> np.ndarray:
+        """M at the origin and at every sample, (1 + samples, n, n)."""
+        return self._once("inertia", lambda: self.system.mass_matrix(np.vstack([np.zeros(self.n), self.Q])))
+
+    @property
+    def inertia_derivatives(self) -> np.ndarray:
+        """∂M/∂q at the first 8 samples, (8, n, n, n) indexed [sample, k, i, j]."""
+        return self._once("dM", lambda: self.system.mass_derivatives(self.Q[:8]))
+
+    @property
+    def origin_derivatives(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """At the origin: ``M`` (n, n), ``G`` (n,), ``∂G/∂q`` (n, n) and ``∂M/∂q`` (n, n, n)."""
+        def compute():
+            zero = np.zeros(self.n)
+            return (self.inertia[0], self.system.gravity(zero)[0], self.system.gravity_jacobian(zero)[0],
+                    self.system.mass_derivatives(zero)[0])
+        return self._once("origin", compute)
+
+
+@dataclass(frozen=True)
+class Property:
+    """One registered property: its id, title and the function that decides it.
+
+    Attributes:
+        id: ``"kinetic_symmetry"``, ``"i"`` … ``"xi"`` or ``"hyperbolic"``.
+        title: What it says, in one line.
+        decide: ``Neighbourhood -> PropertyResult``; its docstring says what is computed.
+        needed_by: The planner methods that rely on it (``"exact"``, ``"paper"``).
+    """
+
+    id: str
+    title: str
+    decide: Callable[[Neighbourhood], PropertyResult]
+    needed_by: tuple[str, ...] = ()
+
+
+#: Every property, in the order they are checked and reported.
+REGISTRY: dict[str, Property] = {}
+_BOTH = ("exact", "paper")
+
+
+def register(pid: str, title: str, needed_by: tuple[str, ...] = ()):
+    """Decorator: add a property function to :data:`REGISTRY` under ``pid``."""
+
+    def add(fun: Callable[[Neighbourhood], PropertyResult]):
+        if pid in REGISTRY:
+            raise ValueError(f"property '{pid}' registered twice")
+        REGISTRY[pid] = Property(pid, title, fun, needed_by)
+        return fun
+
+    return add
+
+
+@register("kinetic_symmetry", "inertia matrix independent of the external variables", _BOTH)
+def _kinetic_symmetry(nb: Neighbourhood) -> PropertyResult:
+    """At least one coordinate leaves M unchanged (the loader's split, with its max |∂M/∂r_k|)."""
+    c = nb.system.coordinates
+    per_coord = {c.independent[k]: float(c.max_dM[k]) for k in range(len(c.independent))}
+    return _result(
+        "kinetic_symmetry", nb.nx > 0,
+        {"headline": "external_count", "external_count": nb.nx, "max_abs_dM_dq": per_coord,
+         "relative_to": "max |M| = %.6g" % nb.scale_M},
+        RELATIVE_TOL * nb.scale_M,
+        "the inertia matrix changes with every joint ("
+        + ", ".join(f"{k}: {v:.3g}" for k, v in per_coord.items())
+        + "), so no variable is external: nothing can be moved without changing the inertia",
+    )
+
+
+@register("i", "shape variables unactuated, no input coupling (after a change of coordinates)", _BOTH)
+def _no_input_coupling(nb: Neighbourhood) -> PropertyResult:
+    """The actuation in the decoupled coordinates is ``[I; 0]`` (residual of F against it)."""
+    c, n, m, nx = nb.system.coordinates, nb.n, nb.m, nb.nx
+    F = nb.system.F
+    target = np.vstack([np.eye(m), np.zeros((n - m, m))]) if n >= m else None
+    residual = float(np.abs(F - target).max()) if target is not None and c.decoupled else float("inf")
+    if nx != m:
+        reason = (f"there are {m} inputs ({', '.join(c.actuators)}) but {nx} external variables "
+                  f"({', '.join(nb.ext_names) or 'none'}), so no change of coordinates makes the inputs act "
+                  "on the external variables alone")
+    elif not c.decoupled:
+        reason = (f"the inputs ({', '.join(c.actuators)}) do not move the external variables "
+                  f"({', '.join(nb.ext_names)}) independently (F_x is singular), so the input coupling cannot be removed")
+    else:
+        reason = "after the change of coordinates the input matrix is not [I; 0]"
+    return _result(
+        "i", c.decoupled and residual <= 1e-9,
+        {"headline": "residual", "residual": residual, "decoupled": c.decoupled, "inputs": list(c.actuators),
+         "F": F, "change_of_coordinates": c.describe()},
+        1e-9, reason,
+    )
+
+
+@register("ii", "as many external as shape variables as inputs (n = 2m)", _BOTH)
+def _counts(nb: Neighbourhood) -> PropertyResult:
+    """Counts of coordinates, inputs, external and shape variables."""
+    n, m, nx, ns = nb.n, nb.m, nb.nx, nb.ns
+    return _result(
+        "ii", nx == ns == m,
+        {"headline": "counts", "counts": f"n={n}, m={m}, external={nx}, shape={ns}", "n": n, "m": m,
+         "external": nx, "shape": ns},
+        0.0,
+        f"{n} coordinates with {m} inputs: the class needs n = 2m, as many shape variables "
+        f"({ns}: {', '.join(nb.shape_names) or 'none'}) and external variables ({nx}: {', '.join(nb.ext_names) or 'none'}) "
+        f"as inputs ({m})" + _lock_hint(nb.shape_names, ns - nx),
+    )
+
+
+@register("iii", "gravity independent of the external variables", _BOTH)
+def _gravity_symmetry(nb: Neighbourhood) -> PropertyResult:
+    """``G_x`` and ``∂G/∂q_x`` (Pinocchio's gravity derivatives) vanish at 6 samples: V is independent of q_x."""
+    nx = nb.nx
+    dG, Gx, worst = 0.0, 0.0, None
+    if nx:
+        Q = nb.Q[:6]
+        G = nb.system.gravity(Q)
+        J = nb.system.gravity_jacobian(Q)  # [s, i, k] = ∂G_i/∂q_k
+        for gq, Jq in zip(G, J):
+            gx = np.abs(gq[:nx])
+            d = np.abs(Jq[:, :nx]).max(axis=0)  # |∂G/∂q_x[k]| over all rows
+            if max(gx.max(), d.max()) > max(Gx, dG):
+                worst = int(np.argmax(np.maximum(gx, d)))
+            Gx, dG = max(Gx, float(gx.max())), max(dG, float(d.max()))
+    return _result(
+        "iii", nx > 0 and Gx <= nb.tol_G and dG <= nb.tol_G,
+        {"headline": "max_abs_Gx", "max_abs_Gx": Gx, "max_abs_dG_dqx": dG},
+        nb.tol_G,
+        "no external variables" if nx == 0 else
+        f"gravity acts on the external variable '{nb.ext_names[worst] if worst is not None else '?'}' "
+        f"(|G_x| up to {Gx:.3g}, |dG/dq_x| up to {dG:.3g}): the potential energy changes when the robot moves "
+        "(a slope, or an external joint whose axis is tilted against gravity)",
+    )
+
+
+@register("iv", "M_xx constant", _BOTH)
+def _mxx_constant(nb: Neighbourhood) -> PropertyResult:
+    """``∂M_xx/∂q_s`` (Pinocchio's RNEA derivatives) vanishes at 8 samples."""
+    nx, ns = nb.nx, nb.ns
+    dMxx = float(np.abs(nb.inertia_derivatives[:, nx:, :nx, :nx]).max()) if nx and ns else 0.0
+    return _result(
+        "iv", nx > 0 and ns > 0 and dMxx <= nb.tol_M,
+        {"headline": "max_abs_dMxx_dqs", "max_abs_dMxx_dqs": dMxx},
+        nb.tol_M,
+        "no external or no shape variables" if not (nx and ns) else
+        f"M_xx, the inertia the inputs see, changes with the shape variables ({', '.join(nb.shape_names)}) by up to {dMxx:.3g} per unit",
+    )
+
+
+@register("v", "rows of M_xs differentially symmetric", _BOTH)
+def _mxs_symmetric(nb: Neighbourhood) -> PropertyResult:
+    """Each row i of M_xs has a symmetric Jacobian ``∂M_xs[i, a]/∂q_s[k]`` at 8 samples."""
+    nx, ns = nb.nx, nb.ns
+    asym = 0.0
+    if nx and ns:
+        dM = nb.inertia_derivatives[:, nx:]  # (8, ns, n, n): ∂M/∂q_s[k]
+        J = dM[:, :, :nx, nx:].transpose(0, 2, 3, 1)  # [s, i, a, k]
+        asym = float(np.abs(J - J.transpose(0, 1, 3, 2)).max())
+    return _result(
+        "v", nx > 0 and ns > 0 and asym <= nb.tol_M,
+        {"headline": "max_asymmetry", "max_asymmetry": asym},
+        nb.tol_M,
+        "no external or no shape variables" if not (nx and ns) else
+        f"a row of M_xs is not a gradient field: its Jacobian in ({', '.join(nb.shape_names)}) is asymmetric by {asym:.3g}, "
+        "so the Coriolis terms depend on the external velocities",
+    )
+
+
+def _rank_property(nb: Neighbourhood, pid: str, block: np.ndarray, label: str) -> PropertyResult:
+    if block.shape[1] == 0 or block.shape[2] == 0:
+        return _result(pid, False, {"headline": "shape", "shape": list(block.shape[1:])}, RANK_TOL,
+                       f"{label} is empty: there are no {'shape' if block.shape[1] == 0 else 'external'} variables")
+    sv = np.linalg.svd(block, compute_uv=False)
+    ratio = float((sv[:, -1] / np.maximum(sv[:, 0], 1e-300)).min())
+    square = block.shape[1] == block.shape[2]
+    ok = ratio >= RANK_TOL and sv[:, 0].max() >= RANK_TOL * nb.scale_M and square
+    ev = {"headline": "min_sv_ratio", "min_sv_ratio": ratio, "smallest_singular_value": float(sv[:, -1].min()),
+          "largest_singular_value": float(sv[:, 0].max()), "singular_values_at_origin": sv[0],
+          "samples": int(block.shape[0]), "radius": nb.radius}
+    if not square:
+        why = f"{label} is {block.shape[1]}x{block.shape[2]}, not square, because (ii) fails"
+    else:
+        why = (f"{label} loses rank near the origin (smallest/largest singular value {ratio:.3g}): "
+               "the shape variables do not couple inertially to the external ones")
+    return _result(pid, ok, ev, RANK_TOL, why)
+
+
+def _jacobian_property(nb: Neighbourhood, pid: str, jacobian: Callable[[], np.ndarray], label: str,
+                       ref: float) -> PropertyResult:
+    """A Jacobian at the origin that must be square and invertible; ``jacobian()`` builds it."""
+    if nb.ns == 0:
+        return _result(pid, False, {"headline": "shape", "shape": 0}, RANK_TOL, "there are no shape variables")
+    try:
+        J = jacobian()  # (rows, ns): J[i, k] = ∂f_i/∂q_s[k]
+    except np.linalg.LinAlgError:
+        return _result(pid, False, {"headline": "singular", "singular": True}, RANK_TOL,
+                       f"{label} cannot be formed: the matrix to invert is singular at the origin")
+    sv = np.linalg.svd(J, compute_uv=False)
+    square = J.shape[0] == J.shape[1]
+    ok = square and sv.size and sv[-1] >= RANK_TOL * max(sv[0], 0) and sv[0] >= RANK_TOL * ref
+    ev = {"headline": "singular_values", "singular_values": sv, "jacobian": J}
+    if square:
+        ev["eigenvalues"] = np.linalg.eigvals(J)
+    if not square:
+        why = f"{label} is {J.shape[0]}x{J.shape[1]}, not square, because (ii) fails"
+    elif sv.size == 0 or sv[0] < RANK_TOL * ref:
+        why = f"{label} is zero at the origin: gravity does not act on the shape variables ({', '.join(nb.shape_names)})"
+    else:
+        why = f"{label} is singular at the origin (singular values {', '.join(f'{s:.3g}' for s in sv)})"
+    return _result(pid, bool(ok), ev, RANK_TOL, why)
+
+
+def _inverse_times_gravity_jacobian(nb: Neighbourhood, rows: slice) -> np.ndarray:
+    """``∂(M_sr⁻¹ G_s)/∂q_s`` at the origin for the block ``M_sr = M[s, rows]`` (analytic).
+
+    ``∂(M⁻¹G)/∂q_k = M⁻¹ (∂G/∂q_k − ∂M/∂q_k M⁻¹ G)``, with Pinocchio's derivatives of G and M.
+    """
+    nx = nb.nx
+    M, G, dG, dM = nb.origin_derivatives
+    block = M[nx:, rows]
+    y = np.linalg.solve(block, G[nx:])
+    cols = [np.linalg.solve(block, dG[nx:, nx + k] - dM[nx + k][nx:, rows] @ y) for k in range(nb.ns)]
+    return np.stack(cols, axis=1)
+
+
+@register("vi", "M_sx full rank near the origin (strong inertial coupling)", _BOTH)
+def _msx_rank(nb: Neighbourhood) -> PropertyResult:
+    """Singular values of M_sx at the origin and at every sample."""
+    return _rank_property(nb, "vi", nb.inertia[:, nb.nx :, : nb.nx], "M_sx")
+
+
+@register("vii", "dG_s/dq_s invertible at the origin", _BOTH)
+def _gravity_stiffness(nb: Neighbourhood) -> PropertyResult:
+    """``∂G_s/∂q_s`` at the origin (Pinocchio's gravity derivatives): square and invertible."""
+    nx = nb.nx
+    return _jacobian_property(nb, "vii", lambda: nb.origin_derivatives[2][nx:, nx:], "dG_s/dq_s", nb.scale_G)
+
+
+@register("viii", "d(M_sx^-1 G_s)/dq_s invertible at the origin", _BOTH)
+def _static_gain(nb: Neighbourhood) -> PropertyResult:
+    """``∂(M_sx⁻¹ G_s)/∂q_s`` at the origin; its negative is K (shape to external acceleration), K⁰ = K⁻¹."""
+    nx, ns = nb.nx, nb.ns
+    if not (nx == ns and nx > 0 and nb.results["vi"].holds):
+        return _result("viii", False, {"headline": "formed", "formed": False}, RANK_TOL,
+                       "M_sx^-1 G_s cannot be formed because M_sx is not invertible (see (vi))")
+    viii = _jacobian_property(nb, "viii", lambda: _inverse_times_gravity_jacobian(nb, slice(0, nx)),
+                              "d(M_sx^-1 G_s)/dq_s", nb.g)
+    if viii.holds:
+        K = -np.array(viii.evidence["jacobian"])
+        viii = PropertyResult("viii", True, {**viii.evidence, "K_qs_to_qddx": _jsonable(K),
+                                             "K0": _jsonable(np.linalg.inv(K))}, viii.tolerance)
+    return viii
+
+
+@register("ix", "M_ss full rank near the origin")
+def _mss_rank(nb: Neighbourhood) -> PropertyResult:
+    """Singular values of M_ss at the origin and at every sample."""
+    return _rank_property(nb, "ix", nb.inertia[:, nb.nx :, nb.nx :], "M_ss")
+
+
+@register("x", "d(M_ss^-1 G_s)/dq_s invertible at the origin")
+def _zero_dynamics_stiffness(nb: Neighbourhood) -> PropertyResult:
+    """``∂(M_ss⁻¹ G_s)/∂q_s`` at the origin, with the zero-dynamics eigenvalues ±sqrt(eig(−J))."""
+    if not nb.results["ix"].holds:
+        return _result("x", False, {"headline": "formed", "formed": False}, RANK_TOL,
+                       "M_ss^-1 G_s cannot be formed because M_ss is not invertible (see (ix))")
+    nx = nb.nx
+    x = _jacobian_property(nb, "x", lambda: _inverse_times_gravity_jacobian(nb, slice(nx, None)),
+                           "d(M_ss^-1 G_s)/dq_s", nb.g)
+    if x.holds:
+        lam = np.linalg.eigvals(-np.array(x.evidence["jacobian"]))
+        x = PropertyResult("x", True, {**x.evidence, "zero_dynamics_eigenvalues":
+                                       _jsonable(np.concatenate([np.sqrt(lam + 0j), -np.sqrt(lam + 0j)]))},
+                           x.tolerance)
+    return x
+
+
+@register("xi", "M_ss^-1 M_sx non-zero at the origin")
+def _shape_follows_external(nb: Neighbourhood) -> PropertyResult:
+    """``max |M_ss⁻¹ M_sx|`` at the origin."""
+    nx, ns = nb.nx, nb.ns
+    if not (nb.results["ix"].holds and nx and ns):
+        return _result("xi", False, {"headline": "formed", "formed": False}, RANK_TOL,
+                       "M_ss^-1 M_sx cannot be formed (see (ix))" if not nb.results["ix"].holds
+                       else "no external or no shape variables")
+    M0 = nb.inertia[0]
+    coupling = np.linalg.solve(M0[nx:, nx:], M0[nx:, :nx])
+    norm = float(np.abs(coupling).max())
+    return _result("xi", norm >= RANK_TOL, {"headline": "max_abs", "max_abs": norm, "M_ss_inv_M_sx": coupling},
+                   RANK_TOL, "M_ss^-1 M_sx is zero at the origin: moving the external variables does not move the shape variables")
+
+
+def _com_height_above_output(system: System) -> float:
+    """Height [m] of the centre of mass of the bodies the shape variables move, above the output link, at the origin."""
+    model, data = system.model, system.model.createData()
+    qf = system.configuration(np.zeros(system.n))
+    pin.framesForwardKinematics(model, data, qf)
+    ids = []
+    for name in system.coordinates.shape_names:
+        joint = name.split("[")[0]
+        if model.existJointName(joint):
+            ids.append(model.getJointId(joint))
+    moved = sorted({j for i in ids for j in model.subtrees[i]})
+    mass = sum(model.inertias[j].mass for j in moved)
+    if not moved or mass <= 0:
+        return float("nan")
+    com = sum(model.inertias[j].mass * data.oMi[j].act(model.inertias[j].lever) for j in moved) / mass
+    up = -model.gravity.linear / max(np.linalg.norm(model.gravity.linear), 1e-300)
+    return float(up @ (com - system.output_point(np.zeros((1, system.n)))[0]))
+
+
+@register("hyperbolic", "zero dynamics hyperbolic, with an unstable rate lambda > 0", ("exact",))
+def _hyperbolic(nb: Neighbourhood) -> PropertyResult:
+    """Zero-dynamics rates λ of the output-form constraint at the origin (the stable inversion's).
+
+    The rates are ``sqrt(eig(−A0⁻¹ G0))`` of :func:`shapeplan.dynamic_constraint.linearize`
+    (signed: negative when the eigenvalue is, i.e. an oscillation); the exact planner needs
+    them all real and positive. The evidence adds the height of the shape-moved bodies'
+    centre of mass above the output link.
+    """
+    system = nb.system
+    height = _com_height_above_output(system)
+    if not (nb.nx == nb.ns == nb.m > 0 and nb.results["ix"].holds and nb.results["vii"].holds):
+        return _result("hyperbolic", False, {"headline": "formed", "formed": False, "com_height_m": height},
+                       0.0, "the zero dynamics cannot be formed (see (ii), (vii) and (ix))")
+    try:
+        lin = linearize(system)
+        mu = np.linalg.eigvals(-np.linalg.solve(lin.A0, lin.G0))
+    except np.linalg.LinAlgError:
+        return _result("hyperbolic", False, {"headline": "formed", "formed": False, "com_height_m": height}, 0.0,
+                       f"the output (link '{system.output_link}') is not moved independently by the external "
+                       "variables, or the output's zero dynamics are singular, so they cannot be formed")
+    scale = max(float(np.abs(mu).max()), 1e-300)
+    real = bool(np.all(np.abs(mu.imag) <= 1e-9 * scale))
+    holds = real and bool(np.all(mu.real > 1e-9 * scale))
+    evidence = {"headline": "rates", "rates": lin.rates, "rates_per_s": lin.rates, "eigenvalues": mu,
+                "com_height_m": height}
+    stable = mu.real < 0
+    if np.isfinite(height) and height < 0:
+        where = (f"the body hangs below the output link '{system.output_link}' (its centre of mass is "
+                 f"{-height:.3g} m below it at the origin); ")
+    else:
+        where = ""
+    if np.any(stable):
+        omega = np.sqrt(-mu.real[stable])
+        reason = (where + "its zero dynamics are not hyperbolic: no unstable rate, the shape oscillates at "
+                  + ", ".join(f"{w:.3g}" for w in omega) + " rad/s about the origin instead, so there is no bounded "
+                  "solution for the exact planner (stable inversion) to pick — it needs a body balanced above its contact "
+                  "(lambda > 0); the paper planner may still run where (i)–(viii) hold")
+    else:
+        reason = (where + "its zero dynamics are not hyperbolic (eigenvalues "
+                  + ", ".join(f"{complex(v):.3g}" for v in mu) + "): the exact planner (stable inversion) needs "
+                  "real unstable rates lambda > 0")
+    return _result("hyperbolic", holds, evidence, 0.0, reason)
+
+
+PROPERTY_IDS = tuple(REGISTRY)
+PROPERTY_TITLES = {pid: p.title for pid, p in REGISTRY.items()}
+#: The properties both planners rely on (METHOD.md §3–§4).
+PLANNER_PROPERTIES = tuple(pid for pid, p in REGISTRY.items() if "paper" in p.needed_by)
+
+
+def required_properties(method: str) -> tuple[str, ...]:
+    """The properties the planner ``method`` (``"exact"`` or ``"paper"``) needs, in registry order."""
+    return tuple(pid for pid, p in REGISTRY.items() if method in p.needed_by)
+
+
 def check(system: System, *, samples: int = 24, radius: float = 0.1, seed: int = 0) -> PropertyReport:
-    """Check kinetic symmetry and properties (i)–(xi) of METHOD.md §2.
+    """Check kinetic symmetry, properties (i)–(xi) of METHOD.md §2 and what the exact planner needs.
+
+    Every property of :data:`REGISTRY` is decided in order on one :class:`Neighbourhood`.
 
     Args:
         system: The system to check.
@@ -181,209 +582,13 @@ def check(system: System, *, samples: int = 24, radius: float = 0.1, seed: int =
             [rad] or [m]; external variables are sampled over ±1.
         seed: Seed of the neighbourhood samples.
     """
+    nb = Neighbourhood(system, samples, radius, seed)
+    for pid, prop in REGISTRY.items():
+        nb.results[pid] = prop.decide(nb)
     c = system.coordinates
-    n, m, nx, ns = system.n, system.m, system.n_x, system.n_s
-    ext_names, shape_names = c.external_names, c.shape_names
-    g = system.gravity_magnitude
-    scale_M = max(system.inertia_scale, 1e-12)
-    scale_G = scale_M * max(g, 1e-12)
-    tol_M = RELATIVE_TOL * scale_M
-    tol_G = RELATIVE_TOL * scale_G
-    rng = np.random.default_rng(seed)
-    Q = np.zeros((samples, n))
-    Q[:, :nx] = rng.uniform(-1.0, 1.0, size=(samples, nx))
-    Q[:, nx:] = rng.uniform(-radius, radius, size=(samples, ns))
-    mass = lambda q: system.mass_matrix(q)[0]
-    grav = lambda q: system.gravity(q)[0]
-    results: list[PropertyResult] = []
-    origin = np.zeros(n)
-
-    # kinetic symmetry ------------------------------------------------------------------
-    per_coord = {c.independent[k]: float(c.max_dM[k]) for k in range(len(c.independent))}
-    results.append(_result(
-        "kinetic_symmetry", nx > 0,
-        {"headline": "external_count", "external_count": nx, "max_abs_dM_dq": per_coord,
-         "relative_to": "max |M| = %.6g" % scale_M},
-        RELATIVE_TOL * scale_M,
-        "the inertia matrix changes with every joint ("
-        + ", ".join(f"{k}: {v:.3g}" for k, v in per_coord.items())
-        + "), so no variable is external: nothing can be moved without changing the inertia",
-    ))
-
-    # (i) -------------------------------------------------------------------------------
-    F = system.F
-    target = np.vstack([np.eye(m), np.zeros((n - m, m))]) if n >= m else None
-    residual = float(np.abs(F - target).max()) if target is not None and c.decoupled else float("inf")
-    if nx != m:
-        reason_i = (f"there are {m} inputs ({', '.join(c.actuators)}) but {nx} external variables "
-                    f"({', '.join(ext_names) or 'none'}), so no change of coordinates makes the inputs act "
-                    "on the external variables alone")
-    elif not c.decoupled:
-        reason_i = (f"the inputs ({', '.join(c.actuators)}) do not move the external variables "
-                    f"({', '.join(ext_names)}) independently (F_x is singular), so the input coupling cannot be removed")
-    else:
-        reason_i = "after the change of coordinates the input matrix is not [I; 0]"
-    results.append(_result(
-        "i", c.decoupled and residual <= 1e-9,
-        {"headline": "residual", "residual": residual, "decoupled": c.decoupled, "inputs": list(c.actuators),
-         "F": F, "change_of_coordinates": c.describe()},
-        1e-9, reason_i,
-    ))
-
-    # (ii) ------------------------------------------------------------------------------
-    results.append(_result(
-        "ii", nx == ns == m,
-        {"headline": "counts", "counts": f"n={n}, m={m}, external={nx}, shape={ns}", "n": n, "m": m,
-         "external": nx, "shape": ns},
-        0.0,
-        f"{n} coordinates with {m} inputs: the class needs n = 2m, as many shape variables "
-        f"({ns}: {', '.join(shape_names) or 'none'}) and external variables ({nx}: {', '.join(ext_names) or 'none'}) "
-        f"as inputs ({m})" + _lock_hint(shape_names, ns - nx),
-    ))
-
-    # (iii): V independent of q_x  <=>  G_x = ∂V/∂q_x vanishes everywhere (then G is too) ----
-    dG, Gx, worst = 0.0, 0.0, None
-    if nx:
-        for q in Q[:6]:
-            gx = np.abs(grav(q)[:nx])
-            d = np.abs(_fd(grav, q)[:nx]).max(axis=1)
-            if max(gx.max(), d.max()) > max(Gx, dG):
-                worst = int(np.argmax(np.maximum(gx, d)))
-            Gx, dG = max(Gx, float(gx.max())), max(dG, float(d.max()))
-    results.append(_result(
-        "iii", nx > 0 and Gx <= tol_G and dG <= tol_G,
-        {"headline": "max_abs_Gx", "max_abs_Gx": Gx, "max_abs_dG_dqx": dG},
-        tol_G,
-        "no external variables" if nx == 0 else
-        f"gravity acts on the external variable '{ext_names[worst] if worst is not None else '?'}' "
-        f"(|G_x| up to {Gx:.3g}, |dG/dq_x| up to {dG:.3g}): the potential energy changes when the robot moves "
-        "(a slope, or an external joint whose axis is tilted against gravity)",
-    ))
-
-    # (iv), (v): derivatives of M over the neighbourhood ---------------------------------
-    dMxx, asym = 0.0, 0.0
-    if nx and ns:
-        for q in Q[:8]:
-            dM = _fd(mass, q)[nx:]  # (ns, n, n): ∂M/∂q_s[k]
-            dMxx = max(dMxx, float(np.abs(dM[:, :nx, :nx]).max()))
-            # row i of M_xs: J_i[a, k] = ∂M_xs[i, a]/∂q_s[k]
-            J = dM[:, :nx, nx:].transpose(1, 2, 0)
-            asym = max(asym, float(np.abs(J - J.transpose(0, 2, 1)).max()))
-    results.append(_result(
-        "iv", nx > 0 and ns > 0 and dMxx <= tol_M,
-        {"headline": "max_abs_dMxx_dqs", "max_abs_dMxx_dqs": dMxx},
-        tol_M,
-        "no external or no shape variables" if not (nx and ns) else
-        f"M_xx, the inertia the inputs see, changes with the shape variables ({', '.join(shape_names)}) by up to {dMxx:.3g} per unit",
-    ))
-    results.append(_result(
-        "v", nx > 0 and ns > 0 and asym <= tol_M,
-        {"headline": "max_asymmetry", "max_asymmetry": asym},
-        tol_M,
-        "no external or no shape variables" if not (nx and ns) else
-        f"a row of M_xs is not a gradient field: its Jacobian in ({', '.join(shape_names)}) is asymmetric by {asym:.3g}, "
-        "so the Coriolis terms depend on the external velocities",
-    ))
-
-    # (vi), (ix): ranks over the neighbourhood ---------------------------------------------
-    Ms = system.mass_matrix(np.vstack([origin, Q]))
-    Msx = Ms[:, nx:, :nx]
-    Mss = Ms[:, nx:, nx:]
-
-    def rank_property(pid, block, label, square_needed):
-        if block.shape[1] == 0 or block.shape[2] == 0:
-            return _result(pid, False, {"headline": "shape", "shape": list(block.shape[1:])}, RANK_TOL,
-                           f"{label} is empty: there are no {'shape' if block.shape[1] == 0 else 'external'} variables")
-        sv = np.linalg.svd(block, compute_uv=False)
-        ratio = float((sv[:, -1] / np.maximum(sv[:, 0], 1e-300)).min())
-        square = block.shape[1] == block.shape[2]
-        ok = ratio >= RANK_TOL and sv[:, 0].max() >= RANK_TOL * scale_M and (square or not square_needed)
-        ev = {"headline": "min_sv_ratio", "min_sv_ratio": ratio, "smallest_singular_value": float(sv[:, -1].min()),
-              "largest_singular_value": float(sv[:, 0].max()), "singular_values_at_origin": sv[0],
-              "samples": int(block.shape[0]), "radius": radius}
-        if not square and square_needed:
-            why = f"{label} is {block.shape[1]}x{block.shape[2]}, not square, because (ii) fails"
-        else:
-            why = (f"{label} loses rank near the origin (smallest/largest singular value {ratio:.3g}): "
-                   "the shape variables do not couple inertially to the external ones")
-        return _result(pid, ok, ev, RANK_TOL, why)
-
-    vi = rank_property("vi", Msx, "M_sx", True)
-
-    # Jacobians at the origin ------------------------------------------------------------
-    def jac_property(pid, fun, label, ref, reason_extra=""):
-        if ns == 0:
-            return _result(pid, False, {"headline": "shape", "shape": 0}, RANK_TOL, "there are no shape variables")
-        try:
-            J = _fd(fun, np.zeros(ns)).T  # (rows, ns): J[i, k] = ∂f_i/∂q_s[k]
-        except np.linalg.LinAlgError:
-            return _result(pid, False, {"headline": "singular", "singular": True}, RANK_TOL,
-                           f"{label} cannot be formed: the matrix to invert is singular at the origin")
-        sv = np.linalg.svd(J, compute_uv=False)
-        square = J.shape[0] == J.shape[1]
-        ok = square and sv.size and sv[-1] >= RANK_TOL * max(sv[0], 0) and sv[0] >= RANK_TOL * ref
-        ev = {"headline": "singular_values", "singular_values": sv, "jacobian": J}
-        if square:
-            ev["eigenvalues"] = np.linalg.eigvals(J)
-        if not square:
-            why = f"{label} is {J.shape[0]}x{J.shape[1]}, not square, because (ii) fails"
-        elif sv.size == 0 or sv[0] < RANK_TOL * ref:
-            why = f"{label} is zero at the origin: gravity does not act on the shape variables ({', '.join(shape_names)}){reason_extra}"
-        else:
-            why = f"{label} is singular at the origin (singular values {', '.join(f'{s:.3g}' for s in sv)}){reason_extra}"
-        return _result(pid, bool(ok), ev, RANK_TOL, why)
-
-    def full(qs):
-        q = np.zeros(n)
-        q[nx:] = qs
-        return q
-
-    def Gs(qs):
-        return system.gravity(full(qs))[0, nx:]
-
-    def Msx_inv_Gs(qs):
-        M = system.mass_matrix(full(qs))[0]
-        return np.linalg.solve(M[nx:, :nx], Gs(qs))
-
-    def Mss_inv_Gs(qs):
-        M = system.mass_matrix(full(qs))[0]
-        return np.linalg.solve(M[nx:, nx:], Gs(qs))
-
-    vii = jac_property("vii", Gs, "dG_s/dq_s", scale_G)
-    if nx == ns and nx > 0 and vi.holds:
-        viii = jac_property("viii", Msx_inv_Gs, "d(M_sx^-1 G_s)/dq_s", g)
-        if viii.holds:
-            K = -np.array(viii.evidence["jacobian"])
-            viii = PropertyResult("viii", True, {**viii.evidence, "K_qs_to_qddx": _jsonable(K),
-                                                 "K0": _jsonable(np.linalg.inv(K))}, viii.tolerance)
-    else:
-        viii = _result("viii", False, {"headline": "formed", "formed": False}, RANK_TOL,
-                       "M_sx^-1 G_s cannot be formed because M_sx is not invertible (see (vi))")
-    ix = rank_property("ix", Mss, "M_ss", True)
-    if ix.holds:
-        x = jac_property("x", Mss_inv_Gs, "d(M_ss^-1 G_s)/dq_s", g)
-        if x.holds:
-            lam = np.linalg.eigvals(-np.array(x.evidence["jacobian"]))
-            x = PropertyResult("x", True, {**x.evidence, "zero_dynamics_eigenvalues":
-                                           _jsonable(np.concatenate([np.sqrt(lam + 0j), -np.sqrt(lam + 0j)]))},
-                               x.tolerance)
-    else:
-        x = _result("x", False, {"headline": "formed", "formed": False}, RANK_TOL,
-                    "M_ss^-1 G_s cannot be formed because M_ss is not invertible (see (ix))")
-    if ix.holds and nx and ns:
-        coupling = np.linalg.solve(Mss[0], Msx[0])
-        norm = float(np.abs(coupling).max())
-        xi = _result("xi", norm >= RANK_TOL, {"headline": "max_abs", "max_abs": norm, "M_ss_inv_M_sx": coupling},
-                     RANK_TOL, "M_ss^-1 M_sx is zero at the origin: moving the external variables does not move the shape variables")
-    else:
-        xi = _result("xi", False, {"headline": "formed", "formed": False}, RANK_TOL,
-                     "M_ss^-1 M_sx cannot be formed (see (ix))" if not ix.holds else "no external or no shape variables")
-    results.extend([vi, vii, viii, ix, x, xi])
-    order = {pid: k for k, pid in enumerate(PROPERTY_IDS)}
-    results.sort(key=lambda p: order[p.id])
     eq = system.equilibrium
     origin_names = {c.independent[k]: float(eq.r[k]) for k in c.shape} if eq is not None else {}
-    return PropertyReport(system.name, ext_names, shape_names, tuple(results), origin_names)
+    return PropertyReport(system.name, nb.ext_names, nb.shape_names, tuple(nb.results.values()), origin_names)
 
 
 #: Reports already computed with the default arguments, per System.

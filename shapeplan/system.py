@@ -288,6 +288,46 @@ class System:
         rhs = tau @ self.F.T - self.bias(q, dq)
         return np.linalg.solve(self.mass_matrix(q), rhs[..., None])[..., 0]
 
+    def _tangent_map(self, qf: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``D = ∂(tangent of q_full)/∂q`` (nv_full, n): the chart's Jacobian times ``P``."""
+        if not self._chart.general:  # additive chart: d integrate(neutral, u)/du = I
+            return self.P
+        return pin.dIntegrate(self.model, self._chart.neutral, u, pin.ARG1) @ self.P
+
+    def gravity_jacobian(self, q) -> np.ndarray:
+        """∂G/∂q from Pinocchio's analytic gravity derivatives, shape (N, n, n), [i, k] = ∂G_i/∂q_k."""
+        q = _as_batch(q, self.n, "q")
+        U = q @ self.P.T + self._u0
+        Qf = self._chart(U)
+        out = np.empty((q.shape[0], self.n, self.n))
+        for i, qf in enumerate(Qf):
+            dG = pin.computeGeneralizedGravityDerivatives(self.model, self._data, qf)
+            out[i] = self.P.T @ dG @ self._tangent_map(qf, U[i])
+        return out
+
+    def mass_derivatives(self, q) -> np.ndarray:
+        """∂M/∂q from Pinocchio's analytic RNEA derivatives, shape (N, n, n, n), [k, i, j] = ∂M_ij/∂q_k.
+
+        Column j of M is the RNEA at zero velocity and unit acceleration e_j minus gravity, so
+        ``∂(M e_j)/∂q = ∂RNEA(q, 0, e_j)/∂q − ∂G/∂q`` (Pinocchio has no binding for ∂M/∂q).
+        """
+        q = _as_batch(q, self.n, "q")
+        U = q @ self.P.T + self._u0
+        Qf = self._chart(U)
+        nv = self.model.nv
+        zero = np.zeros(nv)
+        out = np.empty((q.shape[0], self.n, self.n, self.n))
+        for i, qf in enumerate(Qf):
+            D = self._tangent_map(qf, U[i])
+            dG = pin.computeGeneralizedGravityDerivatives(self.model, self._data, qf).copy()
+            # dM_full[k][:, j] = (∂(M e_j)/∂q_tangent) D[:, k], for the columns P[:, j'] of M P
+            dMP = np.empty((self.n, nv, self.n))  # [k, :, j]: ∂(M_full P e_j)/∂q_k
+            for j in range(self.n):
+                dtau = pin.computeRNEADerivatives(self.model, self._data, qf, zero, self.P[:, j].copy())[0]
+                dMP[:, :, j] = ((dtau - dG) @ D).T
+            out[i] = np.einsum("ai,kaj->kij", self.P, dMP)
+        return out
+
     def energy(self, q, dq) -> np.ndarray:
         """Kinetic plus potential energy in [J], shape (N,)."""
         q = _as_batch(q, self.n, "q")
@@ -396,8 +436,9 @@ class System:
         return M_s[:, :, : self.n_x], M_s[:, :, self.n_x :], h_s
 
     # ------------------------------------------------------------------ output
-    def _output_raw(self, q: np.ndarray) -> np.ndarray:
-        """World position of the output link, shape (N, 3)."""
+    def output_point(self, q) -> np.ndarray:
+        """World position [m] of the output link's frame, shape (N, 3) (not only the ground-plane part)."""
+        q = _as_batch(q, self.n, "q")
         Qf = self.to_configuration(q)
         out = np.empty((q.shape[0], 3))
         for i, qf in enumerate(Qf):
@@ -406,15 +447,12 @@ class System:
         return out
 
     def _fit_output(self) -> None:
-        """Fit ``y = C q + y0`` for the ground-plane components and measure its linearity."""
-        h = 1e-3
-        base = self._output_raw(np.zeros((1, self.n)))[0]
-        J = np.empty((3, self.n))
-        for k in range(self.n):
-            e = np.zeros((2, self.n))
-            e[0, k], e[1, k] = h, -h
-            p = self._output_raw(e)
-            J[:, k] = (p[0] - p[1]) / (2 * h)
+        """``y = C q + y0`` for the ground-plane components (C from the frame Jacobian at the origin) and its linearity."""
+        base = self.output_point(np.zeros((1, self.n)))[0]
+        u = self._u0.copy()
+        qf = self._chart.single(u)
+        frame_jacobian = pin.computeFrameJacobian(self.model, self._data, qf, self._output_frame, pin.LOCAL_WORLD_ALIGNED)
+        J = frame_jacobian[:3] @ self._tangent_map(qf, u)  # Pinocchio's frame Jacobian, chain-ruled through P
         Jx = J[:2, : self.n_x]  # ground-plane motion produced by the external variables
         if self.n_x == 1:
             rows = [int(np.argmax(np.abs(Jx[:, 0])))]
@@ -425,7 +463,7 @@ class System:
         self.y0 = base[rows]
         rng = np.random.default_rng(0)
         probe = rng.uniform(-0.3, 0.3, size=(8, self.n))
-        actual = self._output_raw(probe)[:, rows]
+        actual = self.output_point(probe)[:, rows]
         #: Largest deviation [m] of the output from its linear fit over a probe set.
         self.output_nonlinearity = float(np.abs(actual - (probe @ self.C.T + self.y0)).max())
 
@@ -433,7 +471,7 @@ class System:
         """Tracked output (ground-plane position of ``output_link``) in [m], shape (N, p)."""
         q = _as_batch(q, self.n, "q")
         if self.output_nonlinearity > 1e-9:
-            return self._output_raw(q)[:, [("xy").index(a) for a in self.output_axes]]
+            return self.output_point(q)[:, [("xy").index(a) for a in self.output_axes]]
         return q @ self.C.T + self.y0
 
     @property

@@ -1,0 +1,47 @@
+"""Shared paths and fixtures of the test suite.
+
+* ``REPO``, ``ROBOTS``, ``FIXTURES``: the checkout, its bundled robots and the test URDFs.
+* :func:`bundled_system`: a bundled robot's System, loaded once per test session (Systems are
+  not modified by the library: perturbed copies are new objects). The fixture
+  ``bundled`` hands the same loader to tests that prefer fixtures.
+* ``write_urdf``: writes URDF text (and optionally its sidecar) into the test's temporary folder.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import pytest
+
+import shapeplan
+
+REPO = Path(__file__).resolve().parents[1]
+ROBOTS = REPO / "robots"
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+
+
+@functools.lru_cache(maxsize=None)
+def bundled_system(name: str) -> shapeplan.System:
+    """The bundled robot ``name``, loaded once per session."""
+    return shapeplan.load(name)
+
+
+@pytest.fixture(scope="session")
+def bundled():
+    """``bundled(name)`` -> the session's System of bundled robot ``name``."""
+    return bundled_system
+
+
+@pytest.fixture
+def write_urdf(tmp_path):
+    """``write_urdf(text, name="robot.urdf", sidecar=None)`` -> path of the URDF written in ``tmp_path``."""
+
+    def write(text: str, name: str = "robot.urdf", sidecar: str | None = None) -> Path:
+        path = tmp_path / name
+        path.write_text(text, encoding="utf-8")
+        if sidecar is not None:
+            path.with_name(path.stem + ".shapeplan.toml").write_text(sidecar, encoding="utf-8")
+        return path
+
+    return write
