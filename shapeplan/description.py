@@ -15,8 +15,8 @@ the parsed tree:
   ``<joint>_y``, ``<joint>_z`` about x, y, z (intrinsic x-y-z angles) through massless links
   ``<joint>_link_x``, ``<joint>_link_y``; :attr:`Description.joints` keeps the declared
   ``spherical`` type;
-- a root link written with mass 0 and a non-zero inertia (pybullet's static base): a
-  massless frame;
+- a root link written with mass 0 and a non-zero inertia (pybullet's static base), or such a
+  link on a fixed joint (feet, sensor frames): a massless frame;
 - ``prismatic``/``revolute`` joints without ``<limit>`` (Drake): unbounded and without a
   motor; ``<limit>`` without ``effort`` or ``velocity``, or with negative values (``-1``):
   no effort limit, so no motor unless the joint is named (``--actuated``, a transmission,
@@ -340,7 +340,7 @@ def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
     links, questionable = _read_links(root, r)
     joints = _read_joints(root, r, links)
     root_link = _check_tree(root, r, links, joints)
-    _settle_questionable_inertials(root, r, links, questionable, root_link)
+    _settle_questionable_inertials(root, r, links, joints, questionable, root_link)
     _check_mimics(r, joints)
     transmissions = _read_transmissions(root, r, joints)
     if not any(j.movable for j in joints.values()):
@@ -388,16 +388,21 @@ def _read_links(root: ET.Element, r: _Reader) -> tuple[dict[str, Link], dict[str
     return links, questionable
 
 
-def _settle_questionable_inertials(root: ET.Element, r: _Reader, links: dict[str, Link],
+def _settle_questionable_inertials(root: ET.Element, r: _Reader, links: dict[str, Link], joints: dict[str, Joint],
                                    questionable: dict[str, _Questionable], root_link: str) -> None:
-    """A static root of mass 0 (pybullet) and negligible links with bad inertias become massless."""
+    """A static root of mass 0 (pybullet), a mass-0 frame on a fixed joint (feet, sensors) and
+    negligible links with bad inertias become massless; anything else stays an error."""
     total = sum(link.inertial.mass for link in links.values() if link.inertial is not None)
     total += sum(q.mass for q in questionable.values() if q.mass > 0.0)
+    parent_joint = {j.child: j for j in joints.values()}
     for name, q in questionable.items():
         who = f"link '{name}'"
         if q.kind == "zero_mass" and name == root_link:
             r.warn(who, q.el, "root link with mass 0 and a non-zero inertia (a static base): taken as a "
                    "massless frame")
+        elif q.kind == "zero_mass" and parent_joint[name].type == "fixed":
+            r.warn(who, q.el, f"mass 0 with a non-zero inertia, on fixed joint '{parent_joint[name].name}': "
+                   "taken as a massless frame (its inertia is dropped)")
         elif q.kind == "inertia" and q.mass < NEGLIGIBLE_MASS_RATIO * total:
             r.warn(who, q.el, f"mass {q.mass:.3g} kg is below {NEGLIGIBLE_MASS_RATIO:g} of the robot's "
                    f"{total:.6g} kg and its inertia is not positive semi-definite: taken as massless")

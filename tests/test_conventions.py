@@ -114,6 +114,19 @@ def test_light_but_not_negligible_link_says_the_threshold(tmp_path):
         parse_urdf(text, path=tmp_path / "p.urdf")
 
 
+def test_mass_zero_frame_on_a_fixed_joint_is_massless(tmp_path):
+    # Feet and sensor frames written with mass 0 and a small inertia (as in legged robots' files).
+    text = (FIXTURES / "pybullet_cartpole.urdf").read_text().replace('<mass value="1e-8"/>', '<mass value="0"/>')
+    path = tmp_path / "p.urdf"
+    path.write_text(text)
+    d = read_description(path)
+    assert d.links["imu"].inertial is None
+    assert "link 'imu' (line 46): mass 0 with a non-zero inertia, on fixed joint 'imu_joint': taken as a massless " \
+           "frame (its inertia is dropped)" in d.warnings
+    pyb = shapeplan.load(path, actuated=["slider_to_cart"])
+    assert same_dynamics(pyb, shapeplan.load("cartpole")) < TOL
+
+
 def test_mass_zero_is_still_an_error_below_the_root(tmp_path):
     text = (FIXTURES / "pybullet_cartpole.urdf").read_text().replace('<mass value="0.1"/>', '<mass value="0"/>')
     with pytest.raises(ModelError, match=r"link 'pole': mass must be positive, got 0"):
