@@ -491,6 +491,18 @@ class _Writer:
     def __init__(self, tree: ET.Element):
         self.tree = tree
         self.used = {el.get("name") for el in tree if el.tag in ("link", "joint")}
+        self.created: list[ET.Element] = []
+        if len(tree):
+            tree[-1].tail = "\n  "
+        self.tree.append(ET.Comment(" the ground model: world -> contact centre -> body (shapeplan.ground) "))
+        self.created.append(self.tree[-1])
+
+    def finish(self) -> None:
+        """Indent the generated elements like the file's own."""
+        for el in self.created:
+            ET.indent(el, space="  ", level=1)
+            el.tail = "\n  "
+        self.created[-1].tail = "\n"
 
     def name(self, wanted: str) -> str:
         name = wanted
@@ -502,17 +514,20 @@ class _Writer:
     def world(self) -> str:
         """The world link (first in the file, so that it is the root)."""
         name = self.name("world")
-        self.tree.insert(0, ET.Element("link", name=name))
+        el = ET.Element("link", name=name)
+        el.tail = "\n  "
+        self.tree.insert(0, el)
         return name
 
     def link(self, wanted: str) -> str:
         name = self.name(wanted)
-        ET.SubElement(self.tree, "link", name=name)
+        self.created.append(ET.SubElement(self.tree, "link", name=name))
         return name
 
     def joint(self, wanted: str, jtype: str, parent: str, child: str, xyz, rpy, axis, limit: float) -> str:
         name = self.name(wanted)
         el = ET.SubElement(self.tree, "joint", name=name, type=jtype)
+        self.created.append(el)
         ET.SubElement(el, "parent", link=parent)
         ET.SubElement(el, "child", link=child)
         ET.SubElement(el, "origin", xyz=_fmt(xyz), rpy=_fmt(rpy))
@@ -575,6 +590,7 @@ def reroot(description: Description, ground: GroundSpec | None = None, *,
     else:
         result = _reroot_wheels(description, tree, w, free, contact, placements, locked, warnings)
     couplings, output_link, drive_joints, ball_drive, signs, transmitted = result
+    w.finish()
     xml = '<?xml version="1.0"?>\n' + ET.tostring(tree, encoding="unicode") + "\n"
     info = GroundContact(link=contact.links[0], kind=contact.kind, radius_m=r, source=contact.source,
                          links=contact.links)

@@ -168,22 +168,17 @@ def _same_mass_matrix(bundled: str, system) -> None:
     _close(ref.F, system.F, "F")
 
 
-def test_floating_joint_from_world_is_a_free_root(tmp_path):
-    path = _variant(tmp_path, TWO_WHEELER, ('<robot name="wheeled_pendulum_gazebo">',
-                    '<robot name="wheeled_pendulum_gazebo">\n  <link name="world"/>\n'
-                    '  <joint name="free" type="floating"><parent link="world"/><child link="base_link"/>'
-                    '<origin xyz="1.5 -2.0 0.18" rpy="0 0 0"/></joint>'))
-    system = shapeplan.load(path)
-    assert system.model_info.root == "floating"
-    _same_mass_matrix("wheeled_pendulum", system)
-
-
-def test_massless_footprint_root_fixed_to_the_body_is_a_free_root(tmp_path):
-    path = _variant(tmp_path, TWO_WHEELER, ('<robot name="wheeled_pendulum_gazebo">',
-                    '<robot name="wheeled_pendulum_gazebo">\n  <link name="base_footprint"/>\n'
-                    '  <joint name="footprint" type="fixed"><parent link="base_footprint"/><child link="base_link"/>'
-                    '<origin xyz="0 0 0.18" rpy="0 0 0"/></joint>'))
-    system = shapeplan.load(path)
+@pytest.mark.parametrize("root", [
+    # world -floating-> body, the body placed anywhere
+    '<link name="world"/><joint name="free" type="floating"><parent link="world"/><child link="base_link"/>'
+    '<origin xyz="1.5 -2.0 0.18" rpy="0 0 0"/></joint>',
+    # a massless base_footprint root fixed to the body (ROS)
+    '<link name="base_footprint"/><joint name="footprint" type="fixed"><parent link="base_footprint"/>'
+    '<child link="base_link"/><origin xyz="0 0 0.18" rpy="0 0 0"/></joint>',
+], ids=["floating_joint", "base_footprint"])
+def test_other_free_roots(tmp_path, root):
+    head = '<robot name="wheeled_pendulum_gazebo">'
+    system = shapeplan.load(_variant(tmp_path, TWO_WHEELER, (head, f"{head}\n  {root}")))
     assert system.model_info.root == "floating"
     _same_mass_matrix("wheeled_pendulum", system)
 
