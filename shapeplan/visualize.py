@@ -429,7 +429,8 @@ def _drawables(system: System, package_dirs: dict[str, Path]) -> list[_Drawable]
 
     The URDF text is the one the Pinocchio model was built from (``system.urdf_xml``), so that
     links and frames match it even when the loader rewrote the file; relative mesh paths and
-    ``package://`` resolve against the folder of the user's file (``system.path``).
+    ``package://`` resolve against the folder of the user's file (``system.path``). A file
+    without any ``<visual>`` is drawn by its ``<collision>`` elements instead.
     """
     import xml.etree.ElementTree as ET
 
@@ -444,6 +445,8 @@ def _drawables(system: System, package_dirs: dict[str, Path]) -> list[_Drawable]
         if rgba is not None and material.get("name"):
             named[material.get("name")] = rgba
     model, source, out, told = system.model, _MeshSource(system.path, package_dirs), [], set()
+    # a file with no <visual> at all (some publish collisions only) is drawn by its collisions
+    drawn_as = "visual" if any(_children(link, "visual") for link in _children(robot, "link")) else "collision"
     where = f"{system.path}: " if system.path is not None else ""
     for link in _children(robot, "link"):
         name = link.get("name")
@@ -451,7 +454,7 @@ def _drawables(system: System, package_dirs: dict[str, Path]) -> list[_Drawable]
             continue  # a link the loader removed (nothing of the model moves it)
         frame = model.getFrameId(name, pin.BODY) if model.existFrame(name, pin.BODY) else model.getFrameId(name)
         stood_in = False
-        for k, visual in enumerate(_children(link, "visual")):
+        for k, visual in enumerate(_children(link, drawn_as)):
             color, opacity = _rgba(_child(visual, "material"), named) or (0xBFBFBF, 1.0)
             geometry = _child(visual, "geometry")
             mesh = _child(geometry, "mesh") if geometry is not None else None

@@ -629,6 +629,59 @@ def test_the_ball_turns_as_rolling_without_slip(corners, ballbot, ballbot_plan):
             assert abs(np.linalg.norm(v) - speed * v_centre) < 2e-2 * v_centre + 1e-9
 
 
+def test_a_re_rooted_ballbot_rolls_too(ballbot_plan):
+    """The pybullet-style ballbot (body as root, ball on a spherical joint) is re-rooted at its ball by the loader."""
+    system = shapeplan.load(REPO / "tests" / "fixtures" / "published" / "ballbot_pybullet.urdf", actuated=["ball_joint"])
+    record, _ = _rolled(system, dataclasses.replace(ballbot_plan, robot=system.name), [(0, 0), (0.5, 0), (0.5, 0.6)])
+    anim = the_animation(commands(playback_html(system, record)))
+    ball, body = anim["/meshcat/ballbot_pybullet/visuals/ball_0"], anim["/meshcat/ballbot_pybullet/visuals/base_link_0"]
+    expected = _turn(np.cross([0, 0, 1], [0, 0.6, 0]) / BALL_RADIUS) @ _turn(np.cross([0, 0, 1], [0.5, 0, 0]) / BALL_RADIUS)
+    np.testing.assert_allclose(rotation(ball["quaternion"][-1:])[0], expected, atol=1e-6)
+    np.testing.assert_allclose(ball["position"][-1], [0.5, 0.6, BALL_RADIUS], atol=1e-9)
+    # upright, the body's cylinder (centred 0.45 m above its frame, 0.25 m above the ball centre) is above the ball
+    np.testing.assert_allclose(body["position"] - ball["position"], [[0, 0, 0.70]] * len(body["position"]), atol=1e-9)
+
+
+def test_locked_joints_hold_their_links_at_the_locked_pose(tmp_path):
+    import pinocchio as pin
+
+    text = (REPO / "tests" / "fixtures" / "conventions" / "gazebo_two_wheeler.urdf").read_text()
+    urdf = tmp_path / "two_wheeler.urdf"
+    urdf.write_text(text.replace('<link name="arm_lower">',
+                                 '<link name="arm_lower">\n    <visual><origin xyz="0.16 0 0"/>'
+                                 '<geometry><sphere radius="0.03"/></geometry></visual>', 1))
+    (tmp_path / "two_wheeler.shapeplan.toml").write_text(
+        (REPO / "tests" / "fixtures" / "conventions" / "gazebo_two_wheeler.shapeplan.toml").read_text())
+    system = shapeplan.load(urdf, lock={"arm_*": 0.3})
+    p = plan(system, paper_motion("line"), "exact", dt=0.05, motion="line")
+    anim = the_animation(commands(playback_html(system, p)))
+    hand = anim["/meshcat/gazebo_two_wheeler/visuals/arm_lower_0"]["position"]
+    # the file's own model, arms free, set to the same base_x and lean with both arm joints at 0.3 rad
+    full = pin.buildModelFromUrdf(str(urdf))
+    data = full.createData()
+    reduced = system.to_configuration(p.q[:1])[0]
+    q = pin.neutral(full)
+    for name in ("base_x", "lean", "wheel_joint"):
+        jf, jr = full.joints[full.getJointId(name)], system.model.joints[system.model.getJointId(name)]
+        q[jf.idx_q:jf.idx_q + jf.nq] = reduced[jr.idx_q:jr.idx_q + jr.nq]
+    for name in ("arm_shoulder", "arm_elbow"):
+        q[full.joints[full.getJointId(name)].idx_q] = 0.3
+    pin.framesForwardKinematics(full, data, q)
+    expected = data.oMf[full.getFrameId("arm_lower")].act(np.array([0.16, 0.0, 0.0]))
+    np.testing.assert_allclose(hand[0], expected, atol=1e-9)
+
+
+def test_a_file_without_visuals_is_drawn_by_its_collisions():
+    system = shapeplan.load(REPO / "tests" / "fixtures" / "conventions" / "gazebo_two_wheeler.urdf", lock={"arm_*": 0})
+    p = plan(system, paper_motion("line"), "exact", dt=0.05, motion="line")
+    cmds = commands(playback_html(system, p))
+    wheel = object_of(cmds, "/meshcat/gazebo_two_wheeler/visuals/wheel_link_0")
+    assert wheel["geometry"]["type"] == "CylinderGeometry"
+    assert (wheel["geometry"]["radiusTop"], wheel["geometry"]["height"]) == pytest.approx((0.08, 0.39))
+    np.testing.assert_allclose(the_animation(cmds)["/meshcat/gazebo_two_wheeler/visuals/wheel_link_0"]["position"][:, 2],
+                               0.08, atol=1e-12)  # the wheel stands on the floor
+
+
 # --------------------------------------------------------------------------- bad input
 @pytest.mark.parametrize("call", [playback_html, serve, lambda s, r, **kw: write_html(s, r, "never.html", **kw)])
 @pytest.mark.parametrize("args, error, match", [
