@@ -682,6 +682,21 @@ def test_a_file_without_visuals_is_drawn_by_its_collisions():
                                0.08, atol=1e-12)  # the wheel stands on the floor
 
 
+def test_drakes_namespace_and_a_mesh_page_stay_self_contained(published):
+    """Drake's default XML namespace hides nothing from the scene; a page with meshes links to nothing."""
+    system = shapeplan.load(REPO / "tests" / "fixtures" / "conventions" / "drake_cartpole.urdf")
+    p = plan(system, paper_motion("line"), "exact", dt=0.05, motion="line")
+    cmds = commands(playback_html(system, p))
+    cart = object_of(cmds, "/meshcat/CartPole/visuals/cart_0")
+    assert cart["geometry"]["type"] == "BoxGeometry" and cart["material"]["color"] == 0x00FF00
+    assert object_of(cmds, "/meshcat/CartPole/visuals/pole_0")["geometry"]["type"] == "CylinderGeometry"
+    urdf, system, p = published
+    html = playback_html(system, p, package_dirs={"mypkg": urdf.parents[1] / "src" / "mypkg"})
+    links = _Links()
+    links.feed(html)
+    assert links.urls == [] and all(u.startswith("data:") for u in re.findall(r'fetch\("([^"]{0,40})', html))
+
+
 # --------------------------------------------------------------------------- bad input
 @pytest.mark.parametrize("call", [playback_html, serve, lambda s, r, **kw: write_html(s, r, "never.html", **kw)])
 @pytest.mark.parametrize("args, error, match", [
