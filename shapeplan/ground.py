@@ -89,6 +89,7 @@ class Rerooted:
         transmitted: Drive joints whose ``<transmission>`` was removed with the joint (a
             body-ball joint): they are motors unless ``--actuated`` says otherwise.
         ball_drive: The two inputs of the body-ball joint, about y then x.
+        removed_joints: Joints of the file the ground model replaces (floating, body-ball).
         wheel_signs: Wheel joint -> +-1, its axis along or against the axle axis.
     """
 
@@ -101,6 +102,7 @@ class Rerooted:
     transmitted: tuple[str, ...] = ()
     ball_drive: tuple[Actuator, ...] = field(default=())
     wheel_signs: dict[str, float] = field(default_factory=dict)
+    removed_joints: tuple[str, ...] = ()
 
     def drive_actuators(self, requested: Iterable[str]) -> list[Actuator]:
         """The inputs made by the requested drive joints (named, with a transmission or an effort).
@@ -589,15 +591,12 @@ def reroot(description: Description, ground: GroundSpec | None = None, *,
         result = _reroot_ball(description, tree, w, free, contact, placements, locked, warnings)
     else:
         result = _reroot_wheels(description, tree, w, free, contact, placements, locked, warnings)
-    couplings, output_link, drive_joints, ball_drive, signs, transmitted = result
     w.finish()
     xml = '<?xml version="1.0"?>\n' + ET.tostring(tree, encoding="unicode") + "\n"
     info = GroundContact(link=contact.links[0], kind=contact.kind, radius_m=r, source=contact.source,
                          links=contact.links)
-    return Rerooted(xml=xml, couplings=tuple(couplings), output_link=output_link, contact=info,
-                    warnings=tuple(warnings), drive_joints=tuple(drive_joints), transmitted=tuple(transmitted),
-                    ball_drive=tuple(ball_drive),
-                    wheel_signs=signs)
+    result["removed_joints"] = free.removed_joints + tuple(result.get("removed_joints", ()))
+    return Rerooted(xml=xml, contact=info, warnings=tuple(warnings), **result)
 
 
 def _refuse_free_joints(description, path, contact_link: str, allowed: Iterable[str], locked) -> None:
@@ -625,7 +624,7 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
         sph = turning[-1]
         _refuse_free_joints(description, path, ball, [sph.name], locked)
         _remove(tree, "joint", [sph.name])
-    transmitted = []
+    transmitted = []  # a <transmission> on the removed ball joint: the ball drive is a motor
     for tr in [el for el in tree if el.tag == "transmission" and sph is not None]:
         if any((jel.get("name") or (jel.text or "").strip()) == sph.name for jel in tr.findall("joint")):
             tree.remove(tr)
@@ -646,7 +645,7 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
         w.hang(rx_link, free.link, free.pose, c)
         warnings.append(f"ball '{ball}' is the root link: it rolls without slip and does not spin about the "
                         "vertical, carrying what hangs inside it")
-        return couplings, centre, [], (), {}, transmitted
+        return {"couplings": tuple(couplings), "output_link": centre}
     lean_y_link = w.link("lean_y_link")
     lean_y = w.joint("lean_y", "revolute", centre, lean_y_link, (0, 0, 0), (0, 0, 0), (0, 1, 0), _LEAN_LIMIT)
     lean_x_link = w.link("lean_x_link")
@@ -658,7 +657,8 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
              Actuator(name=f"{sph.name}_x", joints={rx: 1.0, lean_x: -1.0}))
     warnings.append(f"ball '{ball}' rolls without slip and does not spin about the vertical; its drive "
                     f"'{sph.name}' (named in --actuated) acts about y and x between ball and body")
-    return couplings, centre, [sph.name], drive, {}, transmitted
+    return {"couplings": tuple(couplings), "output_link": centre, "drive_joints": (sph.name,), "ball_drive": drive,
+            "transmitted": tuple(transmitted), "removed_joints": (sph.name,)}
 
 
 def _check_ball_inertia(description, ball: str, warnings) -> None:
@@ -690,7 +690,7 @@ def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Cont
         w.hang(roll_link, free.link, free.pose, c)
         warnings.append(f"wheel '{contact.links[0]}' is the root link: it rolls in the plane of its heading "
                         "carrying what hangs from it; yaw is not modelled")
-        return [Coupling(joint=roll, follows={gx: 1.0 / r})], gx_link_name, [], (), {}, []
+        return {"couplings": (Coupling(joint=roll, follows={gx: 1.0 / r}),), "output_link": gx_link_name}
     lean_link = w.link("lean_link")
     lean = w.joint("lean", "revolute", gx_link_name, lean_link, (0, 0, 0), (0, 0, 0), a, _LEAN_LIMIT)
     w.hang(lean_link, free.link, free.pose, c)
@@ -711,4 +711,5 @@ def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Cont
                         "the model is planar along the heading and yaw (turning) is not modelled")
     else:
         warnings.append(f"wheel '{contact.links[0]}' rolls in the plane of its heading; yaw is not modelled")
-    return couplings, gx_link_name, list(signs), (), signs, []
+    return {"couplings": tuple(couplings), "output_link": gx_link_name, "drive_joints": tuple(signs),
+            "wheel_signs": signs}

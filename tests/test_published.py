@@ -377,3 +377,22 @@ def test_ball_that_is_the_root_rolls_with_what_hangs_inside(tmp_path):
     r, d = 0.2, 0.1
     expected = 0.5 * (2.0 + 0.05333333333333334 / r**2 + 1.0 * (1 - d / r) ** 2 + 0.001 / r**2)
     assert abs(kinetic - expected) < 1e-12
+
+
+def test_ball_joint_transmission_is_the_ball_drive(tmp_path):
+    transmission = ('<transmission name="ball_trans"><type>transmission_interface/SimpleTransmission</type>'
+                    '<joint name="ball_joint"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>'
+                    '<actuator name="ball_motor"/></transmission>\n</robot>')
+    system = shapeplan.load(_variant(tmp_path, BALLBOT, ("</robot>", transmission)))
+    assert system.coordinates.actuators == ("ball_joint_y", "ball_joint_x")
+    _same_mass_matrix("ballbot", system)
+
+
+def test_file_warnings_keep_their_lines_and_the_replaced_joint_has_none(tmp_path):
+    tilt = ('  <joint name="imu_joint" type="fixed">',
+            '  <joint name="imu_joint" type="revolute">\n    <axis xyz="0 1 0"/>')
+    path = _variant(tmp_path, BALLBOT, tilt)
+    line = next(i for i, text in enumerate(path.read_text().splitlines(), 1) if 'name="imu_joint"' in text)
+    warnings = shapeplan.load(path, actuated=["ball_joint"], lock={"imu_joint": 0.0}).model_info.warnings
+    assert any(w.startswith(f"joint 'imu_joint' (line {line}): revolute without <limit>") for w in warnings), warnings
+    assert not any(w.startswith("joint 'ball_joint'") for w in warnings)
