@@ -31,7 +31,7 @@ from .errors import ActuationError, ModelError, SpecError
 from .ground import Rerooted, find_free_root, reroot
 from .locking import drop_locked_actuation, lock_model, reduce_couplings, resolve_locks
 from .model_info import ModelInfo
-from .robots import ERD_PREFIX, bundled_robots, bundled_urdf, erd_urdf
+from .robots import bundled_robots, bundled_urdf
 from .spec import Spec, find_spec, load_spec, resolve_couplings
 from .structure import decoupling_transform, find_equilibrium, split_external_shape
 from .system import Chart, Coordinates, System
@@ -40,10 +40,8 @@ __all__ = ["load", "resolve_target"]
 
 
 def resolve_target(target: str | os.PathLike) -> Path:
-    """A bundled robot name, ``erd:NAME`` (an example-robot-data robot) or a URDF path -> the URDF path."""
+    """A bundled robot name or a URDF path -> the URDF path."""
     text = str(target)
-    if text.startswith(ERD_PREFIX):
-        return erd_urdf(text[len(ERD_PREFIX):])
     bundled = bundled_urdf(text) if os.sep not in text and not text.endswith(".urdf") else None
     if bundled is not None:
         return bundled
@@ -359,8 +357,6 @@ def load(
                              warnings=description.warnings + lock_warnings
                              + (() if rerooted is None else rerooted.warnings)),
     )
-    #: Each input's rating [N m or N], shape (m,), inf when the URDF gives none (see _effort_limits).
-    system.effort_limits = _effort_limits(description, model, B_full)
     return system
 
 
@@ -373,25 +369,3 @@ def _massless_coordinates(mass, names: list[str]) -> list[str]:
     w, v = np.linalg.eigh(M)
     vec = v[:, 0]
     return [names[k] for k in np.flatnonzero(np.abs(vec) > 0.1)]
-
-
-def _effort_limits(description: Description, model: pin.Model, B_full: np.ndarray) -> np.ndarray:
-    """Saturation of each input from the URDF's ``<limit effort>``, shape (m,) [N m or N].
-
-    Input k applies ``B_full[j, k] τ_k`` to each joint j it acts on (one joint for a plain
-    joint motor or a ``<transmission>``; several for a sidecar ``[[actuator]]``, such as a
-    motor between wheel and body). Each joint's effort caps that share, so the input's
-    limit is the smallest ``effort_j / |B_full[j, k]|``. ``effort="0"`` (the URDF's "no
-    motor here") and a joint without ``<limit>`` say nothing about the motor and are
-    skipped; an input with no positive effort on any of its joints has no limit (inf).
-    """
-    limits = np.full(B_full.shape[1], np.inf)
-    for jid in range(1, model.njoints):
-        joint = description.joints.get(model.names[jid])
-        pj = model.joints[jid]
-        if joint is None or pj.nv != 1 or joint.effort is None or joint.effort <= 0:
-            continue
-        share = np.abs(B_full[pj.idx_v])
-        active = share > 0
-        limits[active] = np.minimum(limits[active], joint.effort / share[active])
-    return limits
