@@ -119,6 +119,14 @@ def _actuation(
     """
 
     def idx_v(joint_name: str, origin: str) -> int:
+        whole = description.joints.get(joint_name.rpartition("_")[0])
+        if joint_name not in description.joints and whole is not None and whole.type == "spherical" \
+                and model.existJointName(joint_name):
+            return model.joints[model.getJointId(joint_name)].idx_v  # one axis of a spherical joint
+        if joint_name in description.joints and description.joints[joint_name].type == "spherical":
+            raise ActuationError(f"{origin} names spherical joint '{joint_name}', which is modelled as "
+                                 f"{joint_name}_x, {joint_name}_y, {joint_name}_z (3 DoF); actuate those axes",
+                                 path=description.path, element=f"joint '{joint_name}'")
         if joint_name not in description.joints:
             movable = ", ".join(j.name for j in description.movable_joints())
             raise ActuationError(

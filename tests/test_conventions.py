@@ -190,6 +190,20 @@ def test_spherical_joint_locked_about_the_vertical_is_a_two_axis_hinge():
     assert abs(s.mass_matrix(q)[0, 3, 3] - ref.mass_matrix(q_ref)[0, 2, 2]) < TOL
 
 
+def test_spherical_joint_locked_whole():
+    s = shapeplan.load(FIXTURES / "spherical_cartpole.urdf", lock={"hinge": 0.0})
+    assert s.coordinates.independent == ("cart_x", "cart_y")
+    assert s.model_info.locked == {"hinge": 0.0}
+
+
+def test_spherical_axis_can_be_actuated_the_whole_joint_cannot():
+    s = shapeplan.load(FIXTURES / "spherical_cartpole.urdf", actuated=["cart_x", "hinge_x"], lock={"hinge_z": 0.0})
+    assert s.coordinates.actuators == ("cart_x", "hinge_x")
+    result = run_cli("check", str(FIXTURES / "spherical_cartpole.urdf"), "--actuated", "hinge")
+    assert result.returncode == 2, result.stderr
+    assert "names spherical joint 'hinge', which is modelled as hinge_x, hinge_y, hinge_z (3 DoF)" in result.stderr
+
+
 def test_spherical_expansion_name_clash_is_an_error(tmp_path):
     text = (FIXTURES / "spherical_cartpole.urdf").read_text().replace('<link name="cart_x_link"/>', '<link name="hinge_link_x"/>')
     text = text.replace('<child link="cart_x_link"/>', '<child link="hinge_link_x"/>')
