@@ -295,3 +295,12 @@ def test_follows_table_with_multiplier_is_refused(tmp_path):
         '[[coupling]]\njoint = "wheel"\nfollows = { base_x = 12.5 }\nmultiplier = 2.0\n')
     with pytest.raises(SpecError, match=r"'multiplier' does not go with a table 'follows'"):
         shapeplan.load(urdf)
+
+
+def test_cli_plan_with_locked_arm():
+    result = run_cli("plan", str(TWO_WHEELER), "line", "--param", "goal=1,0", "--param", "duration=5",
+                     "--lock", "arm_*", "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["success"] and summary["rmse_m"] < 1e-6
+    assert result.stderr.count("shapeplan: warning: ") == 2
