@@ -396,3 +396,22 @@ def test_file_warnings_keep_their_lines_and_the_replaced_joint_has_none(tmp_path
     warnings = shapeplan.load(path, actuated=["ball_joint"], lock={"imu_joint": 0.0}).model_info.warnings
     assert any(w.startswith(f"joint 'imu_joint' (line {line}): revolute without <limit>") for w in warnings), warnings
     assert not any(w.startswith("joint 'ball_joint'") for w in warnings)
+
+
+def test_reference_pose_agrees_with_pinocchio_kinematics(tmp_path):
+    # the placements that find the contact, against Pinocchio's forward kinematics of the file's tree
+    from shapeplan.description import parse_urdf
+    from shapeplan.ground import _placements, find_free_root
+
+    for path, locked in [(BALLBOT, {}), (_variant(tmp_path, TWO_WHEELER, KNEE, name="knee.urdf"), {"knee": 0.3})]:
+        description = parse_urdf(path)
+        placements = _placements(description, find_free_root(description), locked)
+        model = pin.buildModelFromXML(description.xml)  # the root link is Pinocchio's universe
+        data = model.createData()
+        q = pin.neutral(model)
+        for name, value in locked.items():
+            q[model.joints[model.getJointId(name)].idx_q] = value
+        pin.framesForwardKinematics(model, data, q)
+        for link, T in placements.items():
+            M = data.oMf[model.getFrameId(link, pin.BODY)]
+            assert np.abs(M.homogeneous - T).max() < 1e-12, link
