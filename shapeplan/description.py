@@ -185,6 +185,13 @@ INERTIA_RTOL = 1e-9
 #: Absolute rounding tolerance on a principal moment [kg m^2] (files print 1e-35 for zero).
 INERTIA_ATOL = 1e-15
 
+#: Drake's URDF extensions that add joints or constraints: ignoring them would change the robot.
+_DRAKE_KINEMATICS = {
+    "drake:joint": "a planar or ball joint between two links",
+    "drake:ball_constraint": "a loop-closing ball constraint",
+    "drake:linear_bushing_rpy": "a force element between two frames",
+}
+
 # A decimal number as urdfdom reads it; Python's float() also takes "1_0", "inf", "nan".
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 
@@ -329,6 +336,11 @@ def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
         if el.tag.startswith("xacro:"):
             raise r.error(f"contains <{el.tag}>: this is a xacro file; expand it first "
                           f"(xacro {r.label} > robot.urdf)", el)
+    for el in root.iter():
+        if el.tag in _DRAKE_KINEMATICS:
+            raise r.error(f"<{el.tag} name=\"{el.get('name', '')}\"> is a Drake extension that changes the "
+                          f"kinematics ({_DRAKE_KINEMATICS[el.tag]}); shapeplan and urdfdom do not read it: write it "
+                          "as URDF <joint> elements, or remove it", el)
     robot_name = root.get("name")
     if not robot_name:
         raise r.error("<robot> has no 'name' attribute (urdfdom requires one)", root)

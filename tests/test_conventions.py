@@ -215,6 +215,15 @@ def test_spherical_expansion_name_clash_is_an_error(tmp_path):
 # limits -----------------------------------------------------------------------------------
 
 
+def test_drake_joint_extension_is_an_error_naming_it(tmp_path):
+    text = (FIXTURES / "drake_cartpole.urdf").read_text().replace(
+        "</robot>", '  <drake:joint name="slide" type="planar"><drake:parent link="world"/>'
+                    '<drake:child link="cart"/></drake:joint>\n</robot>')
+    with pytest.raises(ModelError, match=r"d\.urdf:\d+: <drake:joint name=\"slide\"> is a Drake extension that changes "
+                                         r"the kinematics \(a planar or ball joint between two links\)"):
+        parse_urdf(text, path=tmp_path / "d.urdf")
+
+
 def test_revolute_limit_without_lower_and_upper_is_unbounded(tmp_path):
     text = (FIXTURES / "drake_cartpole.urdf").read_text().replace(
         '<dynamics damping="0"/>', '<limit effort="2" velocity="5"/>')
