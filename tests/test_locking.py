@@ -304,3 +304,19 @@ def test_cli_plan_with_locked_arm():
     summary = json.loads(result.stdout)
     assert summary["success"] and summary["rmse_m"] < 1e-6
     assert result.stderr.count("shapeplan: warning: ") == 2
+
+
+def test_continuous_joint_locked_at_an_angle_moves_the_centre_of_mass():
+    # The pybullet cart-pole's pole (continuous, nq = 2) held at 0.3 rad: closed-form COM.
+    import numpy as np
+    import pinocchio as pin
+
+    from shapeplan.locking import lock_model
+
+    d = read_description(FIXTURES / "pybullet_cartpole.urdf")
+    model = lock_model(pin.buildModelFromXML(d.xml), resolve_locks(d, {"cart_to_pole": 0.3}))
+    assert list(model.names) == ["universe", "slider_to_cart"]
+    com = pin.centerOfMass(model, model.createData(), pin.neutral(model))
+    expected = (1.0 * np.array([0.0, 0.0, 0.05])
+                + 0.1 * np.array([0.5 * np.sin(0.3), 0.0, 0.10 + 0.5 * np.cos(0.3)])) / 1.1
+    np.testing.assert_allclose(com, expected, atol=1e-14)
