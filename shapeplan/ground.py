@@ -352,6 +352,13 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
         with_mesh = f" (links with mesh-only collisions: {', '.join(have)})" if have else " (the file has no <collision>)"
         raise ModelError(f"the robot stands on the ground ({free.why}), but no collision sphere or horizontal "
                          f"cylinder found to stand on{with_mesh}; {hint}{_bolted_hint(free)}", path=description.path)
+    if ground is not None and ground.kind is not None:  # [ground] kind alone: the lowest of that kind
+        known = [s for s in known if s.geometry in wanted and (s.geometry == "sphere" or s.horizontal)]
+        if not known:
+            shape = "sphere" if ground.kind == "ball" else "horizontal cylinder"
+            raise SpecError(f"[ground] kind = '{ground.kind}', but the free body '{free.link}' has no collision "
+                            f"{shape}; add link = \"...\" and radius = ... to [ground]", path=spec_path,
+                            element="[ground] kind")
     lowest = min(known, key=lambda s: s.lowest)
     if lowest.geometry not in wanted or (lowest.geometry == "cylinder" and not lowest.horizontal):
         why = "not a wheel: a wheel's axis is horizontal" if lowest.geometry == "cylinder" else \
@@ -429,13 +436,18 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
                 and abs(s.radius - lowest.radius) <= PARTNER_RTOL * lowest.radius:
             links.append(s.link)
             centres.append(_on_axle(description, s, placements))
-    for s in touching:
+    # a wheel parallel to the axle within a radius of the ground: one of a pair put off the axle (legs
+    # locked unalike, say); standing on one of them would fall sideways, which the model cannot say
+    near = [s for s in shapes if s.link not in links and s.horizontal and s.lowest < lowest.lowest + lowest.radius
+            and np.linalg.norm(np.cross(s.axis, axis)) < HORIZONTAL_TOL]
+    for s in touching + near:
         if s.link in links or (ground is not None and ground.link is not None):
             continue  # with [ground] link the user chose the axle; other contacts are theirs to judge
         off_axle = np.linalg.norm(np.cross(s.centre - lowest.centre, axis))
-        raise ModelError(f"wheel '{lowest.link}' and {s.describe()} both touch the ground but are not coaxial "
-                         f"({off_axle:.4g} m off the axle of '{lowest.link}'); shapeplan models "
-                         f"robots balancing on one axle; {_add_ground_hint(description)}",
+        how = "touches it too" if s in touching else f"is {s.lowest - lowest.lowest:.4g} m above it"
+        raise ModelError(f"wheel '{lowest.link}' touches the ground and {s.describe()} {how}, but they are not "
+                         f"coaxial ({off_axle:.4g} m off the axle of '{lowest.link}'); shapeplan models robots "
+                         f"balancing on one axle (lock legs alike); {_add_ground_hint(description)}",
                          path=description.path, element=f"link '{s.link}'")
     if len(links) > 1:
         source = source.replace(f"collision cylinder of link '{lowest.link}'",

@@ -221,20 +221,6 @@ def test_joint_between_body_and_wheel_must_be_locked(tmp_path, capsys):
     assert shapeplan.load(path, lock={"knee": 0.0}).model_info.locked == {"knee": 0.0}
 
 
-def test_locked_knee_places_the_contact_and_the_upright_leans(tmp_path):
-    # the left wheel swings 0.1 m * sin(0.3) forward; the axle centre is the wheels' midpoint
-    path = _variant(tmp_path, TWO_WHEELER, KNEE, name="knee.urdf")
-    system = shapeplan.load(path, lock={"knee": 0.3})
-    model, data = system.model, system.model.createData()
-    q = system.to_configuration(np.zeros(system.n))[0]
-    pin.framesForwardKinematics(model, data, q)
-    com = pin.centerOfMass(model, data, q)
-    axle = data.oMf[model.getFrameId("axle_center")].translation
-    assert abs(com[0] - axle[0]) < 1e-9  # the upright equilibrium: COM above the axle
-    assert abs(system.coordinates.r_eq[1]) > 1e-3  # at a non-zero lean
-    assert abs(axle[2] - 0.08) < 1e-12
-
-
 # --------------------------------------------------------------------------------------
 # Bad input: exit 2 naming what to add or fix
 # --------------------------------------------------------------------------------------
@@ -305,8 +291,8 @@ def test_vertical_cylinder_is_not_a_wheel(tmp_path, capsys):
 def test_wheels_not_coaxial_exit_2(tmp_path, capsys):
     path = _variant(tmp_path, TWO_WHEELER, ('<origin xyz="0 -0.18 -0.1" rpy="0 0 0"/>',
                                             '<origin xyz="0.05 -0.18 -0.1" rpy="0 0 0"/>'))
-    _check_fails(capsys, path, "wheel 'left_wheel' and a horizontal collision cylinder of link 'right_wheel' both touch the "
-                 "ground but are not coaxial (0.05 m off the axle")
+    _check_fails(capsys, path, "wheel 'left_wheel' touches the ground and a horizontal collision cylinder of link "
+                 "'right_wheel' touches it too, but they are not coaxial (0.05 m off the axle")
 
 
 def test_ball_not_on_a_spherical_joint_exit_2(tmp_path, capsys):
@@ -415,3 +401,71 @@ def test_reference_pose_agrees_with_pinocchio_kinematics(tmp_path):
         for link, T in placements.items():
             M = data.oMf[model.getFrameId(link, pin.BODY)]
             assert np.abs(M.homogeneous - T).max() < 1e-12, link
+
+
+def test_ground_kind_alone_picks_the_lowest_of_that_kind(tmp_path):
+    path = _variant(tmp_path, TWO_WHEELER, ("<robot", "<robot"), sidecar='[ground]\nkind = "wheel"\n')
+    assert shapeplan.load(path).model_info.ground.links == ("left_wheel", "right_wheel")
+    path = _variant(tmp_path, TWO_WHEELER, ("<robot", "<robot"), name="balls.urdf", sidecar='[ground]\nkind = "ball"\n')
+    with pytest.raises(SpecError, match=r"\[ground\] kind = 'ball', but the free body 'base_link' has no collision "
+                                        r"sphere; add link = \"\.\.\.\" and radius = \.\.\. to \[ground\]"):
+        shapeplan.load(path)
+
+
+BIPED = """<?xml version="1.0"?>
+<robot name="wheeled_biped">
+  <link name="base_link">
+    <inertial><origin xyz="0 0 0.1"/><mass value="8.0"/>
+      <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.05"/></inertial>
+  </link>
+""" + "".join(f"""
+  <joint name="hip_{side}" type="revolute">
+    <parent link="base_link"/><child link="thigh_{side}"/><origin xyz="0 {y} 0"/><axis xyz="0 1 0"/>
+    <limit lower="-1.5" upper="1.5" effort="30" velocity="10"/>
+  </joint>
+  <link name="thigh_{side}">
+    <inertial><origin xyz="0 0 -0.1"/><mass value="0.5"/>
+      <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.0005"/></inertial>
+  </link>
+  <joint name="knee_{side}" type="revolute">
+    <parent link="thigh_{side}"/><child link="shank_{side}"/><origin xyz="0 0 -0.2"/><axis xyz="0 1 0"/>
+    <limit lower="-2.5" upper="0" effort="30" velocity="10"/>
+  </joint>
+  <link name="shank_{side}">
+    <inertial><origin xyz="0 0 -0.1"/><mass value="0.4"/>
+      <inertia ixx="0.0015" ixy="0" ixz="0" iyy="0.0015" iyz="0" izz="0.0004"/></inertial>
+  </link>
+  <joint name="wheel_{side}_joint" type="continuous">
+    <parent link="shank_{side}"/><child link="wheel_{side}"/><origin xyz="0 0 -0.2"/><axis xyz="0 1 0"/>
+    <limit effort="8" velocity="30"/>
+  </joint>
+  <link name="wheel_{side}">
+    <inertial><origin rpy="1.5708 0 0"/><mass value="0.6"/>
+      <inertia ixx="0.0009" ixy="0" ixz="0" iyy="0.0009" iyz="0" izz="0.0015"/></inertial>
+    <collision><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.07" length="0.03"/></geometry></collision>
+  </link>""" for side, y in (("l", 0.15), ("r", -0.15))) + "\n</robot>\n"
+
+
+def test_wheeled_biped_stands_on_its_axle_with_its_legs_locked(tmp_path, capsys):
+    path = tmp_path / "wheeled_biped.urdf"
+    path.write_text(BIPED)
+    _check_fails(capsys, path, "joint 'hip_l' (revolute) lies between the body and the ground contact", "--lock")
+    # crouched: hips forward, knees back; the COM is off the axle, so the upright leans
+    system = shapeplan.load(path, lock={"hip_*": 0.6, "knee_*": -1.2})
+    assert system.coordinates.independent == ("ground_x", "lean")
+    assert system.model_info.locked == {"hip_l": 0.6, "knee_l": -1.2, "hip_r": 0.6, "knee_r": -1.2}
+    model, data = system.model, system.model.createData()
+    q = system.to_configuration(np.zeros(system.n))[0]
+    pin.framesForwardKinematics(model, data, q)
+    axle = data.oMf[model.getFrameId("axle_center")].translation
+    assert abs(pin.centerOfMass(model, data, q)[0] - axle[0]) < 1e-9 and abs(axle[2] - 0.07) < 1e-12
+    # expected lean: the one that turns the zero-lean COM offset (dx, dz) from the axle to the vertical
+    c = system.coordinates
+    q = system.to_configuration(-c.T @ c.r_eq)[0]  # independent coordinates all zero
+    pin.framesForwardKinematics(model, data, q)
+    dx, _, dz = pin.centerOfMass(model, data, q) - data.oMf[model.getFrameId("axle_center")].translation
+    assert abs(c.r_eq[1] - (-np.arctan2(dx, dz))) < 1e-9 and abs(c.r_eq[1]) > 0.01
+    # one leg bent differently puts the wheels off one axle
+    _check_fails(capsys, path, "wheel 'wheel_r' touches the ground and a horizontal collision cylinder of link "
+                 "'wheel_l' is", "m above it, but they are not coaxial",
+                 extra=["--lock", "hip_*=0.6,knee_*=-1.2", "--lock", "hip_l=0.3"])
