@@ -18,10 +18,17 @@ the ground holds it up. shapeplan plans on a world-rooted tree, so :func:`reroot
   as one: their motors are summed into one input (a unit input is a unit total torque about
   ``a``) and yaw is not modelled.
 
-Every link, visual and collision of the file is kept as written; only the joints between world,
-body and contact change. The re-rooted text then goes through the ordinary loading pipeline.
-The reference pose that places the contact has every joint at 0 (or at its locked value) and
-the root where the file (or its floating joint) puts it, with gravity along -z.
+A ball or wheel that is itself the root (a pendulum-driven sphere, a unicycle) rolls with what
+hangs from it, with no lean joint. Joints between body and contact (a wheeled biped's hips and
+knees) must be locked: on the ground the robot closes a loop through them.
+
+The contact is the collision geometry lowest at the reference pose, which has every joint at 0
+(or at its locked value) and the root where the file (or its floating joint) puts it, with
+gravity along -z. The sidecar's ``[ground]`` table names the link, radius or kind when the
+geometry cannot (a mesh). Every link, visual and collision of the file is kept as written;
+only the joints between world, body and contact change: the generated joints end in massless
+frames at the contact centre, and the file's links hang from them by fixed joints. The
+re-rooted text then goes through the ordinary loading pipeline.
 """
 
 from __future__ import annotations

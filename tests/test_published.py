@@ -469,3 +469,36 @@ def test_wheeled_biped_stands_on_its_axle_with_its_legs_locked(tmp_path, capsys)
     _check_fails(capsys, path, "wheel 'wheel_r' touches the ground and a horizontal collision cylinder of link "
                  "'wheel_l' is", "m above it, but they are not coaxial",
                  extra=["--lock", "hip_*=0.6,knee_*=-1.2", "--lock", "hip_l=0.3"])
+
+
+UNICYCLE = """<?xml version="1.0"?>
+<robot name="unicycle">
+  <link name="wheel">
+    <inertial><origin rpy="1.5708 0 0"/><mass value="1.5"/>
+      <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.0075"/></inertial>
+    <collision><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.1" length="0.04"/></geometry></collision>
+  </link>
+  <joint name="seat" type="revolute">
+    <parent link="wheel"/><child link="body"/><axis xyz="0 1 0"/>
+    <limit lower="-1.5" upper="1.5" effort="10" velocity="10"/>
+  </joint>
+  <link name="body">
+    <inertial><origin xyz="0 0 0.4"/><mass value="5.0"/>
+      <inertia ixx="0.2" ixy="0" ixz="0" iyy="0.2" iyz="0" izz="0.02"/></inertial>
+  </link>
+</robot>
+"""
+
+
+def test_wheel_that_is_the_root_rolls_with_what_hangs_from_it(tmp_path):
+    path = tmp_path / "unicycle.urdf"
+    path.write_text(UNICYCLE)
+    system = shapeplan.load(path)
+    assert (system.model_info.ground.kind, system.model_info.ground.link) == ("wheel", "wheel")
+    c = system.coordinates
+    assert set(c.independent) == {"ground_x", "seat"}
+    # a unit roll with the seat held: the wheel turns at 1/r about y, the body's COM (d above) moves at 1 + d/r
+    dq = c.T[:, c.independent.index("ground_x")]
+    kinetic = 0.5 * dq @ system.mass_matrix(-c.T @ c.r_eq)[0] @ dq
+    r, d = 0.1, 0.4
+    assert abs(kinetic - 0.5 * (1.5 + 0.0075 / r**2 + 5.0 * (1 + d / r) ** 2 + 0.2 / r**2)) < 1e-9
