@@ -10,7 +10,7 @@ inertias and COM offsets are all 20 % larger than the controllers believe.
     python benchmarks/fig11.py [--mismatch 0.2] [--laps 3] [--figures DIR]
 
 Prints, for both runs: balanced, the time after which the output error stays below 1 cm
-(``Rollout.settle_time_s``), the largest error over the last lap (``final_error_m``), RMSE,
+(``Rollout.settle_time_s``), the largest error over the last lap (``tail_max_error_m``), RMSE,
 peak lean and peak torque. Writes DIR/ballbot_circle_from_rest.png and
 DIR/ballbot_circle_from_rest_mismatch.png (default DIR: docs/figures) with
 ``shapeplan.plots.plot_rollout``. Exit code 0 when both runs stay balanced, 1 otherwise.
@@ -48,7 +48,7 @@ def machine_facts() -> str:
 
 def row(label: str, r, wall_s: float) -> str:
     settle = "never" if r.settle_time_s is None else f"{r.settle_time_s:.2f}"
-    return (f"| {label} | {'yes' if r.balanced else 'NO: ' + r.message} | {settle} | {r.final_error_m:.2g} "
+    return (f"| {label} | {'yes' if r.balanced else 'NO: ' + r.message} | {settle} | {r.tail_max_error_m:.2g} "
             f"| {r.rmse_m:.2g} | {r.max_error_m:.2g} | {np.degrees(r.max_shape_rad):.3g} | {r.max_torque:.3g} "
             f"| {wall_s:.1f} |")
 

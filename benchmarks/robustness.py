@@ -11,12 +11,12 @@ believe, with three disturbances drawn at once:
 - **one push**: a horizontal impulse at the body's centre of mass, magnitude uniform in
   [0.02, 0.05] m/s x the robot's total mass [N s], direction uniform in the ground plane
   (a random sign for planar robots), at a time uniform in the motion but at least
-  ``PUSH_RECOVERY_S`` before the window that ``final_error_m`` measures, so that window
+  ``PUSH_RECOVERY_S`` before the window that ``tail_max_error_m`` measures, so that window
   judges the recovery rather than catching the push mid-flight.
 
-Periodic motions (circle, figure-8) run for 2 laps (``final_error_m`` is then the second
+Periodic motions (circle, figure-8) run for 2 laps (``tail_max_error_m`` is then the second
 lap); the others run the whole plan with pre- and post-actuation. A trial succeeds when the
-robot stays balanced and ``final_error_m`` < 0.02 m. Target: >= 95 % of all trials.
+robot stays balanced and ``tail_max_error_m`` < 0.02 m. Target: >= 95 % of all trials.
 
 Before the Monte Carlo, a calibration sweep pushes each nominal robot on the circle with
 growing impulses to show what it survives, so the range above reads as "a real disturbance,
@@ -105,7 +105,7 @@ def push_window(p) -> tuple[float, float]:
     """Times [s] a push may land: inside the motion, PUSH_RECOVERY_S before the final window."""
     t0 = float(p.t[0])
     end = t0 + run_length(p)
-    # the window final_error_m covers (simulate.py): the last lap, or the last 20 % of the run
+    # the window tail_max_error_m covers (simulate.py): the last lap, or the last 20 % of the run
     final_start = end - p.duration if p.periodic else t0 + 0.8 * (end - t0)
     return 0.0, min(p.duration, final_start - PUSH_RECOVERY_S)
 
@@ -175,7 +175,7 @@ def run_trial(trial: Trial) -> Outcome:
     except np.linalg.LinAlgError as exc:  # the plant's own check; record it as a failed trial
         return Outcome(trial, push_time, impulse, False, float("inf"), float("inf"), float("nan"),
                        f"simulation stopped: {exc}", time.perf_counter() - start)
-    return Outcome(trial, push_time, impulse, r.balanced, r.final_error_m, r.max_error_m, r.max_shape_rad,
+    return Outcome(trial, push_time, impulse, r.balanced, r.tail_max_error_m, r.max_error_m, r.max_shape_rad,
                    r.message, time.perf_counter() - start)
 
 
@@ -338,9 +338,9 @@ def main(argv=None) -> int:
         f"the push window: inside the motion and at least {PUSH_RECOVERY_S:g} s before the final-error window.",
         "",
         f"Periodic motions (circle, figure-8) are simulated for {LAPS} laps, not the default 3, to save time: "
-        "`final_error_m` is the largest error over the last lap. Other motions run the whole plan (with pre- and "
-        "post-actuation): `final_error_m` is the largest error over the last 20 % of the run. "
-        f"**Success** = balanced and `final_error_m` < {SUCCESS_ERROR_M:g} m.",
+        "`tail_max_error_m` is the largest error over the last lap. Other motions run the whole plan (with pre- and "
+        "post-actuation): `tail_max_error_m` is the largest error over the last 20 % of the run. "
+        f"**Success** = balanced and `tail_max_error_m` < {SUCCESS_ERROR_M:g} m.",
         "",
     ]
     if calibration:

@@ -4,7 +4,9 @@ Subcommands: ``robots``, ``check``, ``plan``, ``simulate``. Exit codes: 0 succes
 but a property fails (``check``), planning failed / the robot was refused (``plan``,
 ``simulate``), or the simulated robot fell (``simulate``);
 2 unusable input (the message on stderr names the file, element or option at fault);
-3 an internal error (a bug: please report it).
+3 an internal error (a bug: please report it). ``--json`` prints one JSON object, also when the
+robot is refused or planning fails. The properties and the planners are explained in the
+docs (``docs/concepts.md``).
 """
 
 from __future__ import annotations
@@ -17,9 +19,76 @@ from typing import Sequence
 
 import numpy as np
 
+from .validation import MAX_PLAN_SAMPLES, MAX_ROLLOUT_STEPS
+
 __all__ = ["main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+#: The command-line spelling of each Python parameter an InputError can name.
+_FLAGS = {"dt": "--dt", "duration": "--duration", "control_period": "--control-period", "noise": "--noise",
+          "mismatch": "--mismatch", "pushes": "--push", "torque_limit": "--torque-limit", "seed": "--seed",
+          "method": "--method", "start": "--start"}
+#: Magnitudes below this print as 0: numerical noise, not a quantity [m, rad, N·m or N].
+_NOISE_FLOOR = 1e-12
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+def _q(value: float, unit: str = "") -> str:
+    """A quantity for people: 3 significant digits, 0 below the numerical noise."""
+    text = "0" if abs(value) < _NOISE_FLOOR else f"{value:.3g}"
+    return f"{text} {unit}" if unit else text
+
+
+def _translational(model, coordinate: str) -> bool:
+    """Whether an independent coordinate (``"joint"`` or ``"joint[k]"``) is a length, from its joint type."""
+    joint, _, index = coordinate.partition("[")
+    if not model.existJointName(joint):
+        return False
+    kind = model.joints[model.getJointId(joint)].shortname()
+    k = int(index.rstrip("]") or 0)
+    if kind.startswith("JointModelP") and kind != "JointModelPlanar":
+        return True  # PX, PY, PZ, PrismaticUnaligned
+    return (kind == "JointModelPlanar" and k < 2) or (kind == "JointModelFreeFlyer" and k < 3)
+
+
+def _input_units(system) -> list[str]:
+    """Unit of each input: "N" when it drives prismatic coordinates only, else "N·m"."""
+    B = system.coordinates.T.T @ system.F  # the inputs' generalized forces on the independent coordinates
+    units = []
+    for column in B.T:
+        driven = np.flatnonzero(np.abs(column) > 1e-9 * np.abs(column).max(initial=0.0))
+        names = [system.coordinates.independent[i] for i in driven]
+        units.append("N" if names and all(_translational(system.model, n) for n in names) else "N·m")
+    return units
+
+
+def _torque_unit(units: list[str]) -> str:
+    return units[0] if len(set(units)) == 1 else "N·m or N"
+
+
+def _failure(args, system, exc, key: str) -> int:
+    """A refused robot (PropertyError), a failed plan or a broken simulation: one line on stderr, or one JSON
+    object; exit 1."""
+    from .errors import PropertyError
+
+    refused = isinstance(exc, PropertyError)
+    what = "simulation stopped" if isinstance(exc, np.linalg.LinAlgError) else "planning failed"
+    reason = f"{system.name} refused: {exc}" if refused else f"{what}: {exc}"
+    if args.json:
+        record = {"robot": system.name, "motion": args.motion, "method": args.method, key: False,
+                  "refused": refused, "message": reason}
+        if refused:
+            record["property"] = exc.property_id
+        print(json.dumps(record))
+    else:
+        print(f"shapeplan: {reason}", file=sys.stderr)
+    return EXIT_FAILED
 
 
 class _Parser(argparse.ArgumentParser):
@@ -64,13 +133,14 @@ def _package_dir(text: str) -> tuple[str, str]:
 
 def _add_motion_options(parser: argparse.ArgumentParser, record: str) -> None:
     """Options shared by ``plan`` and ``simulate``; ``record`` names what --out/--html save."""
-    parser.add_argument("target", metavar="ROBOT", help="a bundled robot name or a URDF path")
+    parser.add_argument("target", metavar="ROBOT", help="a bundled robot name, erd:NAME or a URDF path")
     parser.add_argument("motion", metavar="MOTION", help="line, circle, figure8, join-circle-leave or waypoints")
     parser.add_argument("--method", choices=("exact", "paper"), default="exact", help="planner (default: exact)")
     parser.add_argument("--points", metavar="X,Y;X,Y;...", help="waypoints for MOTION=waypoints [m]")
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                         help="override a motion parameter, e.g. radius=1.5, duration=30, goal=3,1 (repeatable)")
-    parser.add_argument("--dt", type=float, default=0.01, help="plan sample period [s] (default 0.01)")
+    parser.add_argument("--dt", type=float, default=0.01,
+                        help=f"plan sample period [s] (default 0.01; at most {MAX_PLAN_SAMPLES:,} samples of the motion)")
     parser.add_argument("--actuated", type=_csv, metavar="J,...",
                         help="actuated joints (overrides transmissions and sidecar)")
     parser.add_argument("--spec", metavar="FILE", help="sidecar file (default: <stem>.shapeplan.toml beside the URDF)")
@@ -89,14 +159,19 @@ def _add_motion_options(parser: argparse.ArgumentParser, record: str) -> None:
 
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="shapeplan", description="Shape-trajectory planning for underactuated balancing robots.")
+    parser.add_argument("--version", action="version", version=f"shapeplan {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    sub.add_parser("robots", help="list the bundled robots, one name per line")
+    robots = sub.add_parser("robots", help="list the bundled robots, one name per line")
+    robots.add_argument("--erd", action="store_true",
+                        help="list the example-robot-data robots instead (name and URDF path; check them as erd:NAME)")
 
     check = sub.add_parser("check", help="check properties (i)-(xi) of a robot",
-                           description="Check kinetic symmetry and properties (i)-(xi) of METHOD.md for a robot. "
-                                       "Exit 0 when all hold, 1 when one fails, 2 when the input is unusable.")
-    check.add_argument("target", metavar="TARGET", help="a bundled robot name or a URDF path")
+                           description="Check kinetic symmetry and properties (i)-(xi) for a robot (explained in "
+                                       "docs/concepts.md). Exit 0 when all hold, 1 when one fails, 2 when the input "
+                                       "is unusable.")
+    check.add_argument("target", metavar="TARGET",
+                       help="a bundled robot name, erd:NAME (an example-robot-data robot, see robots --erd) or a URDF path")
     check.add_argument("--actuated", type=_csv, metavar="J,...", help="actuated joints (overrides transmissions and sidecar)")
     check.add_argument("--spec", metavar="FILE", help="sidecar file (default: <stem>.shapeplan.toml beside the URDF)")
     _add_lock_option(check)
@@ -119,17 +194,29 @@ def _parser() -> argparse.ArgumentParser:
                      help="the simulated robot's masses, inertias and COM offsets are (1+F) times the model's")
     sim.add_argument("--noise", type=float, default=0.0, metavar="SIGMA", help="sensor noise std [rad or m]")
     sim.add_argument("--push", action="append", default=[], metavar="T,IMPULSE",
-                     help="horizontal impulse on the body at time T [s]: IMPULSE [N s] (x) or IX,IY (repeatable)")
-    sim.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: three laps / the plan)")
+                     help="horizontal impulse on the body at time T [s] of the plan's clock: IMPULSE [N s] along the "
+                          "output axis of a planar robot, IX,IY for one moving in the plane (repeatable)")
+    sim.add_argument("--duration", type=float, metavar="S",
+                     help=f"simulated time [s] (default: three laps of a periodic motion, else the whole plan; at most "
+                          f"{MAX_ROLLOUT_STEPS:,} control periods)")
     sim.add_argument("--control-period", type=float, default=0.002, metavar="S", help="controller period [s]")
-    sim.add_argument("--torque-limit", type=float, metavar="TAU", help="saturation of every input")
+    sim.add_argument("--torque-limit", type=float, metavar="TAU", help="saturation of every input [N·m, or N for a force]")
     sim.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     return parser
 
 
 def _cmd_robots(args) -> int:
-    from .robots import bundled_robots
+    from .robots import bundled_robots, erd_robots
 
+    if args.erd:
+        robots = erd_robots()
+        if not robots:
+            print("shapeplan: example-robot-data is not installed (pip install example-robot-data)", file=sys.stderr)
+            return EXIT_FAILED
+        width = max(map(len, robots))
+        for name, path in robots.items():
+            print(f"{name:<{width}}  {path}")
+        return EXIT_OK
     for name in bundled_robots():
         print(name)
     return EXIT_OK
@@ -149,7 +236,7 @@ def _cmd_check(args) -> int:
 
 
 def _number_or_vector(name: str, text: str):
-    from .errors import ShapeplanError
+    from .errors import InputError
 
     try:
         if ";" in text:
@@ -158,21 +245,22 @@ def _number_or_vector(name: str, text: str):
             return [float(v) for v in text.split(",")]
         return float(text)
     except ValueError:
-        raise ShapeplanError(f"--param {name}={text}: not a number, an 'x,y' pair or an 'x,y;x,y' list") from None
+        raise InputError(f"--param {name}={text}: not a number, an 'x,y' pair or an 'x,y;x,y' list",
+                         option="--param") from None
 
 
 def _motion_params(args) -> dict:
-    from .errors import ShapeplanError
+    from .errors import InputError
 
     params = {}
     for item in args.param:
         name, sep, value = item.partition("=")
         if not sep or not name.strip():
-            raise ShapeplanError(f"--param {item!r}: expected NAME=VALUE")
+            raise InputError(f"--param {item!r}: expected NAME=VALUE", option="--param")
         params[name.strip()] = _number_or_vector(name, value.strip())
     if args.points is not None:
         if args.motion != "waypoints":
-            raise ShapeplanError("--points is only for MOTION=waypoints")
+            raise InputError("--points is only for MOTION=waypoints", option="--points")
         params["points"] = _number_or_vector("points", args.points + (";" if ";" not in args.points else ""))
     return params
 
@@ -219,30 +307,33 @@ def _cmd_plan(args) -> int:
     from .errors import PlanningError, PropertyError
     from .planner import InitialStateWarning, plan
     from .trajectories import paper_motion
+    from .validation import validate_plan_inputs
 
     _refuse_overwrite([args.out, args.plot, args.html], args.force)
     trajectory = paper_motion(args.motion, **_motion_params(args))
+    validate_plan_inputs(trajectory, args.dt)  # before loading: plan() checks again, with the system
     system = _load(args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", InitialStateWarning)
         try:
             result = plan(system, trajectory, args.method, dt=args.dt, motion=args.motion)
         except (PropertyError, PlanningError) as exc:
-            print(f"shapeplan: {system.name} refused: {exc}" if isinstance(exc, PropertyError)
-                  else f"shapeplan: planning failed: {exc}", file=sys.stderr)
-            return EXIT_FAILED
+            return _failure(args, system, exc, "success")
     for w in caught:
         print(f"shapeplan: warning: {w.message}", file=sys.stderr)
     _write_outputs(args, system, result, "plot_plan")
+    units = _input_units(system)
+    s = {**result.summary(), "torque_units": units}
     if args.json:
-        print(json.dumps(result.summary()))
+        print(json.dumps(s))
     else:
-        s = result.summary()
-        print(f"{s['robot']} {s['motion']} ({s['method']}): {'success' if s['success'] else 'FAILED'}")
-        print(f"  physical error  RMSE {s['rmse_m']:.3g} m, max {s['max_error_m']:.3g} m")
-        print(f"  internal error  RMSE {s['internal_rmse_m']:.3g} m, max {s['internal_max_error_m']:.3g} m")
-        print(f"  peak lean {np.degrees(s['max_shape_rad']):.3g} deg, peak torque {s['max_torque']:.3g}, "
-              f"plan time {1e3 * s['plan_time_s']:.1f} ms, {s['iterations']} iterations")
+        print(f"{s['robot']} {s['motion']} ({s['method']}, {_q(s['duration_s'], 's')}): "
+              f"{'success' if s['success'] else 'FAILED'}: {s['message']}")
+        print(f"  physical error  RMSE {_q(s['rmse_m'], 'm')}, max {_q(s['max_error_m'], 'm')}")
+        print(f"  internal error  RMSE {_q(s['internal_rmse_m'], 'm')}, max {_q(s['internal_max_error_m'], 'm')}")
+        print(f"  peak lean {_q(np.degrees(s['max_shape_rad']), 'deg')}, peak torque "
+              f"{_q(s['max_torque'], _torque_unit(units))}, plan time {1e3 * s['plan_time_s']:.1f} ms, "
+              f"{s['iterations']} iteration{'' if s['iterations'] == 1 else 's'}")
         for path, what in ((args.out, "plan"), (args.plot, "figure"), (args.html, "playback")):
             if path:
                 print(f"  {what} written to {path}")
@@ -255,7 +346,7 @@ def _cmd_plan(args) -> int:
 
 
 def _pushes(items):
-    from .errors import ShapeplanError
+    from .errors import InputError
     from .simulation import Push
 
     pushes = []
@@ -265,7 +356,8 @@ def _pushes(items):
         except ValueError:
             values = []
         if len(values) < 2:
-            raise ShapeplanError(f"--push {item!r}: expected T,IMPULSE or T,IX,IY (time [s], impulse [N s])")
+            raise InputError(f"--push {item!r}: expected T,IMPULSE or T,IX,IY (time [s], impulse [N s])",
+                             option="--push")
         pushes.append(Push(values[0], tuple(values[1:])))
     return pushes
 
@@ -273,19 +365,22 @@ def _pushes(items):
 def _cmd_simulate(args) -> int:
     import warnings
 
-    from .errors import PlanningError, PropertyError, ShapeplanError
+    from .errors import PlanningError, PropertyError
     from .planner import InitialStateWarning, plan
     from .simulation import simulate
     from .trajectories import paper_motion
+    from .validation import validate_plan_inputs, validate_pushes, validate_simulation_inputs
 
     _refuse_overwrite([args.out, args.plot, args.html], args.force)
-    if not (np.isfinite(args.mismatch) and -1 < args.mismatch < 1):
-        raise ShapeplanError(f"--mismatch {args.mismatch}: expected a relative error in (-1, 1), e.g. 0.2")
-    if not (np.isfinite(args.noise) and args.noise >= 0):
-        raise ShapeplanError(f"--noise {args.noise}: expected a non-negative standard deviation")
+    # the numbers that need no plan are refused before any loading or planning
+    validate_simulation_inputs(duration=args.duration, control_period=args.control_period, noise=args.noise,
+                               mismatch=args.mismatch, torque_limit=args.torque_limit, seed=args.seed)
     trajectory = paper_motion(args.motion, **_motion_params(args))
+    validate_plan_inputs(trajectory, args.dt)
     pushes = _pushes(args.push)
     system = _load(args)
+    validate_pushes(pushes, (-np.inf, np.inf), system.output_axes)  # finite, one component per axis; the window
+    # is checked by simulate(), once the plan says where it starts
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", InitialStateWarning)  # the start option decides the initial state
@@ -293,20 +388,24 @@ def _cmd_simulate(args) -> int:
         rollout = simulate(system, planned, start=args.start, duration=args.duration, mismatch=args.mismatch,
                            noise=args.noise, pushes=pushes, control_period=args.control_period,
                            torque_limit=args.torque_limit, seed=args.seed)
-    except (PropertyError, PlanningError) as exc:
-        print(f"shapeplan: {system.name} refused: {exc}" if isinstance(exc, PropertyError)
-              else f"shapeplan: failed: {exc}", file=sys.stderr)
-        return EXIT_FAILED
+    except (PropertyError, PlanningError, np.linalg.LinAlgError) as exc:  # LinAlgError: the plant's state broke
+        return _failure(args, system, exc, "balanced")
     _write_outputs(args, system, rollout, "plot_rollout")
-    s = rollout.summary()
+    units = _input_units(system)
+    s = {**rollout.summary(), "torque_units": units}
     if args.json:
         print(json.dumps(s))
     else:
-        print(f"{s['robot']} {s['motion']} from {s['start']}: {rollout.message}")
-        settle = "never" if s["settle_time_s"] is None else f"{s['settle_time_s']:.3g} s"
-        print(f"  output error RMSE {s['rmse_m']:.3g} m, max {s['max_error_m']:.3g} m, "
-              f"final {s['final_error_m']:.3g} m; below 1 cm after {settle}")
-        print(f"  peak lean {np.degrees(s['max_shape_rad']):.3g} deg, peak torque {s['max_torque']:.3g}")
+        print(f"{s['robot']} {s['motion']} ({s['method']} plan) from {s['start']}, {_q(s['duration_s'], 's')}: "
+              f"{s['message']}")
+        settle = "never" if s["settle_time_s"] is None else _q(s["settle_time_s"], "s")
+        t0, t1 = s["tail_window_s"]
+        print(f"  output error RMSE {_q(s['rmse_m'], 'm')}, max {_q(s['max_error_m'], 'm')}, "
+              f"final {_q(s['final_error_m'], 'm')}; below 1 cm after {settle}")
+        print(f"  largest error over the {s['tail_window']} (t = {t0:.4g} to {t1:.4g} s): "
+              f"{_q(s['tail_max_error_m'], 'm')}")
+        print(f"  peak lean {_q(np.degrees(s['max_shape_rad']), 'deg')}, peak torque "
+              f"{_q(s['max_torque'], _torque_unit(units))}; simulation loop {s['sim_wall_s']:.2f} s")
     if args.view:
         from .visualize import serve
 
@@ -319,14 +418,25 @@ _COMMANDS = {"robots": _cmd_robots, "check": _cmd_check, "plan": _cmd_plan, "sim
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code."""
-    args = _parser().parse_args(argv)
-    from .errors import ShapeplanError
+    """Run the CLI; returns the exit code (argparse's own, 0 or 2, for --help, --version and usage errors)."""
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    from .errors import InputError, ShapeplanError
 
     try:
-        return _COMMANDS[args.command](args)
+        code = _COMMANDS[args.command](args)
+        sys.stdout.flush()  # a closed pipe shows here, not at exit
+        return code
+    except BrokenPipeError:  # the reader went away (`| head`): stop quietly, as cat does
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
     except ShapeplanError as exc:
-        print(f"shapeplan: error: {exc}", file=sys.stderr)
+        flag = _FLAGS.get(exc.option, exc.option) if isinstance(exc, InputError) and exc.option else None
+        where = f"{flag}: " if flag and not str(exc).startswith(flag) else ""
+        print(f"shapeplan: error: {where}{exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as exc:
         print(f"shapeplan: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)

@@ -31,7 +31,7 @@ from .errors import ActuationError, ModelError, SpecError
 from .ground import Rerooted, find_free_root, reroot
 from .locking import drop_locked_actuation, lock_model, reduce_couplings, resolve_locks
 from .model_info import ModelInfo
-from .robots import bundled_robots, bundled_urdf
+from .robots import ERD_PREFIX, bundled_robots, bundled_urdf, erd_urdf
 from .spec import Spec, find_spec, load_spec, resolve_couplings
 from .structure import decoupling_transform, find_equilibrium, split_external_shape
 from .system import Chart, Coordinates, System
@@ -40,8 +40,10 @@ __all__ = ["load", "resolve_target"]
 
 
 def resolve_target(target: str | os.PathLike) -> Path:
-    """A bundled robot name or a URDF path -> the URDF path."""
+    """A bundled robot name, ``erd:NAME`` (an example-robot-data robot) or a URDF path -> the URDF path."""
     text = str(target)
+    if text.startswith(ERD_PREFIX):
+        return erd_urdf(text[len(ERD_PREFIX):])
     bundled = bundled_urdf(text) if os.sep not in text and not text.endswith(".urdf") else None
     if bundled is not None:
         return bundled

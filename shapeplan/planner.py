@@ -35,6 +35,7 @@ from .properties import property_report, required_properties
 from .shape_plan import ShapePlan
 from .system import System
 from .trajectories import Trajectory
+from .validation import validate_plan_inputs
 
 __all__ = ["plan", "evaluate_output", "METHODS", "InitialStateWarning"]
 
@@ -115,8 +116,8 @@ def _fit_trajectory(system: System, trajectory: Trajectory) -> Trajectory:
         raise TypeError(f"trajectory must be a shapeplan.trajectories.Trajectory, got {type(trajectory).__name__}")
     if trajectory.dim == p:
         return trajectory
-    if trajectory.dim > p:
-        return trajectory.select(list(range(p)))  # planar systems use the x component
+    if trajectory.dim > p:  # a planar system tracks the motion's component along its output axis
+        return trajectory.select(["xy".index(axis) for axis in system.output_axes])
     raise TrajectoryError(
         f"{system.name} tracks a {p}-dimensional output ({', '.join(system.output_axes)}) but the trajectory has "
         f"{trajectory.dim} component(s)"
@@ -151,27 +152,23 @@ def plan(
 
     Args:
         system: A system that passes properties (i)–(viii) (see :func:`shapeplan.check`).
-        trajectory: Desired ground-plane output; a planar system uses its x component.
+        trajectory: Desired ground-plane output; a planar system uses its component along its
+            output axis (``system.output_axes``).
         method: ``"exact"`` (stable inversion) or ``"paper"`` (constant maps, METHOD.md §4).
         dt: Output sample period [s].
         maps: For ``"paper"``: ``"tied"`` (K_q = K_q̇ = K_q̈, physical) or ``"free"`` (as written).
         motion: Name recorded in the plan (defaults to the trajectory's class name).
 
     Raises:
+        InputError: ``dt``, ``method`` or ``maps`` is unusable, or the plan would be too large
+            (:func:`shapeplan.validation.validate_plan_inputs`).
         PropertyError: The system lacks a property the planner needs (names it and why).
         PlanningError: The planner failed (diverged, or the output cannot be inverted).
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
-    if maps not in MAPS:
-        raise ValueError(f"maps must be one of {', '.join(MAPS)}; got {maps!r}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+    dt = validate_plan_inputs(trajectory, dt, method=method, methods=METHODS, maps=maps, map_choices=MAPS)
     _require_properties(system, method)
     check_output(system)
     trajectory = _fit_trajectory(system, trajectory)
-    if dt > trajectory.duration / 8:
-        raise ValueError(f"dt = {dt} s is too coarse for a {trajectory.duration} s motion")
     motion = motion or type(trajectory).__name__
     start = time.perf_counter()
     lin = output_linearization(system)
@@ -213,6 +210,7 @@ def plan(
         if maps == "free":  # the paper's own number: the maps' derivatives, not the true ones
             a_internal = output_constraint(system, qs, d[3] @ Kv.T, d[4] @ Ka.T).output_acceleration()
         success, message, status, iterations = fit.success, fit.message, fit.status, fit.iterations
+        periodic = trajectory.periodic  # q_s = K_q ÿ_d repeats with the motion
         d = d[:3]
     y_des, ydot_des = d[0], d[1]
     a_phys, tau = _through_dynamics(system, qs, dqs, ddqs, M_sx, d)

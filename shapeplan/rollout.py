@@ -30,11 +30,17 @@ class Rollout:
         fell_at: Time of the fall [s], or None.
         message: What happened, in words.
         rmse_m, max_error_m: Output error over the run [m].
-        final_error_m: Largest error over the last lap (periodic motions) or the last 20 % [m].
+        final_error_m: Error at the end of the run [m].
         settle_time_s: Time after which the error stays below 1 cm [s], or None.
         max_shape_rad: Peak ``|q_s|`` [rad].
-        max_torque: Peak ``|tau|``.
+        max_torque: Peak ``|tau|`` [N·m] (or [N] for a force input).
         lap: Period of the motion [s] (None if not periodic).
+        tail_max_error_m: Largest error over :attr:`tail_window_s` [m].
+        tail_window_s: ``[t0, t1]`` [s]: the last lap (periodic motions) or the last 20 % of the run.
+        tail_window: ``"last lap"`` or ``"last 20 %"``, what :attr:`tail_window_s` is.
+        method: The planner of the plan tracked (``"exact"`` or ``"paper"``).
+        duration_s: Simulated time asked for [s] (a fall ends the run earlier, at :attr:`fell_at`).
+        sim_wall_s: Wall time of the simulation loop alone [s].
     """
 
     robot: str
@@ -57,6 +63,12 @@ class Rollout:
     max_shape_rad: float
     max_torque: float
     lap: float | None = None
+    tail_max_error_m: float | None = None
+    tail_window_s: list | None = None
+    tail_window: str = ""
+    method: str = ""
+    duration_s: float | None = None
+    sim_wall_s: float | None = None
     extra: dict = field(default_factory=dict)
 
     def configurations(self, system) -> np.ndarray:
@@ -64,11 +76,15 @@ class Rollout:
         return system.to_configuration(self.q)
 
     def summary(self) -> dict:
-        """The CLI's JSON record."""
+        """The CLI's JSON record: what happened (``message``, ``fell_at_s``), the errors and the costs."""
         return {
-            "robot": self.robot, "motion": self.motion, "start": self.start, "balanced": self.balanced,
-            "rmse_m": self.rmse_m, "max_error_m": self.max_error_m, "final_error_m": self.final_error_m,
+            "robot": self.robot, "motion": self.motion, "method": self.method, "start": self.start,
+            "balanced": self.balanced, "message": self.message, "fell_at_s": self.fell_at,
+            "duration_s": self.duration_s, "rmse_m": self.rmse_m, "max_error_m": self.max_error_m,
+            "final_error_m": self.final_error_m, "tail_max_error_m": self.tail_max_error_m,
+            "tail_window_s": self.tail_window_s, "tail_window": self.tail_window,
             "settle_time_s": self.settle_time_s, "max_shape_rad": self.max_shape_rad, "max_torque": self.max_torque,
+            "sim_wall_s": self.sim_wall_s,
         }
 
     def save(self, path: str | os.PathLike) -> Path:

@@ -97,12 +97,14 @@ class ShapePlan:
         return system.to_configuration(self.q)
 
     def summary(self) -> dict:
-        """The CLI's JSON record."""
+        """The CLI's JSON record: the planner's verdict and ``message``, the errors, the costs."""
         return {
             "robot": self.robot,
             "motion": self.motion,
             "method": self.method,
             "success": self.success,
+            "message": self.message,
+            "duration_s": self.duration,
             "rmse_m": self.rmse_m,
             "max_error_m": self.max_error_m,
             "internal_rmse_m": self.internal_rmse_m,

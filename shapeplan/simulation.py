@@ -11,6 +11,7 @@ ends the run and is reported.
 
 from __future__ import annotations
 
+import time as _time
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -19,9 +20,11 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
 from .control import BalancingController, TrackingController, design_controllers
+from .errors import InputError
 from .rollout import Rollout
 from .shape_plan import ShapePlan
 from .system import System
+from .validation import simulation_steps, validate_pushes, validate_simulation_inputs
 
 __all__ = ["Push", "Plant", "simulate", "STARTS"]
 
@@ -93,7 +96,7 @@ class Plant:
     def push(self, q, dq, impulse: np.ndarray) -> np.ndarray:
         """Velocity after a horizontal impulse [N s] at the body's centre of mass."""
         if self._body is None:
-            raise ValueError(f"{self.system.name} has no body moved by its shape variables to push")
+            raise InputError(f"{self.system.name} has no body moved by its shape variables to push", option="pushes")
         jid, lever = self._body
         qf = self.configuration(q)
         pin.computeJointJacobians(self.model, self.data, qf)
@@ -152,31 +155,32 @@ def simulate(
         pushes: Impulses on the body (:class:`Push`).
         mismatch: Relative model error of the plant: a number (masses, inertias and COM
             offsets all ``1 + mismatch`` times what the controllers believe) or a
-            ``(mass, inertia, com)`` triple of relative errors, each above -1.
+            ``(mass, inertia, com)`` triple of relative errors, each in (-1, 10].
         fall_lean: Lean [rad] past which the robot has fallen.
         max_compensation: Limit on the tracking loop's lean compensation [rad].
         seed: Seed of the sensor noise.
         controllers: Pre-designed controllers (default: :func:`~shapeplan.control.design_controllers`).
+
+    Raises:
+        InputError: A value is unusable, a push lies outside the simulated window or has a
+            number of components other than the output's, or the run would exceed
+            :data:`~shapeplan.validation.MAX_ROLLOUT_STEPS` (:mod:`shapeplan.validation`).
     """
-    if start not in STARTS:
-        raise ValueError(f"start must be one of {', '.join(STARTS)}; got {start!r}")
-    if not (np.isfinite(control_period) and control_period > 0):
-        raise ValueError(f"control_period must be a positive number of seconds, got {control_period!r}")
+    checked = validate_simulation_inputs(duration=duration, control_period=control_period, noise=noise,
+                                         mismatch=mismatch, torque_limit=torque_limit, seed=seed, fall_lean=fall_lean,
+                                         max_compensation=max_compensation, start=start, starts=STARTS, m=system.m)
     if plan.robot != system.name:
-        raise ValueError(f"the plan is for robot {plan.robot!r}, not {system.name!r}")
+        raise InputError(f"the plan is for robot {plan.robot!r}, not {system.name!r}", option="plan")
     balancing, tracking = controllers if controllers is not None else design_controllers(system)
-    errors = (mismatch,) * 3 if np.ndim(mismatch) == 0 else tuple(mismatch)
-    if len(errors) != 3 or not all(np.isfinite(e) and e > -1 for e in errors):
-        raise ValueError(f"mismatch must be a number or a (mass, inertia, com) triple above -1, got {mismatch!r}")
-    errors = tuple(float(e) for e in errors)
+    errors = checked["mismatch"]
     plant_system = system.perturbed(mass=1 + errors[0], inertia=1 + errors[1], com=1 + errors[2]) if any(errors) else system
     plant = Plant(plant_system)
     n, m, nx = system.n, system.m, system.n_x
-    limit = None if torque_limit is None else np.broadcast_to(np.asarray(torque_limit, float), (m,))
+    limit = checked["torque_limit"]
     t0 = float(plan.t[0])
     if duration is None:
         duration = 3 * plan.duration if plan.periodic else float(plan.t[-1] - plan.t[0])
-    steps = int(round(duration / control_period))
+    steps = simulation_steps(duration, control_period)
     ref = _reference(plan, t0 + control_period * np.arange(steps + 1))
     q = plan.q[0].copy()
     dq = plan.dq[0].copy()
@@ -185,7 +189,7 @@ def simulate(
         q[:nx] = np.linalg.solve(system.C_x, plan.y_desired[0] - system.y0)
         dq[:] = 0.0
     rng = np.random.default_rng(seed)
-    pending = sorted(pushes, key=lambda p: p.time)
+    pending = validate_pushes(pushes, (t0, t0 + steps * control_period), system.output_axes)
     T = np.empty(steps + 1)
     Q = np.empty((steps + 1, n))
     DQ = np.empty((steps + 1, n))
@@ -193,6 +197,7 @@ def simulate(
     Y = np.empty((steps + 1, system.C.shape[0]))
     fell_at, message = None, "balanced throughout"
     k_last = steps
+    wall_start = _time.perf_counter()
     for k in range(steps + 1):
         t = t0 + k * control_period
         T[k], Q[k], DQ[k] = t, q, dq
@@ -203,7 +208,7 @@ def simulate(
         lean = float(np.abs(q[nx:]).max())
         if lean > fall_lean:
             fell_at, k_last = t, k
-            message = f"fell at t = {t:.3f} s: lean {np.degrees(lean):.1f} deg past the {np.degrees(fall_lean):.0f} deg limit"
+            message = f"fell at t = {t:.3f} s: lean {np.degrees(lean):.1f} deg past the {np.degrees(fall_lean):.1f} deg limit"
             break
         if k == steps:
             break
@@ -221,6 +226,7 @@ def simulate(
             tau = np.clip(tau, -limit, limit)
         TAU[k] = tau
         q, dq = plant.step(q, dq, tau, control_period)
+    sim_wall = _time.perf_counter() - wall_start
     sl = slice(0, k_last + 1)
     T, Q, DQ, TAU, Y, YD = T[sl], Q[sl], DQ[sl], TAU[sl], Y[sl], ref["y"][sl]
     err = np.linalg.norm(Y - YD, axis=1)
@@ -237,8 +243,11 @@ def simulate(
         robot=system.name, motion=plan.motion, start=start, t=T, q=Q, dq=DQ, tau=TAU, y=Y, y_desired=YD,
         error=err, balanced=balanced, fell_at=fell_at, message=message,
         rmse_m=float(np.sqrt(np.mean(err**2))), max_error_m=float(err.max()),
-        final_error_m=float(err[tail].max()), settle_time_s=settle,
+        final_error_m=float(err[-1]), settle_time_s=settle,
         max_shape_rad=float(np.abs(Q[:, nx:]).max()), max_torque=float(np.abs(TAU).max()), lap=lap,
+        tail_max_error_m=float(err[tail].max()), tail_window_s=[float(T[tail][0]), float(t_end)],
+        tail_window="last lap" if lap is not None else "last 20 %", method=plan.method, duration_s=float(duration),
+        sim_wall_s=float(sim_wall),
         extra={"mismatch": list(errors), "noise": noise, "control_period": control_period,
                "pushes": [[p.time, list(np.atleast_1d(p.impulse))] for p in pushes]},
     )

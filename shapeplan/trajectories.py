@@ -43,6 +43,7 @@ from scipy.interpolate import BPoly, PPoly, make_interp_spline
 from scipy.optimize import minimize_scalar
 
 from .errors import TrajectoryError
+from .validation import MAX_MAGNITUDE
 
 __all__ = [
     "Trajectory",
@@ -112,7 +113,9 @@ def _positive(value, name: str, unit: str) -> float:
         raise TrajectoryError(f"{name} must be a positive number in {unit}, got {value!r}") from exc
     if not (math.isfinite(x) and x > 0.0):
         raise TrajectoryError(f"{name} must be positive and finite in {unit}, got {value!r}")
-    return x
+    if x < 1.0 / MAX_MAGNITUDE:
+        raise TrajectoryError(f"{name} must be at least {1.0 / MAX_MAGNITUDE:g} in {unit}, got {value!r}")
+    return _bounded(x, name, unit)
 
 
 def _finite(value, name: str, unit: str) -> float:
@@ -122,6 +125,13 @@ def _finite(value, name: str, unit: str) -> float:
         raise TrajectoryError(f"{name} must be a number in {unit}, got {value!r}") from exc
     if not math.isfinite(x):
         raise TrajectoryError(f"{name} must be finite in {unit}, got {value!r}")
+    return _bounded(x, name, unit)
+
+
+def _bounded(x, name: str, unit: str):
+    """``x`` (a number or an array) if its magnitude is at most MAX_MAGNITUDE, else a TrajectoryError."""
+    if np.max(np.abs(x), initial=0.0) > MAX_MAGNITUDE:
+        raise TrajectoryError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude in {unit}, got {x!r}")
     return x
 
 
@@ -137,6 +147,7 @@ def _point(value, name: str) -> np.ndarray:
         raise TrajectoryError(f"{name} must have shape (dim,) with dim >= 1, got shape {arr.shape}")
     if not np.isfinite(arr).all():
         raise TrajectoryError(f"{name} must be finite, got {arr}")
+    _bounded(arr, name, "[m]")
     arr.setflags(write=False)
     return arr
 
@@ -180,6 +191,15 @@ class Trajectory(ABC):
     def period(self) -> float | None:
         """Period in [s], or ``None`` for a non-periodic motion."""
         return None
+
+    @property
+    def periodic(self) -> bool:
+        """Whether the window ``[0, duration]`` holds a whole number (at least one) of periods."""
+        period = self.period
+        if period is None:
+            return False
+        cycles = self.duration / period
+        return round(cycles) >= 1 and abs(cycles - round(cycles)) < 1e-9
 
     @abstractmethod
     def _evaluate(self, t: np.ndarray, order: int) -> np.ndarray:
@@ -753,6 +773,7 @@ class NonicSpline(Trajectory):
         bad = ~np.isfinite(points).all(axis=1)
         if bad.any():
             raise TrajectoryError(f"NonicSpline waypoint {int(np.flatnonzero(bad)[0])} is not finite")
+        _bounded(points, "NonicSpline waypoints", "[m]")
         max_speed = _positive(self.max_speed, "NonicSpline max_speed", "[m/s]")
         max_acc = _positive(self.max_acceleration, "NonicSpline max_acceleration", "[m/s^2]")
         chords = np.linalg.norm(np.diff(points, axis=0), axis=1)

@@ -409,7 +409,7 @@ def test_paper_tied_fit_respects_the_mirror_symmetry():
 
 SUMMARY_KEYS = {
     "robot", "motion", "method", "success", "rmse_m", "max_error_m", "internal_rmse_m",
-    "internal_max_error_m", "max_shape_rad", "max_torque", "plan_time_s", "iterations",
+    "internal_max_error_m", "max_shape_rad", "max_torque", "plan_time_s", "iterations", "message", "duration_s",
 }
 
 

@@ -185,8 +185,10 @@ def test_cli_plan_json_and_refuses_overwrite(tmp_path):
     result = run_cli("plan", "cartpole", "line", "--json", "--out", str(out))
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
-    assert set(data) == {"robot", "motion", "method", "success", "rmse_m", "max_error_m", "internal_rmse_m",
-                         "internal_max_error_m", "max_shape_rad", "max_torque", "plan_time_s", "iterations"}
+    assert set(data) == {"robot", "motion", "method", "success", "message", "duration_s", "rmse_m", "max_error_m",
+                         "internal_rmse_m", "internal_max_error_m", "max_shape_rad", "max_torque", "torque_units",
+                         "plan_time_s", "iterations"}
+    assert data["message"].startswith("stable inversion converged") and data["torque_units"] == ["N"]
     assert data["rmse_m"] < 1e-5
     before = out.read_bytes()
     again = run_cli("plan", "cartpole", "line", "--out", str(out))

@@ -1,0 +1,242 @@
+"""Validation of the numbers a caller gives: time grids, durations, periods, impulses, parameters.
+
+The one home for these checks, used by :func:`shapeplan.plan`, :func:`shapeplan.simulate`
+and the command line alike. Every refusal is an :class:`~shapeplan.errors.InputError`
+whose ``option`` names the parameter (``"dt"``, ``"control_period"``, ...) and whose
+message says what was given and what to do.
+
+Work that would take too long or too much memory is refused before it starts. The limits
+come from measurements on a 2-core machine (ballbot, the heaviest bundled robot):
+
+* planning costs about :data:`PLAN_SECONDS_PER_SAMPLE` per sample of the motion (the exact
+  planner's pre- and post-actuation included; 257 606 grid samples, dt = 1e-4 s on the
+  10 s line, took 3.9 s and 380 MB);
+* a closed-loop step costs about :data:`ROLLOUT_SECONDS_PER_STEP` (0.34–0.59 ms measured
+  for the cart-pole and the ballbot).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from numbers import Integral, Real
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = [
+    "MAX_PLAN_SAMPLES",
+    "MAX_ROLLOUT_STEPS",
+    "PLAN_SECONDS_PER_SAMPLE",
+    "ROLLOUT_SECONDS_PER_STEP",
+    "MIN_SAMPLES_PER_MOTION",
+    "MAX_MAGNITUDE",
+    "positive_number",
+    "validate_plan_inputs",
+    "validate_simulation_inputs",
+    "validate_pushes",
+    "simulation_steps",
+]
+
+#: Most samples of the motion ``duration / dt`` a plan may have (about 4 s of planning).
+MAX_PLAN_SAMPLES = 100_000
+#: Most control periods a rollout may have (about 3 minutes of simulation).
+MAX_ROLLOUT_STEPS = 300_000
+#: Measured planning cost per sample of the motion [s] (exact planner, ballbot, worst case).
+PLAN_SECONDS_PER_SAMPLE = 4e-5
+#: Measured cost of one closed-loop control period [s] (ballbot).
+ROLLOUT_SECONDS_PER_STEP = 6e-4
+#: Fewest samples a motion (or one period of a periodic motion) may be resolved with.
+MIN_SAMPLES_PER_MOTION = 8
+#: Largest relative model error accepted by ``mismatch`` (the plant 11 times the model).
+MAX_MISMATCH = 10.0
+#: Largest magnitude of a motion parameter (a length [m], rate [rad/s] or time [s]): far beyond any
+#: ground motion, and far below where squares and products of them overflow to inf.
+MAX_MAGNITUDE = 1e12
+
+
+def _number(value, option: str, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (Real, np.number)):
+        raise InputError(f"{option} must be {what}, got {value!r}", option=option)
+    return float(value)
+
+
+def positive_number(value, option: str, unit: str) -> float:
+    """``value`` as a float if it is finite and positive, else an InputError naming ``option``."""
+    x = _number(value, option, f"a positive number in {unit}")
+    if not (math.isfinite(x) and x > 0.0):
+        raise InputError(f"{option} must be a positive finite number in {unit}, got {value!r}", option=option)
+    return x
+
+
+def _choice(value, option: str, choices: Sequence[str]) -> str:
+    if value not in choices:
+        raise InputError(f"{option} must be one of {', '.join(choices)}; got {value!r}", option=option)
+    return value
+
+
+def _seconds(estimate: float) -> str:
+    return f"{estimate:.2g} s" if estimate < 120 else f"{estimate / 60:.3g} min" if estimate < 7200 else \
+        f"{estimate / 3600:.3g} h"
+
+
+def validate_plan_inputs(trajectory, dt, *, method: str | None = None, methods: Sequence[str] = (),
+                         maps: str | None = None, map_choices: Sequence[str] = ()) -> float:
+    """Check the arguments of :func:`shapeplan.plan` before any work; returns ``dt`` as a float.
+
+    Args:
+        trajectory: The desired motion (a :class:`~shapeplan.trajectories.Trajectory`).
+        dt: Output sample period [s].
+        method, methods: The planner asked for, and the valid ones (None: not checked).
+        maps, map_choices: The paper planner's map option, and the valid ones (None: not checked).
+
+    Raises:
+        InputError: ``dt`` is not a positive number, resolves the motion (or one period of
+            it) with fewer than :data:`MIN_SAMPLES_PER_MOTION` samples, or asks for more
+            than :data:`MAX_PLAN_SAMPLES` samples; or ``method``/``maps`` is unknown.
+    """
+    if method is not None:
+        _choice(method, "method", methods)
+    if maps is not None:
+        _choice(maps, "maps", map_choices)
+    dt = positive_number(dt, "dt", "[s]")
+    if not hasattr(trajectory, "duration") or not hasattr(trajectory, "period"):
+        raise TypeError(f"trajectory must be a shapeplan.trajectories.Trajectory, got {type(trajectory).__name__}")
+    duration = float(trajectory.duration)
+    if dt > duration / MIN_SAMPLES_PER_MOTION:
+        raise InputError(f"dt = {dt:g} s is too coarse for a {duration:g} s motion: use dt <= "
+                         f"{duration / MIN_SAMPLES_PER_MOTION:.3g} s (at least {MIN_SAMPLES_PER_MOTION} samples)",
+                         option="dt")
+    period = trajectory.period
+    if period is not None and dt > period / MIN_SAMPLES_PER_MOTION:
+        raise InputError(f"dt = {dt:g} s is too coarse for the motion's {period:.3g} s period: use dt <= "
+                         f"{period / MIN_SAMPLES_PER_MOTION:.3g} s, or a slower motion", option="dt")
+    samples = duration / dt
+    if samples > MAX_PLAN_SAMPLES:
+        raise InputError(
+            f"dt = {dt:g} s over the {duration:g} s motion is {samples:,.0f} samples (about "
+            f"{_seconds(samples * PLAN_SECONDS_PER_SAMPLE)} of planning); the limit is {MAX_PLAN_SAMPLES:,} samples: "
+            f"use dt >= {duration / MAX_PLAN_SAMPLES:.2g} s or a shorter motion", option="dt")
+    return dt
+
+
+def simulation_steps(duration: float, control_period: float) -> int:
+    """Control periods in ``duration`` [s]; refuses more than :data:`MAX_ROLLOUT_STEPS` (InputError)."""
+    steps = duration / control_period
+    if steps > MAX_ROLLOUT_STEPS:
+        raise InputError(
+            f"duration {duration:g} s at control_period {control_period:g} s is {steps:,.0f} steps (about "
+            f"{_seconds(steps * ROLLOUT_SECONDS_PER_STEP)} of simulation); the limit is {MAX_ROLLOUT_STEPS:,} steps: "
+            f"shorten the duration or lengthen the control period", option="duration")
+    if steps < 1:
+        raise InputError(f"control_period {control_period:g} s is longer than the {duration:g} s simulated: "
+                         "use a period of a few milliseconds", option="control_period")
+    return int(round(steps))
+
+
+def _mismatch(mismatch) -> tuple[float, float, float]:
+    errors = (mismatch,) * 3 if np.ndim(mismatch) == 0 else tuple(np.ravel(np.asarray(mismatch, dtype=object)))
+    ok = len(errors) == 3 and all(
+        not isinstance(e, bool) and isinstance(e, (Real, np.number)) and math.isfinite(e) and -1 < e <= MAX_MISMATCH
+        for e in errors)
+    if not ok:
+        raise InputError(f"mismatch must be a relative error in (-1, {MAX_MISMATCH:g}], or a (mass, inertia, com) "
+                         f"triple of them, e.g. 0.2; got {mismatch!r}", option="mismatch")
+    return tuple(float(e) for e in errors)
+
+
+def _torque_limit(torque_limit, m: int | None):
+    if torque_limit is None:
+        return None
+    try:
+        limit = np.asarray(torque_limit, dtype=float)
+    except (TypeError, ValueError):
+        limit = np.array([np.nan])
+    if np.isnan(limit).any() or (limit <= 0).any() or limit.ndim > 1 or (
+            m is not None and limit.ndim == 1 and limit.size != m):
+        size = "a number" if m in (None, 1) else f"a number or {m} numbers"
+        raise InputError(f"torque_limit must be {size}, each positive [N·m or N], or None for no limit; "
+                         f"got {torque_limit!r}", option="torque_limit")
+    return limit if m is None else np.broadcast_to(limit, (m,))
+
+
+def validate_simulation_inputs(*, duration=None, control_period=0.002, noise=0.0, mismatch=0.0, torque_limit=None,
+                               seed=0, fall_lean=0.5, max_compensation=0.15, start="planned",
+                               starts: Sequence[str] = ("planned", "rest"), m: int | None = None) -> dict:
+    """Check the numeric arguments of :func:`shapeplan.simulate` (those that need no plan).
+
+    Args:
+        duration: Simulated time [s], or None for the default.
+        control_period: Controller period [s].
+        noise: Sensor noise standard deviation [rad or m], >= 0.
+        mismatch: Relative model error, a number or a (mass, inertia, com) triple, each in (-1, 10].
+        torque_limit: Positive saturation [N·m or N], scalar or (m,), or None.
+        seed: Seed of the sensor noise, a non-negative integer.
+        fall_lean: Lean past which the robot has fallen [rad], in (0, π].
+        max_compensation: Limit on the tracking loop's lean compensation [rad], > 0.
+        start, starts: The start asked for, and the valid ones.
+        m: Number of inputs (checks the length of a vector ``torque_limit``), or None.
+
+    Returns:
+        The values normalised: ``duration`` (float or None), ``control_period``, ``noise``,
+        ``mismatch`` (a triple), ``torque_limit`` ((m,) array or None), ``seed`` (int),
+        ``fall_lean``, ``max_compensation``.
+
+    Raises:
+        InputError: A value is not usable; ``option`` names it.
+    """
+    _choice(start, "start", starts)
+    control_period = positive_number(control_period, "control_period", "[s]")
+    if duration is not None:
+        duration = positive_number(duration, "duration", "[s]")
+        simulation_steps(duration, control_period)
+    noise = _number(noise, "noise", "a standard deviation in [rad or m]")
+    if not (math.isfinite(noise) and noise >= 0):
+        raise InputError(f"noise must be a non-negative finite standard deviation [rad or m], got {noise!r}",
+                         option="noise")
+    if isinstance(seed, bool) or not isinstance(seed, (Integral, np.integer)) or seed < 0:
+        raise InputError(f"seed must be a non-negative integer, got {seed!r}", option="seed")
+    fall_lean = positive_number(fall_lean, "fall_lean", "[rad]")
+    if fall_lean > math.pi:
+        raise InputError(f"fall_lean must be at most π rad, got {fall_lean!r}", option="fall_lean")
+    return {
+        "duration": duration, "control_period": control_period, "noise": noise, "mismatch": _mismatch(mismatch),
+        "torque_limit": _torque_limit(torque_limit, m), "seed": int(seed), "fall_lean": fall_lean,
+        "max_compensation": positive_number(max_compensation, "max_compensation", "[rad]"),
+    }
+
+
+def validate_pushes(pushes, window: tuple[float, float], axes: Sequence[str]) -> list:
+    """Check pushes against the simulated window and the robot's output axes; returns them sorted by time.
+
+    Args:
+        pushes: :class:`~shapeplan.simulation.Push` values (``time`` [s], ``impulse`` [N s]).
+        window: First and last simulated time [s] on the plan's clock.
+        axes: The output axes the impulse components act along, e.g. ``("x", "y")`` or ``("y",)``.
+
+    Raises:
+        InputError: A push is not finite, lies outside ``window``, or has a number of impulse
+            components other than ``len(axes)`` (``option="pushes"``).
+    """
+    t0, t1 = window
+    checked = []
+    for k, push in enumerate(pushes):
+        time = _number(getattr(push, "time", None), "pushes", "a Push(time [s], impulse [N s])")
+        try:
+            impulse = np.atleast_1d(np.asarray(push.impulse, dtype=float))
+        except (TypeError, ValueError):
+            impulse = np.array([np.nan])
+        if not (math.isfinite(time) and np.isfinite(impulse).all()) or impulse.ndim != 1:
+            raise InputError(f"push {k} (t = {time:g} s, impulse {push.impulse!r}): time and impulse must be finite "
+                             "numbers [s], [N s]", option="pushes")
+        if impulse.size != len(axes):
+            raise InputError(
+                f"push {k} at t = {time:g} s has {impulse.size} impulse component(s) but the robot's output moves "
+                f"along {len(axes)} axis{'es' if len(axes) != 1 else ''} ({', '.join(axes)}): give "
+                f"{len(axes)} component{'s' if len(axes) != 1 else ''} [N s]", option="pushes")
+        if not (t0 <= time <= t1):
+            raise InputError(f"push {k} at t = {time:g} s lies outside the simulated window [{t0:.4g}, {t1:.4g}] s: "
+                             "it would never happen; push within the window or simulate longer", option="pushes")
+        checked.append(push)
+    return sorted(checked, key=lambda p: p.time)
