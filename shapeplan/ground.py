@@ -238,15 +238,24 @@ class _Shape:
     link: str
     geometry: str  # sphere | cylinder | box | mesh | ...
     centre: np.ndarray
-    axis: np.ndarray  # the cylinder's axis (local z), unit
+    axis: np.ndarray  # the cylinder's axis (local z), or the axis a sphere turns about; unit
     radius: float | None
     lowest: float | None  # world z of its lowest point [m]; None for a mesh
+    on_joint: str | None = None  # a sphere turned by this continuous/revolute joint: a wheel (Gazebo's point contact)
 
     @property
     def horizontal(self) -> bool:
-        return self.geometry == "cylinder" and abs(self.axis[2]) < HORIZONTAL_TOL
+        """A wheel: a cylinder, or a sphere on a 1-DoF joint, turning about a horizontal axis."""
+        return (self.geometry == "cylinder" or self.on_joint is not None) and abs(self.axis[2]) < HORIZONTAL_TOL
+
+    def fits(self, kind: str | None) -> bool:
+        """Can roll as ``kind`` (``None``: as either)."""
+        ball = self.geometry == "sphere" and self.on_joint is None
+        return {"ball": ball, "wheel": self.horizontal}.get(kind, ball or self.horizontal)
 
     def describe(self) -> str:
+        if self.on_joint is not None:
+            return f"a collision sphere of link '{self.link}' turned by joint '{self.on_joint}'"
         if self.horizontal:
             return f"a horizontal collision cylinder of link '{self.link}'"
         if self.geometry == "cylinder":
@@ -266,6 +275,15 @@ def _numbers(el: ET.Element | None, attr: str, n: int, default: float, who: str,
         raise ModelError(f"{who}: <{el.tag} {attr}=\"{el.get(attr)}\"> must be {n} finite number(s)",
                          path=description.path, element=who)
     return values
+
+
+def _turning_joint(description: Description, link: str):
+    """The first movable joint above ``link`` (through fixed joints), or ``None`` at the root."""
+    parent = {j.child: j for j in description.joints.values()}
+    joint = parent.get(link)
+    while joint is not None and joint.type == "fixed":  # a tyre fixed to a hub
+        joint = parent.get(joint.parent)
+    return joint
 
 
 def _shapes(description: Description, tree: ET.Element, placements: Mapping[str, np.ndarray]) -> list[_Shape]:
@@ -299,7 +317,13 @@ def _shapes(description: Description, tree: ET.Element, placements: Mapping[str,
             if radius is not None and not radius > 0.0:
                 raise ModelError(f"collision {kind} has radius {radius:g}; it must be positive",
                                  path=description.path, element=who)
-            shapes.append(_Shape(link=name, geometry=kind, centre=centre, axis=axis, radius=radius, lowest=lowest))
+            on_joint = None
+            joint = _turning_joint(description, name) if kind == "sphere" else None
+            if joint is not None and joint.type in ("continuous", "revolute"):
+                on_joint = joint.name
+                axis = placements[joint.child][:3, :3] @ np.asarray(joint.axis, dtype=float)
+            shapes.append(_Shape(link=name, geometry=kind, centre=centre, axis=axis, radius=radius, lowest=lowest,
+                                 on_joint=on_joint))
     return shapes
 
 
@@ -346,10 +370,10 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
         candidates = [s for s in shapes if s.link == ground.link]
     else:
         candidates = shapes
-    wanted = {"ball": ("sphere",), "wheel": ("cylinder",)}.get(ground.kind if ground else None, ("sphere", "cylinder"))
+    kind = ground.kind if ground is not None else None
     known = [s for s in candidates if s.lowest is not None]
     if ground is not None and ground.link is not None:
-        usable = [s for s in known if s.geometry in wanted and (s.geometry == "sphere" or s.horizontal)]
+        usable = [s for s in known if s.fits(kind)]
         if usable:
             return _contact_from(description, min(usable, key=lambda s: s.lowest), shapes, placements, ground)
         return _contact_from_link(description, ground, placements, shapes)
@@ -360,15 +384,15 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
         raise ModelError(f"the robot stands on the ground ({free.why}), but no collision sphere or horizontal "
                          f"cylinder found to stand on{with_mesh}; {hint}{_bolted_hint(free)}", path=description.path)
     if ground is not None and ground.kind is not None:  # [ground] kind alone: the lowest of that kind
-        known = [s for s in known if s.geometry in wanted and (s.geometry == "sphere" or s.horizontal)]
+        known = [s for s in known if s.fits(kind)]
         if not known:
             shape = "sphere" if ground.kind == "ball" else "horizontal cylinder"
             raise SpecError(f"[ground] kind = '{ground.kind}', but the free body '{free.link}' has no collision "
                             f"{shape}; add link = \"...\" and radius = ... to [ground]", path=spec_path,
                             element="[ground] kind")
     lowest = min(known, key=lambda s: s.lowest)
-    if lowest.geometry not in wanted or (lowest.geometry == "cylinder" and not lowest.horizontal):
-        why = "not a wheel: a wheel's axis is horizontal" if lowest.geometry == "cylinder" else \
+    if not lowest.fits(kind):
+        why = "not a wheel: a wheel's axis is horizontal" if lowest.geometry in ("cylinder", "sphere") else \
             "only a sphere (ball) or a horizontal cylinder (wheel) can roll on the ground"
         meshes = sorted({s.link for s in shapes if s.lowest is None})
         also = f"; links with mesh collisions, whose shape is not read: {', '.join(meshes)}" if meshes else ""
@@ -386,10 +410,7 @@ def _wheel_axis(description: Description, link: str, placements,
     A wheel that is (fixed to) the free root turns with the whole robot: its axis is the
     cylinder's and there is no joint (``None``).
     """
-    parent = {j.child: j for j in description.joints.values()}
-    joint = parent.get(link)
-    while joint is not None and joint.type == "fixed":  # a tyre fixed to a hub
-        joint = parent.get(joint.parent)
+    joint = _turning_joint(description, link)
     if shape_axis is not None and (joint is None or joint.type == "floating"):
         return shape_axis, None
     if joint is None or joint.type not in ("continuous", "revolute"):
@@ -426,7 +447,7 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
         source += f"; sidecar [ground] {given}"
     touching = [s for s in shapes if s.lowest is not None and s.lowest <= lowest.lowest + CONTACT_TOL
                 and s is not lowest and s.link != lowest.link]
-    if lowest.geometry == "sphere":
+    if lowest.fits("ball"):
         if touching and (ground is None or ground.link is None):
             raise ModelError(f"the ball '{lowest.link}' and {touching[0].describe()} both touch the ground; "
                              f"a ballbot stands on one ball; {_add_ground_hint(description)}",

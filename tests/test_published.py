@@ -295,11 +295,21 @@ def test_wheels_not_coaxial_exit_2(tmp_path, capsys):
                  "'right_wheel' touches it too, but they are not coaxial (0.05 m off the axle")
 
 
-def test_ball_not_on_a_spherical_joint_exit_2(tmp_path, capsys):
-    path = _variant(tmp_path, BALLBOT, ('<joint name="ball_joint" type="spherical">',
-                                        '<joint name="ball_joint" type="continuous"><axis xyz="0 1 0"/>'))
+def test_ball_fixed_to_the_body_exit_2(tmp_path, capsys):
+    path = _variant(tmp_path, BALLBOT, ('<joint name="ball_joint" type="spherical">', '<joint name="ball_joint" type="fixed">'),
+                    ('<joint name="imu_joint" type="fixed">', '<joint name="imu_joint" type="continuous">'))
     _check_fails(capsys, path, "the ball 'ball' is not on a spherical joint below the body 'base_link' "
-                 "(joints between them: 'ball_joint' (continuous))")
+                 "(joints between them: 'ball_joint' (fixed))")
+
+
+def test_sphere_on_a_continuous_joint_is_a_wheel(tmp_path):
+    # Gazebo files give wheels sphere collisions for a point contact: a sphere that turns about one axis rolls as a wheel
+    collision = f'<collision>\n      <origin xyz="0 0 0" rpy="1.5708 0 0"/>\n      {CYLINDER}'
+    sphere = '<collision>\n      <geometry><sphere radius="0.08"/></geometry>'
+    path = _variant(tmp_path, TWO_WHEELER, *[(collision, sphere)] * 2)
+    system = shapeplan.load(path)
+    assert (system.model_info.ground.kind, system.model_info.ground.links) == ("wheel", ("left_wheel", "right_wheel"))
+    _same_mass_matrix("wheeled_pendulum", system)
 
 
 # --------------------------------------------------------------------------------------
