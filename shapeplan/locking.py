@@ -94,7 +94,7 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
             is locked. The message names the pattern or joint and what to do.
     """
     if couplings is None:
-        from .spec import resolve_couplings  # spec imports description only; no cycle at call time
+        from .spec import resolve_couplings  # spec imports this module: import it at call time
         couplings = resolve_couplings(description)
     joints = description.joints
     movable = [j.name for j in joints.values() if j.movable]
