@@ -57,6 +57,8 @@ AXLE_TOL = 1e-4
 #: Another wheel is on the same axle when its centre is within AXLE_TOL + this * r of the axle line
 #: and its radius within this * r (CAD exports place wheels a millimetre apart).
 PARTNER_RTOL = 0.02
+#: A wheel's (ball's) COM closer than this * r to its axle (centre) is put on it (CAD offsets).
+COM_RTOL = 0.05
 #: Limits written on the generated joints: ground translations [m], leans [rad], ball angles [rad].
 _GROUND_LIMIT, _LEAN_LIMIT, _BALL_LIMIT = 100.0, 0.5 * math.pi, 1.0e6
 
@@ -681,6 +683,7 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     # a rotation w about +y moves the centre by w y x (0, 0, r) = (w r, 0, 0); about +x by (0, -w r, 0)
     couplings = [Coupling(joint=ry, follows={gx: 1.0 / r}), Coupling(joint=rx, follows={gy: -1.0 / r})]
     _check_ball_inertia(description, ball, warnings)
+    _mass_on_axle(tree, description, ball, placements, c, None, r, warnings)
     if sph is None:  # the ball is the root (a pendulum-driven sphere): what hangs inside turns with it
         w.hang(rx_link, free.link, free.pose, c)
         warnings.append(f"ball '{ball}' is the root link: it rolls without slip and does not spin about the "
@@ -706,9 +709,41 @@ def _check_ball_inertia(description, ball: str, warnings) -> None:
     if inertial is None:
         return
     eig = np.linalg.eigvalsh(inertial.inertia)
-    if eig[-1] - eig[0] > 1e-6 * max(eig[-1], 1e-300) or np.linalg.norm(inertial.com) > 1e-6:
-        warnings.append(f"ball '{ball}' is not a uniform sphere about its centre (inertia or COM off): its "
-                        "orientation is modelled by two angles, exact only for an isotropic ball")
+    if eig[-1] - eig[0] > 1e-6 * max(eig[-1], 1e-300):
+        warnings.append(f"ball '{ball}' is not isotropic (principal inertias {', '.join(f'{e:.4g}' for e in eig)} "
+                        "kg m^2): its orientation is modelled by two angles, exact only for an isotropic ball")
+
+
+def _mass_on_axle(tree: ET.Element, description, link: str, placements, centre: np.ndarray, axis: np.ndarray | None,
+                  radius: float, warnings: list[str]) -> None:
+    """Put a CAD export's slightly offset COM of a wheel (ball) back on its axle (centre), saying so.
+
+    A COM off the axle makes gravity turn the wheel, which rolling couples to the ground position:
+    physically true and, for the 0.1-2 mm of CAD exports, negligible; left in, it breaks the
+    symmetry the planner relies on. Larger offsets are kept, with a warning.
+    """
+    inertial = description.links[link].inertial
+    if inertial is None:
+        return
+    R, t = placements[link][:3, :3], placements[link][:3, 3]
+    com = R @ inertial.com + t
+    off = com - centre if axis is None else (com - centre) - axis * float(axis @ (com - centre))
+    size = float(np.linalg.norm(off))
+    what, where = ("wheel", "axle") if axis is not None else ("ball", "centre")
+    if size <= 1e-12:
+        return
+    if size > COM_RTOL * radius:
+        warnings.append(f"{what} '{link}': its COM is {size * 1e3:.3g} mm off its {where}, so gravity turns it "
+                        "as it rolls (kept as written)")
+        return
+    el = next(e for e in tree.findall("link") if e.get("name") == link).find("inertial")
+    origin = el.find("origin")
+    if origin is None:
+        origin = ET.SubElement(el, "origin")
+    origin.set("xyz", _fmt(R.T @ (com - off - t)))
+    warnings.append(f"wheel '{link}'" if axis is not None else f"ball '{link}'")
+    warnings[-1] += (f": its COM, {size * 1e3:.3g} mm off its {where} (a CAD export's offset), is taken on the "
+                     f"{where}, so that gravity does not turn the {what}")
 
 
 def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Contact, placements, locked, warnings):
@@ -723,6 +758,8 @@ def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Cont
     world = w.world()
     gx_link_name = w.link("axle_center")
     gx = w.joint("ground_x", "prismatic", world, gx_link_name, (0, 0, r), (0, 0, 0), h, _GROUND_LIMIT)
+    for link in contact.links:
+        _mass_on_axle(tree, description, link, placements, c, a, r, warnings)
     if free.link in contact.links or _wheel_axis(description, contact.links[0], placements, a)[1] is None:
         # the wheel is the root (a unicycle): it rolls, x = r * angle, carrying what hangs from it
         roll_link = w.link("roll_link")

@@ -512,3 +512,25 @@ def test_wheel_that_is_the_root_rolls_with_what_hangs_from_it(tmp_path):
     kinetic = 0.5 * dq @ system.mass_matrix(-c.T @ c.r_eq)[0] @ dq
     r, d = 0.1, 0.4
     assert abs(kinetic - 0.5 * (1.5 + 0.0075 / r**2 + 5.0 * (1 + d / r) ** 2 + 0.2 / r**2)) < 1e-9
+
+
+WHEEL_COM = '<origin xyz="0 0 0" rpy="1.5708 0 0"/>\n      <mass value="0.5"/>'
+
+
+@pytest.mark.parametrize("offset_mm, moved", [(1.5, True), (10.0, False)])
+def test_wheel_com_off_the_axle(tmp_path, offset_mm, moved):
+    # CAD exports put a wheel's COM a millimetre or two off its axle: taken on the axle, with a warning
+    path = _variant(tmp_path, TWO_WHEELER, (WHEEL_COM, WHEEL_COM.replace('xyz="0 0 0"', f'xyz="{offset_mm / 1e3} 0 0"')))
+    system = shapeplan.load(path)
+    [line] = [w for w in system.model_info.warnings if w.startswith("wheel 'left_wheel': its COM")]
+    assert f"{offset_mm:.3g} mm off its axle" in line
+    if moved:
+        assert "is taken on the axle" in line
+        _same_mass_matrix("wheeled_pendulum", system)
+    else:
+        assert "kept as written" in line
+        # gravity turns the wheel, so it pushes along the ground: dV/dx = m g d / r at the file's pose
+        c = system.coordinates
+        G_r = c.T.T @ system.gravity(-c.T @ c.r_eq)[0]  # in the independent coordinates, all zero
+        expected = 0.5 * system.gravity_magnitude * offset_mm / 1e3 / 0.08
+        assert abs(abs(G_r[c.independent.index("ground_x")]) - expected) < 1e-9 * expected
