@@ -200,7 +200,9 @@ def _parser() -> argparse.ArgumentParser:
                      help=f"simulated time [s] (default: three laps of a periodic motion, else the whole plan; at most "
                           f"{MAX_ROLLOUT_STEPS:,} control periods)")
     sim.add_argument("--control-period", type=float, default=0.002, metavar="S", help="controller period [s]")
-    sim.add_argument("--torque-limit", type=float, metavar="TAU", help="saturation of every input [N·m, or N for a force]")
+    sim.add_argument("--torque-limit", type=float, metavar="TAU",
+                     help="saturation of every input [N·m, or N for a force] (default: the URDF's effort limits)")
+    sim.add_argument("--no-torque-limits", action="store_true", help="do not saturate the inputs at all")
     sim.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     return parser
 
@@ -387,7 +389,7 @@ def _cmd_simulate(args) -> int:
             planned = plan(system, trajectory, args.method, dt=args.dt, motion=args.motion)
         rollout = simulate(system, planned, start=args.start, duration=args.duration, mismatch=args.mismatch,
                            noise=args.noise, pushes=pushes, control_period=args.control_period,
-                           torque_limit=args.torque_limit, seed=args.seed)
+                           torque_limit=float("inf") if args.no_torque_limits else args.torque_limit, seed=args.seed)
     except (PropertyError, PlanningError, np.linalg.LinAlgError) as exc:  # LinAlgError: the plant's state broke
         return _failure(args, system, exc, "balanced")
     _write_outputs(args, system, rollout, "plot_rollout")
@@ -406,6 +408,10 @@ def _cmd_simulate(args) -> int:
               f"{_q(s['tail_max_error_m'], 'm')}")
         print(f"  peak lean {_q(np.degrees(s['max_shape_rad']), 'deg')}, peak torque "
               f"{_q(s['max_torque'], _torque_unit(units))}; simulation loop {s['sim_wall_s']:.2f} s")
+        for name, unit, limit, busy, peak in zip(system.coordinates.actuators, units, s["torque_limit"],
+                                                 s["saturated_s"], s["peak_demand"]):
+            rating = "no limit" if limit is None else f"limit {_q(limit, unit)}, saturated {_q(busy, 's')}"
+            print(f"  input {name}: {rating}, peak demand {_q(peak, unit)}")
     if args.view:
         from .visualize import serve
 

@@ -20,6 +20,23 @@ Two loops, as on the CMU ballbot:
   ``k_d ∈ λ·[1e-3, 3]`` (refined twice), the pair that maximises the slowest decay rate of
   the linearised closed loop of both loops, among the pairs that keep it stable at half and
   at twice the gains (a gain margin of 2 each way; every eigenvalue checked).
+* **Disturbance estimate** (the tracking loop's integral action): a PD leaves an offset
+  wherever the robot differs from its model, and an integrator on the output error cannot
+  remove it fast — it sits behind the same right-half-plane zero. So the residual of the
+  nominal equations of motion, ``d = M(q) q̈ + h(q, q̇) − F τ`` (the model error as a
+  generalized force, from measured velocities and the torques actually applied), is
+  filtered twice, each by a second-order low pass (``ω²/(s² + 2ωs + ω²)``, which follows a
+  ramp without lag): the *matched* part (what the inputs can apply, ``F⁺ d̂``) is subtracted
+  from the torques at the bandwidth ``ω_m``; the *unmatched* part (shape rows) becomes a
+  lean offset ``∂G_s/∂q_s⁻¹ d̂_s`` that restores the shape rows' balance, at the lower
+  bandwidth ``ω_u``. A constant model error then leaves no steady offset, and a slowly
+  varying one (the centripetal lean on a circle) a small one. The bandwidths are chosen,
+  not guessed: the largest pair from ``ω_u ∈ λ·{1/4, 1/8, 1/16, 1/32}``,
+  ``ω_m ∈ λ·{1, 1/2, 1/4}`` whose closed loop (robot, both controllers and both filters,
+  linearised) is stable on the nominal robot at half and twice the outer gains and the
+  bandwidths, and on every corner of ±20 % errors in mass, inertia and COM offset at half
+  and twice the bandwidths — every eigenvalue checked. Because the estimate uses the
+  torques applied after saturation, saturation cannot wind it up.
 """
 
 from __future__ import annotations
@@ -32,7 +49,14 @@ from scipy.linalg import solve_continuous_are
 from .errors import PlanningError
 from .system import System
 
-__all__ = ["LinearModel", "linear_model", "BalancingController", "TrackingController", "design_controllers"]
+__all__ = ["LinearModel", "linear_model", "BalancingController", "TrackingController", "DisturbanceObserver",
+           "design_controllers"]
+
+#: Relative model errors (mass, inertia, COM offset) at whose corners the observer's loop is checked.
+OBSERVER_CHECK_MISMATCH = 0.2
+#: Candidate unmatched and matched bandwidths of the observer, as fractions of λ (largest first).
+_UNMATCHED_FRACTIONS = (1 / 4, 1 / 8, 1 / 16, 1 / 32)
+_MATCHED_FRACTIONS = (1.0, 1 / 2, 1 / 4)
 
 
 @dataclass(frozen=True)
@@ -91,6 +115,51 @@ class BalancingController:
 
 
 @dataclass(frozen=True)
+class DisturbanceObserver:
+    """Estimate of the model error as a generalized force, and what cancels it (module docstring).
+
+    The state (4, n) holds ``d̂_m, d/dt d̂_m, d̂_u, d/dt d̂_u``: the residual
+    ``M q̈ + h − F τ`` [N m or N per coordinate] filtered at the matched and the unmatched
+    bandwidth.
+
+    Attributes:
+        matched_bandwidth: ω_m [rad/s] of the estimate cancelled by the torques.
+        unmatched_bandwidth: ω_u [rad/s] of the estimate turned into lean.
+        torque_map: ``F⁺``, (m, n): torque per generalized force.
+        lean_map: (n_s, n): lean offset [rad] per generalized force (``∂G_s/∂q_s⁻¹`` on the
+            shape rows of ``(I − F F⁺)``).
+        decay_rate: Slowest decay rate [1/s] over every checked loop (nominal and perturbed).
+    """
+
+    matched_bandwidth: float
+    unmatched_bandwidth: float
+    torque_map: np.ndarray
+    lean_map: np.ndarray
+    decay_rate: float
+
+    def initial_state(self) -> np.ndarray:
+        """No estimated error yet, (4, n)."""
+        return np.zeros((4, self.torque_map.shape[1]))
+
+    def update(self, state: np.ndarray, residual: np.ndarray, dt: float) -> np.ndarray:
+        """The state after ``dt`` [s] with the measured residual (n,) held (explicit Euler)."""
+        w = np.array([[self.matched_bandwidth], [self.unmatched_bandwidth]])
+        innovation = residual - state[0::2]
+        new = np.empty_like(state)
+        new[0::2] = state[0::2] + dt * (state[1::2] + 2.0 * w * innovation)
+        new[1::2] = state[1::2] + dt * w**2 * innovation
+        return new
+
+    def torque(self, state: np.ndarray) -> np.ndarray:
+        """Input correction [N m or N], (m,), that cancels the matched estimate."""
+        return -self.torque_map @ state[0]
+
+    def lean(self, state: np.ndarray) -> np.ndarray:
+        """Lean offset [rad], (n_s,), that balances the unmatched estimate."""
+        return self.lean_map @ state[2]
+
+
+@dataclass(frozen=True)
 class TrackingController:
     """Outer PD on the output error through K⁰: ``q_s^c = K⁰ (k_p e + k_d ė)``.
 
@@ -103,6 +172,8 @@ class TrackingController:
             checked up to 8); the loop is also stable at half the gains.
         eigenvalues: Closed-loop eigenvalues of both loops together [1/s], (2n,).
         decay_rate: Slowest closed-loop decay rate −max Re λ [1/s].
+        observer: The disturbance estimate (its integral action), or None if no checked
+            bandwidth kept the loop stable (then model error leaves an offset).
     """
 
     kp: float
@@ -114,6 +185,7 @@ class TrackingController:
     gain_margin: float
     eigenvalues: np.ndarray
     decay_rate: float
+    observer: DisturbanceObserver | None = None
 
     def compensation(self, error: np.ndarray, error_rate: np.ndarray) -> np.ndarray:
         """Lean compensation q_s^c [rad], (m,), from the output error [m] and its rate [m/s]."""
@@ -131,6 +203,53 @@ def _closed_loop(lin: LinearModel, system: System, K: np.ndarray, K0: np.ndarray
     shape_ref = np.zeros((len(idx), 2 * n))
     shape_ref[: system.n_s] = -K0 @ (kp * C + kd * Cdot)
     return lin.A - lin.B @ K @ (S - shape_ref)
+
+
+def _observer_loop(nominal: LinearModel, plant: LinearModel, system: System, K: np.ndarray, K0: np.ndarray,
+                   kp: float, kd: float, torque_map: np.ndarray, lean_map: np.ndarray, wm: float, wu: float) -> np.ndarray:
+    """Linear closed loop with the observer, regulating to the origin, on a (possibly perturbed) plant, (6n, 6n).
+
+    State ``(q, q̇, d̂_m, d/dt d̂_m, d̂_u, d/dt d̂_u)``; the residual is computed with the nominal model.
+    """
+    n, nx = system.n, system.n_x
+    Iq, Idq, Im, Imd, Iu, Iud = np.split(np.eye(6 * n), 6)
+    shape_ref = -K0 @ (kp * system.C @ Iq + kd * system.C @ Idq) + lean_map @ Iu
+    z = np.vstack([Iq[nx:] - shape_ref, Idq[:nx], Idq[nx:]])
+    u = -K @ z - torque_map @ Im
+    ddq = np.linalg.solve(plant.M0, system.F @ u - plant.K_G @ Iq)
+    d = nominal.M0 @ ddq + nominal.K_G @ Iq - system.F @ u
+    return np.vstack([Idq, ddq, Imd + 2 * wm * (d - Im), wm**2 * (d - Im), Iud + 2 * wu * (d - Iu), wu**2 * (d - Iu)])
+
+
+def _design_observer(system: System, lin: LinearModel, K: np.ndarray, K0: np.ndarray, kp: float, kd: float,
+                     lam: float) -> DisturbanceObserver | None:
+    """The largest checked observer bandwidths (module docstring), or None if none is stable."""
+    nx = system.n_x
+    torque_map = np.linalg.pinv(system.F)
+    unmatched = np.eye(system.n) - system.F @ torque_map
+    lean_map = np.linalg.solve(lin.K_G[nx:, nx:], unmatched[nx:])
+    e = OBSERVER_CHECK_MISMATCH
+    corners = [linear_model(system.perturbed(mass=1 + a, inertia=1 + b, com=1 + c))
+               for a in (-e, 0.0, e) for b in (-e, 0.0, e) for c in (-e, 0.0, e) if (a, b, c) != (0.0, 0.0, 0.0)]
+
+    def slowest(wm, wu):
+        """Slowest decay rate [1/s] over every checked loop; <= 0 if one is unstable."""
+        worst = -np.inf
+        for f in (0.5, 1.0, 2.0):
+            cases = [(lin, g) for g in (0.5, 1.0, 2.0)] + [(plant, 1.0) for plant in corners]
+            for plant, g in cases:
+                loop = _observer_loop(lin, plant, system, K, K0, g * kp, g * kd, torque_map, lean_map, f * wm, f * wu)
+                worst = max(worst, np.linalg.eigvals(loop).real.max())
+                if worst >= 0:
+                    return -worst
+        return -worst
+
+    for fu in _UNMATCHED_FRACTIONS:
+        for fm in _MATCHED_FRACTIONS:
+            rate = slowest(fm * lam, fu * lam)
+            if rate > 0:
+                return DisturbanceObserver(fm * lam, fu * lam, torque_map, lean_map, float(rate))
+    return None
 
 
 def design_controllers(
@@ -201,5 +320,7 @@ def design_controllers(
         else:
             break
     eig = np.linalg.eigvals(_closed_loop(lin, system, K, K0, kp, kd))
-    return balancing, TrackingController(kp, kd, K0, float(np.sqrt(kp)), float(np.sqrt(kp) / lam), lam, margin, eig, float(rate))
+    observer = _design_observer(system, lin, K, K0, kp, kd, lam)
+    return balancing, TrackingController(kp, kd, K0, float(np.sqrt(kp)), float(np.sqrt(kp) / lam), lam, margin, eig,
+                                         float(rate), observer)
 

@@ -367,6 +367,8 @@ def load(
                              warnings=description.warnings + lock_warnings
                              + (() if rerooted is None else rerooted.warnings)),
     )
+    #: Each input's rating [N m or N], shape (m,), inf when the URDF gives none (see _effort_limits).
+    system.effort_limits = _effort_limits(description, model, B_full)
     return system
 
 
@@ -379,3 +381,25 @@ def _massless_coordinates(mass, names: list[str]) -> list[str]:
     w, v = np.linalg.eigh(M)
     vec = v[:, 0]
     return [names[k] for k in np.flatnonzero(np.abs(vec) > 0.1)]
+
+
+def _effort_limits(description: Description, model: pin.Model, B_full: np.ndarray) -> np.ndarray:
+    """Saturation of each input from the URDF's ``<limit effort>``, shape (m,) [N m or N].
+
+    Input k applies ``B_full[j, k] τ_k`` to each joint j it acts on (one joint for a plain
+    joint motor or a ``<transmission>``; several for a sidecar ``[[actuator]]``, such as a
+    motor between wheel and body). Each joint's effort caps that share, so the input's
+    limit is the smallest ``effort_j / |B_full[j, k]|``. ``effort="0"`` (the URDF's "no
+    motor here") and a joint without ``<limit>`` say nothing about the motor and are
+    skipped; an input with no positive effort on any of its joints has no limit (inf).
+    """
+    limits = np.full(B_full.shape[1], np.inf)
+    for jid in range(1, model.njoints):
+        joint = description.joints.get(model.names[jid])
+        pj = model.joints[jid]
+        if joint is None or pj.nv != 1 or joint.effort is None or joint.effort <= 0:
+            continue
+        share = np.abs(B_full[pj.idx_v])
+        active = share > 0
+        limits[active] = np.minimum(limits[active], joint.effort / share[active])
+    return limits

@@ -12,7 +12,7 @@ from .record_file import load_record, save_record
 
 __all__ = ["Rollout"]
 
-_ARRAYS = ("t", "q", "dq", "tau", "y", "y_desired", "error")
+_ARRAYS = ("t", "q", "dq", "tau", "y", "y_desired", "error", "torque_limit", "saturated_s", "peak_demand")
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,6 +41,10 @@ class Rollout:
         method: The planner of the plan tracked (``"exact"`` or ``"paper"``).
         duration_s: Simulated time asked for [s] (a fall ends the run earlier, at :attr:`fell_at`).
         sim_wall_s: Wall time of the simulation loop alone [s].
+        torque_limit: Saturation used for each input [N·m or N], (m,); inf where none.
+        saturated_s: Time each input spent at its limit [s], (m,).
+        peak_demand: Largest ``|tau|`` each input's controllers asked for, before saturation
+            [N·m or N], (m,).
     """
 
     robot: str
@@ -69,6 +73,9 @@ class Rollout:
     method: str = ""
     duration_s: float | None = None
     sim_wall_s: float | None = None
+    torque_limit: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    saturated_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    peak_demand: np.ndarray = field(default_factory=lambda: np.zeros(0))
     extra: dict = field(default_factory=dict)
 
     def configurations(self, system) -> np.ndarray:
@@ -85,6 +92,8 @@ class Rollout:
             "tail_window_s": self.tail_window_s, "tail_window": self.tail_window,
             "settle_time_s": self.settle_time_s, "max_shape_rad": self.max_shape_rad, "max_torque": self.max_torque,
             "sim_wall_s": self.sim_wall_s,
+            "torque_limit": [float(x) if np.isfinite(x) else None for x in self.torque_limit],
+            "saturated_s": [float(x) for x in self.saturated_s], "peak_demand": [float(x) for x in self.peak_demand],
         }
 
     def save(self, path: str | os.PathLike) -> Path:

@@ -7,6 +7,11 @@ Optionally the plant is a *perturbed* robot (masses, inertias, COM offsets scale
 the controllers and the plan use the nominal model; sensors may be noisy; pushes are
 horizontal impulses on the body. A fall (lean past ``fall_lean`` or a non-finite state)
 ends the run and is reported.
+
+Inputs saturate at the URDF's effort limits by default (``System.effort_limits``), as a real
+motor does; the rollout reports how long each input saturated and its peak demand. The
+tracking loop's disturbance estimate (:class:`~shapeplan.control.DisturbanceObserver`) is fed
+the torques actually applied, so saturation does not wind it up.
 """
 
 from __future__ import annotations
@@ -59,11 +64,16 @@ class Plant:
     def configuration(self, q: np.ndarray) -> np.ndarray:
         return self.system.configuration(q)
 
-    def acceleration(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """q̈ (n,) from q, q̇ (n,) and inputs τ (m,)."""
+    def mass_and_bias(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """M(q) (n, n) and h(q, q̇) (n,) for one state."""
         qf = self.configuration(q)
         M = self.P.T @ pin.crba(self.model, self.data, qf) @ self.P
         h = self.P.T @ pin.nonLinearEffects(self.model, self.data, qf, self.P @ dq)
+        return M, h
+
+    def acceleration(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """q̈ (n,) from q, q̇ (n,) and inputs τ (m,)."""
+        M, h = self.mass_and_bias(q, dq)
         # LAPACK's Cholesky solve directly: numpy's solve costs 5x more at this size
         _, a, info = dposv(M, self.F @ tau - h)
         if info != 0:
@@ -149,7 +159,9 @@ def simulate(
         duration: Simulated time [s] from the plan's start; default three laps for periodic
             motions, the whole plan (with pre- and post-actuation) otherwise.
         control_period: Controller period [s]; inputs are held in between.
-        torque_limit: Saturation of each input (scalar or (m,)), or None.
+        torque_limit: Saturation of each input [N m or N], a number or (m,). None (the
+            default) means the URDF's effort limits (``system.effort_limits``; inf where a
+            joint gives none); ``float("inf")`` turns saturation off.
         noise: Standard deviation of the sensor noise on every measured coordinate [rad or
             m]; velocities get ``10 * noise`` [rad/s or m/s].
         pushes: Impulses on the body (:class:`Push`).
@@ -177,6 +189,12 @@ def simulate(
     plant = Plant(plant_system)
     n, m, nx = system.n, system.m, system.n_x
     limit = checked["torque_limit"]
+    if limit is None:  # the motors' ratings; a System built without them has none
+        limit = np.asarray(getattr(system, "effort_limits", np.full(m, np.inf)), float)
+    observer = tracking.observer
+    model_plant = Plant(system) if observer is not None else None  # the controllers' model of the robot
+    estimate = observer.initial_state() if observer is not None else None
+    previous = None
     t0 = float(plan.t[0])
     if duration is None:
         duration = 3 * plan.duration if plan.periodic else float(plan.t[-1] - plan.t[0])
@@ -194,6 +212,8 @@ def simulate(
     Q = np.empty((steps + 1, n))
     DQ = np.empty((steps + 1, n))
     TAU = np.zeros((steps + 1, m))
+    demand = np.zeros(m)
+    saturated = np.zeros(m, dtype=int)
     Y = np.empty((steps + 1, system.C.shape[0]))
     fell_at, message = None, "balanced throughout"
     k_last = steps
@@ -218,13 +238,26 @@ def simulate(
         dq_meas = dq + (rng.normal(0.0, 10 * noise, n) if noise > 0 else 0.0)
         y = system.C @ q_meas + system.y0
         dy = system.C @ dq_meas
-        comp = np.clip(tracking.compensation(ref["y"][k] - y, ref["dy"][k] - dy), -max_compensation, max_compensation)
+        comp = tracking.compensation(ref["y"][k] - y, ref["dy"][k] - dy)
+        if observer is not None and previous is not None:
+            # residual of the nominal dynamics over the last period, at its midpoint
+            q_prev, dq_prev, tau_prev = previous
+            M_mid, h_mid = model_plant.mass_and_bias(0.5 * (q_meas + q_prev), 0.5 * (dq_meas + dq_prev))
+            residual = M_mid @ ((dq_meas - dq_prev) / control_period) + h_mid - system.F @ tau_prev
+            estimate = observer.update(estimate, residual, control_period)
+        if observer is not None:
+            comp = comp + observer.lean(estimate)
+        comp = np.clip(comp, -max_compensation, max_compensation)
         z = np.concatenate([q_meas[nx:] - (ref["q_s"][k] + comp), dq_meas[:nx] - ref["dq_x"][k],
                             dq_meas[nx:] - ref["dq_s"][k]])
         tau = balancing.torque(ref["tau"][k], z)
-        if limit is not None:
-            tau = np.clip(tau, -limit, limit)
+        if observer is not None:
+            tau = tau + observer.torque(estimate)
+        demand = np.maximum(demand, np.abs(tau))
+        saturated += np.abs(tau) > limit
+        tau = np.clip(tau, -limit, limit)
         TAU[k] = tau
+        previous = (q_meas, dq_meas, tau)
         q, dq = plant.step(q, dq, tau, control_period)
     sim_wall = _time.perf_counter() - wall_start
     sl = slice(0, k_last + 1)
@@ -248,6 +281,8 @@ def simulate(
         tail_max_error_m=float(err[tail].max()), tail_window_s=[float(T[tail][0]), float(t_end)],
         tail_window="last lap" if lap is not None else "last 20 %", method=plan.method, duration_s=float(duration),
         sim_wall_s=float(sim_wall),
+        torque_limit=limit.copy(), saturated_s=saturated * control_period, peak_demand=demand,
         extra={"mismatch": list(errors), "noise": noise, "control_period": control_period,
+               "output_axes": list(system.output_axes),
                "pushes": [[p.time, list(np.atleast_1d(p.impulse))] for p in pushes]},
     )

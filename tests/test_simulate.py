@@ -197,3 +197,109 @@ def test_cli_simulate_bad_push_exits_2():
     result = run_cli("cartpole", "line", "--push", "soon")
     assert result.returncode == 2
     assert "--push" in result.stderr and "Traceback" not in result.stderr
+
+
+# ---------------------------------------------------------------- torque limits and the disturbance estimate
+
+
+def test_effort_limits_come_from_the_urdf():
+    # ballbot.urdf: effort 20 N·m on ball_ry/lean_y and ball_rx/lean_x, the joints each sidecar motor acts on
+    np.testing.assert_array_equal(system("ballbot").effort_limits, [20.0, 20.0])
+    np.testing.assert_array_equal(system("cartpole").effort_limits, [10.0])  # the slider's effort [N]
+    np.testing.assert_array_equal(system("wheeled_pendulum").effort_limits, [10.0])
+
+
+def test_effort_limit_of_a_motor_on_several_joints(tmp_path):
+    # The motor applies 2 τ to the wheel (effort 10) and -τ to the body (effort 10): |2 τ| <= 10 binds.
+    src = REPO / "robots" / "wheeled_pendulum"
+    (tmp_path / "wheeled_pendulum.urdf").write_text((src / "wheeled_pendulum.urdf").read_text())
+    sidecar = (src / "wheeled_pendulum.shapeplan.toml").read_text()
+    assert "joints = { wheel = 1.0, lean = -1.0 }" in sidecar
+    (tmp_path / "wheeled_pendulum.shapeplan.toml").write_text(
+        sidecar.replace("joints = { wheel = 1.0, lean = -1.0 }", "joints = { wheel = 2.0, lean = -1.0 }"))
+    np.testing.assert_array_equal(shapeplan.load(tmp_path / "wheeled_pendulum.urdf").effort_limits, [5.0])
+
+
+def test_fig11_converges_under_the_motor_rating():
+    # The seed's Fig. 11 asks for 29.9 N·m at the start, against the ballbot's 20 N·m rating.
+    r = simulate(system("ballbot"), planned("ballbot", "circle"), start="rest", duration=20.0,
+                 controllers=controllers("ballbot"))
+    assert r.balanced, r.message
+    np.testing.assert_array_equal(r.torque_limit, [20.0, 20.0])
+    assert np.abs(r.tau).max() <= 20.0 + 1e-12
+    assert r.peak_demand[0] == pytest.approx(29.9, abs=0.1)  # what the controllers asked for
+    assert 0.01 < r.saturated_s[0] < 0.5 and r.saturated_s[1] == 0.0
+    assert r.settle_time_s < 10.0  # below 1 cm in under 10 s
+    assert r.error[r.t >= r.t[-1] - 5.0].max() < 1e-4
+
+
+def test_torque_limits_opt_out_and_override():
+    kwargs = dict(start="rest", duration=2.0, controllers=controllers("ballbot"))
+    free = simulate(system("ballbot"), planned("ballbot", "circle"), torque_limit=float("inf"), **kwargs)
+    assert np.all(np.isinf(free.torque_limit)) and np.all(free.saturated_s == 0.0)
+    assert free.max_torque == pytest.approx(29.9, abs=0.1)
+    np.testing.assert_allclose(free.peak_demand, np.abs(free.tau).max(axis=0), rtol=1e-12)  # nothing clipped
+    tight = simulate(system("ballbot"), planned("ballbot", "circle"), torque_limit=8.0, **kwargs)
+    np.testing.assert_array_equal(tight.torque_limit, [8.0, 8.0])
+    assert np.abs(tight.tau).max() <= 8.0 + 1e-12 and tight.peak_demand.max() > 8.0
+    assert tight.saturated_s[0] > 0.1  # 2 ms per saturated period, more than 50 of them
+    assert free.summary()["torque_limit"] == [None, None]
+    assert tight.summary()["saturated_s"] == pytest.approx(list(tight.saturated_s))
+
+
+def test_observer_loop_is_stable_nominal_and_with_model_error():
+    # Every eigenvalue of the linearised loop (robot, both controllers, both filters), recomputed here:
+    # nominal at half/twice the outer gains and the bandwidths, every ±20 % corner at half/twice the bandwidths.
+    from shapeplan.control import OBSERVER_CHECK_MISMATCH, _observer_loop
+
+    for name in ROBOTS:
+        s = system(name)
+        balancing, tracking = controllers(name)
+        obs = tracking.observer
+        assert obs is not None, name
+        assert obs.unmatched_bandwidth <= obs.matched_bandwidth <= tracking.zero_rate
+        nominal = linear_model(s)
+        e = OBSERVER_CHECK_MISMATCH
+        plants = [(nominal, g) for g in (0.5, 1.0, 2.0)] + [
+            (linear_model(s.perturbed(mass=1 + a, inertia=1 + b, com=1 + c)), 1.0)
+            for a in (-e, e) for b in (-e, e) for c in (-e, e)]
+        for plant, g in plants:
+            for f in (0.5, 1.0, 2.0):
+                loop = _observer_loop(nominal, plant, s, balancing.K, tracking.K0, g * tracking.kp, g * tracking.kd,
+                                      obs.torque_map, obs.lean_map, f * obs.matched_bandwidth,
+                                      f * obs.unmatched_bandwidth)
+                assert np.linalg.eigvals(loop).real.max() < 0, (name, g, f)
+
+
+def test_observer_estimates_a_constant_generalized_force():
+    # The filters follow a constant residual exactly (unit DC gain) and a ramp without lag.
+    obs = controllers("ballbot")[1].observer
+    d = np.array([1.0, -2.0, 0.5, 0.25])
+    state = obs.initial_state()
+    for _ in range(int(60.0 / 0.002)):
+        state = obs.update(state, d, 0.002)
+    np.testing.assert_allclose(state[[0, 2]], [d, d], rtol=1e-6)
+    np.testing.assert_allclose(obs.torque(state), -np.linalg.pinv(system("ballbot").F) @ d, rtol=1e-6)
+
+
+def test_nominal_tracking_stays_exact_with_the_observer():
+    r = simulate(system("ballbot"), planned("ballbot", "circle"), duration=20.0, controllers=controllers("ballbot"))
+    assert r.error.max() <= 1e-5, r.error.max()
+
+
+def test_model_error_leaves_no_offset_on_the_circle_from_rest():
+    # 20 % model error: the PD alone left 7.3 mm over the last lap; the disturbance estimate, below 2 mm.
+    r = simulate(system("ballbot"), planned("ballbot", "circle"), start="rest", duration=40.0, mismatch=0.2,
+                 controllers=controllers("ballbot"))
+    assert r.balanced, r.message
+    assert r.tail_window == "last lap"
+    assert r.tail_max_error_m < 2e-3, r.tail_max_error_m
+
+
+def test_cli_torque_limit_flags():
+    default = json.loads(run_cli("cartpole", "line", "--json", "--duration", "2").stdout)
+    assert default["torque_limit"] == [10.0]  # cartpole.urdf's slider effort [N]
+    opted_out = json.loads(run_cli("cartpole", "line", "--json", "--duration", "2", "--no-torque-limits").stdout)
+    assert opted_out["torque_limit"] == [None] and opted_out["saturated_s"] == [0.0]
+    override = json.loads(run_cli("cartpole", "line", "--json", "--duration", "2", "--torque-limit", "0.5").stdout)
+    assert override["torque_limit"] == [0.5] and override["peak_demand"][0] >= override["max_torque"]
