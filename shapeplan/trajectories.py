@@ -30,6 +30,7 @@ The paper's motions (METHOD §5) are built by :func:`paper_motion`.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
 from abc import ABC, abstractmethod
@@ -654,51 +655,102 @@ class Piecewise(Trajectory):
 def join_circle_leave(
     radius: float = 2.0,
     omega: float = math.pi / 10,
-    blend: float = 15.0,
+    blend: float = 8.0,
     revolutions: float = 1.5,
     *,
-    gap: float = 1.0,
+    approach: float | None = None,
 ) -> Piecewise:
     """The paper's join-circle-leave motion: rest, nonic blend onto a circle, revolutions, blend off, rest.
 
-    The circle has centre ``c = (0, radius + gap)`` and is joined at its lowest point
-    ``c − (0, radius)`` moving +x (counter-clockwise for ω > 0): ``x = R sin ωt``,
-    ``y = c_y − R cos ωt``. The motion starts at rest at ``c − (0, radius + gap)``
-    (the origin), blends onto the circle in ``blend`` seconds matching position and
-    derivatives 1..4, goes ``revolutions`` times around, and blends in ``blend`` seconds
-    to rest at the point ``gap`` beyond the leave point, radially outwards. For
-    half-integer revolutions the leave point is the top ``c + (0, radius)`` and the
-    rest point ``c + (0, radius + gap)``.
+    The rest points lie on the circle's tangent lines, so each blend runs along the
+    direction of motion at its end of the circle and neither swings out nor loops. The
+    motion starts at rest at the origin, blends in ``blend`` seconds onto the circle at
+    its lowest point ``(±approach, 0)`` (``+`` for ω > 0: counter-clockwise seen from above,
+    moving +x there), matching position and derivatives 1..4, goes ``revolutions`` times
+    around the circle of centre ``(±approach, radius)``, and blends in ``blend`` seconds to
+    rest ``approach`` metres further along the tangent at the leave point. For half-integer
+    revolutions the leave point is the top, diametrically opposite the join, and the
+    motion ends at rest at ``(0, 2 radius)``.
 
-    Defaults: (0, 0) → join (0, 1) at 15 s → 1.5 revolutions (30 s) → leave (0, 5) at
-    45 s → rest at (0, 6) at 60 s. C⁴ everywhere.
+    Each blend also has to bend the path from straight to the circle's curvature (it matches
+    the centripetal acceleration, jerk and snap), so it bulges inwards from the tangent line
+    by an amount that grows with ``|ω| blend``, and the speed rises monotonically only for
+    approaches in a window around ``0.4 R |ω| blend``; the default ``approach`` is the middle
+    of that window (:func:`_monotone_approach`), and the window closes near
+    ``|ω| blend = 3`` rad. The default 8 s blends (``|ω| blend = 2.5`` rad) keep the bulge to
+    0.42 m and the planners' error close to the paper's.
+
+    Defaults: rest at (0, 0) → join (2.06, 0) at 8 s → 1.5 revolutions (30 s) → leave
+    (2.06, 4) at 38 s → rest at (0, 4) at 46 s. C⁴ everywhere.
 
     Args:
         radius: Circle radius in [m].
         omega: Angular rate on the circle in [rad/s], nonzero.
         blend: Duration of each blend in [s].
         revolutions: Turns around the circle, > 0.
-        gap: Distance in [m] between the circle and each rest point, > 0.
+        approach: Distance in [m] along the tangent between each rest point and the circle,
+            > 0; ``None`` for the middle of the window of monotone speed.
 
     Returns:
         A :class:`Piecewise` of 3 pieces, dim 2, duration ``2 blend + revolutions 2π/|ω|``.
     """
     radius = _positive(radius, "radius", "[m]")
-    gap = _positive(gap, "gap", "[m]")
     blend = _positive(blend, "blend", "[s]")
     revolutions = _positive(revolutions, "revolutions", "[1]")
-    center = np.array([0.0, radius + gap])
     omega = _finite(omega, "omega", "[rad/s]")
     if omega == 0.0:
         raise TrajectoryError("omega must be nonzero in [rad/s]")
-    circle = Circle(radius, omega, revolutions * 2.0 * math.pi / abs(omega), center)
+    circle = Circle(radius, omega, revolutions * 2.0 * math.pi / abs(omega))
+    if approach is None:
+        approach = _monotone_approach(circle, blend)
+    approach = _positive(approach, "approach", "[m]")
+    # the join is the circle's lowest point, moving ±x: put it `approach` ahead of the origin
+    circle = Circle(radius, omega, circle.duration, np.array([math.copysign(approach, omega), radius]))
     on, off = circle.state(0.0), circle.state(circle.duration)
     rest_start = np.zeros((MAX_ORDER + 1, 2))
-    rest_start[0] = center - (0.0, radius + gap)
     rest_goal = np.zeros((MAX_ORDER + 1, 2))
-    outward = (off[0] - center) / radius
-    rest_goal[0] = center + (radius + gap) * outward
+    rest_goal[0] = off[0] + approach * off[1] / np.linalg.norm(off[1])  # further along the leave tangent
     return Piecewise((NonicBlend(rest_start, on, blend), circle, NonicBlend(off, rest_goal, blend)))
+
+
+def _speed_excess(circle: Circle, blend: float, approach: float, samples: int = 401) -> float:
+    """How far the join blend is from a monotone run-up along the tangent [m/s]: the speed's total
+    variation minus its rise, plus how far x leaves [0, approach] per second of blend."""
+    sign = math.copysign(1.0, circle.omega)
+    shifted = Circle(circle.radius, circle.omega, circle.duration, np.array([sign * approach, circle.radius]))
+    path = NonicBlend(np.zeros((MAX_ORDER + 1, 2)), shifted.state(0.0), blend)
+    t = np.linspace(0.0, blend, samples)
+    speed = np.linalg.norm(path.evaluate(t, 1), axis=1)
+    along = sign * path.evaluate(t, 0)[:, 0]
+    outside = max(0.0, -along.min(), along.max() - approach)
+    return float(np.abs(np.diff(speed)).sum() - (speed[-1] - speed[0]) + outside / blend)
+
+
+@functools.lru_cache(maxsize=64)
+def _monotone_fraction(radius: float, omega: float, blend: float) -> float:
+    """:func:`_monotone_approach` divided by ``R |ω| blend`` (computed once per geometry)."""
+    circle = Circle(radius, omega, 2.0 * math.pi / abs(omega))
+    scale = radius * abs(omega) * blend
+    fractions = np.linspace(0.2, 0.8, 41)
+    excess = np.array([_speed_excess(circle, blend, f * scale) for f in fractions])
+    flat = np.flatnonzero(excess <= 1e-9 * radius * abs(omega))
+    if flat.size == 0:
+        return float(fractions[int(np.argmin(excess))])
+    # the contiguous run of monotone fractions around the first one found
+    lo = hi = int(flat[0])
+    while hi + 1 in flat:
+        hi += 1
+    return float(0.5 * (fractions[lo] + fractions[hi]))
+
+
+def _monotone_approach(circle: Circle, blend: float) -> float:
+    """The middle of the window of approach distances [m] whose join blend has a monotone speed.
+
+    The window is searched over ``[0.2, 0.8] R |ω| blend`` (and x kept between the rest point
+    and the join); if it is empty (a long blend on a fast circle), the approach of the least
+    non-monotone speed. By symmetry the leave blend then has a monotone falling speed too.
+    """
+    return _monotone_fraction(circle.radius, circle.omega, blend) * circle.radius * abs(circle.omega) * blend
 
 
 # ---------------------------------------------------------------------- nonic splines
@@ -868,7 +920,7 @@ _MOTIONS = {
         _Motion("line", _line, "rest-to-rest nonic (0, 0) -> (2, 2) in 10 s"),
         _Motion("circle", _circle, "x = R sin ωt, y = R (1 - cos ωt), R = 2 m, ω = π/10 rad/s, 20 s"),
         _Motion("figure8", _figure8, "x = 4 sin(πt/20), y = 4 sin(πt/10), 40 s"),
-        _Motion("join-circle-leave", join_circle_leave, "blend onto a circle, 1.5 revolutions, blend off; 60 s"),
+        _Motion("join-circle-leave", join_circle_leave, "rest, tangent blend onto a circle, 1.5 revolutions, tangent blend off, rest; 46 s"),
         _Motion("waypoints", _waypoints, "nonic spline through waypoints, at rest at both ends"),
     )
 }
@@ -886,7 +938,7 @@ def paper_motion(name: str, /, **params) -> Trajectory:
             ``"circle"`` (``radius`` [m], ``omega`` [rad/s], ``duration`` [s], ``center`` [m]),
             ``"figure8"`` (``ax``, ``ay`` [m], ``wx``, ``wy`` [rad/s], ``duration`` [s]),
             ``"join-circle-leave"`` (``radius`` [m], ``omega`` [rad/s], ``blend`` [s],
-            ``revolutions``, ``gap`` [m]),
+            ``revolutions``, ``approach`` [m]),
             ``"waypoints"`` (``points`` (K+1, 2) [m], ``times`` [s], ``max_speed`` [m/s],
             ``max_acceleration`` [m/s^2]).
         **params: Overrides of the defaults, which give the paper's motions.

@@ -241,25 +241,52 @@ def test_figure_eight_formula_and_period():
 
 def test_join_circle_leave_paper_numbers():
     traj = join_circle_leave()
-    assert traj.duration == pytest.approx(60.0, rel=1e-14)
+    assert traj.duration == pytest.approx(46.0, rel=1e-14)
     assert traj.continuity == 4
-    np.testing.assert_allclose(traj.times, [0.0, 15.0, 45.0], rtol=1e-14)
+    np.testing.assert_allclose(traj.times, [0.0, 8.0, 38.0], rtol=1e-14)
+    a = traj.pieces[1].center[0]  # the approach: rest points on the tangents, `a` from the circle
+    assert 0.39 * 2 * OMEGA * 8.0 < a < 0.45 * 2 * OMEGA * 8.0  # inside the window of monotone speed
     np.testing.assert_allclose(traj.evaluate(0.0)[0], (0.0, 0.0), atol=1e-12)
-    np.testing.assert_allclose(traj.evaluate(15.0)[0], (0.0, 1.0), atol=1e-12)
-    np.testing.assert_allclose(traj.evaluate(15.0, 1)[0], (2 * OMEGA, 0.0), atol=1e-12)
-    np.testing.assert_allclose(traj.evaluate(45.0)[0], (0.0, 5.0), atol=1e-12)
-    np.testing.assert_allclose(traj.evaluate(60.0)[0], (0.0, 6.0), atol=1e-12)
-    np.testing.assert_allclose(traj.derivatives(60.0)[1:], 0.0, atol=1e-12)
+    np.testing.assert_allclose(traj.evaluate(8.0)[0], (a, 0.0), atol=1e-12)  # join: the lowest point
+    np.testing.assert_allclose(traj.evaluate(8.0, 1)[0], (2 * OMEGA, 0.0), atol=1e-12)
+    np.testing.assert_allclose(traj.evaluate(38.0)[0], (a, 4.0), atol=1e-12)  # leave: diametrically opposite
+    np.testing.assert_allclose(traj.evaluate(38.0, 1)[0], (-2 * OMEGA, 0.0), atol=1e-12)
+    np.testing.assert_allclose(traj.evaluate(46.0)[0], (0.0, 4.0), atol=1e-12)  # back along the top tangent
+    np.testing.assert_allclose(traj.derivatives(46.0)[1:], 0.0, atol=1e-12)
     np.testing.assert_allclose(traj.derivatives(0.0)[1:], 0.0, atol=1e-12)
-    # On the circle: x = 2 sin ωt, y = 3 - 2 cos ωt in circle time.
-    t = np.linspace(15.0, 45.0, 31)
-    tc = t - 15.0
+    # On the circle (1.5 revolutions): x = a + 2 sin ωt, y = 2 - 2 cos ωt in circle time.
+    t = np.linspace(8.0, 38.0, 31)
+    tc = t - 8.0
     np.testing.assert_allclose(
-        traj.evaluate(t), np.column_stack([2 * np.sin(OMEGA * tc), 3 - 2 * np.cos(OMEGA * tc)]), atol=1e-12
+        traj.evaluate(t), np.column_stack([a + 2 * np.sin(OMEGA * tc), 2 - 2 * np.cos(OMEGA * tc)]), atol=1e-12
     )
-    # At rest before 0 and after 60 s.
-    np.testing.assert_allclose(traj.derivatives([-5.0, 70.0])[0], [(0.0, 0.0), (0.0, 6.0)], atol=1e-12)
+    # At rest before 0 and after 46 s.
+    np.testing.assert_allclose(traj.derivatives([-5.0, 70.0])[0], [(0.0, 0.0), (0.0, 4.0)], atol=1e-12)
     np.testing.assert_allclose(traj.derivatives([-5.0, 70.0])[1:], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("params", [{}, {"omega": -OMEGA}, {"radius": 1.0, "omega": 0.5, "blend": 5.0},
+                                    {"revolutions": 1.0}])
+def test_join_circle_leave_blends_run_along_the_tangents_without_loops(params):
+    traj = join_circle_leave(**params)
+    circle = traj.pieces[1]
+    a, speed = abs(circle.center[0]), circle.radius * abs(circle.omega)
+    for k, (t0, t1) in enumerate([(0.0, traj.times[1]), (traj.times[2], traj.duration)]):
+        t = np.linspace(t0, t1, 8001)
+        v = np.linalg.norm(traj.evaluate(t, 1), axis=1)
+        rises = np.diff(v) if k == 0 else -np.diff(v)
+        assert rises.min() >= -1e-12 * speed, (k, rises.min())  # speed 0 -> R|ω| (join), R|ω| -> 0 (leave)
+        rest, end = traj.evaluate([t0 if k == 0 else t1, t1 if k == 0 else t0])
+        tangent = traj.evaluate(t1 if k == 0 else t0, 1)[0] / speed
+        np.testing.assert_allclose(rest, end - (1 if k == 0 else -1) * a * tangent, atol=1e-12)  # on the tangent
+        # No loop: along the tangent the path moves forward only, between the rest point and the circle ...
+        along = (traj.evaluate(t) - end) @ tangent
+        lo, hi = (-a, 0.0) if k == 0 else (0.0, a)
+        assert along.min() >= lo - 1e-9 and along.max() <= hi + 1e-9
+        assert np.diff(along).min() >= -1e-12
+        # ... and bends onto the circle on its inner side, never crossing the tangent line.
+        across = (traj.evaluate(t) - end) @ np.array([-tangent[1], tangent[0]]) * np.sign(circle.omega)
+        assert across.min() >= -1e-9 and across.max() < 0.25 * circle.radius
 
 
 def test_join_circle_leave_is_c4_at_every_join():
@@ -274,15 +301,19 @@ def test_join_circle_leave_is_c4_at_every_join():
 
 
 def test_join_circle_leave_general_geometry():
-    traj = join_circle_leave(radius=1.0, omega=0.5, blend=6.0, revolutions=2.5, gap=0.5)
+    traj = join_circle_leave(radius=1.0, omega=0.5, blend=6.0, revolutions=2.5, approach=0.5)
     T_circle = 2.5 * 2 * math.pi / 0.5
     assert traj.duration == pytest.approx(12.0 + T_circle)
     np.testing.assert_allclose(traj.evaluate(0.0)[0], (0.0, 0.0), atol=1e-12)
-    np.testing.assert_allclose(traj.evaluate(6.0)[0], (0.0, 0.5), atol=1e-12)
-    np.testing.assert_allclose(traj.evaluate(6.0 + T_circle)[0], (0.0, 2.5), atol=1e-12)
-    np.testing.assert_allclose(traj.evaluate(traj.duration)[0], (0.0, 3.0), atol=1e-12)
-    # A whole number of turns leaves at the bottom and rests below it, radially out.
-    np.testing.assert_allclose(join_circle_leave(revolutions=1.0).evaluate(50.0)[0], (0.0, 0.0), atol=1e-12)
+    np.testing.assert_allclose(traj.evaluate(6.0)[0], (0.5, 0.0), atol=1e-12)
+    np.testing.assert_allclose(traj.evaluate(6.0 + T_circle)[0], (0.5, 2.0), atol=1e-12)
+    np.testing.assert_allclose(traj.evaluate(traj.duration)[0], (0.0, 2.0), atol=1e-12)
+    # A whole number of turns leaves at the bottom and rests further along +x.
+    one = join_circle_leave(revolutions=1.0)
+    a = one.pieces[1].center[0]
+    np.testing.assert_allclose(one.evaluate(one.duration)[0], (2 * a, 0.0), atol=1e-12)
+    with pytest.raises(TrajectoryError, match="approach must be positive"):
+        join_circle_leave(approach=-1.0)
 
 
 def _blends_sharing_up_to(order):
@@ -412,7 +443,7 @@ def test_spline_bad_inputs_are_refused():
 
 def test_registry_names_and_every_entry_builds():
     assert PAPER_MOTIONS == ("line", "circle", "figure8", "join-circle-leave", "waypoints")
-    durations = {"line": 10.0, "circle": 20.0, "figure8": 40.0, "join-circle-leave": 60.0}
+    durations = {"line": 10.0, "circle": 20.0, "figure8": 40.0, "join-circle-leave": 46.0}
     for name in PAPER_MOTIONS:
         traj = paper_motion(name)
         assert isinstance(traj, Trajectory) and traj.dim == 2
