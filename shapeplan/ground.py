@@ -354,7 +354,17 @@ def _sidecar_name(description: Description) -> str:
 
 def _add_ground_hint(description: Description) -> str:
     return (f'add [ground] link = "...", radius = ..., kind = "ball" | "wheel" to '
-            f"{_sidecar_name(description)}")
+            f"{_sidecar_name(description)}{_plugin_hint(description)}")
+
+
+def _plugin_hint(description: Description) -> str:
+    """What a Gazebo plugin says about the wheels (its labels are sometimes wrong: a "diameter" that is a radius)."""
+    said = []
+    for el in _tree(description).iter():
+        tag = el.tag.lower().replace("_", "") if isinstance(el.tag, str) else ""
+        if tag in ("wheelradius", "wheeldiameter") and (el.text or "").strip():
+            said.append(f"{el.tag} {el.text.strip()}")
+    return f" (the file's <gazebo> plugin says {', '.join(dict.fromkeys(said))} [m])" if said else ""
 
 
 def _bolted_hint(free: FreeRoot) -> str:

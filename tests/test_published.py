@@ -250,7 +250,7 @@ def test_free_root_without_collision_names_the_ground_table(tmp_path, capsys):
 def test_mesh_wheels_without_ground_table_exit_2(tmp_path, capsys):
     _check_fails(capsys, _mesh_wheels(tmp_path), "the lowest collision geometry is a collision box of link "
                  "'base_link'", "links with mesh collisions, whose shape is not read: left_wheel, right_wheel",
-                 "[ground]")
+                 "[ground]", "(the file's <gazebo> plugin says wheel_diameter 0.16 [m])")
 
 
 @pytest.mark.parametrize("table, needles", [
