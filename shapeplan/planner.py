@@ -233,5 +233,5 @@ def plan(
         max_shape_rad=float(np.abs(qs).max()), max_torque=float(np.abs(tau).max()),
         success=bool(success), message=message, status=int(status), iterations=int(iterations),
         plan_time_s=float(elapsed), duration=float(trajectory.duration), periodic=bool(periodic),
-        extra={"maps": maps if method == "paper" else None},
+        extra={"maps": maps if method == "paper" else None, "output_axes": list(system.output_axes)},
     )

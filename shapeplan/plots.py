@@ -93,6 +93,11 @@ def _shape_labels(plan: ShapePlan, system) -> list[str]:
     return [f"q_s[{i}]" for i in range(m)]
 
 
+def _output_axis(record) -> str:
+    """World axis of a one-dimensional output, ``"x"`` or ``"y"`` (recorded by the planner and simulator)."""
+    return (record.extra.get("output_axes") or ["x"])[0]
+
+
 def _title(plan: ShapePlan) -> str:
     maps = plan.extra.get("maps") if isinstance(plan.extra, dict) else None
     method = f"{plan.method} ({maps} maps)" if maps else plan.method
@@ -103,7 +108,8 @@ def plot_xy(plan: ShapePlan, ax=None):
     """Desired against planned output: the XY path (paper figs. 2, 4, 6, 8), or x against t.
 
     A two-dimensional output (ballbot) is drawn as the path in the ground plane with equal
-    axes; a planar system's one-dimensional output as x [m] against t [s]. Desired dashed,
+    axes; a planar system's one-dimensional output (x or y, its output axis) [m] against
+    t [s]. Desired dashed,
     planned (physical: :attr:`ShapePlan.y_planned`) solid, and the optimiser's internal
     output dotted when it differs from the physical one. On the XY path the positions at
     ``t = 0`` and ``t = duration`` are marked when the plan extends beyond that window.
@@ -137,7 +143,7 @@ def plot_xy(plan: ShapePlan, ax=None):
         for y, label, style in series:
             ax.plot(plan.t, y[:, 0], label=label, **style)
         ax.set_xlabel("t [s]")
-        ax.set_ylabel("x [m]")
+        ax.set_ylabel(f"{_output_axis(plan)} [m]")
     ax.set_title(_title(plan))
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, alpha=0.3)
@@ -242,23 +248,32 @@ def plot_rollout(rollout, system=None):
         rollout: A :class:`~shapeplan.rollout.Rollout` (from :func:`shapeplan.simulation.simulate`).
         system: The system simulated, for the shape joint names (optional).
 
+    Pushes are marked where they land: a dotted vertical line at each push time on the
+    time axes, and a triangle at the robot's position on an XY path.
+
     Returns:
         The :class:`matplotlib.figure.Figure`; its axes are ``[output, shape, error]``.
     """
     fig, (ax_xy, ax_shape, ax_err) = _three_panels()
     y, yd = rollout.y, rollout.y_desired
+    push_times = [float(p[0]) for p in rollout.extra.get("pushes", [])]
     if y.shape[1] >= 2:
         ax_xy.plot(yd[:, 0], yd[:, 1], label="desired", **_DESIRED)
         ax_xy.plot(y[:, 0], y[:, 1], label="actual", **_PLANNED)
         ax_xy.plot(y[0, 0], y[0, 1], "o", color="C0", label="start")
+        for k, when in enumerate(push_times):
+            i = int(np.argmin(np.abs(rollout.t - when)))
+            ax_xy.plot(y[i, 0], y[i, 1], "^", color="C1", markersize=8, label="push" if k == 0 else None)
         ax_xy.set_xlabel("x [m]")
         ax_xy.set_ylabel("y [m]")
         ax_xy.set_aspect("equal", adjustable="datalim")
     else:
         ax_xy.plot(rollout.t, yd[:, 0], label="desired", **_DESIRED)
         ax_xy.plot(rollout.t, y[:, 0], label="actual", **_PLANNED)
+        for k, when in enumerate(push_times):
+            ax_xy.axvline(when, color="C1", linestyle=":", label="push" if k == 0 else None)
         ax_xy.set_xlabel("t [s]")
-        ax_xy.set_ylabel("x [m]")
+        ax_xy.set_ylabel(f"{_output_axis(rollout)} [m]")
     ax_xy.legend()
     ax_xy.grid(True, alpha=0.3)
     ax_xy.set_title("output: desired vs actual")
@@ -272,6 +287,9 @@ def plot_rollout(rollout, system=None):
     ax_shape.set_title(f"shape (peak {np.degrees(rollout.max_shape_rad):.3g} deg)")
     ax_err.semilogy(rollout.t, np.maximum(rollout.error, 1e-12), color="C3")
     ax_err.axhline(0.01, color="0.5", linestyle=":", label="1 cm")
+    for k, when in enumerate(push_times):
+        ax_shape.axvline(when, color="C1", linestyle=":")
+        ax_err.axvline(when, color="C1", linestyle=":", label="push" if k == 0 else None)
     ax_err.set_xlabel("t [s]")
     ax_err.set_ylabel("|y - y_d| [m]")
     ax_err.legend()
