@@ -224,7 +224,7 @@ def _local(tag: str) -> str:
 
 def _tree(description: Description) -> ET.Element:
     """The file's XML as declared, without namespaces (Drake writes a default one)."""
-    text = getattr(description, "source_xml", "") or description.xml
+    text = description.source_xml or description.xml
     root = ET.fromstring(text.encode("utf-8"))
     for el in root.iter():
         if isinstance(el.tag, str):
