@@ -99,11 +99,17 @@ def test_docs_own_urdf_fails_then_passes_then_plans(site):
     page = site / "tutorials" / "own_urdf.html"
     content = article(page)
     text = text_of(content)
-    assert "2 properties fail" in text  # both joints counted as actuated: (i) and (ii)
-    assert "all properties hold" in text
-    assert "SpecError" in text and "Traceback" not in text
+    assert "3 properties fail" in text  # the pybullet ballbot before its ball drive is named
+    assert "joints that could be locked" in text  # the two-wheeler before its arms are locked
+    assert text.count("all properties hold") >= 3 and "root: floating" in text and "default XML namespace" in text
+    assert "SpecError" in text and "Traceback" not in text and "MeshWarning" not in text
     assert "[[actuator]]" in text  # the wheeled pendulum's sidecar, included from robots/
     assert output_images(site, page, content)
+    frames = re.findall(r'<iframe[^>]*\bsrc="([^"]+)"', content)
+    assert frames == [f"../playback/own_{name}.html" for name in ("pybullet_ballbot", "two_wheeler", "drake_cartpole")]
+    for src in frames:  # each robot's playback is in the build and plays offline
+        playback = (page.parent / src).resolve().read_text(encoding="utf-8")
+        assert "<title>MeshCat</title>" in playback and len(playback) > 500_000
 
 
 def test_docs_paper_table_is_included_with_its_figures(site):

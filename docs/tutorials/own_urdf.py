@@ -13,156 +13,245 @@
 # %% [markdown]
 # # Bring your own URDF
 #
-# shapeplan plans for any URDF whose robot is in the paper's class. This page writes a URDF
-# for a robot that is not bundled — a trolley on a rail balancing a rod on a passive hinge —
-# checks it, reads why it fails, fixes the model, checks again and plans. Then it explains
-# the sidecar, for what URDF cannot say, with the wheeled pendulum as the example. Every
-# file is written to a temporary folder when the site is built, and every output below is
-# what the library printed then.
+# Balancing robots are published for a simulator, not for a planner. A pybullet or Gazebo
+# file makes the body the root, with six free degrees of freedom, and lets the floor hold it
+# up by contact; it carries arms, meshes and plugins the balancing problem does not need; a
+# Drake file puts everything in Drake's XML namespace and leaves out joint limits. shapeplan
+# takes such files as they come, with at most the few words a user would add, and says what
+# it assumed.
 #
-# ## A URDF for a new robot
-#
-# The parameters are chosen for this page: a 4 kg trolley (a 0.5 × 0.3 × 0.2 m box) on a
-# rail along x, and a 0.8 kg uniform rod 1.2 m long (radius 0.02 m) on a hinge 0.1 m above
-# the trolley's centre, measured from upright. Inertias are those of the box and the rod
-# about their centres of mass: box `m (b² + c²) / 12` and so on, rod `m L² / 12` across and
-# `m a² / 2` along. Both joints carry a `<limit>` with an `effort`, as a URDF copied from a
-# template often does.
+# This page plans for three robots written in those styles — a pybullet ballbot, a Gazebo
+# two-wheeler with arms, a Drake cart-pole. The files were written for this page (they are
+# not copies of anyone's robot) and live in `docs/tutorials/urdfs/` of the repository.
+# Each section checks the robot, plans a motion and plays it back; every output below is
+# what the library printed when the site was built. The last section is about the sidecar
+# file, for what URDF cannot say.
 
 # %%
 import tempfile
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
 import shapeplan
+from shapeplan.cli import main
 from shapeplan.dynamic_constraint import output_linearization
 from shapeplan.planner import plan
 from shapeplan.plots import plot_plan
 from shapeplan.trajectories import paper_motion
+from shapeplan.visualize import write_html
 
-URDF = """<?xml version="1.0"?>
-<robot name="trolley">
-  <link name="world"/>
-  <joint name="slide" type="prismatic">
-    <parent link="world"/>
-    <child link="trolley"/>
-    <origin xyz="0 0 0.1"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="-50" upper="50" effort="40" velocity="5"/>
-  </joint>
-  <link name="trolley">
-    <inertial>
-      <mass value="4.0"/>
-      <inertia ixx="0.043333" ixy="0" ixz="0" iyy="0.096667" iyz="0" izz="0.113333"/>
-    </inertial>
-    <visual><geometry><box size="0.5 0.3 0.2"/></geometry></visual>
-  </link>
-  <joint name="hinge" type="revolute">
-    <parent link="trolley"/>
-    <child link="rod"/>
-    <origin xyz="0 0 0.1"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-1.57" upper="1.57" effort="5" velocity="10"/>
-  </joint>
-  <link name="rod">
-    <inertial>
-      <origin xyz="0 0 0.6"/>
-      <mass value="0.8"/>
-      <inertia ixx="0.096" ixy="0" ixz="0" iyy="0.096" iyz="0" izz="0.00016"/>
-    </inertial>
-    <visual>
-      <origin xyz="0 0 0.6"/>
-      <geometry><cylinder radius="0.02" length="1.2"/></geometry>
-    </visual>
-  </link>
-</robot>
-"""
+URDFS = Path("urdfs")  # docs/tutorials/urdfs: the tutorials run in their own folder
+playback = Path("../_playback/playback")  # copied into the site by the docs build (conf.py)
+playback.mkdir(parents=True, exist_ok=True)
 
-workdir = tempfile.TemporaryDirectory(prefix="shapeplan-docs-")  # removed when the kernel exits
-folder = Path(workdir.name)
-urdf = folder / "trolley.urdf"
-urdf.write_text(URDF)
-system = shapeplan.load(urdf)
-print(system)
+
+def failing(report):
+    """The reasons of the properties that fail, one wrapped paragraph each."""
+    for p in report.failing():
+        print(textwrap.fill(f"({p.id}) {p.title}: {p.reason}", 96, subsequent_indent="    "))
+
+
+def summary(p):
+    print(f"{p.robot} {p.motion}: {'success' if p.success else 'FAILED'}, physical RMSE {p.rmse_m:.1e} m, "
+          f"peak lean {np.degrees(p.max_shape_rad):.2f} deg, peak input {p.max_torque:.3g}")
+
+
+# %% [markdown]
+# ## A pybullet ballbot: the body is the root, the ball hangs on a spherical joint
+#
+# The file has no `world` link: its root `base_link` is the body, with mass. The ball hangs
+# below it on a `spherical` joint — pybullet's extension, which urdfdom (and so Pinocchio)
+# refuses — and touches the floor as a collision sphere. The body is drawn by a mesh beside
+# the file.
+#
+# ```{literalinclude} urdfs/pybullet_ballbot.urdf
+# :language: xml
+# :start-at: <robot
+# ```
+#
+# Loaded as it is, the robot stands on the floor: the loader finds the lowest collision
+# geometry at the reference pose (the ball's sphere), re-roots the model there — ground
+# coordinates of the ball centre, rolling without slip, the body's lean in two angles — and
+# reports it. A joint without `<limit effort>` is passive unless named, so this robot has no
+# motor yet, and the checker says what that breaks:
+
+# %%
+ballbot_urdf = URDFS / "pybullet_ballbot.urdf"
+system = shapeplan.load(ballbot_urdf)
+print("\n".join(system.model_info.lines()[:2]))  # root and ground contact
+report = shapeplan.check(system)
+print(report.table().splitlines()[-1])
+failing(report)
+
+# %% [markdown]
+# The ball drive is the spherical joint's motor: name it (`--actuated ball_joint` on the
+# command line), and it acts between ball and body about the two horizontal axes. Every
+# property holds:
+
+# %%
+system = shapeplan.load(ballbot_urdf, actuated=["ball_joint"])
+print("\n".join(system.model_info.lines()))
 print(shapeplan.check(system).table())
 
 # %% [markdown]
-# ## Reading the verdict
-#
-# Two properties fail, and the reasons say why: **2 inputs** (`slide`, `hinge`) for 2
-# coordinates. The file has no `<transmission>` and no sidecar, so the loader fell back on
-# its last rule — every joint whose `<limit effort>` is not 0 has a motor — and the hinge's
-# `effort="5"` made it a motor. A robot with a motor on every joint is fully actuated: there
-# is nothing to balance, and it is not in the paper's class (property ii needs `n = 2m`).
-#
-# Where actuation comes from, in order of authority:
-#
-# 1. `shapeplan.load(path, actuated=[...])` (`shapeplan check --actuated j1,j2`): exactly
-#    those joints;
-# 2. `<transmission>` elements in the URDF and `[[actuator]]` entries in the sidecar: in a
-#    file with either, every other movable joint is passive;
-# 3. otherwise every 1-DoF joint whose `<limit effort>` is not 0.
-#
-# So there are three fixes. To try an idea, override on the command line or in Python:
+# It plans like a bundled robot. The paper's join-circle-leave motion (from rest onto a
+# circle of radius 1 m, once around, and away), with the exact planner:
 
 # %%
-print(shapeplan.check(shapeplan.load(urdf, actuated=["slide"])).table().splitlines()[-1])
+ballbot_plan = plan(system, paper_motion("join-circle-leave"), motion="join-circle-leave")
+summary(ballbot_plan)
+page = write_html(system, ballbot_plan, playback / "own_pybullet_ballbot.html")
+print(f"wrote {page.name}: {page.stat().st_size / 1e6:.1f} MB")
 
 # %% [markdown]
-# To fix the model itself, either say the hinge has no motor (`effort="0"`, what the bundled
-# robots do for passive joints), or declare the real actuator with a ros_control
-# `<transmission>` on `slide` (what the bundled cart-poles do). Here, the first:
-
-# %%
-urdf.write_text(URDF.replace('effort="5"', 'effort="0"'))  # the hinge has no motor
-system = shapeplan.load(urdf)
-report = shapeplan.check(system)
-print(report.table())
-assert report.holds
+# In the playback the ball turns as rolling without slip turns it, about the horizontal
+# axis perpendicular to its path — drag to orbit, scroll to zoom, "Open Controls" for the
+# animation's time:
+#
+# <iframe id="playback-own-pybullet-ballbot" src="../playback/own_pybullet_ballbot.html"
+#   title="pybullet ballbot playback" width="100%" height="420" style="border: 1px solid #ccc"></iframe>
+#
+# The same from the command line:
+#
+# ```bash
+# shapeplan check urdfs/pybullet_ballbot.urdf --actuated ball_joint
+# shapeplan plan urdfs/pybullet_ballbot.urdf join-circle-leave --actuated ball_joint --html ballbot.html
+# ```
 
 # %% [markdown]
-# The rail force acts on the trolley alone, so the coordinates need no change (`q_x` is
-# the trolley position, `q_s` the rod angle); the tracked output is the ground position of
-# the trolley. The zero-dynamics rate λ and the static lean per acceleration `K⁰`:
+# ## A Gazebo two-wheeler with arms: lock what is not balancing
+#
+# A ROS package: the URDF in `two_wheeler_description/urdf/`, its meshes (exported in
+# millimetres, `scale="0.001 0.001 0.001"`) in `two_wheeler_description/meshes/`, referred
+# to as `package://two_wheeler_description/meshes/...`. The body is the root again; two
+# wheels on continuous joints with effort limits, their inertias written in a turned frame;
+# two arms of two joints each; a ros_control `<transmission>` on every motor; `<gazebo>`
+# blocks and a differential-drive plugin, which shapeplan ignores. One arm:
+#
+# ```{literalinclude} urdfs/two_wheeler_description/urdf/two_wheeler.urdf
+# :language: xml
+# :start-at: <!-- arms
+# :end-before: <joint name="right_shoulder"
+# ```
+#
+# The two wheels on one axle act as one wheel (their motors summed into one input; turning
+# is not modelled, and the report says so). But the arms are four more shape variables with
+# four motors, and the paper's class needs as many shape variables as inputs — property (ii)
+# fails, and its reason names the joints that could be locked:
 
 # %%
+wheeler_urdf = URDFS / "two_wheeler_description" / "urdf" / "two_wheeler.urdf"
+report = shapeplan.check(shapeplan.load(wheeler_urdf))
+print(report.table().splitlines()[-1])
+failing(report)
+
+# %% [markdown]
+# Arms are not part of the balancing problem: hold them still. `lock` takes fnmatch
+# patterns on joint names and a value in rad or m (0 by default); on the command line
+# `--lock PATTERN[=VALUE]`, in the sidecar a `[lock]` table. Here the shoulders are held at
+# 0 (arms hanging) and the elbows at −1.2 rad, forearms forward — which moves the centre of
+# mass ahead of the axle, so the upright equilibrium leans back a little. The locked arms'
+# transmissions are dropped, each with a warning:
+
+# %%
+locks = {"*_shoulder": 0.0, "*_elbow": -1.2}
+system = shapeplan.load(wheeler_urdf, lock=locks)
+print("\n".join(system.model_info.lines()))
+print(shapeplan.check(system).table())
 lin = output_linearization(system)
-print("\n".join(system.coordinates.describe()))
-print("output: link", system.output_link, "axes", system.output_axes)
-print(f"lambda = {lin.rates.min():.3f} 1/s, K0 = {lin.K0[0, 0]:.4f} rad per m/s^2")
+upright = dict(zip(system.coordinates.independent, system.coordinates.r_eq))
+print(f"upright at lean = {np.degrees(upright['lean']):.2f} deg; "
+      f"lambda = {lin.rates.min():.3f} 1/s, K0 = {lin.K0[0, 0]:.4f} rad per m/s^2")
 
 # %% [markdown]
-# ### Another way to fail: a track on a slope
-#
-# The checker's verdicts are physical. Tilt the rail by about 5.7° (axis `(0.995, 0, 0.0998)`)
-# and moving the trolley changes its potential energy: property (iii) fails, and the reason
-# says so.
+# A 2 m line, and its playback. The meshes are found through `package_dirs`
+# (`--package-dir two_wheeler_description=DIR`, or a `ROS_PACKAGE_PATH` that holds the
+# package); a mesh that cannot be found, or one whose path leads outside the URDF's folder
+# and the package folders, is never read — it is drawn as its link's collision geometry,
+# with a warning.
 
 # %%
-import textwrap
-
-passive = URDF.replace('effort="5"', 'effort="0"')
-slope = folder / "trolley_on_a_slope.urdf"
-slope.write_text(passive.replace('<axis xyz="1 0 0"/>', '<axis xyz="0.995 0 0.0998"/>'))
-on_slope = shapeplan.check(shapeplan.load(slope))
-for p in on_slope.failing():
-    print(textwrap.fill(f"({p.id}) {p.title}: {p.reason}", 88))
+wheeler_plan = plan(system, paper_motion("line"), motion="line")
+summary(wheeler_plan)
+package = {"two_wheeler_description": URDFS / "two_wheeler_description"}
+page = write_html(system, wheeler_plan, playback / "own_two_wheeler.html", package_dirs=package)
+print(f"wrote {page.name}: {page.stat().st_size / 1e6:.1f} MB")
 
 # %% [markdown]
-# ## Plan
+# <iframe id="playback-own-two-wheeler" src="../playback/own_two_wheeler.html"
+#   title="two-wheeler playback" width="100%" height="420" style="border: 1px solid #ccc"></iframe>
 #
-# The fixed trolley passes, so it plans like any bundled robot: 1.5 m in 6 s, rest to rest.
+# On the command line, `shapeplan check` prints the loader's warnings on stderr, then the
+# same table, which ends with the verdict and the model's root, ground contact and locked
+# joints:
 
 # %%
-p = plan(system, paper_motion("line", goal=(1.5, 0.0), duration=6.0), motion="1.5 m in 6 s")
-print(f"physical RMSE {p.rmse_m:.1e} m, "
-      f"peak rod angle {np.degrees(p.max_shape_rad):.2f} deg, "
-      f"peak rail force {p.max_torque:.2f} N")
-print(f"plan grid {p.t[0]:.2f} .. {p.t[-1]:.2f} s (pre- and post-actuation)")
+import contextlib
+import io
+
+out, err = io.StringIO(), io.StringIO()
+with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+    code = main(["check", str(wheeler_urdf), "--lock", "*_shoulder", "--lock", "*_elbow=-1.2"])
+table = out.getvalue().splitlines()
+print(err.getvalue().rstrip())
+print("...")
+print("\n".join(line for line in table[table.index("all properties hold"):] if not line.startswith("warning:")))
+print("exit code", code)
+
+# %% [markdown]
+# and the plan with its playback is
+#
+# ```bash
+# shapeplan plan urdfs/two_wheeler_description/urdf/two_wheeler.urdf line \
+#     --lock '*_shoulder' --lock '*_elbow=-1.2' \
+#     --package-dir two_wheeler_description=urdfs/two_wheeler_description --html two_wheeler.html
+# ```
+
+# %% [markdown]
+# ## A Drake cart-pole: a namespace, and no limits
+#
+# Drake's examples write URDF in Drake's own default XML namespace, leave out `<limit>` on
+# joints that have none (a rail, a free hinge) and declare actuators as `<transmission>`.
+# Each of these is accepted with one warning that names the element and what was assumed:
 
 # %%
-fig = plot_plan(p, system)
+cartpole_urdf = URDFS / "drake_cartpole.urdf"
+system = shapeplan.load(cartpole_urdf)
+print("\n".join(system.model_info.lines()))
+print(shapeplan.check(system).table())
+
+# %% [markdown]
+# A 1.5 m move in 6 s, rest to rest (with the exact planner's pre- and post-actuation: the
+# pole leans before the cart starts and after it stops), its figure and its playback:
+
+# %%
+cartpole_plan = plan(system, paper_motion("line", goal=(1.5, 0.0), duration=6.0), motion="1.5 m in 6 s")
+summary(cartpole_plan)
+print(f"plan grid {cartpole_plan.t[0]:.2f} .. {cartpole_plan.t[-1]:.2f} s")
+fig = plot_plan(cartpole_plan, system)
+
+# %%
+page = write_html(system, cartpole_plan, playback / "own_drake_cartpole.html")
+print(f"wrote {page.name}: {page.stat().st_size / 1e6:.1f} MB")
+
+# %% [markdown]
+# <iframe id="playback-own-drake-cartpole" src="../playback/own_drake_cartpole.html"
+#   title="Drake cart-pole playback" width="100%" height="420" style="border: 1px solid #ccc"></iframe>
+#
+# ## What the loader accepts, and what it refuses
+#
+# With one warning line each: a free root (re-rooted at its ground contact: a collision
+# sphere is a ball, a horizontal collision cylinder a wheel, coaxial wheels one wheel);
+# `spherical` joints; a static root written as mass 0 (pybullet); `prismatic`/`revolute`
+# without `<limit>`, `<limit>` without `effort`; a link of negligible mass with an invalid
+# inertia (treated as massless); Drake's namespace. When the contact is a mesh, or the
+# automatic choice is wrong, the sidecar's `[ground]` table says it (`link`, `radius`,
+# `kind`). Everything that leaves the model ambiguous — a duplicate joint name, a missing
+# parent, a loop, a free root with nothing to stand on — is an error (exit 2) that names the
+# culprit. `shapeplan check --json` reports the same as the lines above, under `"model"`
+# (`root`, `ground`, `locked`, `warnings`).
 
 # %% [markdown]
 # (sidecar)=
@@ -170,10 +259,11 @@ fig = plot_plan(p, system)
 #
 # Two things a balancing robot needs are outside URDF:
 #
-# - a motor whose torque acts **between two bodies** (ball and body, wheel and body):
-#   `<transmission>` names one joint per actuator;
-# - a **rolling constraint** that `<mimic>` cannot express because of joint order or joint
-#   type — a continuous wheel (Pinocchio `nq = 2`) following a prismatic base (`nq = 1`).
+# - a motor whose torque acts **between two bodies** (ball and body, wheel and body) when
+#   it is not on the joint between them: `<transmission>` names one joint per actuator;
+# - a **rolling constraint** in a world-rooted model, which `<mimic>` cannot express
+#   because of joint order or joint type — a continuous wheel (Pinocchio `nq = 2`)
+#   following a prismatic base (`nq = 1`).
 #
 # Those go in an optional TOML file beside the URDF, named after it: `<stem>.shapeplan.toml`
 # (`wheeled_pendulum.urdf` → `wheeled_pendulum.shapeplan.toml`). `shapeplan.load` picks it up
@@ -183,8 +273,10 @@ fig = plot_plan(p, system)
 # | key | meaning |
 # |---|---|
 # | `output_link` | the link whose ground-plane position is the tracked output (optional) |
-# | `[[coupling]]` `joint`, `follows`, `multiplier`, `offset` | `q[joint] = multiplier * q[follows] + offset`, the same meaning as `<mimic>` |
+# | `[[coupling]]` `joint`, `follows`, `multiplier`, `offset` | `q[joint] = multiplier * q[follows] + offset`, as `<mimic>`; or `follows = { j1 = c1, j2 = c2 }` for several leaders |
 # | `[[actuator]]` `name`, `joints` | an input whose torque does virtual work `τ Σ_j c_j dq_j`, with `joints = { name = c_j, ... }` |
+# | `[lock]` | `"PATTERN" = value`: joints held still, as `lock=` and `--lock` |
+# | `[ground]` | `link`, `radius` [m], `kind` (`"ball"` or `"wheel"`): the ground contact of a free root |
 #
 # The bundled wheeled pendulum's sidecar:
 #
@@ -192,53 +284,20 @@ fig = plot_plan(p, system)
 # :language: toml
 # ```
 #
-# What it buys: the same URDF, copied to a folder **without** its sidecar, is a different
-# robot — the wheel rolls freely instead of with the base, and the wheel and the lean each
-# get a motor of their own from their `effort`:
-
-# %%
-from shapeplan.robots import bundled_urdf
-
-bundled = bundled_urdf("wheeled_pendulum")  # robots/wheeled_pendulum/wheeled_pendulum.urdf
-wheeled = folder / bundled.name
-wheeled.write_text(bundled.read_text())
-print(shapeplan.check(shapeplan.load(wheeled)).table())
-
-# %% [markdown]
-# Put the sidecar beside it and every property holds; the motor between wheel and body
-# becomes a motor on the *motor angle* `x / r_w − lean` after the change of coordinates:
-
-# %%
-sidecar_text = bundled.with_name("wheeled_pendulum.shapeplan.toml").read_text()
-sidecar = folder / "wheeled_pendulum.shapeplan.toml"
-sidecar.write_text(sidecar_text)
-system = shapeplan.load(wheeled)
-print(shapeplan.check(system).table().splitlines()[-1])
-print("\n".join(system.coordinates.describe()))
-
-# %% [markdown]
 # Mistakes in a sidecar are errors that name the file, the line, the entry and the valid
 # choices:
 
 # %%
-sidecar.write_text(sidecar_text.replace('follows = "base_x"', 'follows = "base"'))
+from shapeplan.robots import bundled_urdf
+
+workdir = tempfile.TemporaryDirectory(prefix="shapeplan-docs-")  # removed when the kernel exits
+bundled = bundled_urdf("wheeled_pendulum")  # robots/wheeled_pendulum/wheeled_pendulum.urdf
+wheeled = Path(workdir.name) / bundled.name
+wheeled.write_text(bundled.read_text())
+sidecar_text = bundled.with_name("wheeled_pendulum.shapeplan.toml").read_text()
+(Path(workdir.name) / "wheeled_pendulum.shapeplan.toml").write_text(
+    sidecar_text.replace('follows = "base_x"', 'follows = "base"'))
 try:
     shapeplan.load(wheeled)
 except shapeplan.SpecError as error:
     print(f"{type(error).__name__}: {error}")
-
-# %% [markdown]
-# ### The checker checks the model you wrote
-#
-# A wrong actuation that still describes a robot of the class passes. Write the motor as if
-# it drove the wheel against the ground (`joints = { wheel = 1.0 }`, no reaction on the body)
-# and every property holds — but it is another robot, with another `K⁰`: the lean needed
-# for an acceleration is not the same. Only the sidecar's author knows where the stator is.
-
-# %%
-between = "joints = { wheel = 1.0, lean = -1.0 }"
-sidecar.write_text(sidecar_text.replace(between, "joints = { wheel = 1.0 }"))
-grounded = shapeplan.load(wheeled)
-print(shapeplan.check(grounded).table().splitlines()[-1])
-for label, robot in (("between wheel and body", system), ("grounded", grounded)):
-    print(f"K0, motor {label}: {output_linearization(robot).K0[0, 0]:.4f} rad per m/s^2")
