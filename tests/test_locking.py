@@ -320,3 +320,11 @@ def test_continuous_joint_locked_at_an_angle_moves_the_centre_of_mass():
     expected = (1.0 * np.array([0.0, 0.0, 0.05])
                 + 0.1 * np.array([0.5 * np.sin(0.3), 0.0, 0.10 + 0.5 * np.cos(0.3)])) / 1.1
     np.testing.assert_allclose(com, expected, atol=1e-14)
+
+
+def test_cli_sidecar_lock_not_a_number_exits_2(tmp_path):
+    urdf = copy_two_wheeler(tmp_path, sidecar='\n[lock]\n"arm_*" = "level"\n')
+    result = run_cli("check", str(urdf))
+    assert result.returncode == 2, result.stderr
+    assert "gazebo_two_wheeler.shapeplan.toml:8: [lock]: value of 'arm_*'" in result.stderr
+    assert "must be a number, got 'level'" in result.stderr and "Traceback" not in result.stderr
