@@ -233,7 +233,7 @@ def validate_pushes(pushes, window: tuple[float, float], axes: Sequence[str]) ->
         if impulse.size != len(axes):
             raise InputError(
                 f"push {k} at t = {time:g} s has {impulse.size} impulse component(s) but the robot's output moves "
-                f"along {len(axes)} axis{'es' if len(axes) != 1 else ''} ({', '.join(axes)}): give "
+                f"along {len(axes)} {'axis' if len(axes) == 1 else 'axes'} ({', '.join(axes)}): give "
                 f"{len(axes)} component{'s' if len(axes) != 1 else ''} [N s]", option="pushes")
         if not (t0 <= time <= t1):
             raise InputError(f"push {k} at t = {time:g} s lies outside the simulated window [{t0:.4g}, {t1:.4g}] s: "

@@ -7,10 +7,11 @@ Sections: URDF parser, sidecar, fuzzing, example-robot-data, and the CLI (last).
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
+import io
 import re
 import subprocess
-import sys
 import sysconfig
 import time
 from pathlib import Path
@@ -952,17 +953,21 @@ def test_erd_known_rejections(relpath, reason):
 
 
 # ======================================================================================
-# CLI: `python -m shapeplan check TARGET` exits 2 with a one-line reason, no traceback
-# (run these alone with `pytest -k cli`; they skip until shapeplan/cli.py exists)
+# CLI: `shapeplan check TARGET` exits 2 with a one-line reason, no traceback (run in-process;
+# tests/test_cli_contract.py runs the real entry point)
 # ======================================================================================
 
-REPO = Path(__file__).resolve().parents[1]
 needs_cli = pytest.mark.skipif(importlib.util.find_spec("shapeplan.cli") is None, reason="shapeplan.cli not written yet")
 
 
 def run_check(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "shapeplan", "check", *args],
-                          capture_output=True, text=True, cwd=REPO, timeout=120)
+    """``shapeplan check ARGS`` in-process (``main``), its output captured as a process's would be."""
+    from shapeplan.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["check", *args])
+    return subprocess.CompletedProcess(["shapeplan", "check", *args], code, out.getvalue(), err.getvalue())
 
 
 def assert_bad_input(result: subprocess.CompletedProcess, *culprits: str) -> None:
@@ -1028,3 +1033,106 @@ def test_cli_check_actuated_unknown_joint(tmp_path):
 def test_cli_check_bad_input_json(tmp_path):
     path = write(tmp_path, CARTPOLE.replace('<mass value="0.1"/>', '<mass value="0"/>'))
     assert_bad_input(run_check(str(path), "--json"), "cartpole.urdf", "link 'pole'")
+
+
+# ======================================================================================
+# Caller values (shapeplan.validation): InputError naming the option, before any work
+# ======================================================================================
+
+
+def _input_error(call, option: str, pattern: str):
+    from shapeplan.errors import InputError
+
+    with pytest.raises(InputError, match=pattern) as info:
+        call()
+    assert info.value.option == option
+    assert isinstance(info.value, ValueError)  # callers that only know ValueError still catch it
+
+
+@pytest.mark.parametrize("dt, pattern", [
+    (0.0, r"dt must be a positive finite number in \[s\], got 0.0"),
+    (float("nan"), r"got nan"),
+    (-0.01, r"got -0.01"),
+    ("0.01", r"dt must be a positive number in \[s\], got '0.01'"),
+    (5.0, r"dt = 5 s is too coarse for a 10 s motion: use dt <= 1.25 s"),
+    (1e-5, r"1,000,000 samples \(about 40 s of planning\); the limit is 100,000 samples: use dt >= 0.0001 s"),
+])
+def test_plan_time_grid_is_validated(dt, pattern):
+    from shapeplan.trajectories import paper_motion
+    from shapeplan.validation import validate_plan_inputs
+
+    _input_error(lambda: validate_plan_inputs(paper_motion("line"), dt), "dt", pattern)
+
+
+def test_plan_grid_must_resolve_a_period():
+    from shapeplan.trajectories import Circle
+    from shapeplan.validation import validate_plan_inputs
+
+    # ω = 100 rad/s: a 0.0628 s period, under 8 samples of 0.01 s
+    _input_error(lambda: validate_plan_inputs(Circle(omega=100.0), 0.01), "dt", r"0.0628 s period: use dt <= 0.00785 s")
+
+
+@pytest.mark.parametrize("kwargs, option, pattern", [
+    (dict(duration=-5.0), "duration", r"duration must be a positive finite number in \[s\], got -5.0"),
+    (dict(duration=1e9), "duration", r"500,000,000,000 steps \(about 8.33e\+04 h of simulation\); the limit is 300,000"),
+    (dict(control_period=0.0), "control_period", r"control_period must be a positive finite number"),
+    (dict(duration=1.0, control_period=2.0), "control_period", r"longer than the 1 s simulated"),
+    (dict(noise=-1e-3), "noise", r"non-negative finite standard deviation"),
+    (dict(mismatch=-1.0), "mismatch", r"relative error in \(-1, 10\]"),
+    (dict(mismatch=(0.1, 0.2)), "mismatch", r"triple"),
+    (dict(seed=-1), "seed", r"non-negative integer, got -1"),
+    (dict(seed=1.5), "seed", r"got 1.5"),
+    (dict(torque_limit=0.0, m=2), "torque_limit", r"a number or 2 numbers, each positive"),
+    (dict(torque_limit=(1.0, 2.0, 3.0), m=2), "torque_limit", r"got \(1.0, 2.0, 3.0\)"),
+    (dict(start="moving"), "start", r"start must be one of planned, rest; got 'moving'"),
+])
+def test_simulation_values_are_validated(kwargs, option, pattern):
+    from shapeplan.validation import validate_simulation_inputs
+
+    _input_error(lambda: validate_simulation_inputs(**kwargs), option, pattern)
+
+
+def test_valid_simulation_values_are_normalised():
+    from shapeplan.validation import validate_simulation_inputs
+
+    checked = validate_simulation_inputs(duration=2, control_period=0.002, mismatch=0.2, torque_limit=5, m=2,
+                                         seed=np.int64(3))
+    assert checked["mismatch"] == (0.2, 0.2, 0.2) and checked["seed"] == 3
+    np.testing.assert_array_equal(checked["torque_limit"], [5.0, 5.0])
+    assert validate_simulation_inputs(torque_limit=float("inf"), m=1)["torque_limit"][0] == np.inf  # no saturation
+
+
+@pytest.mark.parametrize("push, axes, pattern", [
+    ((12.0, (1.0,)), ("x",), r"push 0 at t = 12 s lies outside the simulated window \[-6, 10\] s"),
+    ((1.0, (1.0, 0.5)), ("x",), r"2 impulse component\(s\) but the robot's output moves along 1 axis \(x\)"),
+    ((1.0, (1.0,)), ("x", "y"), r"1 impulse component\(s\) .* along 2 axes \(x, y\): give 2 components"),
+    ((float("nan"), (1.0,)), ("x",), r"time and impulse must be finite"),
+    ((1.0, (float("inf"),)), ("x",), r"time and impulse must be finite"),
+])
+def test_pushes_are_validated(push, axes, pattern):
+    from shapeplan.simulation import Push
+    from shapeplan.validation import validate_pushes
+
+    _input_error(lambda: validate_pushes([Push(*push)], (-6.0, 10.0), axes), "pushes", pattern)
+
+
+def test_pushes_come_back_sorted_by_time():
+    from shapeplan.simulation import Push
+    from shapeplan.validation import validate_pushes
+
+    late, early = Push(2.0, (0.1,)), Push(-1.0, (0.2,))
+    assert validate_pushes([late, early], (-6.0, 10.0), ("y",)) == [early, late]
+
+
+@pytest.mark.parametrize("build, pattern", [
+    (lambda: __import__("shapeplan.trajectories").trajectories.Circle(radius=1e300), r"at most 1e\+12 in magnitude"),
+    (lambda: __import__("shapeplan.trajectories").trajectories.paper_motion("waypoints", max_speed=1e-300),
+     r"max_speed must be at least 1e-12"),
+    (lambda: __import__("shapeplan.trajectories").trajectories.paper_motion("waypoints", points=[[0, 0], [1e300, 1]]),
+     r"at most 1e\+12 in magnitude"),
+])
+def test_motion_parameters_beyond_any_ground_motion_are_refused(build, pattern):
+    from shapeplan.errors import TrajectoryError
+
+    with pytest.raises(TrajectoryError, match=pattern):
+        build()
