@@ -534,3 +534,26 @@ def test_wheel_com_off_the_axle(tmp_path, offset_mm, moved):
         G_r = c.T.T @ system.gravity(-c.T @ c.r_eq)[0]  # in the independent coordinates, all zero
         expected = 0.5 * system.gravity_magnitude * offset_mm / 1e3 / 0.08
         assert abs(abs(G_r[c.independent.index("ground_x")]) - expected) < 1e-9 * expected
+
+
+ARM = ('  <link name="imu_link"/>', '''  <joint name="arm_shoulder" type="revolute">
+    <parent link="base_link"/><child link="arm"/><origin xyz="0.2 0 0.9"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="15" velocity="5"/>
+  </joint>
+  <link name="arm">
+    <inertial><origin xyz="0 0 -0.3"/><mass value="3.0"/>
+      <inertia ixx="0.03" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.003"/></inertial>
+  </link>
+  <link name="imu_link"/>''')
+
+
+def test_ballbot_with_a_locked_arm_leans_to_put_its_com_over_the_ball(tmp_path):
+    path = _variant(tmp_path, BALLBOT, ARM)
+    system = shapeplan.load(path, actuated=["ball_joint"], lock={"arm_shoulder": -1.2})  # arm raised forward
+    c = system.coordinates
+    assert c.independent == ("ground_x", "ground_y", "lean_y", "lean_x") and system.m == 2
+    model, data = system.model, system.model.createData()
+    q = system.to_configuration(np.zeros(system.n))[0]  # the upright equilibrium
+    pin.framesForwardKinematics(model, data, q)
+    offset = pin.centerOfMass(model, data, q) - data.oMf[model.getFrameId("ball_center")].translation
+    assert np.abs(offset[:2]).max() < 1e-9 and abs(c.r_eq[2]) > 0.01  # leans back about y, COM over the ball
