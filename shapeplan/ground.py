@@ -708,8 +708,9 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     # the planar-decoupled motors of robots/ballbot: torque between ball and body about y, then x
     drive = (Actuator(name=f"{sph.name}_y", joints={ry: 1.0, lean_y: -1.0}),
              Actuator(name=f"{sph.name}_x", joints={rx: 1.0, lean_x: -1.0}))
-    warnings.append(f"ball '{ball}' rolls without slip and does not spin about the vertical; its drive "
-                    f"'{sph.name}' (named in --actuated) acts about y and x between ball and body")
+    warnings.append(f"ball '{ball}' rolls without slip and does not spin about the vertical; joint '{sph.name}' "
+                    "between ball and body is its drive when named in --actuated (or in a <transmission>): one "
+                    "input about y, one about x")
     return {"couplings": tuple(couplings), "output_link": centre, "drive_joints": (sph.name,), "ball_drive": drive,
             "transmitted": tuple(transmitted), "removed_joints": (sph.name,)}
 
