@@ -557,3 +557,15 @@ def test_ballbot_with_a_locked_arm_leans_to_put_its_com_over_the_ball(tmp_path):
     pin.framesForwardKinematics(model, data, q)
     offset = pin.centerOfMass(model, data, q) - data.oMf[model.getFrameId("ball_center")].translation
     assert np.abs(offset[:2]).max() < 1e-9 and abs(c.r_eq[2]) > 0.01  # leans back about y, COM over the ball
+
+
+def test_wheel_joint_frames_turned_as_turtlebot_files_do(tmp_path):
+    # joint origin rpy turns the wheel frame so the joint axis is its z; inertial, visual and collision need no rpy
+    right = TWO_WHEELER.read_text().split('<joint name="right_wheel_joint"')[1].split("</link>")[0]
+    turned = (right.replace('rpy="0 0 0"/>\n    <axis xyz="0 -1 0"/>', 'rpy="1.5708 0 0"/>\n    <axis xyz="0 0 1"/>')
+              .replace('rpy="1.5708 0 0"/>\n      <mass', 'rpy="0 0 0"/>\n      <mass')
+              .replace('<origin xyz="0 0 0" rpy="1.5708 0 0"/>\n      <geometry>', '<origin xyz="0 0 0" rpy="0 0 0"/>\n      <geometry>'))
+    assert turned.count('rpy="0 0 0"') == 3
+    system = shapeplan.load(_variant(tmp_path, TWO_WHEELER, (right, turned)))
+    assert system.model_info.ground.links == ("left_wheel", "right_wheel")
+    _same_mass_matrix("wheeled_pendulum", system)
