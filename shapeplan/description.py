@@ -23,7 +23,11 @@ the parsed tree:
   the sidecar);
 - a link of negligible mass (below :data:`NEGLIGIBLE_MASS_RATIO` of the total) whose inertia
   is not positive semi-definite (sensor links): massless;
-- a default XML namespace on ``<robot>`` (Drake's ``xmlns="http://drake.mit.edu"``): ignored.
+- a default XML namespace on ``<robot>`` (Drake's ``xmlns="http://drake.mit.edu"``): ignored;
+- an empty ``<robot name="">`` (pybullet): the file's stem.
+
+Unnamed visual ``<material>`` elements (Drake) are given a name in the text for Pinocchio,
+without a warning: urdfdom would drop those visuals, and colours change no dynamics.
 
 What leaves the model ambiguous (a duplicate joint name, a missing parent, a loop) is an
 error naming the culprit.
@@ -342,8 +346,12 @@ def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
                           f"kinematics ({_DRAKE_KINEMATICS[el.tag]}); shapeplan and urdfdom do not read it: write it "
                           "as URDF <joint> elements, or remove it", el)
     robot_name = root.get("name")
-    if not robot_name:
+    if robot_name is None:
         raise r.error("<robot> has no 'name' attribute (urdfdom requires one)", root)
+    if not robot_name.strip():
+        robot_name = r.path.name.split(".")[0] if r.path is not None else "robot"
+        r.warn("<robot>", root, f"empty name: called '{robot_name}' after the file")
+    _name_visual_materials(root, r)
 
     namespace = root.get("xmlns")
     if namespace is not None:
@@ -375,6 +383,15 @@ class _Questionable(Exception):
     def __init__(self, error: ModelError, kind: str, mass: float, el: ET.Element):
         super().__init__(str(error))
         self.error, self.kind, self.mass, self.el = error, kind, mass, el
+
+
+def _name_visual_materials(root: ET.Element, r: _Reader) -> None:
+    """urdfdom drops a visual whose ``<material>`` has no name (Drake writes them so): name them."""
+    for link in root.findall("link"):
+        for k, visual in enumerate(link.findall("visual")):
+            material = visual.find("material")
+            if material is not None and not material.get("name"):
+                r.edits.append(lambda m=material, n=f"{link.get('name')}_visual_{k}": m.set("name", n))
 
 
 def _read_links(root: ET.Element, r: _Reader) -> tuple[dict[str, Link], dict[str, _Questionable]]:

@@ -244,6 +244,21 @@ def test_limit_without_velocity(tmp_path):
     pin.buildModelFromXML(d.xml)  # Pinocchio accepts the filled-in limit
 
 
+def test_empty_robot_name_is_the_file_stem(tmp_path):
+    text = (FIXTURES / "pybullet_cartpole.urdf").read_text().replace('<robot name="physics">', '<robot name="">')
+    d = parse_urdf(text, path=tmp_path / "humanoid.urdf")
+    assert d.name == "humanoid"
+    assert "<robot> (line 5): empty name: called 'humanoid' after the file" in d.warnings
+
+
+def test_drake_unnamed_visual_materials_keep_their_visuals():
+    d = read_description(FIXTURES / "drake_cartpole.urdf")
+    model = pin.buildModelFromXML(d.xml)
+    visuals = pin.buildGeomFromUrdfString(model, d.xml, pin.GeometryType.VISUAL)
+    assert visuals.ngeoms == 2  # urdfdom drops a visual whose <material> has no name
+    assert '<material name="cart_visual_0">' in d.xml
+
+
 def test_plain_file_is_handed_to_pinocchio_as_written():
     d = read_description(REPO / "robots" / "cartpole" / "cartpole.urdf")
     assert d.warnings == () and d.xml == d.source_xml
