@@ -11,7 +11,7 @@ accepted with one warning line (:attr:`Description.warnings`) naming the element
 was assumed, and the text handed to Pinocchio (:attr:`Description.xml`) is normalised from
 the parsed tree:
 
-- ``spherical`` joints (pybullet): replaced by three revolute joints ``<joint>_x``,
+- ``spherical`` joints (pybullet; Drake's ``ball``): replaced by three revolute joints ``<joint>_x``,
   ``<joint>_y``, ``<joint>_z`` about x, y, z (intrinsic x-y-z angles) through massless links
   ``<joint>_link_x``, ``<joint>_link_y``; :attr:`Description.joints` keeps the declared
   ``spherical`` type;
@@ -497,6 +497,9 @@ def _read_joints(root: ET.Element, r: _Reader, links: dict[str, Link]) -> dict[s
         jtype = el.get("type")
         if not jtype:
             raise r.error(f"has no 'type' attribute; valid types are: {', '.join(JOINT_TYPES)}", el, who)
+        if jtype == "ball":  # Drake's name for a spherical joint
+            r.warn(who, el, "type 'ball' (Drake) read as 'spherical'")
+            jtype = "spherical"
         if jtype not in JOINT_TYPES:
             raise r.error(f"unknown joint type '{jtype}'; valid types are: {', '.join(JOINT_TYPES)}",
                           el, who)

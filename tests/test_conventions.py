@@ -190,6 +190,14 @@ def test_spherical_joint_locked_about_the_vertical_is_a_two_axis_hinge():
     assert abs(s.mass_matrix(q)[0, 3, 3] - ref.mass_matrix(q_ref)[0, 2, 2]) < TOL
 
 
+def test_drake_ball_joint_is_spherical(tmp_path):
+    text = (FIXTURES / "spherical_cartpole.urdf").read_text().replace('type="spherical"', 'type="ball"')
+    d = parse_urdf(text, path=tmp_path / "b.urdf")
+    assert d.joints["hinge"].type == "spherical"
+    assert d.warnings[0] == "joint 'hinge' (line 25): type 'ball' (Drake) read as 'spherical'"
+    assert "hinge_x, hinge_y, hinge_z" in d.warnings[1]
+
+
 def test_spherical_joint_locked_whole():
     s = shapeplan.load(FIXTURES / "spherical_cartpole.urdf", lock={"hinge": 0.0})
     assert s.coordinates.independent == ("cart_x", "cart_y")
