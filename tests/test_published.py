@@ -338,24 +338,28 @@ def test_wheel_transmissions_make_the_axle_motor(tmp_path):
     assert shapeplan.load(_variant(tmp_path, TWO_WHEELER, (TWO_WHEELER.read_text(), text), name="passive.urdf")).m == 0
 
 
-SPHERE_BOT = """<?xml version="1.0"?>
-<robot name="sphere_bot">
-  <link name="shell">
-    <inertial><mass value="2.0"/>
-      <inertia ixx="0.05333333333333334" ixy="0" ixz="0" iyy="0.05333333333333334" iyz="0" izz="0.05333333333333334"/>
-    </inertial>
-    <collision><geometry><sphere radius="0.2"/></geometry></collision>
-  </link>
-  <joint name="pendulum_joint" type="continuous">
-    <parent link="shell"/><child link="pendulum"/><axis xyz="0 1 0"/><limit effort="5" velocity="10"/>
-  </joint>
-  <link name="pendulum">
-    <inertial><origin xyz="0 0 -0.1"/><mass value="1.0"/>
-      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/>
-    </inertial>
-  </link>
-</robot>
-"""
+def _link(name: str, mass: float, inertia: tuple, com: str = "0 0 0", rpy: str = "0 0 0", extra: str = "") -> str:
+    """A link with a diagonal inertia (ixx, iyy, izz) [kg m^2], for the hand-written fixtures below."""
+    ixx, iyy, izz = inertia
+    return (f'<link name="{name}"><inertial><origin xyz="{com}" rpy="{rpy}"/><mass value="{mass}"/>'
+            f'<inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial>{extra}</link>\n')
+
+
+def _joint(name: str, jtype: str, parent: str, child: str, xyz: str, limit: str) -> str:
+    """A joint about y."""
+    return (f'<joint name="{name}" type="{jtype}"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{xyz}"/><axis xyz="0 1 0"/><limit {limit}/></joint>\n')
+
+
+def _robot(name: str, *parts: str) -> str:
+    return f'<?xml version="1.0"?>\n<robot name="{name}">\n' + "".join(parts) + "</robot>\n"
+
+
+SPHERE_BOT = _robot(
+    "sphere_bot",
+    _link("shell", 2.0, (0.05333333333333334,) * 3, extra='<collision><geometry><sphere radius="0.2"/></geometry></collision>'),
+    _joint("pendulum_joint", "continuous", "shell", "pendulum", "0 0 0", 'effort="5" velocity="10"'),
+    _link("pendulum", 1.0, (0.001,) * 3, com="0 0 -0.1"))
 
 
 def test_ball_that_is_the_root_rolls_with_what_hangs_inside(tmp_path):
@@ -422,38 +426,15 @@ def test_ground_kind_alone_picks_the_lowest_of_that_kind(tmp_path):
         shapeplan.load(path)
 
 
-BIPED = """<?xml version="1.0"?>
-<robot name="wheeled_biped">
-  <link name="base_link">
-    <inertial><origin xyz="0 0 0.1"/><mass value="8.0"/>
-      <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.05"/></inertial>
-  </link>
-""" + "".join(f"""
-  <joint name="hip_{side}" type="revolute">
-    <parent link="base_link"/><child link="thigh_{side}"/><origin xyz="0 {y} 0"/><axis xyz="0 1 0"/>
-    <limit lower="-1.5" upper="1.5" effort="30" velocity="10"/>
-  </joint>
-  <link name="thigh_{side}">
-    <inertial><origin xyz="0 0 -0.1"/><mass value="0.5"/>
-      <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.0005"/></inertial>
-  </link>
-  <joint name="knee_{side}" type="revolute">
-    <parent link="thigh_{side}"/><child link="shank_{side}"/><origin xyz="0 0 -0.2"/><axis xyz="0 1 0"/>
-    <limit lower="-2.5" upper="0" effort="30" velocity="10"/>
-  </joint>
-  <link name="shank_{side}">
-    <inertial><origin xyz="0 0 -0.1"/><mass value="0.4"/>
-      <inertia ixx="0.0015" ixy="0" ixz="0" iyy="0.0015" iyz="0" izz="0.0004"/></inertial>
-  </link>
-  <joint name="wheel_{side}_joint" type="continuous">
-    <parent link="shank_{side}"/><child link="wheel_{side}"/><origin xyz="0 0 -0.2"/><axis xyz="0 1 0"/>
-    <limit effort="8" velocity="30"/>
-  </joint>
-  <link name="wheel_{side}">
-    <inertial><origin rpy="1.5708 0 0"/><mass value="0.6"/>
-      <inertia ixx="0.0009" ixy="0" ixz="0" iyy="0.0009" iyz="0" izz="0.0015"/></inertial>
-    <collision><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.07" length="0.03"/></geometry></collision>
-  </link>""" for side, y in (("l", 0.15), ("r", -0.15))) + "\n</robot>\n"
+WHEEL_COLLISION = '<collision><origin rpy="1.5708 0 0"/><geometry><cylinder radius="{r}" length="{w}"/></geometry></collision>'
+BIPED = _robot("wheeled_biped", _link("base_link", 8.0, (0.1, 0.1, 0.05), com="0 0 0.1"), *[
+    _joint(f"hip_{side}", "revolute", "base_link", f"thigh_{side}", f"0 {y} 0", 'lower="-1.5" upper="1.5" effort="30" velocity="10"')
+    + _link(f"thigh_{side}", 0.5, (0.002, 0.002, 0.0005), com="0 0 -0.1")
+    + _joint(f"knee_{side}", "revolute", f"thigh_{side}", f"shank_{side}", "0 0 -0.2", 'lower="-2.5" upper="0" effort="30" velocity="10"')
+    + _link(f"shank_{side}", 0.4, (0.0015, 0.0015, 0.0004), com="0 0 -0.1")
+    + _joint(f"wheel_{side}_joint", "continuous", f"shank_{side}", f"wheel_{side}", "0 0 -0.2", 'effort="8" velocity="30"')
+    + _link(f"wheel_{side}", 0.6, (0.0009, 0.0009, 0.0015), rpy="1.5708 0 0", extra=WHEEL_COLLISION.format(r=0.07, w=0.03))
+    for side, y in (("l", 0.15), ("r", -0.15))])
 
 
 def test_wheeled_biped_stands_on_its_axle_with_its_legs_locked(tmp_path, capsys):
@@ -481,23 +462,11 @@ def test_wheeled_biped_stands_on_its_axle_with_its_legs_locked(tmp_path, capsys)
                  extra=["--lock", "hip_*=0.6,knee_*=-1.2", "--lock", "hip_l=0.3"])
 
 
-UNICYCLE = """<?xml version="1.0"?>
-<robot name="unicycle">
-  <link name="wheel">
-    <inertial><origin rpy="1.5708 0 0"/><mass value="1.5"/>
-      <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.0075"/></inertial>
-    <collision><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.1" length="0.04"/></geometry></collision>
-  </link>
-  <joint name="seat" type="revolute">
-    <parent link="wheel"/><child link="body"/><axis xyz="0 1 0"/>
-    <limit lower="-1.5" upper="1.5" effort="10" velocity="10"/>
-  </joint>
-  <link name="body">
-    <inertial><origin xyz="0 0 0.4"/><mass value="5.0"/>
-      <inertia ixx="0.2" ixy="0" ixz="0" iyy="0.2" iyz="0" izz="0.02"/></inertial>
-  </link>
-</robot>
-"""
+UNICYCLE = _robot(
+    "unicycle",
+    _link("wheel", 1.5, (0.004, 0.004, 0.0075), rpy="1.5708 0 0", extra=WHEEL_COLLISION.format(r=0.1, w=0.04)),
+    _joint("seat", "revolute", "wheel", "body", "0 0 0", 'lower="-1.5" upper="1.5" effort="10" velocity="10"'),
+    _link("body", 5.0, (0.2, 0.2, 0.02), com="0 0 0.4"))
 
 
 def test_wheel_that_is_the_root_rolls_with_what_hangs_from_it(tmp_path):
@@ -536,15 +505,9 @@ def test_wheel_com_off_the_axle(tmp_path, offset_mm, moved):
         assert abs(abs(G_r[c.independent.index("ground_x")]) - expected) < 1e-9 * expected
 
 
-ARM = ('  <link name="imu_link"/>', '''  <joint name="arm_shoulder" type="revolute">
-    <parent link="base_link"/><child link="arm"/><origin xyz="0.2 0 0.9"/><axis xyz="0 1 0"/>
-    <limit lower="-3" upper="3" effort="15" velocity="5"/>
-  </joint>
-  <link name="arm">
-    <inertial><origin xyz="0 0 -0.3"/><mass value="3.0"/>
-      <inertia ixx="0.03" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.003"/></inertial>
-  </link>
-  <link name="imu_link"/>''')
+ARM = ('  <link name="imu_link"/>', _joint("arm_shoulder", "revolute", "base_link", "arm", "0.2 0 0.9",
+                                         'lower="-3" upper="3" effort="15" velocity="5"')
+       + _link("arm", 3.0, (0.03, 0.03, 0.003), com="0 0 -0.3") + '  <link name="imu_link"/>')
 
 
 def test_ballbot_with_a_locked_arm_leans_to_put_its_com_over_the_ball(tmp_path):
