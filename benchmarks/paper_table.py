@@ -110,7 +110,7 @@ def main(argv=None) -> int:
         "",
         f"`{command}` — {machine_facts()}.",
         "",
-        f"Ballbot, the paper's four motions (METHOD.md §5), dt = {args.dt:g} s; plan time is the median "
+        f"Ballbot, the paper's four motions (its §5, see docs/concepts.md), dt = {args.dt:g} s; plan time is the median "
         f"`ShapePlan.plan_time_s` of {args.repeats} runs after one warm-up plan. The published row's "
         "error is the paper's own planned output, so it compares with the *internal* column; "
         "its lean and time are the paper's words (\"a few degrees\", \"under 1 s on a Core 2 Duo\").",
