@@ -112,23 +112,26 @@ def validate_plan_inputs(trajectory, dt, *, method: str | None = None, methods: 
     if period is not None and dt > period / MIN_SAMPLES_PER_MOTION:
         raise InputError(f"dt = {dt:g} s is too coarse for the motion's {period:.3g} s period: use dt <= "
                          f"{period / MIN_SAMPLES_PER_MOTION:.3g} s, or a slower motion", option="dt")
-    samples = duration / dt
-    if samples > MAX_PLAN_SAMPLES:
-        raise InputError(
-            f"dt = {dt:g} s over the {duration:g} s motion is {samples:,.0f} samples (about "
-            f"{_seconds(samples * PLAN_SECONDS_PER_SAMPLE)} of planning); the limit is {MAX_PLAN_SAMPLES:,} samples: "
-            f"use dt >= {duration / MAX_PLAN_SAMPLES:.2g} s or a shorter motion", option="dt")
+    _refuse_large(f"dt = {dt:g} s over the {duration:g} s motion", duration / dt, MAX_PLAN_SAMPLES, "samples",
+                  PLAN_SECONDS_PER_SAMPLE, "planning", f"use dt >= {duration / MAX_PLAN_SAMPLES:.2g} s or a shorter motion",
+                  "dt")
     return dt
+
+
+def _refuse_large(what: str, count: float, limit: int, unit: str, seconds_each: float, work: str, advice: str,
+                  option: str) -> None:
+    """An InputError with the estimate when ``count`` items of work exceed ``limit``."""
+    if count > limit:
+        raise InputError(f"{what} is {count:,.0f} {unit} (about {_seconds(count * seconds_each)} of {work}); "
+                         f"the limit is {limit:,} {unit}: {advice}", option=option)
 
 
 def simulation_steps(duration: float, control_period: float) -> int:
     """Control periods in ``duration`` [s]; refuses more than :data:`MAX_ROLLOUT_STEPS` (InputError)."""
     steps = duration / control_period
-    if steps > MAX_ROLLOUT_STEPS:
-        raise InputError(
-            f"duration {duration:g} s at control_period {control_period:g} s is {steps:,.0f} steps (about "
-            f"{_seconds(steps * ROLLOUT_SECONDS_PER_STEP)} of simulation); the limit is {MAX_ROLLOUT_STEPS:,} steps: "
-            f"shorten the duration or lengthen the control period", option="duration")
+    _refuse_large(f"duration {duration:g} s at control_period {control_period:g} s", steps, MAX_ROLLOUT_STEPS,
+                  "steps", ROLLOUT_SECONDS_PER_STEP, "simulation",
+                  "shorten the duration or lengthen the control period", "duration")
     if steps < 1:
         raise InputError(f"control_period {control_period:g} s is longer than the {duration:g} s simulated: "
                          "use a period of a few milliseconds", option="control_period")
