@@ -4,23 +4,27 @@ The paper's circle (radius 2 m, 20 s per lap; METHOD.md §5) is planned on the n
 model (exact method), then tracked in closed loop (METHOD.md §6: balancing controller on
 the planned shape plus the tracking loop's compensation) starting at rest, upright, on the
 circle's first point, i.e. with the wrong initial velocity. The output must converge to the
-circle (Fig. 11). Two runs of 3 laps each: the nominal plant, and a plant whose masses,
-inertias and COM offsets are all 20 % larger than the controllers believe.
+circle (Fig. 11). Three runs of 3 laps each, with the inputs saturated at the URDF's 20 N·m
+motor rating: the nominal plant; a plant whose masses, inertias and COM offsets are all 20 %
+larger than the controllers believe; and that plant again with the tracking loop's
+disturbance estimate switched off (the PD alone), to show what the estimate removes.
 
-    python benchmarks/fig11.py [--mismatch 0.2] [--laps 3] [--figures DIR]
+    python benchmarks/fig11.py [--mismatch 0.2] [--laps 3] [--no-torque-limits] [--figures DIR] [--output FILE]
 
-Prints, for both runs: balanced, the time after which the output error stays below 1 cm
+Prints, for every run: balanced, the time after which the output error stays below 1 cm
 (``Rollout.settle_time_s``), the largest error over the last lap (``tail_max_error_m``), RMSE,
-peak lean and peak torque. Writes DIR/ballbot_circle_from_rest.png and
+peak lean, the torque limit, peak demand (before saturation) and time spent saturated of
+the first input (motor_x, which drives the start along +x). Writes DIR/ballbot_circle_from_rest.png and
 DIR/ballbot_circle_from_rest_mismatch.png (default DIR: docs/figures) with
-``shapeplan.plots.plot_rollout``. Exit code 0 when both runs stay balanced, 1 otherwise.
+``shapeplan.plots.plot_rollout`` for the first two runs. Exit code 0 when every run stays
+balanced, 1 otherwise.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
-import platform
 import shlex
 import sys
 import time
@@ -28,35 +32,33 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 import shapeplan
 from shapeplan.control import design_controllers
 from shapeplan.planner import InitialStateWarning, plan
 from shapeplan.simulation import simulate
 from shapeplan.trajectories import paper_motion
+from machine import machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 ROBOT = "ballbot"
 MOTION = "circle"
 FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
 
 
-def machine_facts() -> str:
-    cpus = os.cpu_count()
-    return f"Python {platform.python_version()}, pinocchio {pin.__version__}, numpy {np.__version__}, {cpus} CPUs"
-
-
 def row(label: str, r, wall_s: float) -> str:
     settle = "never" if r.settle_time_s is None else f"{r.settle_time_s:.2f}"
+    limit = "none" if np.isinf(r.torque_limit[0]) else f"{r.torque_limit[0]:.3g}"
     return (f"| {label} | {'yes' if r.balanced else 'NO: ' + r.message} | {settle} | {r.tail_max_error_m:.2g} "
-            f"| {r.rmse_m:.2g} | {r.max_error_m:.2g} | {np.degrees(r.max_shape_rad):.3g} | {r.max_torque:.3g} "
-            f"| {wall_s:.1f} |")
+            f"| {r.rmse_m:.2g} | {r.max_error_m:.2g} | {np.degrees(r.max_shape_rad):.3g} | {limit} "
+            f"| {r.peak_demand[0]:.3g} | {r.saturated_s[0]:.3g} | {wall_s:.1f} |")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--mismatch", type=float, default=0.2, help="relative model error of the second run (default 0.2)")
     parser.add_argument("--laps", type=int, default=3, help="laps of the circle to simulate (default 3)")
+    parser.add_argument("--no-torque-limits", action="store_true", help="do not saturate the inputs at the rating")
+    parser.add_argument("--output", type=Path, metavar="FILE", help="also write the table to FILE (markdown)")
     parser.add_argument("--figures", type=Path, default=FIGURES, metavar="DIR",
                         help="folder for the two PNG figures (default docs/figures)")
     args = parser.parse_args(argv)
@@ -72,25 +74,35 @@ def main(argv=None) -> int:
         warnings.simplefilter("ignore", InitialStateWarning)
         p = plan(system, paper_motion(MOTION), motion=MOTION)
     runs = {}
-    for label, mismatch in (("nominal", 0.0), (f"mismatch {args.mismatch:+g}", args.mismatch)):
+    pd_only = (controllers[0], dataclasses.replace(controllers[1], observer=None))
+    cases = (("nominal", 0.0, controllers), (f"mismatch {args.mismatch:+g}", args.mismatch, controllers),
+             (f"mismatch {args.mismatch:+g}, PD alone", args.mismatch, pd_only))
+    for label, mismatch, pair in cases:
         start = time.perf_counter()
-        r = simulate(system, p, start="rest", duration=args.laps * p.duration, mismatch=mismatch,
-                     controllers=controllers)
+        r = simulate(system, p, start="rest", duration=args.laps * p.duration, mismatch=mismatch, controllers=pair,
+                     torque_limit=float("inf") if args.no_torque_limits else None)
         runs[label] = (r, time.perf_counter() - start)
 
     command = shlex.join(["python", "benchmarks/fig11.py", *(argv if argv is not None else sys.argv[1:])])
     lines = [
+        "<!-- Generated by benchmarks/fig11.py; do not edit by hand. -->",
+        "",
         f"`{command}` — {machine_facts()}.",
         "",
         f"Ballbot, paper circle (radius 2 m, {p.duration:g} s per lap), exact plan, closed loop from rest, "
-        f"{args.laps} laps ({args.laps * p.duration:g} s), RK4 at 2 ms.",
+        f"{args.laps} laps ({args.laps * p.duration:g} s), RK4 at 2 ms; inputs "
+        + ("not saturated." if args.no_torque_limits else "saturated at the URDF's effort limits (20 N·m)."),
         "",
-        "| run | balanced | below 1 cm after [s] | final error, last lap [m] | RMSE [m] | max error [m] "
-        "| peak lean [deg] | peak torque | wall [s] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| run | balanced | below 1 cm after [s] | largest error, last lap [m] | RMSE [m] | max error [m] "
+        "| peak lean [deg] | motor_x limit [N·m] | motor_x peak demand [N·m] | motor_x saturated [s] | wall [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
         *(row(label, r, wall) for label, (r, wall) in runs.items()),
     ]
-    print("\n".join(lines))
+    text = "\n".join(lines) + "\n"
+    print(text, end="")
+    if args.output:
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+        args.output.write_text(text, encoding="utf-8")
 
     import matplotlib
 
@@ -101,7 +113,7 @@ def main(argv=None) -> int:
     from shapeplan.plots import plot_rollout, save_figure
 
     names = ("ballbot_circle_from_rest.png", "ballbot_circle_from_rest_mismatch.png")
-    for (label, (r, _)), name in zip(runs.items(), names):
+    for (label, (r, _)), name in zip(list(runs.items())[:2], names):
         fig = plot_rollout(r, system)
         fig.suptitle(f"{fig.get_suptitle()} ({label} plant)")  # the two figures differ only in the plant
         path = save_figure(fig, args.figures / name)
