@@ -532,3 +532,11 @@ def test_wheel_joint_frames_turned_as_turtlebot_files_do(tmp_path):
     system = shapeplan.load(_variant(tmp_path, TWO_WHEELER, (right, turned)))
     assert system.model_info.ground.links == ("left_wheel", "right_wheel")
     _same_mass_matrix("wheeled_pendulum", system)
+
+
+def test_cli_plans_and_plays_a_free_root(tmp_path, capsys):
+    ref = [main(["plan", "wheeled_pendulum", "line", "--json"]), json.loads(capsys.readouterr().out)]
+    assert main(["plan", str(TWO_WHEELER), "line", "--json", "--html", str(tmp_path / "w.html")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert ref[0] == 0 and out["success"] and abs(out["rmse_m"] - ref[1]["rmse_m"]) <= 1e-9
+    assert (tmp_path / "w.html").stat().st_size > 100_000  # the self-contained meshcat playback
