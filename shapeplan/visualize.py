@@ -269,21 +269,25 @@ class _MeshSource:
     def __init__(self, urdf: Path | None, package_dirs: dict[str, Path]):
         self.folder = urdf.parent.resolve() if urdf is not None else None
         self.packages = {name: folder.resolve() for name, folder in package_dirs.items()}
-        # ROS 1's convention: each entry is a package, or a folder of packages
+        # ROS 1: each ROS_PACKAGE_PATH entry is a package or a folder of packages; ROS 2: <prefix>/share/<package>
         self.ros_path = [Path(e).expanduser().resolve() for e in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)
                          if e]
+        self.ros_path += [Path(e).expanduser().resolve() / "share"
+                          for e in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if e]
         self.roots = [*self.packages.values(), *self.ros_path] + ([self.folder] if self.folder else [])
         self._cache: dict[str, tuple] = {}
 
     def package(self, name: str) -> Path | None:
-        """The folder of package ``name``: ``package_dirs``, then ``ROS_PACKAGE_PATH``."""
+        """The folder of package ``name``: ``package_dirs``, then ``ROS_PACKAGE_PATH``, then ``AMENT_PREFIX_PATH``."""
         if name in self.packages:
             return self.packages[name]
         for entry in self.ros_path:
-            if entry.name == name and entry.is_dir():
-                return entry
-            if (entry / name).is_dir():
-                return entry / name
+            for folder in ((entry,) if entry.name == name else ()) + (entry / name,):
+                if folder.is_dir():
+                    folder = folder.resolve()  # a linked package (colcon --symlink-install) is read where it is
+                    self.packages[name] = folder
+                    self.roots.append(folder)
+                    return folder
         return None
 
     def _inside(self, path: Path) -> bool:
@@ -291,21 +295,23 @@ class _MeshSource:
 
     def resolve(self, filename: str) -> tuple[Path | None, str]:
         """``filename`` of a ``<mesh>`` -> (a readable file, "") or (None, the reason it is not read)."""
-        import yourdfpy  # its filename handlers: package:// and relative paths, as published files write them
+        import yourdfpy  # its filename handlers for relative paths and file:// URIs
 
-        if filename.startswith("package://"):
-            package = filename[len("package://"):].split("/", 1)[0]
+        scheme = next((s for s in ("package://", "model://") if filename.startswith(s)), None)
+        if scheme is not None:  # Gazebo's model://NAME/... is looked up as a package
+            package, _, rest = filename[len(scheme):].partition("/")
             folder = self.package(package)
             hint = ""
             if folder is None:
                 if self.folder is None:
                     return None, f"package '{package}' is unknown: pass --package-dir {package}=DIR"
                 folder = self.folder  # the URDF at its package's root, beside meshes/
-                hint = (f"; pass --package-dir {package}=DIR (package_dirs={{'{package}': DIR}}) "
+                guess = next((str(a) for a in self.folder.parents if a.name == package), "DIR")
+                hint = (f"; pass --package-dir {package}={guess} (package_dirs={{'{package}': ...}}) "
                         "or add the package's parent folder to ROS_PACKAGE_PATH")
-            candidate = Path(yourdfpy.filename_handler_relative(filename, str(folder)))
+            candidate = folder / rest  # a '..' in rest is caught below, once resolved
         elif "://" in filename and not filename.startswith("file://"):
-            return None, f"the scheme '{filename.split('://')[0]}://' is not supported; use a relative path"
+            return None, f"the scheme '{filename.split('://')[0]}://' is not supported; use a relative path or package://"
         else:
             path = yourdfpy.filename_handler_ignore_directive(filename)  # file:///a/b -> /a/b
             if os.path.isabs(path):
@@ -387,19 +393,24 @@ def _primitive(geometry) -> _Shape | None:
     return None
 
 
-def _stand_ins(link) -> list[tuple[np.ndarray, _Shape, str]]:
-    """What to draw for a link whose visual mesh is not drawn: its collision primitives, or a box.
+def _stand_ins(link, source: "_MeshSource") -> list[tuple[np.ndarray, _Shape, str]]:
+    """What to draw for a link whose visual is not drawn: its collision geometry, or a box.
 
-    The box has the edge lengths of the uniform box with the link's mass and principal
-    moments of inertia (clipped to ``_STAND_IN_EDGE``), at its centre of mass.
+    The collision geometry is its primitives and those of its meshes that can be read. The
+    box has the edge lengths of the uniform box with the link's mass and principal moments
+    of inertia (clipped to ``_STAND_IN_EDGE``), at its centre of mass.
     """
     out = []
     for collision in _children(link, "collision"):
         geometry = _child(collision, "geometry")
+        mesh = _child(geometry, "mesh") if geometry is not None else None
         try:
-            shape = _primitive(geometry) if geometry is not None else None
+            if mesh is not None:
+                shape, _ = source.load(mesh.get("filename") or "", _numbers(mesh.get("scale", "1 1 1"), 3, "scale"))
+            else:
+                shape = _primitive(geometry) if geometry is not None else None
             if shape is not None:
-                out.append((_origin(collision), shape, f"collision {shape.kind}"))
+                out.append((_origin(collision), shape, f"its collision {shape.kind}"))
         except ValueError:
             continue
     if out:
@@ -421,7 +432,7 @@ def _stand_ins(link) -> list[tuple[np.ndarray, _Shape, str]]:
                                           [np.zeros((1, 3)), np.ones((1, 1))]])
     except (AttributeError, TypeError, ValueError, np.linalg.LinAlgError):
         local, edges = np.eye(4), np.full(3, _STAND_IN_EDGE[0])
-    return [(local, _Shape("box", tuple(np.clip(edges, *_STAND_IN_EDGE))), "box of its inertia")]
+    return [(local, _Shape("box", tuple(np.clip(edges, *_STAND_IN_EDGE))), "the box of its inertia")]
 
 
 def _drawables(system: System, package_dirs: dict[str, Path]) -> list[_Drawable]:
@@ -439,15 +450,24 @@ def _drawables(system: System, package_dirs: dict[str, Path]) -> list[_Drawable]
         robot = ET.fromstring(text)
     except ET.ParseError as exc:
         raise ModelError(f"cannot read the visual geometry: {exc}", path=system.path) from None
-    named = {}
-    for material in _children(robot, "material"):
+    named = {}  # a named material may be defined at the top or in any visual, and used anywhere
+    for material in (e for e in robot.iter() if _tag(e) == "material"):
         rgba = _rgba(material, {})
         if rgba is not None and material.get("name"):
-            named[material.get("name")] = rgba
+            named.setdefault(material.get("name"), rgba)
     model, source, out, told = system.model, _MeshSource(system.path, package_dirs), [], set()
     # a file with no <visual> at all (some publish collisions only) is drawn by its collisions
     drawn_as = "visual" if any(_children(link, "visual") for link in _children(robot, "link")) else "collision"
     where = f"{system.path}: " if system.path is not None else ""
+    names: set[str] = set()
+
+    def unique(node: str) -> str:
+        node = node.replace("/", "_")  # a '/' would nest meshcat nodes
+        while node in names:
+            node += "_"
+        names.add(node)
+        return node
+
     for link in _children(robot, "link"):
         name = link.get("name")
         if not model.existFrame(name):
@@ -470,16 +490,16 @@ def _drawables(system: System, package_dirs: dict[str, Path]) -> list[_Drawable]
             except ValueError as exc:
                 shape, reason, what = None, str(exc), "geometry"
             if shape is not None:
-                out.append(_Drawable(f"{name}_{k}", name, frame, local, shape, color, opacity))
+                out.append(_Drawable(unique(f"{name}_{k}"), name, frame, local, shape, color, opacity))
                 continue
             if stood_in:
                 drawn = "not drawn (the link's stand-in is drawn once)"
             else:
-                stand_ins = _stand_ins(link)
+                stand_ins = _stand_ins(link, source)
                 for j, (placement, stand_in, _) in enumerate(stand_ins):
-                    out.append(_Drawable(f"{name}_{k}" + (f"_{j}" if j else ""), name, frame, placement, stand_in,
-                                         color, opacity))
-                drawn, stood_in = "drawn as its " + " and ".join(d for _, _, d in stand_ins), True
+                    out.append(_Drawable(unique(f"{name}_{k}" + (f"_{j}" if j else "")), name, frame, placement,
+                                         stand_in, color, opacity))
+                drawn, stood_in = "drawn as " + " and ".join(d for _, _, d in stand_ins), True
             message = f"{where}link '{name}': visual {what}: {reason}; {drawn}"
             if (what, reason) not in told:
                 told.add((what, reason))

@@ -437,11 +437,16 @@ def test_published_meshes_are_drawn_with_their_vertices_and_scale(published):
 
 
 @pytest.mark.parametrize("how", ["package_dirs", "--package-dir", "ROS_PACKAGE_PATH folder of packages",
-                                 "ROS_PACKAGE_PATH package"])
+                                 "ROS_PACKAGE_PATH package", "AMENT_PREFIX_PATH"])
 def test_package_folders_come_from_the_caller_or_ros_package_path(how, published, tmp_path, monkeypatch, capsys):
     urdf, system, p = published
     src = urdf.parents[1] / "src"
     monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    if how == "AMENT_PREFIX_PATH":  # ROS 2: <prefix>/share/<package>, here a link to the sources
+        (tmp_path / "install" / "share").mkdir(parents=True)
+        (tmp_path / "install" / "share" / "mypkg").symlink_to(src / "mypkg")
+        monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path / "install"))
     if how.startswith("ROS_PACKAGE_PATH"):
         monkeypatch.setenv("ROS_PACKAGE_PATH", os.pathsep.join([str(tmp_path / "elsewhere"),
                                                                  str(src if "folder" in how else src / "mypkg")]))
@@ -462,6 +467,7 @@ def test_package_folders_come_from_the_caller_or_ros_package_path(how, published
 def test_an_unknown_package_falls_back_to_the_collision_box_with_a_warning(published, tmp_path, monkeypatch, capsys):
     urdf, system, p = published
     monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
     with pytest.warns(MeshWarning) as caught:
         cmds = commands(playback_html(system, p))
     (message,) = [str(w.message) for w in caught]  # one line, for the one mesh not found
@@ -541,7 +547,7 @@ def test_broken_missing_and_unknown_meshes_fall_back_and_a_link_without_collisio
     assert len(messages) == 3
     assert "link 'cart': visual mesh 'meshes/broken.stl': " in messages[0] and "holds no triangles" in messages[0]
     assert "link 'pole': visual mesh 'meshes/missing.stl': not found" in messages[1]
-    assert messages[1].endswith("drawn as its box of its inertia")
+    assert messages[1].endswith("drawn as the box of its inertia")
     assert "the format '.fbx' is not supported" in messages[2] and "drawn once" in messages[2]
     # the rod (0.1 kg, I = 1/120 kg m^2 across, 5e-6 along) stands in as the uniform box of its inertia:
     # edges sqrt(6 (I_1 + I_2 - I_3) / m): sqrt(1 - 3e-4) m along the rod, sqrt(3e-4) m across
@@ -553,6 +559,48 @@ def test_broken_missing_and_unknown_meshes_fall_back_and_a_link_without_collisio
     long_axis = rotation(pole["quaternion"][:1])[0][:, int(np.argmax(edges))]
     hinge = the_animation(cmds)["/meshcat/cartpole/visuals/cart_0"]["position"][0] + [0, 0, HINGE_ABOVE_CART]
     np.testing.assert_allclose(pole["position"][0], hinge + POLE_HALF_LENGTH * np.abs(long_axis), atol=1e-9)
+
+
+def test_a_package_above_the_urdf_is_named_in_the_hint_and_model_uris_resolve_as_packages(tmp_path, monkeypatch):
+    """The usual ROS layout, mypkg/urdf/robot.urdf with package://mypkg/meshes/...: the folder is not read
+    unless given, and the warning says which; Gazebo's model://mypkg/... resolves the same way."""
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    urdf = write_published_cartpole(tmp_path)
+    package = tmp_path / "src" / "mypkg"
+    (package / "urdf").mkdir()
+    inside = package / "urdf" / "cartpole.urdf"
+    inside.write_text(urdf.read_text().replace('filename="meshes/', 'filename="model://mypkg/../../robot/meshes/'))
+    system = shapeplan.load(inside)
+    p = plan(system, paper_motion("line"), "exact", dt=0.1, motion="line")
+    with pytest.warns(MeshWarning) as caught:
+        playback_html(system, p)
+    messages = [str(w.message) for w in caught]
+    assert any(f"pass --package-dir mypkg={package} " in m for m in messages), messages
+    with pytest.warns(MeshWarning) as caught:
+        cmds = commands(playback_html(system, p, package_dirs={"mypkg": package}))
+    assert [str(w.message).split(": ", 1)[1] for w in caught] == [
+        f"link 'pole': visual mesh 'model://mypkg/../../robot/meshes/{m}': it resolves outside the URDF's folder "
+        f"and the package folders; not read; {drawn}"
+        for m, drawn in (("pole.obj", "drawn as its collision cylinder"),
+                         ("tip.dae", "not drawn (the link's stand-in is drawn once)"))]
+    assert mesh_arrays(cmds, "/meshcat/cartpole/visuals/cart_0")[0].shape == (8, 3)
+
+
+def test_a_readable_collision_mesh_stands_in_for_a_missing_visual(tmp_path):
+    urdf = write_published_cartpole(tmp_path, cart="meshes/missing.dae")
+    text = urdf.read_text()
+    start = text.index("<collision>")  # the cart's collision box becomes the package's mesh
+    end = text.index("</collision>", start)
+    urdf.write_text(text[:start] + '<collision><geometry><mesh filename="package://mypkg/meshes/cart.stl" '
+                    'scale="0.001 0.001 0.001"/></geometry>' + text[end:])
+    system = shapeplan.load(urdf)
+    p = plan(system, paper_motion("line"), "exact", dt=0.1, motion="line")
+    with pytest.warns(MeshWarning, match="link 'cart': visual mesh 'meshes/missing.dae': not found .*drawn as its "
+                                         "collision mesh$"):
+        cmds = commands(playback_html(system, p, package_dirs={"mypkg": tmp_path / "src" / "mypkg"}))
+    vertices, _ = mesh_arrays(cmds, "/meshcat/cartpole/visuals/cart_0")
+    np.testing.assert_allclose(np.ptp(vertices, axis=0), np.array(CART_MM) * 1e-3, rtol=1e-6)
 
 
 @pytest.mark.parametrize("package_dirs, match", [
