@@ -99,3 +99,17 @@ def test_cartpole_rollout_plays_offline(tmp_path):
     assert set(geometry_nodes(cartpole)) <= set(report["meshes"])
     assert {"/meshcat/paths/desired", "/meshcat/paths/simulated"} <= set(report["lines"])
     assert_plays(report, rollout.t[-1] - rollout.t[0], actions=2)
+
+
+def test_a_robot_drawn_from_meshes_plays_offline(tmp_path):
+    from test_visualize import write_published_cartpole
+
+    urdf = write_published_cartpole(tmp_path)
+    system = shapeplan.load(urdf)
+    planned = plan(system, paper_motion("line"), "exact", dt=0.05, motion="line")
+    page = write_html(system, planned, tmp_path / "meshes.html", package_dirs={"mypkg": tmp_path / "src" / "mypkg"})
+    report = check_page(page.as_uri(), viewport=(800, 600))
+    assert_clean(report)  # the meshes travel inside the page: nothing is fetched
+    assert_rendered(report, viewport=(800, 600))
+    assert {f"/meshcat/cartpole/visuals/{n}" for n in ("cart_0", "pole_0", "pole_1")} <= set(report["meshes"])
+    assert_plays(report, planned.t[-1] - planned.t[0], actions=3)
