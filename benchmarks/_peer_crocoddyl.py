@@ -19,8 +19,7 @@ Task (``.npz``, arrays in SI units):
 * ``dt`` [s], ``y_ref`` (N, p) [m] — desired output at the N knots ``t_k = t_0 + k dt``;
 * ``x0`` (2n,) — initial state ``[q; q̇]``;
 * ``x_terminal`` (2n,), ``w_terminal`` (2n,) — terminal balance reference and weights;
-* ``w_output``, ``w_input`` — running weights; ``max_iter``, ``repeats``; ``threads``
-  (``ShootingProblem.nthreads``);
+* ``w_output``, ``w_input`` — running weights; ``max_iter``, ``repeats``;
 
 * ``integrator`` — ``"euler"`` (``IntegratedActionModelEuler``) or ``"rk4"``
   (``IntegratedActionModelRK``, four stages), the inputs held constant over each knot.
@@ -58,7 +57,8 @@ frame's world translation on ``axes``; terminal cost the same output term plus
 ``½ Σ w_terminal,i (x_i − x_terminal,i)²`` (the balance term). ``SolverFDDP`` from
 ``xs = x0`` at every knot and ``us = 0`` (the upright equilibrium input), ``repeats`` times
 from that same start; each time, the wall time of building the problem and the solver and
-that of ``solve`` are recorded separately.
+that of ``solve`` are recorded separately. (The crocoddyl 3.2.1 wheel is built without
+multithreading: everything runs on one thread.)
 
 Result (``.npz``): ``xs`` (N, 2n), ``us`` (N − 1, m), ``accelerations`` (N − 1, n) (the model's
 q̈ at each running knot), ``build_times``, ``solve_times`` (repeats,) [s], ``iterations``,
@@ -124,8 +124,7 @@ class ReducedFwdDynamics(crocoddyl.DifferentialActionModelAbstract):
     def calcDiff(self, data, x, u=None):
         if u is None or self.terminal:
             u = np.zeros(self.m)
-        self.calc(data, x, u)
-        n = self.n
+        n = self.n  # Crocoddyl calls calc at (x, u) first: data.xout, data.M_red and data.e are current
         qf, vf = self._full(x)
         dq, dv, _ = pin.computeRNEADerivatives(self.model, data.pin, qf, vf, self.P @ data.xout)
         Minv = np.linalg.inv(data.M_red)
@@ -221,7 +220,6 @@ def solve(model, task, native=None):
     """Build and solve once; returns the solver and the wall times of building and solving [s]."""
     start = time.perf_counter()
     problem = build_problem(model, task, native)
-    problem.nthreads = int(task["threads"])
     solver = crocoddyl.SolverFDDP(problem)
     built = time.perf_counter()
     N = len(task["y_ref"])
@@ -237,6 +235,10 @@ def main(argv) -> int:
     model = pin.buildModelFromUrdf(str(task["urdf"]))
     if model.nq != model.nv or any(j.nq != 1 for j in model.joints[1:]):
         print(f"{task['urdf']}: only 1-DoF revolute and prismatic joints are supported here", file=sys.stderr)
+        return 2
+    if task["P"].shape[0] != model.nv or task["q_ref"].shape != (model.nq,):
+        print(f"{task['urdf']}: the task's coordinates (P {task['P'].shape}, q_ref {task['q_ref'].shape}) do not "
+              f"fit this model (nq = {model.nq}, nv = {model.nv})", file=sys.stderr)
         return 2
     native = native_applies(model, task)
     build_times, solve_times = [], []

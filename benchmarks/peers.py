@@ -1,15 +1,17 @@
 """shapeplan side by side with Crocoddyl (FDDP) on the same tracking tasks.
 
-    python benchmarks/peers.py [--json] [--repeats N] [--max-iter K] [--output FILE]
+    python benchmarks/peers.py [--json] [--w-input W ...] [--repeats N] [--plan-repeats N] [--output FILE]
 
 Tasks: the bundled ``cartpole3d`` and ``ballbot`` URDFs, the paper motions line, circle and
 figure-8, dt = 0.01 s. For each task shapeplan plans (exact method) and Crocoddyl solves an
 optimal-control problem over the same knots (the plan's time grid, pre- and post-actuation
 included) from the plan's consistent initial state: FDDP, a cost on the output link's x/y
-translation at every knot (weight ``--w-output``), a small input weight (``--w-input``) and a
-terminal balance term (shape upright, shape at rest, external velocity that of the desired
-output at the end: at rest for the line). ``_peer_crocoddyl.py`` says exactly how Crocoddyl
-models the robot (the reduced, coupled dynamics of shapeplan's System, through Pinocchio).
+translation at every knot (weight ``--w-output``), a small input weight (``--w-input``; given
+several, each task keeps the one whose solution has the lowest error) and a terminal balance
+term (shape upright, shape at rest, external velocity that of the desired output at the end:
+at rest for the line; the circle and figure-8 end moving). ``_peer_crocoddyl.py`` says exactly
+how Crocoddyl models each robot: its own C++ forward dynamics where the System has no
+coupling, a Python model of the reduced (coupled) dynamics through Pinocchio otherwise.
 
 Crocoddyl 3.2.1 needs pin 4.0.0 (with pin 4.1.0 its forward dynamics silently drop gravity),
 so it runs in its own virtual environment, built on the first run under
@@ -19,19 +21,23 @@ and actuation matrices and the task as arrays in an ``.npz`` file.
 
 Both solutions are judged the same way, shapeplan's physical error: the solution's shape
 trajectory ``q_s(t)`` with its time derivatives is put through the shape rows of the System's
-dynamics (``M_sx q̈_x + M_ss q̈_s + h_s = 0``), the output acceleration this produces is
-integrated twice from the desired initial state, and the RMS distance to the desired output
-over the grid is the error [m]. For shapeplan that is the plan's own ``rmse_m`` (its true
-derivatives; the script checks that its judgement reproduces it). Crocoddyl's solution is a
-sequence of knots, so its shape is the quintic spline through its knot shapes, differentiated.
-Every row also checks that Crocoddyl's accelerations at its knots equal the System's
-``forward_dynamics`` at the same states and inputs.
+dynamics (``M_sx q̈_x + M_ss q̈_s + h_s = 0``, the unactuated rows: they decide what the
+output does), the output acceleration this produces is integrated twice from the desired
+initial state, and the RMS distance to the desired output over the grid is the error [m].
+For shapeplan that is the plan's own ``rmse_m`` (its true derivatives; the script checks that
+its judgement reproduces it). Crocoddyl's solution is a sequence of knots, so its shape is
+the quintic spline through its knot shapes, differentiated. Every row also checks that
+Crocoddyl's accelerations at its knots equal the System's ``forward_dynamics`` at the same
+states and inputs, and reports the error of Crocoddyl's own discrete state trajectory (what
+its cost sees) beside the physical one.
 
-Times: shapeplan, the median wall time of the ``plan()`` call over ``--repeats`` runs after a
-warm-up; Crocoddyl, the median wall time of building the problem and solving it, measured in
-its own process over ``--repeats`` solves, in the same run. The goal of the comparison:
+Times, in the same run, on one thread each (Crocoddyl's wheel has no multithreading; shapeplan
+gets ``SHAPEPLAN_THREADS``, 1 unless set): shapeplan, the
+median wall time of the ``plan()`` call over ``--plan-repeats`` runs after a warm-up;
+Crocoddyl, the median wall time of building the problem and solving it over ``--repeats``
+solves in its own process (the solve alone is shown too). The goal of the comparison:
 shapeplan >= 10x faster at >= 50x lower error on every task. Exit code 0 when every task
-meets it, 1 when one does not, 2 when Crocoddyl cannot be installed.
+meets it, 1 when one does not, 2 when Crocoddyl cannot be installed, 3 when its solve fails.
 """
 
 from __future__ import annotations
@@ -51,8 +57,8 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
-# Both solvers get the same threads, one unless SHAPEPLAN_THREADS says otherwise: on a shared
-# 2-core machine two threads are often slower than one (see DEPENDENCY-FACTS, batched dynamics).
+# One thread each unless SHAPEPLAN_THREADS says otherwise: the crocoddyl 3.2.1 wheel has no
+# multithreading, and on a shared 2-core machine two threads are often slower than one.
 os.environ.setdefault("SHAPEPLAN_THREADS", "1")
 THREADS = int(os.environ["SHAPEPLAN_THREADS"])
 
@@ -157,8 +163,8 @@ def crocoddyl_task(system, p, args, w_input: float) -> dict:
         urdf=str(system.path), q_ref=system.to_configuration(np.zeros(system.n))[0], P=system.P, F=system.F,
         frame=system.output_link, axes=np.array(["xy".index(a) for a in system.output_axes]), dt=DT,
         y_ref=p.y_desired, x0=np.r_[p.q[0], p.dq[0]], x_terminal=x_T, w_terminal=w_T,
-        w_output=args.w_output, w_input=w_input, integrator=args.integrator, max_iter=args.max_iter, repeats=args.repeats,
-        threads=THREADS,
+        w_output=args.w_output, w_input=w_input, integrator=args.integrator, max_iter=args.max_iter,
+        repeats=args.repeats,
     )
 
 
@@ -220,7 +226,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     parser.add_argument("--repeats", type=int, default=3, help="Crocoddyl solves per task for the median (default 3)")
-    parser.add_argument("--plan-repeats", type=int, default=10, help="shapeplan plans per task for the median (default 10)")
+    parser.add_argument("--plan-repeats", type=int, default=10,
+                        help="shapeplan plans per task for the median (default 10)")
     parser.add_argument("--max-iter", type=int, default=100, help="FDDP iteration limit (default 100)")
     parser.add_argument("--w-output", type=float, default=1e4, help="Crocoddyl's output weight [1/m^2] (default 1e4)")
     parser.add_argument("--w-input", type=float, nargs="+", default=[1e-3],
@@ -269,7 +276,8 @@ def main(argv=None) -> int:
     command = " ".join(["python", "benchmarks/peers.py", *(argv if argv is not None else sys.argv[1:])])
     print(f"`{command}` — {machine_facts()}; peer: {rows[0]['crocoddyl_versions']}.")
     print()
-    print(f"dt = {DT:g} s, {THREADS} thread(s) each. shapeplan: exact plan, median wall time of {args.plan_repeats} plan() calls. Crocoddyl: "
+    print(f"dt = {DT:g} s; shapeplan on {THREADS} thread(s), Crocoddyl on 1. shapeplan: exact plan, median wall "
+          f"time of {args.plan_repeats} plan() calls. Crocoddyl: "
           f"FDDP ({args.integrator} knots, output weight {args.w_output:g}, at most {args.max_iter} iterations), "
           f"median of {args.repeats} builds + solves (solve alone in brackets); the input weight of lowest error "
           f"among {', '.join(f'{w:g}' for w in args.w_input)}. RMSE: the physical output error of each solution's "
