@@ -5,6 +5,8 @@
   not modified by the library: perturbed copies are new objects). The fixture
   ``bundled`` hands the same loader to tests that prefer fixtures.
 * ``write_urdf``: writes URDF text (and optionally its sidecar) into the test's temporary folder.
+* :func:`run_cli`: ``shapeplan ARGS`` in-process (``shapeplan.cli.main``), its exit code and
+  output as a finished process's (a subprocess costs a second of imports per call).
 """
 
 from __future__ import annotations
@@ -31,6 +33,20 @@ def bundled_system(name: str) -> shapeplan.System:
 def bundled():
     """``bundled(name)`` -> the session's System of bundled robot ``name``."""
     return bundled_system
+
+
+def run_cli(*argv: str) -> "subprocess.CompletedProcess":
+    """``shapeplan ARGV`` run in-process; ``returncode``, ``stdout`` and ``stderr`` as a process's."""
+    import contextlib
+    import io
+    import subprocess
+
+    from shapeplan.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(argv))
+    return subprocess.CompletedProcess(["shapeplan", *argv], code, out.getvalue(), err.getvalue())
 
 
 @pytest.fixture

@@ -7,9 +7,7 @@ Sections: URDF parser, sidecar, fuzzing, example-robot-data, and the CLI (last).
 
 from __future__ import annotations
 
-import contextlib
 import importlib.util
-import io
 import re
 import subprocess
 import sysconfig
@@ -961,13 +959,10 @@ needs_cli = pytest.mark.skipif(importlib.util.find_spec("shapeplan.cli") is None
 
 
 def run_check(*args: str) -> subprocess.CompletedProcess:
-    """``shapeplan check ARGS`` in-process (``main``), its output captured as a process's would be."""
-    from shapeplan.cli import main
+    """``shapeplan check ARGS`` in-process, its output captured as a process's would be."""
+    from conftest import run_cli
 
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(["check", *args])
-    return subprocess.CompletedProcess(["shapeplan", "check", *args], code, out.getvalue(), err.getvalue())
+    return run_cli("check", *args)
 
 
 def assert_bad_input(result: subprocess.CompletedProcess, *culprits: str) -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -152,8 +151,9 @@ def test_every_erd_urdf_gets_a_verdict():
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "shapeplan", *args], capture_output=True, text=True,
-                          cwd=REPO, timeout=120)
+    from conftest import run_cli as run
+
+    return run(*args)  # in-process
 
 
 def test_cli_check_ballbot_json():

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import warnings
 from functools import lru_cache
 from pathlib import Path
@@ -173,8 +171,9 @@ def test_bad_arguments_are_refused():
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "shapeplan", "simulate", *args], capture_output=True, text=True,
-                          cwd=REPO, timeout=300)
+    from conftest import run_cli as run
+
+    return run("simulate", *args)  # in-process
 
 
 def test_cli_simulate_json():
