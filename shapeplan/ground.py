@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Iterable, Mapping
 
 import numpy as np
@@ -388,7 +388,10 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
         usable = [s for s in known if s.fits(kind)]
         if usable:
             return _contact_from(description, min(usable, key=lambda s: s.lowest), shapes, placements, ground)
-        return _contact_from_link(description, ground, placements, shapes)
+        return _contact_from_link(description, ground, placements, shapes, free)
+    footprint = _footprint_contact(description, free, placements) if kind != "ball" else None
+    if footprint is not None and not any(s.link in footprint.links and s.fits(kind) for s in known):
+        return footprint  # wheels without a usable collision (meshes): their radius from the footprint
     if not known:
         hint = _add_ground_hint(description)
         have = sorted({s.link for s in shapes})
@@ -495,8 +498,38 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
     return _Contact("wheel", tuple(links), np.mean(centres, axis=0), radius, axis, source)
 
 
-def _contact_from_link(description, ground: GroundSpec, placements, shapes) -> _Contact:
+def _footprint_contact(description: Description, free: FreeRoot, placements) -> _Contact | None:
+    """Wheels with no usable collision, under a ROS ``base_footprint`` root.
+
+    ROS puts a massless ``base_footprint`` root on the ground (REP 120), so the height of the
+    lowest horizontal continuous-joint axle above it is the wheel radius.
+    """
+    root = free.link
+    if description.links[root].inertial is not None or "footprint" not in root.lower():
+        return None
+    wheels = []
+    for j in description.joints.values():
+        if j.type == "continuous" and j.child in placements:
+            a = placements[j.child][:3, :3] @ np.asarray(j.axis, dtype=float)
+            if abs(a[2]) < HORIZONTAL_TOL:
+                wheels.append((j.child, placements[j.child][:3, 3], a))
+    if not wheels:
+        return None
+    first = min(wheels, key=lambda w: w[1][2])
+    radius = float(first[1][2] - placements[root][2, 3])
+    if not radius > 0.0:
+        return None
+    axle = [w for w in wheels if np.linalg.norm(np.cross(w[2], first[2])) < HORIZONTAL_TOL
+            and np.linalg.norm(np.cross(w[1] - first[1], first[2])) < AXLE_TOL + PARTNER_RTOL * radius]
+    return _Contact("wheel", tuple(w[0] for w in axle), np.mean([w[1] for w in axle], axis=0), radius, first[2],
+                    f"axle height above '{root}' (ROS puts base_footprint on the ground)")
+
+
+def _contact_from_link(description, ground: GroundSpec, placements, shapes, free: FreeRoot) -> _Contact:
     """[ground] link with no usable sphere/cylinder (a mesh): centre at the link frame, radius and kind given."""
+    footprint = _footprint_contact(description, free, placements)
+    if ground.radius is None and ground.kind != "ball" and footprint is not None and ground.link in footprint.links:
+        return replace(footprint, source=footprint.source + "; sidecar [ground] link")
     missing = [k for k in ("radius", "kind") if getattr(ground, k) is None]
     if missing:
         raise SpecError(f"[ground] link '{ground.link}' has no collision sphere or horizontal cylinder to take "

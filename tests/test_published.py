@@ -540,3 +540,22 @@ def test_cli_plans_and_plays_a_free_root(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert ref[0] == 0 and out["success"] and abs(out["rmse_m"] - ref[1]["rmse_m"]) <= 1e-9
     assert (tmp_path / "w.html").stat().st_size > 100_000  # the self-contained meshcat playback
+
+
+FOOTPRINT = ('<robot name="wheeled_pendulum_gazebo">', '<robot name="wheeled_pendulum_gazebo">\n  <link name="base_footprint"/>'
+             '<joint name="footprint" type="fixed"><parent link="base_footprint"/><child link="base_link"/>'
+             '<origin xyz="0 0 0.18" rpy="0 0 0"/></joint>')
+
+
+def test_mesh_wheels_under_a_base_footprint_take_their_radius_from_it(tmp_path):
+    # ROS puts base_footprint on the ground (REP 120): the axle is 0.08 m above it
+    text = _mesh_wheels(tmp_path).read_text()
+    path = _variant(tmp_path, TWO_WHEELER, (TWO_WHEELER.read_text(), text), FOOTPRINT, name="footprint.urdf")
+    system = shapeplan.load(path)
+    g = system.model_info.ground
+    assert (g.kind, g.links, g.source) == ("wheel", ("left_wheel", "right_wheel"),
+                                           "axle height above 'base_footprint' (ROS puts base_footprint on the ground)")
+    assert abs(g.radius_m - 0.08) < 1e-12
+    _same_mass_matrix("wheeled_pendulum", system)
+    named = _variant(tmp_path, path, ("<robot", "<robot"), name="named.urdf", sidecar='[ground]\nlink = "right_wheel"\n')
+    assert shapeplan.load(named).model_info.ground.source.endswith("; sidecar [ground] link")
