@@ -158,7 +158,10 @@ def _add_motion_options(parser: argparse.ArgumentParser, record: str) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="shapeplan", description="Shape-trajectory planning for underactuated balancing robots.")
+    parser = _Parser(prog="shapeplan", description="Shape-trajectory planning for underactuated balancing robots.",
+                     epilog="Exit codes: 0 success, 1 a property or plan failed or the robot fell, 2 unusable input, "
+                            "3 a bug. The properties, planners and controllers are explained in docs/concepts.md; "
+                            "tutorials in docs/tutorials/.")
     parser.add_argument("--version", action="version", version=f"shapeplan {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
