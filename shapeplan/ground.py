@@ -24,8 +24,11 @@ knees) must be locked: on the ground the robot closes a loop through them.
 
 The contact is the collision geometry lowest at the reference pose, which has every joint at 0
 (or at its locked value) and the root where the file (or its floating joint) puts it, with
-gravity along -z. The sidecar's ``[ground]`` table names the link, radius or kind when the
-geometry cannot (a mesh). Every link, visual and collision of the file is kept as written;
+gravity along -z: a sphere on a spherical joint (or the root) is a ball; a horizontal cylinder,
+or a sphere turned by a continuous joint (Gazebo's point-contact wheels), is a wheel. Wheels
+with mesh collisions under a ROS ``base_footprint`` root (on the ground, REP 120) take their
+radius from the axle's height above it. Otherwise the sidecar's ``[ground]`` table names the
+link, radius or kind. Every link, visual and collision of the file is kept as written;
 only the joints between world, body and contact change: the generated joints end in massless
 frames at the contact centre, and the file's links hang from them by fixed joints. The
 re-rooted text then goes through the ordinary loading pipeline.
