@@ -25,22 +25,104 @@ from __future__ import annotations
 
 import copy
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from .errors import InputError
 from .model_info import ModelInfo
 
 __all__ = ["System", "Chart"]
 
-#: Threads of the batched RNEA: measured 1.8x faster with 2 than 1 from 100 samples up on
-#: these 2-core machines; ``SHAPEPLAN_THREADS`` overrides (1 when processes run in parallel).
-_THREADS = max(1, int(os.environ.get("SHAPEPLAN_THREADS", min(2, len(os.sched_getaffinity(0))
-                                                               if hasattr(os, "sched_getaffinity") else 1))))
-#: Batches smaller than this run on one thread (thread start-up would dominate).
-_PARALLEL_MIN = 64
+#: Cores this process may run on.
+_CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+#: Batches smaller than this always run on one thread. On an idle 2-core machine two threads
+#: save about 0.25 µs a sample; on a busy one every parallel call waits for a time slice
+#: (measured: 24 ms a call with the cores loaded, against 0.1–1.4 ms on one thread for
+#: 64–1024 samples), so only large batches are worth the risk.
+_PARALLEL_MIN = 4096
+#: Busy fraction of the cores (from /proc/stat since the last look) above which one thread is used.
+_BUSY_MAX = 0.25
+#: How long a look at the cores' load is trusted [s].
+_LOAD_TTL = 0.5
+
+
+class _CoreLoad:
+    """Cheap view of how busy the cores are: /proc/stat deltas, else the 1-minute load average."""
+
+    def __init__(self):
+        self._last: tuple[float, float, float] | None = None  # (time, busy ticks, total ticks)
+        self._busy = 1.0
+        self._checked = -np.inf
+
+    @staticmethod
+    def _ticks() -> tuple[float, float] | None:
+        """(busy, total) ticks summed over the cores this process may use (not the whole host's)."""
+        cpus = {f"cpu{i}" for i in os.sched_getaffinity(0)} if hasattr(os, "sched_getaffinity") else None
+        busy = total = 0.0
+        try:
+            with open("/proc/stat", encoding="ascii") as f:
+                for line in f:
+                    name, *values = line.split()
+                    if not (name.startswith("cpu") and name != "cpu" and (cpus is None or name in cpus)):
+                        continue
+                    fields = [float(x) for x in values]
+                    idle = fields[3] + (fields[4] if len(fields) > 4 else 0.0)  # idle + iowait
+                    busy, total = busy + sum(fields) - idle, total + sum(fields)
+        except (OSError, ValueError, IndexError):
+            return None
+        return (busy, total) if total > 0 else None
+
+    def busy_fraction(self) -> float:
+        """Fraction of all cores' time spent busy recently, in [0, 1] (1 when unknown)."""
+        now = time.monotonic()
+        if now - self._checked < _LOAD_TTL:
+            return self._busy
+        self._checked = now
+        ticks = self._ticks()
+        if ticks is not None and self._last is not None and ticks[1] > self._last[2] and now - self._last[0] < 5.0:
+            self._busy = (ticks[0] - self._last[1]) / (ticks[1] - self._last[2])
+        else:  # first look (or no /proc/stat): the load average, per core
+            try:
+                self._busy = min(1.0, os.getloadavg()[0] / _CORES)
+            except OSError:
+                self._busy = 1.0
+        if ticks is not None:
+            self._last = (now, *ticks)
+        return self._busy
+
+
+_LOAD = _CoreLoad()
+
+
+def rnea_threads(batch: int) -> int:
+    """Threads for a batched RNEA of ``batch`` samples.
+
+    ``SHAPEPLAN_THREADS`` (a positive integer) fixes the number. By default one thread,
+    unless the batch is large (``>= _PARALLEL_MIN``) and the cores are idle (busy fraction
+    below ``_BUSY_MAX``): then as many threads as cores, up to 2. So the default is never
+    slower than one thread on a busy machine.
+    """
+    value = os.environ.get("SHAPEPLAN_THREADS", "").strip()
+    if value:
+        try:
+            threads = int(value)
+        except ValueError:
+            threads = 0
+        if threads < 1:
+            raise InputError(f"SHAPEPLAN_THREADS must be a positive integer, got {value!r}; unset it for the default",
+                             option="SHAPEPLAN_THREADS")
+        return min(threads, _POOL_SIZE)
+    if batch < _PARALLEL_MIN or _CORES < 2:
+        return 1
+    return min(2, _CORES) if _LOAD.busy_fraction() < _BUSY_MAX else 1
+
+
+#: Model copies in each System's pool (an upper bound on the threads).
+_POOL_SIZE = max(2, _CORES)
 
 
 class Chart:
@@ -198,7 +280,7 @@ class System:
         self.model_info = model_info if model_info is not None else ModelInfo()
         self.model = model
         self._data = model.createData()
-        self._pool = pin.ModelPool(model, _THREADS)
+        self._pool = pin.ModelPool(model, _POOL_SIZE)
         self._chart = Chart(model)
         self.coordinates = coordinates
         self.n = coordinates.T.shape[0]
@@ -244,7 +326,7 @@ class System:
     def _rnea(self, Qf: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
         """Batched RNEA on full Pinocchio arrays (N, nq), (N, nv), (N, nv) -> (N, nv)."""
         N = Qf.shape[0]
-        tau = pin.rneaInParallel(_THREADS if N >= _PARALLEL_MIN else 1, self._pool, Qf.T, V.T, A.T)
+        tau = pin.rneaInParallel(rnea_threads(N), self._pool, Qf.T, V.T, A.T)
         # Eigen returns a vector when one dimension is 1: restore (nv, N) before transposing
         return np.asarray(tau).reshape(self.model.nv, N).T
 
@@ -501,7 +583,7 @@ class System:
         twin = copy.copy(self)
         twin.model = model
         twin._data = model.createData()
-        twin._pool = pin.ModelPool(model, _THREADS)
+        twin._pool = pin.ModelPool(model, _POOL_SIZE)
         twin._chart = Chart(model)
         return twin
 
