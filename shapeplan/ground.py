@@ -325,8 +325,10 @@ def _shapes(description: Description, tree: ET.Element, placements: Mapping[str,
             on_joint = None
             joint = _turning_joint(description, name) if kind == "sphere" else None
             if joint is not None and joint.type in ("continuous", "revolute"):
-                on_joint = joint.name
-                axis = placements[joint.child][:3, :3] @ np.asarray(joint.axis, dtype=float)
+                turn = placements[joint.child][:3, :3] @ np.asarray(joint.axis, dtype=float)
+                arm = centre - placements[joint.child][:3, 3]
+                if np.linalg.norm(np.cross(arm, turn)) < AXLE_TOL + PARTNER_RTOL * radius:  # centred: a wheel, not a foot
+                    on_joint, axis = joint.name, turn
             shapes.append(_Shape(link=name, geometry=kind, centre=centre, axis=axis, radius=radius, lowest=lowest,
                                  on_joint=on_joint))
     return shapes
@@ -467,9 +469,11 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
                 and s is not lowest and s.link != lowest.link]
     if lowest.fits("ball"):
         if touching and (ground is None or ground.link is None):
-            raise ModelError(f"the ball '{lowest.link}' and {touching[0].describe()} both touch the ground; "
-                             f"a ballbot stands on one ball; {_add_ground_hint(description)}",
-                             path=description.path, element=f"link '{touching[0].link}'")
+            links = ", ".join(dict.fromkeys(f"'{s.link}'" for s in [lowest, *touching]))
+            raise ModelError(f"several collision geometries touch the ground (links {links}); shapeplan models "
+                             f"robots balancing on one ball or one axle, not legs or casters; "
+                             f"{_add_ground_hint(description)}", path=description.path,
+                             element=f"link '{touching[0].link}'")
         return _Contact("ball", (lowest.link,), lowest.centre, radius, np.zeros(3), source)
     axis, _ = _wheel_axis(description, lowest.link, placements, lowest.axis)
     # coaxial partners: wheels on the same axle line, even a little higher (CAD exports differ by a mm)

@@ -559,3 +559,12 @@ def test_mesh_wheels_under_a_base_footprint_take_their_radius_from_it(tmp_path):
     _same_mass_matrix("wheeled_pendulum", system)
     named = _variant(tmp_path, path, ("<robot", "<robot"), name="named.urdf", sidecar='[ground]\nlink = "right_wheel"\n')
     assert shapeplan.load(named).model_info.ground.source.endswith("; sidecar [ground] link")
+
+
+def test_several_feet_on_the_ground_exit_2(tmp_path, capsys):
+    foot = ('  <link name="imu_link"/>', '  <link name="imu_link"/>\n'
+            '  <joint name="foot_joint" type="fixed"><parent link="base_link"/><child link="foot"/>'
+            '<origin xyz="0.4 0 -0.25"/></joint>\n'
+            '  <link name="foot"><collision><geometry><sphere radius="0.1058"/></geometry></collision></link>')
+    _check_fails(capsys, _variant(tmp_path, BALLBOT, foot), "several collision geometries touch the ground "
+                 "(links 'ball', 'foot'); shapeplan models robots balancing on one ball or one axle, not legs or casters")
