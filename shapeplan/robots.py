@@ -93,6 +93,10 @@ def erd_urdf(name: str) -> Path:
     qualified = {f"{p.parent.parent.name}/{p.stem}": p for p in robots.values()}
     if name in qualified:
         return qualified[name]
+    same_stem = [n for n in robots if n.endswith(f"/{name}")]
+    if same_stem:
+        raise ModelError(f"example-robot-data ships '{name}' {len(same_stem)} times; name one: {', '.join(same_stem)}",
+                         path=None)
     close = difflib.get_close_matches(name, list(robots), n=5, cutoff=0.5)
     hint = f"closest: {', '.join(close)}; " if close else ""
     raise ModelError(f"example-robot-data has no robot '{name}'; {hint}"

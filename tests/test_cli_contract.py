@@ -196,6 +196,10 @@ def test_unknown_erd_name_lists_close_matches(capsys):
     assert code == 2
     assert "example-robot-data has no robot 'solo13'; closest: solo12, solo" in err
     assert "shapeplan robots --erd" in err
+    code, _, err = run(capsys, "check", "erd:anymal")  # two folders ship an anymal.urdf
+    assert code == 2
+    assert ("ships 'anymal' 2 times; name one: anymal_b_simple_description/anymal, "
+            "anymal_c_simple_description/anymal") in err
 
 
 # --------------------------------------------------------------------------- a real process
