@@ -567,4 +567,4 @@ def test_several_feet_on_the_ground_exit_2(tmp_path, capsys):
             '<origin xyz="0.4 0 -0.25"/></joint>\n'
             '  <link name="foot"><collision><geometry><sphere radius="0.1058"/></geometry></collision></link>')
     _check_fails(capsys, _variant(tmp_path, BALLBOT, foot), "several collision geometries touch the ground "
-                 "(links 'ball', 'foot'); shapeplan models robots balancing on one ball or one axle, not legs or casters")
+                 "(links 'foot', 'ball'); shapeplan models robots balancing on one ball or one axle, not legs or casters")
