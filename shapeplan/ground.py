@@ -705,7 +705,16 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     r = contact.radius
     c = contact.centre
     sph = None
-    if ball != free.link:
+    body, body_pose, ball_side, ball_pose = free.link, free.pose, None, None
+    if ball == free.link:  # the ball is the root; a body on a spherical joint above it, if any
+        cluster = _fixed_cluster(description, ball)
+        above = [j for j in description.joints.values() if j.parent in cluster and j.type == "spherical"
+                 and j.name not in locked]
+        if above:
+            sph = above[0]
+            _remove(tree, "joint", [sph.name])
+            body, body_pose, ball_side, ball_pose = sph.child, placements[sph.child], ball, free.pose
+    else:
         path = _path(description, free.link, ball)
         turning = [j for j in path if j.type in ("spherical", "floating") and j.name not in locked]
         if not turning:
@@ -716,6 +725,7 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
         sph = turning[-1]
         _refuse_free_joints(description, path, ball, [sph.name], locked)
         _remove(tree, "joint", [sph.name])
+        ball_side, ball_pose = sph.child, placements[sph.child]
     transmitted = []  # a <transmission> on the removed ball joint: the ball drive is a motor
     for tr in [el for el in tree if el.tag == "transmission" and sph is not None]:
         if any((jel.get("name") or (jel.text or "").strip()) == sph.name for jel in tr.findall("joint")):
@@ -743,8 +753,8 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     lean_y = w.joint("lean_y", "revolute", centre, lean_y_link, (0, 0, 0), (0, 0, 0), (0, 1, 0), _LEAN_LIMIT)
     lean_x_link = w.link("lean_x_link")
     lean_x = w.joint("lean_x", "revolute", lean_y_link, lean_x_link, (0, 0, 0), (0, 0, 0), (1, 0, 0), _LEAN_LIMIT)
-    w.hang(lean_x_link, free.link, free.pose, c)
-    w.hang(rx_link, sph.child, placements[sph.child], c)
+    w.hang(lean_x_link, body, body_pose, c)
+    w.hang(rx_link, ball_side, ball_pose, c)
     # the planar-decoupled motors of robots/ballbot: torque between ball and body about y, then x
     drive = (Actuator(name=f"{sph.name}_y", joints={ry: 1.0, lean_y: -1.0}),
              Actuator(name=f"{sph.name}_x", joints={rx: 1.0, lean_x: -1.0}))

@@ -568,3 +568,17 @@ def test_several_feet_on_the_ground_exit_2(tmp_path, capsys):
             '  <link name="foot"><collision><geometry><sphere radius="0.1058"/></geometry></collision></link>')
     _check_fails(capsys, _variant(tmp_path, BALLBOT, foot), "several collision geometries touch the ground "
                  "(links 'foot', 'ball'); shapeplan models robots balancing on one ball or one axle, not legs or casters")
+
+
+def test_ballbot_rooted_at_its_ball(tmp_path):
+    # the same robot written ball-first: the body hangs above the ball on the spherical joint
+    path = tmp_path / "ball_first.urdf"
+    path.write_text(_robot(
+        "ball_first",
+        _link("ball", 2.44, (0.0174,) * 3, extra='<collision><geometry><sphere radius="0.1058"/></geometry></collision>'),
+        '<joint name="ball_joint" type="spherical"><parent link="ball"/><child link="base_link"/>'
+        '<origin xyz="0 0 0.25"/></joint>\n',
+        _link("base_link", 51.66, (12.59, 12.59, 0.66), com="0 0 0.44")))
+    system = shapeplan.load(path, actuated=["ball_joint"])
+    assert system.model_info.ground.link == "ball"
+    _same_mass_matrix("ballbot", system)
