@@ -603,6 +603,25 @@ def test_a_readable_collision_mesh_stands_in_for_a_missing_visual(tmp_path):
     np.testing.assert_allclose(np.ptp(vertices, axis=0), np.array(CART_MM) * 1e-3, rtol=1e-6)
 
 
+def test_the_docs_two_wheeler_is_drawn_from_its_package_meshes_and_named_materials():
+    """docs/tutorials/urdfs: a material named in one visual colours another; every mesh is in the package."""
+    package = REPO / "docs" / "tutorials" / "urdfs" / "two_wheeler_description"
+    system = shapeplan.load(package / "urdf" / "two_wheeler.urdf", lock={"*_shoulder": 0.0, "*_elbow": -1.2})
+    p = plan(system, paper_motion("line"), "exact", dt=0.05, motion="line")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MeshWarning)
+        cmds = commands(playback_html(system, p, package_dirs={"two_wheeler_description": package}))
+    root = "/meshcat/two_wheeler/visuals"
+    colors = {n: object_of(cmds, f"{root}/{n}_0")["material"]["color"]
+              for n in ("left_wheel", "right_wheel", "left_forearm", "right_forearm")}
+    assert colors == {"left_wheel": 0x1A1A1A, "right_wheel": 0x1A1A1A,  # tyre, rgba 0.1 0.1 0.1
+                      "left_forearm": 0x3366CC, "right_forearm": 0x3366CC}  # arm_blue, rgba 0.2 0.4 0.8
+    vertices, _ = mesh_arrays(cmds, f"{root}/base_link_0")
+    np.testing.assert_allclose(np.ptp(vertices, axis=0), [0.16, 0.28, 0.5], rtol=1e-6)  # mm, scaled
+    wheel = the_animation(cmds)[f"{root}/right_wheel_0"]["position"]
+    np.testing.assert_allclose(wheel[:, 1:], [[-0.2, 0.1]] * len(wheel), atol=1e-9)  # on its axle, on the floor
+
+
 @pytest.mark.parametrize("package_dirs, match", [
     (["mypkg"], r"package_dirs must be a dict"),
     ({"": "."}, r"'' is not a package name"),
