@@ -198,7 +198,8 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--noise", type=float, default=0.0, metavar="SIGMA", help="sensor noise std [rad or m]")
     sim.add_argument("--push", action="append", default=[], metavar="T,IMPULSE",
                      help="horizontal impulse on the body at time T [s] of the plan's clock: IMPULSE [N s] along the "
-                          "output axis of a planar robot, IX,IY for one moving in the plane (repeatable)")
+                          "output axis of a planar robot, IX,IY for one moving in the plane (repeatable; a "
+                          "negative time, during pre-actuation, as --push=-3,0.05)")
     sim.add_argument("--duration", type=float, metavar="S",
                      help=f"simulated time [s] (default: three laps of a periodic motion, else the whole plan; at most "
                           f"{MAX_ROLLOUT_STEPS:,} control periods)")
