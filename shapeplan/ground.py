@@ -393,7 +393,7 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
         usable = [s for s in known if s.fits(kind)]
         if usable:
             return _contact_from(description, min(usable, key=lambda s: s.lowest), shapes, placements, ground)
-        return _contact_from_link(description, ground, placements, shapes, free)
+        return _contact_from_link(description, ground, placements, free)
     footprint = _footprint_contact(description, free, placements) if kind != "ball" else None
     if footprint is not None and not any(s.link in footprint.links and s.fits(kind) for s in known):
         return footprint  # wheels without a usable collision (meshes): their radius from the footprint
@@ -532,7 +532,7 @@ def _footprint_contact(description: Description, free: FreeRoot, placements) -> 
                     f"axle height above '{root}' (ROS puts base_footprint on the ground)")
 
 
-def _contact_from_link(description, ground: GroundSpec, placements, shapes, free: FreeRoot) -> _Contact:
+def _contact_from_link(description, ground: GroundSpec, placements, free: FreeRoot) -> _Contact:
     """[ground] link with no usable sphere/cylinder (a mesh): centre at the link frame, radius and kind given."""
     footprint = _footprint_contact(description, free, placements)
     if ground.radius is None and ground.kind != "ball" and footprint is not None and ground.link in footprint.links:
