@@ -313,7 +313,7 @@ def test_sphere_on_a_continuous_joint_is_a_wheel(tmp_path):
 
 
 # --------------------------------------------------------------------------------------
-# Wheel motors from --actuated or transmissions; a ball that is the root
+# More of what published files do: motors, roots, legs, CAD offsets, frames, footprints
 # --------------------------------------------------------------------------------------
 
 
