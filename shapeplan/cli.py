@@ -404,10 +404,11 @@ def _cmd_simulate(args) -> int:
     else:
         print(f"{s['robot']} {s['motion']} ({s['method']} plan) from {s['start']}, {_q(s['duration_s'], 's')}: "
               f"{s['message']}")
-        settle = "never" if s["settle_time_s"] is None else _q(s["settle_time_s"], "s")
+        settle = ("not below 1 cm at the end" if s["settle_time_s"] is None
+                  else f"below 1 cm after {_q(s['settle_time_s'], 's')}")
         t0, t1 = s["tail_window_s"]
         print(f"  output error RMSE {_q(s['rmse_m'], 'm')}, max {_q(s['max_error_m'], 'm')}, "
-              f"final {_q(s['final_error_m'], 'm')}; below 1 cm after {settle}")
+              f"final {_q(s['final_error_m'], 'm')}; {settle}")
         print(f"  largest error over the {s['tail_window']} (t = {t0:.4g} to {t1:.4g} s): "
               f"{_q(s['tail_max_error_m'], 'm')}")
         print(f"  peak lean {_q(np.degrees(s['max_shape_rad']), 'deg')}, peak torque "
