@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -32,12 +33,12 @@ from .errors import PlanningError, PropertyError, TrajectoryError
 from .inversion import solve_stable_inversion
 from .paper_method import MAPS, fit_paper_maps
 from .properties import property_report, required_properties
-from .shape_plan import ShapePlan
+from .shape_plan import PlanStatus, ShapePlan
 from .system import System
 from .trajectories import Trajectory
 from .validation import validate_plan_inputs
 
-__all__ = ["plan", "evaluate_output", "METHODS", "InitialStateWarning"]
+__all__ = ["plan", "evaluate_output", "METHODS", "SOLVERS", "PlannerResult", "PlanStatus", "InitialStateWarning"]
 
 METHODS = ("exact", "paper")
 
@@ -139,6 +140,129 @@ def _warn_initial_state(trajectory: Trajectory, t0: float, qs0: np.ndarray, dqs0
         )
 
 
+@dataclass(frozen=True)
+class PlannerResult:
+    """What a planning method produces, before it is judged: the same type for both methods.
+
+    Attributes:
+        t: Time grid [s], (N,).
+        qs, dqs, ddqs: Planned shape and its true time derivatives, (N, m).
+        M_sx: The coupling block along the plan, (N, m, n_x).
+        desired: Desired output and its first two derivatives on the grid, (3, N, p).
+        K: The paper's maps, (3, m, m); (0, m, m) for ``exact``.
+        a_internal: The optimiser's own output acceleration (free maps), (N, p), else ``None``.
+        periodic: Whether the plan repeats with the motion.
+        status: How the method ended (:class:`PlanStatus`).
+        code: The solver's own status code.
+        message: The solver's message.
+        iterations: Chord iterations (exact) or coefficient passes / evaluations (paper).
+        raw: The solver's own result (:class:`~shapeplan.inversion.InversionResult` or
+            :class:`~shapeplan.paper_method.PaperFit`).
+    """
+
+    t: np.ndarray
+    qs: np.ndarray
+    dqs: np.ndarray
+    ddqs: np.ndarray
+    M_sx: np.ndarray
+    desired: np.ndarray
+    K: np.ndarray
+    a_internal: np.ndarray | None
+    periodic: bool
+    status: PlanStatus
+    code: int
+    message: str
+    iterations: int
+    raw: object
+
+
+def _solve_exact(system: System, trajectory: Trajectory, lin, dt: float, maps: str) -> PlannerResult:
+    """Stable inversion on one window, cut to the plan (or one period repeated over the motion's cycles)."""
+    res = solve_stable_inversion(system, trajectory, lin, dt)
+    if res.periodic:  # one period solved, repeated over the motion's cycles
+        cycles = int(round(trajectory.duration / trajectory.period))
+        N = res.t.size
+        t = np.arange(cycles * N + 1) * (res.t[1] - res.t[0])
+        idx = np.arange(t.size) % N
+    else:
+        idx = np.flatnonzero((res.t >= -res.pre - 1e-9) & (res.t <= trajectory.duration + res.post + 1e-9))
+        t = res.t[idx]
+    d = res.desired[:, idx]
+    if res.periodic:  # later cycles: same derivatives, positions from the trajectory itself
+        d = d.copy()
+        d[0] = trajectory.evaluate(t, 0)
+    message = (f"stable inversion converged (last update {res.update:.2g} rad)" if res.converged
+               else f"stable inversion stopped at the iteration limit (last update {res.update:.2g} rad)")
+    return PlannerResult(
+        t=t, qs=res.qs[idx], dqs=res.dqs[idx], ddqs=res.ddqs[idx], M_sx=res.M_sx[idx], desired=d,
+        K=np.zeros((0, system.m, system.m)), a_internal=None, periodic=res.periodic,
+        status=PlanStatus.CONVERGED if res.converged else PlanStatus.ITERATION_LIMIT,
+        code=0 if res.converged else 1, message=message, iterations=res.iterations, raw=res,
+    )
+
+
+def _paper_status(fit) -> PlanStatus:
+    if fit.success:
+        return PlanStatus.CONVERGED
+    # scipy: 0 = evaluation limit; < 0 = improper input; a tied fit not settled has status 0
+    return PlanStatus.FAILED if fit.status < 0 else PlanStatus.ITERATION_LIMIT
+
+
+def _solve_paper(system: System, trajectory: Trajectory, lin, dt: float, maps: str) -> PlannerResult:
+    """The paper's constant maps, evaluated on the output grid."""
+    fit = fit_paper_maps(system, trajectory, lin, maps=maps)
+    t = np.linspace(0.0, trajectory.duration, int(round(trajectory.duration / dt)) + 1)
+    d = trajectory.derivatives(t)
+    Kq, Kv, Ka = fit.K
+    qs, dqs, ddqs = d[2] @ Kq.T, d[3] @ Kq.T, d[4] @ Kq.T
+    if fit.coupling is not None:  # M_sx at the fit's nodes, from the last pass: smooth in time
+        M_sx = make_interp_spline(fit.nodes, fit.coupling.reshape(fit.nodes.size, -1), k=5)(t).reshape(
+            t.size, *fit.coupling.shape[1:])
+    else:
+        M_sx = _coupling_along(system, t, qs, dqs, stride=max(1, int(0.1 / dt)))
+    a_internal = None
+    if maps == "free":  # the paper's own number: the maps' derivatives, not the true ones
+        a_internal = output_constraint(system, qs, d[3] @ Kv.T, d[4] @ Ka.T).output_acceleration()
+    return PlannerResult(
+        t=t, qs=qs, dqs=dqs, ddqs=ddqs, M_sx=M_sx, desired=d[:3], K=fit.K, a_internal=a_internal,
+        periodic=trajectory.periodic,  # q_s = K_q ÿ_d repeats with the motion
+        status=_paper_status(fit), code=fit.status, message=fit.message, iterations=fit.iterations, raw=fit,
+    )
+
+
+#: The planning methods, by name: each returns a :class:`PlannerResult`.
+SOLVERS = {"exact": _solve_exact, "paper": _solve_paper}
+
+
+def _judge(system: System, trajectory: Trajectory, result: PlannerResult, *, method: str, maps: str, motion: str,
+           start: float) -> ShapePlan:
+    """Put the planned shape through the dynamics and measure what it does (module docstring)."""
+    qs, dqs, ddqs, d, t = result.qs, result.dqs, result.ddqs, result.desired, result.t
+    y_des, ydot_des = d[0], d[1]
+    a_phys, tau = _through_dynamics(system, qs, dqs, ddqs, result.M_sx, d)
+    y_p, ydot_p, rmse, max_err = evaluate_output(t, a_phys, y_des, ydot_des)
+    if result.a_internal is None:
+        y_i, irmse, imax = y_p, rmse, max_err
+    else:
+        y_i, _, irmse, imax = evaluate_output(t, result.a_internal, y_des, ydot_des)
+    q_x = external_from_output(system, y_p, qs)
+    dq_x = external_from_output(system, ydot_p, dqs, position=False)
+    ddq_x = external_from_output(system, a_phys, ddqs, position=False)
+    elapsed = time.perf_counter() - start
+    _warn_initial_state(trajectory, float(t[0]), qs[0], dqs[0], method)
+    if not np.all(np.isfinite(y_p)):
+        raise PlanningError(f"the {method} plan is not finite")
+    return ShapePlan(
+        robot=system.name, motion=motion, method=method, t=t, q_s=qs, dq_s=dqs, ddq_s=ddqs,
+        q_x=q_x, dq_x=dq_x, ddq_x=ddq_x, y_desired=y_des, dy_desired=ydot_des, y_planned=y_p, y_internal=y_i,
+        tau=tau, K=result.K, rmse_m=rmse, max_error_m=max_err, internal_rmse_m=irmse, internal_max_error_m=imax,
+        max_shape_rad=float(np.abs(qs).max()), max_torque=float(np.abs(tau).max()),
+        success=result.status is PlanStatus.CONVERGED, message=result.message, status=int(result.code),
+        iterations=int(result.iterations), plan_time_s=float(elapsed), duration=float(trajectory.duration),
+        periodic=bool(result.periodic), extra={"maps": maps if method == "paper" else None, "output_axes": list(system.output_axes)}, outcome=result.status,
+    )
+
+
 def plan(
     system: System,
     trajectory: Trajectory,
@@ -150,8 +274,12 @@ def plan(
 ) -> ShapePlan:
     """Plan the shape trajectory that makes ``system``'s output follow ``trajectory``.
 
+    Three steps: validate (inputs, the properties the method needs, the output), dispatch
+    (the method of :data:`SOLVERS`), judge (the planned shape through the dynamics).
+
     Args:
-        system: A system that passes properties (i)–(viii) (see :func:`shapeplan.check`).
+        system: A system that passes the properties the method needs (see :func:`shapeplan.check`
+            and :func:`shapeplan.properties.required_properties`).
         trajectory: Desired ground-plane output; a planar system uses its component along its
             output axis (``system.output_axes``).
         method: ``"exact"`` (stable inversion) or ``"paper"`` (constant maps, METHOD.md §4).
@@ -165,73 +293,15 @@ def plan(
         PropertyError: The system lacks a property the planner needs (names it and why).
         PlanningError: The planner failed (diverged, or the output cannot be inverted).
     """
+    # validate
     dt = validate_plan_inputs(trajectory, dt, method=method, methods=METHODS, maps=maps, map_choices=MAPS)
     _require_properties(system, method)
     check_output(system)
     trajectory = _fit_trajectory(system, trajectory)
-    motion = motion or type(trajectory).__name__
+    # dispatch
     start = time.perf_counter()
-    lin = output_linearization(system)
-    K = np.zeros((0, system.m, system.m))
-    a_internal = None
-    periodic = False
-    if method == "exact":
-        res = solve_stable_inversion(system, trajectory, lin, dt)
-        periodic = res.periodic
-        if periodic:  # one period solved, repeated over the motion's cycles
-            cycles = int(round(trajectory.duration / trajectory.period))
-            N = res.t.size
-            t = np.arange(cycles * N + 1) * (res.t[1] - res.t[0])
-            idx = np.arange(t.size) % N
-        else:
-            idx = np.flatnonzero((res.t >= -res.pre - 1e-9) & (res.t <= trajectory.duration + res.post + 1e-9))
-            t = res.t[idx]
-        qs, dqs, ddqs, M_sx = res.qs[idx], res.dqs[idx], res.ddqs[idx], res.M_sx[idx]
-        d = res.desired[:, idx]
-        if periodic:  # later cycles: same derivatives, positions from the trajectory itself
-            d = d.copy()
-            d[0] = trajectory.evaluate(t, 0)
-        success, message, status, iterations = res.converged, (
-            f"stable inversion converged (last update {res.update:.2g} rad)" if res.converged
-            else f"stable inversion stopped at the iteration limit (last update {res.update:.2g} rad)"
-        ), 0 if res.converged else 1, res.iterations
-    else:
-        fit = fit_paper_maps(system, trajectory, lin, maps=maps)
-        K = fit.K
-        t = np.linspace(0.0, trajectory.duration, int(round(trajectory.duration / dt)) + 1)
-        d = trajectory.derivatives(t)
-        Kq, Kv, Ka = fit.K
-        qs, dqs, ddqs = d[2] @ Kq.T, d[3] @ Kq.T, d[4] @ Kq.T
-        if fit.coupling is not None:  # M_sx at the fit's nodes, from the last pass: smooth in time
-            M_sx = make_interp_spline(fit.nodes, fit.coupling.reshape(fit.nodes.size, -1), k=5)(t).reshape(
-                t.size, *fit.coupling.shape[1:])
-        else:
-            M_sx = _coupling_along(system, t, qs, dqs, stride=max(1, int(0.1 / dt)))
-        if maps == "free":  # the paper's own number: the maps' derivatives, not the true ones
-            a_internal = output_constraint(system, qs, d[3] @ Kv.T, d[4] @ Ka.T).output_acceleration()
-        success, message, status, iterations = fit.success, fit.message, fit.status, fit.iterations
-        periodic = trajectory.periodic  # q_s = K_q ÿ_d repeats with the motion
-        d = d[:3]
-    y_des, ydot_des = d[0], d[1]
-    a_phys, tau = _through_dynamics(system, qs, dqs, ddqs, M_sx, d)
-    y_p, ydot_p, rmse, max_err = evaluate_output(t, a_phys, y_des, ydot_des)
-    if a_internal is None:
-        y_i, irmse, imax = y_p, rmse, max_err
-    else:
-        y_i, _, irmse, imax = evaluate_output(t, a_internal, y_des, ydot_des)
-    q_x = external_from_output(system, y_p, qs)
-    dq_x = external_from_output(system, ydot_p, dqs, position=False)
-    ddq_x = external_from_output(system, a_phys, ddqs, position=False)
-    elapsed = time.perf_counter() - start
-    _warn_initial_state(trajectory, float(t[0]), qs[0], dqs[0], method)
-    if not np.all(np.isfinite(y_p)):
-        raise PlanningError(f"the {method} plan is not finite")
-    return ShapePlan(
-        robot=system.name, motion=motion, method=method, t=t, q_s=qs, dq_s=dqs, ddq_s=ddqs,
-        q_x=q_x, dq_x=dq_x, ddq_x=ddq_x, y_desired=y_des, dy_desired=ydot_des, y_planned=y_p, y_internal=y_i, tau=tau, K=K,
-        rmse_m=rmse, max_error_m=max_err, internal_rmse_m=irmse, internal_max_error_m=imax,
-        max_shape_rad=float(np.abs(qs).max()), max_torque=float(np.abs(tau).max()),
-        success=bool(success), message=message, status=int(status), iterations=int(iterations),
-        plan_time_s=float(elapsed), duration=float(trajectory.duration), periodic=bool(periodic),
-        extra={"maps": maps if method == "paper" else None, "output_axes": list(system.output_axes)},
-    )
+    result = SOLVERS[method](system, trajectory, output_linearization(system), dt, maps)
+    # judge
+    return _judge(system, trajectory, result, method=method, maps=maps, motion=motion or type(trajectory).__name__,
+                  start=start)
+

@@ -4,15 +4,27 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from enum import Enum
 from pathlib import Path
 
 import numpy as np
 
 from .record_file import load_record, save_record
 
-__all__ = ["ShapePlan"]
+__all__ = ["ShapePlan", "PlanStatus"]
 
 _ARRAYS = ("t", "q_s", "dq_s", "ddq_s", "q_x", "dq_x", "ddq_x", "y_desired", "dy_desired", "y_planned", "y_internal", "tau", "K")
+
+
+class PlanStatus(str, Enum):
+    """How a planner ended (the same for both methods; its own status code stays in ``status``)."""
+
+    #: The planner met its tolerance.
+    CONVERGED = "converged"
+    #: It stopped at its iteration limit (chord iterations, coefficient passes or evaluations).
+    ITERATION_LIMIT = "iteration_limit"
+    #: The solver reported a failure of another kind.
+    FAILED = "failed"
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,11 +53,13 @@ class ShapePlan:
         max_torque: Peak ``|tau|`` [N m] (or [N]).
         success: Whether the planner converged.
         message: Solver message.
-        status: Solver status code.
+        status: The solver's own status code (scipy's for ``paper``; 0/1 for ``exact``).
         iterations: Iterations (chord iterations or function evaluations).
         plan_time_s: Wall time of planning [s].
         duration: Duration of the desired motion [s]; it runs on [0, duration].
         periodic: Whether the plan is periodic.
+        outcome: How the planner ended (:class:`PlanStatus`); plans saved before it existed
+            load with the outcome their ``success`` implies.
     """
 
     robot: str
@@ -78,6 +92,13 @@ class ShapePlan:
     duration: float
     periodic: bool
     extra: dict = field(default_factory=dict)
+    outcome: PlanStatus | None = None
+
+    def __post_init__(self):
+        outcome = self.outcome
+        if outcome is None:
+            outcome = PlanStatus.CONVERGED if self.success else PlanStatus.ITERATION_LIMIT
+        object.__setattr__(self, "outcome", PlanStatus(outcome))  # a file stores its value
 
     @property
     def q(self) -> np.ndarray:

@@ -31,6 +31,7 @@ from shapeplan.dynamic_constraint import linearize, output_constraint
 from shapeplan.planner import InitialStateWarning, plan
 from shapeplan.shape_plan import ShapePlan
 from shapeplan.trajectories import Circle, Nonic, Trajectory, paper_motion
+from conftest import bundled_system
 
 ROBOTS = ("ballbot", "cartpole", "cartpole3d", "wheeled_pendulum")
 MOTIONS = ("line", "circle", "figure8", "join-circle-leave")
@@ -42,9 +43,7 @@ BALL_RADIUS = 0.1058
 CIRCLE_R, CIRCLE_W = 2.0, math.pi / 10
 
 
-@functools.lru_cache(maxsize=None)
-def system(name: str) -> shapeplan.System:
-    return shapeplan.load(name)
+system = bundled_system  # one load per robot for the whole session (conftest.py)
 
 
 @functools.lru_cache(maxsize=None)

@@ -12,8 +12,8 @@ import pytest
 import shapeplan
 from shapeplan.errors import ModelError
 from shapeplan.properties import PROPERTY_IDS
+from conftest import REPO
 
-REPO = Path(__file__).resolve().parents[1]
 ERD = Path(sys.prefix) / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages" / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
 ERD_URDFS = sorted(ERD.rglob("*.urdf")) if ERD.is_dir() else []
 
