@@ -136,7 +136,10 @@ def peer_python(cache: Path) -> Path:
         if found.returncode == 0 and found.stdout.split() == ["3.2.1", "4.0.0"]:
             return python
     print(f"building Crocoddyl's environment in {venv} (first run: a few minutes) ...", file=sys.stderr, flush=True)
-    venv.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        venv.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RuntimeError(f"cannot create {venv.parent} ({exc.strerror}); pass --cache DIR to build it elsewhere.")
     steps = ([sys.executable, "-m", "venv", "--clear", str(venv)],
              [str(python), "-m", "pip", "install", "-q", CROCODDYL, PIN, "numpy"], probe)
     for step in steps:
