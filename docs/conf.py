@@ -44,6 +44,9 @@ extensions = [
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
+    # MathJax served from the site itself (copied into _static/mathjax), not from a CDN:
+    # the pages' equations render offline.
+    "sphinx-mathjax-offline",
 ]
 
 # .md pages are MyST (notebooks when they carry a kernelspec); .py files are jupytext

@@ -7,11 +7,16 @@
 * ``write_urdf``: writes URDF text (and optionally its sidecar) into the test's temporary folder.
 * :func:`run_cli`: ``shapeplan ARGS`` in-process (``shapeplan.cli.main``), its exit code and
   output as a finished process's (a subprocess costs a second of imports per call).
+* ``docs_site``: the documentation built once per session (executing every tutorial), the
+  README's command with another output folder: ``python -m sphinx -W --keep-going -b html docs <out>``.
 """
 
 from __future__ import annotations
 
 import functools
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -21,6 +26,9 @@ import shapeplan
 REPO = Path(__file__).resolve().parents[1]
 ROBOTS = REPO / "robots"
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
+DOCS = REPO / "docs"
+#: Time limit of the docs build [s]; it takes ~90 s on 2 idle cores.
+DOCS_BUILD_TIMEOUT = 900
 
 
 @functools.lru_cache(maxsize=None)
@@ -61,3 +69,18 @@ def write_urdf(tmp_path):
         return path
 
     return write
+
+
+@pytest.fixture(scope="session")
+def docs_site(tmp_path_factory) -> Path:
+    """The built documentation site (HTML), once per session; the build fails the test on any warning."""
+    out = tmp_path_factory.mktemp("docs_html")
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}  # Agg would drop the figures
+    result = subprocess.run(
+        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html", str(DOCS), str(out)],
+        capture_output=True, text=True, timeout=DOCS_BUILD_TIMEOUT, env=env, cwd=REPO,
+    )
+    assert result.returncode == 0, (
+        f"the docs build failed (exit {result.returncode}):\n{result.stderr[-8000:]}\n--- stdout ---\n{result.stdout[-4000:]}"
+    )
+    return out

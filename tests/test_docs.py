@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import html
 import json
-import os
 import re
 import subprocess
 import sys
@@ -21,22 +20,13 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 DOCS = REPO / "docs"
 TUTORIALS = ("ballbot", "cartpole", "cartpole3d", "wheeled_pendulum")
-BUILD_TIMEOUT = 900  # [s]; the build takes ~90 s on 2 cores
 BROWSER_TIMEOUT = 180  # [s] for one headless-Chromium check (it takes ~6 s)
 
 
 @pytest.fixture(scope="module")
-def site(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("docs_html")
-    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}  # Agg would drop the figures
-    result = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html", str(DOCS), str(out)],
-        capture_output=True, text=True, timeout=BUILD_TIMEOUT, env=env, cwd=REPO,
-    )
-    assert result.returncode == 0, (
-        f"the docs build failed (exit {result.returncode}):\n{result.stderr[-8000:]}\n--- stdout ---\n{result.stdout[-4000:]}"
-    )
-    return out
+def site(docs_site) -> Path:
+    """The session's docs build (conftest.py), shared with tests/test_docs_offline.py."""
+    return docs_site
 
 
 def article(page: Path) -> str:
