@@ -20,6 +20,7 @@ Task (``.npz``, arrays in SI units):
 * ``x0`` (2n,) — initial state ``[q; q̇]``;
 * ``x_terminal`` (2n,), ``w_terminal`` (2n,) — terminal balance reference and weights;
 * ``w_output``, ``w_input`` — running weights; ``max_iter``, ``repeats``;
+* ``reduced`` (optional) — use model 2 below even where model 1 applies (to measure its cost);
 
 * ``integrator`` — ``"euler"`` (``IntegratedActionModelEuler``) or ``"rk4"``
   (``IntegratedActionModelRK``, four stages), the inputs held constant over each knot.
@@ -240,7 +241,7 @@ def main(argv) -> int:
         print(f"{task['urdf']}: the task's coordinates (P {task['P'].shape}, q_ref {task['q_ref'].shape}) do not "
               f"fit this model (nq = {model.nq}, nv = {model.nv})", file=sys.stderr)
         return 2
-    native = native_applies(model, task)
+    native = native_applies(model, task) and not bool(task.get("reduced", False))
     build_times, solve_times = [], []
     for _ in range(int(task["repeats"])):
         solver, build_s, solve_s = solve(model, task, native)
