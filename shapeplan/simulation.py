@@ -284,6 +284,5 @@ def simulate(
         torque_limit=limit.copy(), saturated_s=saturated * control_period, peak_demand=demand,
         extra={"mismatch": list(errors), "noise": noise, "control_period": control_period,
                "output_axes": list(system.output_axes),
-               "output_axes": list(system.output_axes),
                "pushes": [[p.time, list(np.atleast_1d(p.impulse))] for p in pushes]},
     )
