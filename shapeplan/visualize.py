@@ -245,7 +245,7 @@ def _origin(element) -> np.ndarray:
 
 
 def _rgba(material, named: dict) -> tuple[int, float] | None:
-    """``<material>`` (inline ``<color>`` or a name defined at the top) -> (0xRRGGBB, opacity)."""
+    """``<material>`` (inline ``<color>``, or the name of one defined elsewhere) -> (0xRRGGBB, opacity)."""
     if material is None:
         return None
     color = _child(material, "color")
@@ -262,8 +262,9 @@ def _rgba(material, named: dict) -> tuple[int, float] | None:
 class _MeshSource:
     """Where a URDF's mesh files may be read from, and the reading itself.
 
-    Readable files lie inside the URDF's folder or a package folder (from ``package_dirs``
-    or ``ROS_PACKAGE_PATH``), after resolving symbolic links; nothing else is ever opened.
+    Readable files lie inside the URDF's folder or a package folder (from ``package_dirs``,
+    ``ROS_PACKAGE_PATH`` or ``AMENT_PREFIX_PATH``), after resolving symbolic links; nothing
+    else is ever opened.
     """
 
     def __init__(self, urdf: Path | None, package_dirs: dict[str, Path]):
@@ -780,11 +781,12 @@ def playback_html(system: System, record: ShapePlan | Rollout, *, fps: float = 3
             resampled from the record's time grid, one second of motion per second of playback.
         package_dirs: ``{package name: folder}`` for ``package://NAME/...`` mesh paths (the
             folder is the package's root); packages not given are looked up in
-            ``ROS_PACKAGE_PATH`` (each entry a package or a folder of packages), then in the
-            URDF's folder. Meshes are read only from inside those folders and the URDF's
-            folder: a mesh that is missing, unreadable, or lies outside them (``../..``,
-            an absolute path elsewhere) is never opened and is drawn as the link's collision
-            primitives (or a box of its inertia) with a :class:`MeshWarning`.
+            ``ROS_PACKAGE_PATH`` (each entry a package or a folder of packages), in
+            ``AMENT_PREFIX_PATH`` (``<prefix>/share/<package>``), then in the URDF's folder;
+            ``model://NAME/...`` the same way. Meshes are read only from inside those folders
+            and the URDF's folder: a mesh that is missing, unreadable, or lies outside them
+            (``../..``, an absolute path elsewhere) is never opened and is drawn as the link's
+            collision geometry (or the box of its inertia) with a :class:`MeshWarning`.
 
     Returns:
         The HTML text.
