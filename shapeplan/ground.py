@@ -397,6 +397,12 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
     footprint = _footprint_contact(description, free, placements) if kind != "ball" else None
     if footprint is not None and not any(s.link in footprint.links and s.fits(kind) for s in known):
         return footprint  # wheels without a usable collision (meshes): their radius from the footprint
+    if ground is not None and ground.radius is not None and kind != "ball" and not any(s.fits(kind) for s in known):
+        # [ground] radius alone, wheels drawn from meshes (CAD exports): the lowest axle
+        axle = _axle_contact(description, placements, ground.radius,
+                             "lowest continuous-joint axle; sidecar [ground] radius")
+        if axle is not None:
+            return axle
     if not known:
         hint = _add_ground_hint(description)
         have = sorted({s.link for s in shapes})
@@ -505,6 +511,31 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
     return _Contact("wheel", tuple(links), np.mean(centres, axis=0), radius, axis, source)
 
 
+def _lowest_axle(description: Description, placements) -> tuple[tuple, list[tuple]] | None:
+    """The lowest horizontal continuous-joint axle and every such wheel: ``(lowest, all)`` of ``(link, centre, axis)``."""
+    wheels = []
+    for j in description.joints.values():
+        if j.type == "continuous" and j.child in placements:
+            a = placements[j.child][:3, :3] @ np.asarray(j.axis, dtype=float)
+            if abs(a[2]) < HORIZONTAL_TOL:
+                wheels.append((j.child, placements[j.child][:3, 3], a))
+    if not wheels:
+        return None
+    return min(wheels, key=lambda w: w[1][2]), wheels
+
+
+def _axle_contact(description: Description, placements, radius: float, source: str) -> _Contact | None:
+    """Wheels with no usable collision (meshes): the lowest continuous-joint axle, ``radius`` [m] given."""
+    found = _lowest_axle(description, placements)
+    if found is None:
+        return None
+    first, wheels = found
+    axle = [w for w in wheels if np.linalg.norm(np.cross(w[2], first[2])) < HORIZONTAL_TOL
+            and np.linalg.norm(np.cross(w[1] - first[1], first[2])) < AXLE_TOL + PARTNER_RTOL * radius]
+    return _Contact("wheel", tuple(w[0] for w in axle), np.mean([w[1] for w in axle], axis=0), radius, first[2],
+                    source)
+
+
 def _footprint_contact(description: Description, free: FreeRoot, placements) -> _Contact | None:
     """Wheels with no usable collision, under a ROS ``base_footprint`` root.
 
@@ -514,22 +545,14 @@ def _footprint_contact(description: Description, free: FreeRoot, placements) -> 
     root = free.link
     if description.links[root].inertial is not None or "footprint" not in root.lower():
         return None
-    wheels = []
-    for j in description.joints.values():
-        if j.type == "continuous" and j.child in placements:
-            a = placements[j.child][:3, :3] @ np.asarray(j.axis, dtype=float)
-            if abs(a[2]) < HORIZONTAL_TOL:
-                wheels.append((j.child, placements[j.child][:3, 3], a))
-    if not wheels:
+    found = _lowest_axle(description, placements)
+    if found is None:
         return None
-    first = min(wheels, key=lambda w: w[1][2])
-    radius = float(first[1][2] - placements[root][2, 3])
+    radius = float(found[0][1][2] - placements[root][2, 3])
     if not radius > 0.0:
         return None
-    axle = [w for w in wheels if np.linalg.norm(np.cross(w[2], first[2])) < HORIZONTAL_TOL
-            and np.linalg.norm(np.cross(w[1] - first[1], first[2])) < AXLE_TOL + PARTNER_RTOL * radius]
-    return _Contact("wheel", tuple(w[0] for w in axle), np.mean([w[1] for w in axle], axis=0), radius, first[2],
-                    f"axle height above '{root}' (ROS puts base_footprint on the ground)")
+    return _axle_contact(description, placements, radius,
+                         f"axle height above '{root}' (ROS puts base_footprint on the ground)")
 
 
 def _contact_from_link(description, ground: GroundSpec, placements, free: FreeRoot) -> _Contact:
@@ -673,6 +696,9 @@ def reroot(description: Description, ground: GroundSpec | None = None, *,
                          path=description.path)
     tree = _tree(description)
     placements = _placements(description, free, locked)
+    # past the reference pose a locked joint is a weld: a wheel behind a locked gearbox joint turns
+    # with the motor joint above it
+    description = _locked_as_fixed(description, locked)
     contact = _find_contact(description, _shapes(description, tree, placements), placements, ground, free)
     r = float(contact.radius)
     _remove(tree, "link", free.removed_links)
@@ -689,6 +715,14 @@ def reroot(description: Description, ground: GroundSpec | None = None, *,
                          links=contact.links)
     result["removed_joints"] = free.removed_joints + tuple(result.get("removed_joints", ()))
     return Rerooted(xml=xml, contact=info, warnings=tuple(warnings), **result)
+
+
+def _locked_as_fixed(description: Description, locked: Mapping[str, float]) -> Description:
+    """``description`` with its locked joints written as fixed (the reference pose already holds their values)."""
+    if not any(name in description.joints for name in locked):
+        return description
+    joints = {name: replace(j, type="fixed") if name in locked else j for name, j in description.joints.items()}
+    return replace(description, joints=joints)
 
 
 def _refuse_free_joints(description, path, contact_link: str, allowed: Iterable[str], locked) -> None:
