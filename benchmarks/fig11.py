@@ -38,7 +38,7 @@ from shapeplan.control import design_controllers
 from shapeplan.planner import InitialStateWarning, plan
 from shapeplan.simulation import simulate
 from shapeplan.trajectories import paper_motion
-from machine import machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
+from machine import emit, machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 ROBOT = "ballbot"
 MOTION = "circle"
@@ -98,11 +98,7 @@ def main(argv=None) -> int:
         "|---|---|---|---|---|---|---|---|---|---|---|",
         *(row(label, r, wall) for label, (r, wall) in runs.items()),
     ]
-    text = "\n".join(lines) + "\n"
-    print(text, end="")
-    if args.output:
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        args.output.write_text(text, encoding="utf-8")
+    emit(lines, args.output)
 
     import matplotlib
 

@@ -30,3 +30,13 @@ def machine_facts() -> str:
         f"Python {platform.python_version()}, pinocchio {pin.__version__}, numpy {np.__version__}, "
         f"{platform.system()} {platform.machine()} ({cpu_model()}), {cpus} CPUs ({usable} usable)"
     )
+
+
+def emit(lines: list[str], output=None) -> str:
+    """Print a report's lines and, if ``output`` (a path) is given, write them there too; returns the text."""
+    text = "\n".join(lines) + "\n"
+    print(text, end="")
+    if output:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(text, encoding="utf-8")
+    return text

@@ -26,7 +26,7 @@ import numpy as np
 import shapeplan
 from shapeplan.planner import InitialStateWarning, plan
 from shapeplan.trajectories import paper_motion
-from machine import machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
+from machine import emit, machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 ROBOT = "ballbot"
 MOTIONS = ("line", "circle", "figure8", "join-circle-leave")
@@ -123,11 +123,7 @@ def main(argv=None) -> int:
         "maps (and for exact) the two are the same by construction. Exact errors include pre- and "
         "post-actuation time outside [0, duration].",
     ]
-    text = "\n".join(lines) + "\n"
-    print(text, end="")
-    if args.output:
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        args.output.write_text(text, encoding="utf-8")
+    emit(lines, args.output)
 
     if args.figures:
         write_figures(system, results, args.figures)

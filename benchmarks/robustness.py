@@ -49,7 +49,7 @@ from shapeplan.control import design_controllers
 from shapeplan.planner import InitialStateWarning, plan
 from shapeplan.simulation import Push, simulate
 from shapeplan.trajectories import paper_motion
-from machine import machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
+from machine import emit, machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 MOTIONS = ("line", "circle", "figure8", "join-circle-leave")
 
@@ -365,11 +365,7 @@ def main(argv=None) -> int:
         "",
         *failures(outcomes),
     ]
-    text = "\n".join(lines) + "\n"
-    print(text, end="")
-    if args.output:
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        args.output.write_text(text, encoding="utf-8")
+    emit(lines, args.output)
     return 0 if verdict == "PASS" else 1
 
 
