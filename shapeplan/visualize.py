@@ -37,6 +37,7 @@ import sys
 import threading
 import time
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -512,7 +513,7 @@ def _package_dirs(package_dirs) -> dict[str, Path]:
     """Validate ``package_dirs`` ({package name: folder}) before any work."""
     if package_dirs is None:
         return {}
-    if not isinstance(package_dirs, dict):
+    if not isinstance(package_dirs, Mapping):
         raise InputError(f"package_dirs must be a dict {{package name: folder}}, got {type(package_dirs).__name__}",
                          option="package_dirs")
     out = {}
