@@ -77,12 +77,11 @@ class LinearModel:
     B: np.ndarray
 
 
-def linear_model(system: System, step: float = 1e-6) -> LinearModel:
-    """Linearise ``system`` at its origin (central differences of Pinocchio's gravity)."""
+def linear_model(system: System) -> LinearModel:
+    """Linearise ``system`` at its origin (``K_G`` from Pinocchio's analytic gravity derivatives)."""
     n = system.n
     M0 = system.mass_matrix(np.zeros(n))[0]
-    E = np.eye(n) * step
-    K_G = ((system.gravity(E) - system.gravity(-E)) / (2 * step)).T
+    K_G = system.gravity_jacobian(np.zeros(n))[0]
     Minv = np.linalg.inv(M0)
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K_G, np.zeros((n, n))]])
     B = np.vstack([np.zeros((n, system.m)), Minv @ system.F])
