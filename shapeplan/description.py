@@ -67,8 +67,9 @@ __all__ = [
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar", "spherical")
 #: Joint types with at least one degree of freedom.
 MOVABLE_TYPES = ("revolute", "continuous", "prismatic", "floating", "planar", "spherical")
-#: A link lighter than this fraction of the robot's total mass, with an invalid inertia, is massless.
-NEGLIGIBLE_MASS_RATIO = 1e-6
+#: A link lighter than this fraction of the robot's total mass, with an invalid inertia, is massless
+#: (a 1e-5 kg sensor link on a robot of 1 kg or more; dropping it changes M by at most this fraction).
+NEGLIGIBLE_MASS_RATIO = 1e-5
 #: Position limit written into the XML for Pinocchio for a joint declared without one [rad or m].
 UNBOUNDED_LIMIT = 1e6
 
@@ -433,10 +434,11 @@ def _settle_questionable_inertials(root: ET.Element, r: _Reader, links: dict[str
             r.warn(who, q.el, f"mass 0 with a non-zero inertia, on fixed joint '{parent_joint[name].name}': "
                    "taken as a massless frame (its inertia is dropped)")
         elif q.kind == "inertia" and q.mass < NEGLIGIBLE_MASS_RATIO * total:
-            r.warn(who, q.el, f"mass {q.mass:.3g} kg is below {NEGLIGIBLE_MASS_RATIO:g} of the robot's "
-                   f"{total:.6g} kg and its inertia is not positive semi-definite: taken as massless")
+            r.warn(who, q.el, f"mass {q.mass:.3g} kg is {q.mass / total:.3g} of the robot's {total:.6g} kg "
+                   f"(below {NEGLIGIBLE_MASS_RATIO:g}) and its inertia is not positive semi-definite: taken as massless")
         elif q.kind == "inertia" and q.mass < 1e-3 * total:
-            raise ModelError(f"{q.error} [link of {q.mass:.3g} kg: only links lighter than "
+            said = str(q.error).split(f"{q.error.path}:{q.error.line}: ", 1)[-1]  # its message, without the place
+            raise ModelError(f"{said} [link of {q.mass:.3g} kg: only links lighter than "
                              f"{NEGLIGIBLE_MASS_RATIO:g} of the robot's {total:.6g} kg are taken as massless; "
                              "fix the inertia, or remove the <inertial> of a sensor frame]",
                              path=q.error.path, element=q.error.element, line=q.error.line) from None

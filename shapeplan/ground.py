@@ -62,6 +62,8 @@ AXLE_TOL = 1e-4
 PARTNER_RTOL = 0.02
 #: A wheel's (ball's) COM closer than this * r to its axle (centre) is put on it (CAD offsets).
 COM_RTOL = 0.05
+#: A dummy link between a ball's revolute joints is light when its mass is at most this * the ball's.
+GIMBAL_MASS_RATIO = 0.05
 #: Limits written on the generated joints: ground translations [m], leans [rad], ball angles [rad].
 _GROUND_LIMIT, _LEAN_LIMIT, _BALL_LIMIT = 100.0, 0.5 * math.pi, 1.0e6
 
@@ -100,7 +102,8 @@ class Rerooted:
             body-ball joint, the wheel joints); see :meth:`drive_actuators`.
         transmitted: Drive joints whose ``<transmission>`` was removed with the joint (a
             body-ball joint): they are motors unless ``--actuated`` says otherwise.
-        ball_drive: The two inputs of the body-ball joint, about y then x.
+        ball_drive: Drive joint -> the inputs it makes: the two of a body-ball spherical joint
+            (about y, then x), or one for each revolute joint of a ball's gimbal.
         removed_joints: Joints of the file the ground model replaces (floating, body-ball).
         wheel_signs: Wheel joint -> +-1, its axis along or against the axle axis.
     """
@@ -112,21 +115,22 @@ class Rerooted:
     warnings: tuple[str, ...] = ()
     drive_joints: tuple[str, ...] = ()
     transmitted: tuple[str, ...] = ()
-    ball_drive: tuple[Actuator, ...] = field(default=())
+    ball_drive: dict[str, tuple[Actuator, ...]] = field(default_factory=dict)
     wheel_signs: dict[str, float] = field(default_factory=dict)
     removed_joints: tuple[str, ...] = ()
 
     def drive_actuators(self, requested: Iterable[str]) -> list[Actuator]:
         """The inputs made by the requested drive joints (named, with a transmission or an effort).
 
-        A body-ball joint gives two inputs (about y, then about x); the requested wheels of an
-        axle give one, ``sum_j s_j e_j / k`` over the ``k`` requested wheels, so that a unit
+        A body-ball joint gives two inputs (about y, then about x), a gimbal's revolute joint one
+        about its axis; the requested wheels of an axle give one, ``sum_j s_j e_j / k`` over the ``k`` requested wheels, so that a unit
         input is a unit total torque about the axle.
         """
         requested = set(requested)
         out: list[Actuator] = []
-        if self.ball_drive and self.drive_joints[0] in requested:
-            out.extend(self.ball_drive)
+        for joint, inputs in self.ball_drive.items():
+            if joint in requested:
+                out.extend(inputs)
         motors = [j for j in self.wheel_signs if j in requested]
         if motors:
             out.append(Actuator(name="+".join(motors), joints={j: self.wheel_signs[j] / len(motors) for j in motors}))
@@ -291,6 +295,35 @@ def _turning_joint(description: Description, link: str):
     return joint
 
 
+def _gimbal(description: Description, link: str, placements, centre: np.ndarray, radius: float) -> list:
+    """The revolute joints that turn ball ``link`` like a spherical joint, top first (Gazebo's way).
+
+    Gazebo has no spherical joint, so ballbots carry their ball on two (or three) revolute
+    joints with orthogonal axes through its centre, linked by light dummy links (each at most
+    :data:`GIMBAL_MASS_RATIO` of the ball's mass). Fewer than two such joints: ``[]``.
+    """
+    parent = {j.child: j for j in description.joints.values()}
+    inertial = description.links[link].inertial
+    light = GIMBAL_MASS_RATIO * (inertial.mass if inertial is not None else 0.0)
+    chain, axes, below = [], [], link
+    joint = parent.get(below)
+    while joint is not None and len(chain) < 3:
+        if joint.type != "fixed":
+            if joint.type not in ("continuous", "revolute"):
+                break
+            a = placements[joint.child][:3, :3] @ np.asarray(joint.axis, dtype=float)
+            through = np.linalg.norm(np.cross(centre - placements[joint.child][:3, 3], a)) < AXLE_TOL + PARTNER_RTOL * radius
+            if not through or any(abs(float(a @ b)) > HORIZONTAL_TOL for b in axes):
+                break
+            chain.append(joint)
+            axes.append(a)
+        above = description.links[joint.parent].inertial
+        if joint.parent not in placements or (above is not None and above.mass > light):
+            break  # the body (or a heavy link): the gimbal ends here
+        joint = parent.get(joint.parent)
+    return chain[::-1] if len(chain) >= 2 else []
+
+
 def _shapes(description: Description, tree: ET.Element, placements: Mapping[str, np.ndarray]) -> list[_Shape]:
     shapes = []
     for link_el in tree.findall("link"):
@@ -324,7 +357,8 @@ def _shapes(description: Description, tree: ET.Element, placements: Mapping[str,
                                  path=description.path, element=who)
             on_joint = None
             joint = _turning_joint(description, name) if kind == "sphere" else None
-            if joint is not None and joint.type in ("continuous", "revolute"):
+            if joint is not None and joint.type in ("continuous", "revolute") \
+                    and len(_gimbal(description, name, placements, centre, radius)) < 2:
                 turn = placements[joint.child][:3, :3] @ np.asarray(joint.axis, dtype=float)
                 arm = centre - placements[joint.child][:3, 3]
                 if np.linalg.norm(np.cross(arm, turn)) < AXLE_TOL + PARTNER_RTOL * radius:  # centred: a wheel, not a foot
@@ -738,7 +772,7 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     ball = contact.links[0]
     r = contact.radius
     c = contact.centre
-    sph = None
+    sph, drives = None, []
     body, body_pose, ball_side, ball_pose = free.link, free.pose, None, None
     if ball == free.link:  # the ball is the root; a body on a spherical joint above it, if any
         cluster = _fixed_cluster(description, ball)
@@ -746,25 +780,32 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
                  and j.name not in locked]
         if above:
             sph = above[0]
+            drives = [sph]
             _remove(tree, "joint", [sph.name])
             body, body_pose, ball_side, ball_pose = sph.child, placements[sph.child], ball, free.pose
     else:
         path = _path(description, free.link, ball)
         turning = [j for j in path if j.type in ("spherical", "floating") and j.name not in locked]
-        if not turning:
+        gimbal = [] if turning else _gimbal(description, ball, placements, c, r)
+        if not turning and not gimbal:
             joints = ", ".join(f"'{j.name}' ({j.type}{', locked' if j.name in locked else ''})" for j in path)
             raise ModelError(f"the ball '{ball}' is not on a spherical joint below the body '{free.link}' (joints "
                              f"between them: {joints}); a ballbot's ball turns under the body on a spherical joint "
-                             "(pybullet's way)", path=description.path, element=f"link '{ball}'")
-        sph = turning[-1]
-        _refuse_free_joints(description, path, ball, [sph.name], locked)
-        _remove(tree, "joint", [sph.name])
-        ball_side, ball_pose = sph.child, placements[sph.child]
-    transmitted = []  # a <transmission> on the removed ball joint: the ball drive is a motor
+                             "(pybullet's way) or on two revolute joints with orthogonal axes through its centre "
+                             "(Gazebo's)", path=description.path, element=f"link '{ball}'")
+        sph = turning[-1] if turning else gimbal[0]
+        drives = [sph] if turning else gimbal
+        _refuse_free_joints(description, path, ball, [j.name for j in drives], locked)
+        _remove(tree, "joint", [j.name for j in drives])
+        ball_side, ball_pose = drives[-1].child, placements[drives[-1].child]
+    transmitted = []  # a <transmission> on a removed ball joint: the ball drive is a motor
     for tr in [el for el in tree if el.tag == "transmission" and sph is not None]:
-        if any((jel.get("name") or (jel.text or "").strip()) == sph.name for jel in tr.findall("joint")):
-            tree.remove(tr)
-            transmitted = [sph.name]
+        named = {(jel.get("name") or (jel.text or "").strip()) for jel in tr.findall("joint")}
+        for j in drives:
+            if j.name in named:
+                tree.remove(tr)
+                transmitted.append(j.name)
+                break
     world = w.world()
     gx_link = w.link("ground_x_link")
     centre = w.link(f"{ball}_center")
@@ -789,14 +830,56 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     lean_x = w.joint("lean_x", "revolute", lean_y_link, lean_x_link, (0, 0, 0), (0, 0, 0), (1, 0, 0), _LEAN_LIMIT)
     w.hang(lean_x_link, body, body_pose, c)
     w.hang(rx_link, ball_side, ball_pose, c)
-    # the planar-decoupled motors of robots/ballbot: torque between ball and body about y, then x
-    drive = (Actuator(name=f"{sph.name}_y", joints={ry: 1.0, lean_y: -1.0}),
-             Actuator(name=f"{sph.name}_x", joints={rx: 1.0, lean_x: -1.0}))
-    warnings.append(f"ball '{ball}' rolls without slip and does not spin about the vertical; joint '{sph.name}' "
-                    "between ball and body is its drive when named in --actuated (or in a <transmission>): one "
-                    "input about y, one about x")
-    return {"couplings": tuple(couplings), "output_link": centre, "drive_joints": (sph.name,), "ball_drive": drive,
-            "transmitted": tuple(transmitted), "removed_joints": (sph.name,)}
+    if sph.type == "spherical" or sph.type == "floating":
+        # the planar-decoupled motors of robots/ballbot: torque between ball and body about y, then x
+        drive = {sph.name: (Actuator(name=f"{sph.name}_y", joints={ry: 1.0, lean_y: -1.0}),
+                            Actuator(name=f"{sph.name}_x", joints={rx: 1.0, lean_x: -1.0}))}
+        said = f"joint '{sph.name}' between ball and body is its drive when named in --actuated (or in a " \
+               "<transmission>): one input about y, one about x"
+    else:
+        drive = _gimbal_drive(description, tree, w, drives, placements, lean_x_link, c, (ry, rx, lean_y, lean_x),
+                              warnings)
+        said = f"its revolute joints {', '.join(repr(j.name) for j in drives)} (a gimbal) are its drive, each " \
+               "a motor when it has an effort limit, a <transmission> or is named in --actuated, acting " \
+               "between ball and body about its axis"
+    warnings.append(f"ball '{ball}' rolls without slip and does not spin about the vertical; {said}")
+    names = tuple(j.name for j in drives)
+    return {"couplings": tuple(couplings), "output_link": centre, "drive_joints": names, "ball_drive": drive,
+            "transmitted": tuple(transmitted), "removed_joints": names}
+
+
+def _gimbal_drive(description, tree, w: _Writer, gimbal, placements, body_frame: str, c: np.ndarray, generated,
+                  warnings) -> dict[str, tuple[Actuator, ...]]:
+    """The inputs of a ball's revolute gimbal; its dummy links ride with the body.
+
+    A torque ``tau`` about the horizontal world axis ``a`` between ball and body does the work
+    ``tau a . (w_ball - w_body)``, which at the upright is ``a_y (d ry - d lean_y) + a_x (d rx - d lean_x)``
+    in the generated coordinates (the planar-decoupled motors of robots/ballbot).
+    """
+    ry, rx, lean_y, lean_x = generated
+    drive: dict[str, tuple[Actuator, ...]] = {}
+    for j in gimbal:
+        a = placements[j.child][:3, :3] @ np.asarray(j.axis, dtype=float)
+        if abs(a[2]) > 1.0 - HORIZONTAL_TOL:
+            warnings.append(f"joint '{j.name}' turns the ball about the vertical, which the model does not "
+                            "(no spin): it is held still")
+            drive[j.name] = ()
+            continue
+        if abs(a[2]) > HORIZONTAL_TOL:
+            raise ModelError(f"joint '{j.name}' turns the ball about {np.round(a, 6).tolist()}, neither horizontal "
+                             "nor vertical; a ball's gimbal turns it about horizontal axes", path=description.path,
+                             element=f"joint '{j.name}'", line=j.line)
+        coefficients = {ry: a[1], lean_y: -a[1], rx: a[0], lean_x: -a[0]}
+        drive[j.name] = (Actuator(name=j.name, joints={k: float(v) for k, v in coefficients.items()
+                                                       if abs(v) > 1e-12}),)
+    dummies = [j.child for j in gimbal[:-1]]
+    for link in dummies:  # light frames at the ball centre: welded to the body
+        w.hang(body_frame, link, placements[link], c)
+    mass = sum(description.links[n].inertial.mass for n in dummies if description.links[n].inertial is not None)
+    if dummies:
+        warnings.append(f"the gimbal's link(s) {', '.join(repr(n) for n in dummies)} ({mass:.3g} kg) between ball "
+                        "and body ride with the body")
+    return drive
 
 
 def _check_ball_inertia(description, ball: str, warnings) -> None:

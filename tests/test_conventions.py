@@ -77,7 +77,7 @@ def test_pybullet_cartpole_warnings():
     assert len(d.warnings) == 3
     assert d.warnings[0].startswith("joint 'slider_to_cart' (line 29): <limit> with effort=\"-1\" and velocity=\"-1\"")
     assert "link 'slideBar' (line 10): root link with mass 0" in d.warnings[1]
-    assert d.warnings[2].startswith("link 'imu' (line 46): mass 1e-08 kg is below 1e-06 of the robot's 1.1 kg")
+    assert d.warnings[2].startswith("link 'imu' (line 46): mass 1e-08 kg is 9.09e-09 of the robot's 1.1 kg (below 1e-05)")
     assert d.links["slideBar"].inertial is None and d.links["imu"].inertial is None
     assert d.joints["slider_to_cart"].effort is None  # no effort limit: passive unless named
     assert d.root == "slideBar"
@@ -108,9 +108,9 @@ def test_heavy_link_with_invalid_inertia_is_an_error(tmp_path):
 
 
 def test_light_but_not_negligible_link_says_the_threshold(tmp_path):
-    text = (FIXTURES / "pybullet_cartpole.urdf").read_text().replace('<mass value="1e-8"/>', '<mass value="1e-5"/>')
-    with pytest.raises(ModelError, match=r"link 'imu': inertia is not positive definite.*\[link of 1e-05 kg: only links "
-                                         r"lighter than 1e-06 of the robot's 1.10001 kg are taken as massless"):
+    text = (FIXTURES / "pybullet_cartpole.urdf").read_text().replace('<mass value="1e-8"/>', '<mass value="1e-4"/>')
+    with pytest.raises(ModelError, match=r"link 'imu': inertia is not positive definite.*\[link of 0.0001 kg: only links "
+                                         r"lighter than 1e-05 of the robot's 1.1001 kg are taken as massless"):
         parse_urdf(text, path=tmp_path / "p.urdf")
 
 
