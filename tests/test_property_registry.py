@@ -10,33 +10,16 @@ import numpy as np
 import pytest
 
 import shapeplan
-from conftest import FIXTURES
 from shapeplan.cli import main
 from shapeplan.dynamic_constraint import linearize
 from shapeplan.properties import PLANNER_PROPERTIES, PROPERTY_IDS, REGISTRY, check, required_properties
 from shapeplan.trajectories import paper_motion
+from conftest import FIXTURES
+from test_properties import cartpole
 
 HANGING = FIXTURES / "hanging" / "pendulum_sphere.urdf"
 #: Pendulum COM below the ball centre in the fixture [m].
 HANGING_DROP = 0.08
-
-CARTPOLE = """<?xml version="1.0"?>
-<robot name="testcart">
-  <link name="world"/>
-  <joint name="cart_x" type="prismatic">
-    <parent link="world"/><child link="cart"/><axis xyz="{slide}"/>
-    <limit lower="-100" upper="100" effort="10" velocity="10"/>
-  </joint>
-  <link name="cart"><inertial><mass value="1.0"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <joint name="pole" type="revolute">
-    <parent link="cart"/><child link="pole"/><axis xyz="0 1 0"/>
-    <limit lower="-4" upper="4" effort="0" velocity="10"/>
-  </joint>
-  <link name="pole"><inertial><origin xyz="0 0 0.5"/><mass value="0.1"/>
-    <inertia ixx="0.008333" ixy="0" ixz="0" iyy="0.008333" iyz="0" izz="0.00001"/></inertial></link>
-</robot>
-"""
 
 
 @pytest.fixture(scope="module")
@@ -70,10 +53,10 @@ def test_every_registered_property_gives_evidence(bundled, name):
     json.dumps(report.to_dict())  # the evidence is JSON as it stands
 
 
-def test_every_failure_has_a_reason(write_urdf, hanging):
+def test_every_failure_has_a_reason(tmp_path, hanging):
     systems = [
         hanging,
-        shapeplan.load(write_urdf(CARTPOLE.format(slide="1 0 0.3"), "inclined.urdf")),
+        shapeplan.load(cartpole(tmp_path, slide="1 0 0.3")),
         shapeplan.load("cartpole", actuated=["pole"]),
     ]
     failed = set()
