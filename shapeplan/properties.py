@@ -549,9 +549,10 @@ def _hyperbolic(nb: Neighbourhood) -> PropertyResult:
     if np.any(stable):
         omega = np.sqrt(-mu.real[stable])
         reason = (where + "its zero dynamics are not hyperbolic: no unstable rate, the shape oscillates at "
-                  + ", ".join(f"{w:.3g}" for w in omega) + " rad/s about the origin instead, so there is no bounded "
-                  "solution for the exact planner (stable inversion) to pick — it needs a body balanced above its contact "
-                  "(lambda > 0); the paper planner may still run where (i)–(viii) hold")
+                  + ", ".join(f"{w:.3g}" for w in omega) + " rad/s about the origin instead, so the exact planner "
+                  "(stable inversion) has no unique bounded solution to pick (the free oscillation is bounded too, and a "
+                  "motion with content at that frequency resonates) — it needs a body balanced above its contact "
+                  "(lambda > 0); use method='paper' (--method paper), which needs (i)–(viii) only")
     else:
         reason = (where + "its zero dynamics are not hyperbolic (eigenvalues "
                   + ", ".join(f"{complex(v):.3g}" for v in mu) + "): the exact planner (stable inversion) needs "

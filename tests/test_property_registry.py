@@ -129,3 +129,10 @@ def test_analytic_derivatives_match_central_differences(bundled, name):
     if system.output_nonlinearity <= 1e-9:
         rows = ["xyz".index(a) for a in system.output_axes]
         np.testing.assert_allclose(system.C, fd_C[rows], atol=1e-8 * np.abs(system.C).max())
+
+
+def test_paper_plan_of_a_hanging_body_runs_as_the_reason_says(hanging):
+    assert "use method='paper'" in check(hanging)["hyperbolic"].reason
+    p = shapeplan.plan(hanging, paper_motion("line"), "paper")
+    assert p.success
+    assert p.rmse_m < 1e-3  # measured 1.3e-4 m on the 2.8 m diagonal line
