@@ -158,10 +158,6 @@ def _result(pid: str, holds: bool, evidence: dict, tolerance: float, reason: str
     return PropertyResult(pid, bool(holds), _jsonable(evidence), float(tolerance), "" if holds else reason)
 
 
-def _names(labels, indices):
-    return ", ".join(f"'{labels[i]}'" for i in indices)
-
-
 class Neighbourhood:
     """What every property function reads: the system, its scales, the sampled neighbourhood.
 
