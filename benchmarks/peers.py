@@ -154,6 +154,7 @@ def peer_python(cache: Path) -> Path:
 
 # ---------------------------------------------------------------------- one task
 def timed_plan(system, motion: str):
+    """shapeplan's exact plan of a paper motion and the wall time of the ``plan()`` call [s]."""
     with warnings.catch_warnings():  # circle and figure-8 start moving: the plan's own state is the task's
         warnings.simplefilter("ignore", InitialStateWarning)
         start = time.perf_counter()
