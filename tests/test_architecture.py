@@ -75,3 +75,27 @@ def test_edges_to_cut_still_exist():
 def test_the_graph_sees_lazy_imports():
     # cli imports most of the package inside its command functions
     assert {"planner", "properties", "plots", "visualize"} <= GRAPH["cli"]
+
+
+#: Names under which modules hold a System.
+SYSTEM_NAMES = ("system", "robot", "nominal")
+
+
+def private_system_reads(source: str) -> list[str]:
+    """``name._field`` accesses in ``source`` where ``name`` (or ``x.name``) holds a System."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+            owner = node.value
+            name = owner.id if isinstance(owner, ast.Name) else owner.attr if isinstance(owner, ast.Attribute) else ""
+            if name in SYSTEM_NAMES:
+                found.append(f"{node.lineno}: {name}.{node.attr}")
+    return found
+
+
+def test_no_module_reads_a_systems_private_fields():
+    # Plant, controllers, checker and planners use the System's public methods only
+    offending = {m: found for m in MODULES if m != "system"
+                 and (found := private_system_reads((PACKAGE / f"{m}.py").read_text(encoding="utf-8")))}
+    assert not offending, offending
+    assert private_system_reads("u = self.system._u0\nq = system._chart.single(u)") == ["1: system._u0", "2: system._chart"]
