@@ -29,8 +29,6 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 _FLAGS = {"dt": "--dt", "duration": "--duration", "control_period": "--control-period", "noise": "--noise",
           "mismatch": "--mismatch", "pushes": "--push", "torque_limit": "--torque-limit", "seed": "--seed",
           "method": "--method", "start": "--start"}
-#: Magnitudes below this print as 0: numerical noise, not a quantity [m, rad, N·m or N].
-_NOISE_FLOOR = 1e-12
 
 
 def _version() -> str:
@@ -41,8 +39,9 @@ def _version() -> str:
 
 def _q(value: float, unit: str = "") -> str:
     """A quantity for people: 3 significant digits, 0 below the numerical noise."""
-    text = "0" if abs(value) < _NOISE_FLOOR else f"{value:.3g}"
-    return f"{text} {unit}" if unit else text
+    from .formatting import quantity
+
+    return quantity(value, unit)
 
 
 def _translational(model, coordinate: str) -> bool:

@@ -82,7 +82,8 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
         description: A :class:`~shapeplan.description.Description`.
         patterns: ``{pattern: value}``; fnmatch patterns on joint names, values in [rad] or [m].
         couplings: Resolved couplings ``{joint: ({leader: multiplier}, offset)}`` as returned by
-            :func:`shapeplan.spec.resolve_couplings`; by default the URDF's ``<mimic>`` elements.
+            :func:`shapeplan.spec.resolve_couplings`; by default the URDF's ``<mimic>`` elements
+            (each following its one leader).
         option: The option or table named in messages (``"--lock"``, ``"[lock]"``, ``"lock"``).
 
     Returns:
@@ -93,9 +94,9 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
             outside the joint's limits, two wildcards disagree, or a follower of a free joint
             is locked. The message names the pattern or joint and what to do.
     """
-    if couplings is None:
-        from .spec import resolve_couplings  # spec imports this module: import it at call time
-        couplings = resolve_couplings(description)
+    if couplings is None:  # the URDF's own <mimic> elements
+        couplings = {j.name: ({j.mimic.joint: j.mimic.multiplier}, j.mimic.offset)
+                     for j in description.joints.values() if j.mimic is not None}
     joints = description.joints
     movable = [j.name for j in joints.values() if j.movable]
     # A spherical joint is locked whole, or one of the revolute joints it is modelled by.

@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from .dynamic_constraint import linearize
+from .formatting import plural, quantity
 from .system import System
 
 __all__ = [
@@ -132,9 +133,9 @@ def _headline(p: PropertyResult) -> str:
         return ""
     value = p.evidence.get(key)
     if isinstance(value, float):
-        return f"{key} = {value:.3g} (tol {p.tolerance:.1g})"
+        return f"{key} = {quantity(value)} (tol {p.tolerance:.1g})"
     if isinstance(value, list) and all(isinstance(v, float) for v in value):
-        return f"{key} = [" + ", ".join(f"{v:.4g}" for v in value) + "]"
+        return f"{key} = [" + ", ".join(quantity(v, digits=4) for v in value) + "]"
     return f"{key} = {value}"
 
 
@@ -277,7 +278,7 @@ def _no_input_coupling(nb: Neighbourhood) -> PropertyResult:
     target = np.vstack([np.eye(m), np.zeros((n - m, m))]) if n >= m else None
     residual = float(np.abs(F - target).max()) if target is not None and c.decoupled else float("inf")
     if nx != m:
-        reason = (f"there are {m} inputs ({', '.join(c.actuators)}) but {nx} external variables "
+        reason = (f"there are {plural(m, 'input')} ({', '.join(c.actuators)}) but {plural(nx, 'external variable')} "
                   f"({', '.join(nb.ext_names) or 'none'}), so no change of coordinates makes the inputs act "
                   "on the external variables alone")
     elif not c.decoupled:
@@ -302,7 +303,7 @@ def _counts(nb: Neighbourhood) -> PropertyResult:
         {"headline": "counts", "counts": f"n={n}, m={m}, external={nx}, shape={ns}", "n": n, "m": m,
          "external": nx, "shape": ns},
         0.0,
-        f"{n} coordinates with {m} inputs: the class needs n = 2m, as many shape variables "
+        f"{plural(n, 'coordinate')} with {plural(m, 'input')}: the class needs n = 2m, as many shape variables "
         f"({ns}: {', '.join(nb.shape_names) or 'none'}) and external variables ({nx}: {', '.join(nb.ext_names) or 'none'}) "
         f"as inputs ({m})" + _lock_hint(nb.shape_names, ns - nx),
     )

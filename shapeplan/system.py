@@ -534,6 +534,7 @@ class System:
         u = self._u0.copy()
         qf = self._chart.single(u)
         frame_jacobian = pin.computeFrameJacobian(self.model, self._data, qf, self._output_frame, pin.LOCAL_WORLD_ALIGNED)
+        frame_jacobian = np.asarray(frame_jacobian).reshape(6, self.model.nv)  # Eigen gives (6,) when nv = 1
         J = frame_jacobian[:3] @ self._tangent_map(qf, u)  # Pinocchio's frame Jacobian, chain-ruled through P
         Jx = J[:2, : self.n_x]  # ground-plane motion produced by the external variables
         if self.n_x == 1:

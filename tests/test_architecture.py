@@ -31,10 +31,7 @@ def package_imports(module: str) -> set[str]:
     return found & set(MODULES)
 
 
-#: Import edges still to be removed (importer, imported). locking imports spec lazily for
-#: ``resolve_couplings`` while spec imports locking: the one cycle left, to be cut in locking.py.
-KNOWN_EDGES_TO_CUT = {("locking", "spec")}
-GRAPH = {m: package_imports(m) - {b for a, b in KNOWN_EDGES_TO_CUT if a == m} for m in MODULES}
+GRAPH = {m: package_imports(m) for m in MODULES}
 
 
 @pytest.mark.parametrize("module", MODULES)
@@ -64,12 +61,6 @@ def test_import_graph_is_acyclic():
 def test_system_imports_no_module_above_it():
     assert GRAPH["system"] <= SYSTEM_MAY_IMPORT, GRAPH["system"]
     assert GRAPH["model_info"] | GRAPH["errors"] <= {"errors"}
-
-
-def test_edges_to_cut_still_exist():
-    # when an edge is cut, drop it from KNOWN_EDGES_TO_CUT so that the graph test covers it again
-    for importer, imported in KNOWN_EDGES_TO_CUT:
-        assert imported in package_imports(importer), f"{importer} -> {imported} is gone: remove it from the list"
 
 
 def test_the_graph_sees_lazy_imports():
