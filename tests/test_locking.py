@@ -328,3 +328,14 @@ def test_cli_sidecar_lock_not_a_number_exits_2(tmp_path):
     assert result.returncode == 2, result.stderr
     assert "gazebo_two_wheeler.shapeplan.toml:8: [lock]: value of 'arm_*'" in result.stderr
     assert "must be a number, got 'level'" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_locking_every_shape_joint_gives_a_verdict_not_a_crash():
+    # one coordinate left: Pinocchio returns (6,) frame Jacobians for nv = 1
+    result = run_cli("check", "cartpole", "--lock", "pole", "--json")
+    assert result.returncode == 1, result.stderr
+    report = json.loads(result.stdout)
+    ii = next(p for p in report["properties"] if p["id"] == "ii")
+    assert not ii["holds"]
+    assert "1 coordinate with 1 input:" in ii["reason"]
+    assert report["model"]["locked"] == {"pole": 0.0}
