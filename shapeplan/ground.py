@@ -106,6 +106,8 @@ class Rerooted:
             (about y, then x), or one for each revolute joint of a ball's gimbal.
         removed_joints: Joints of the file the ground model replaces (floating, body-ball).
         wheel_signs: Wheel joint -> +-1, its axis along or against the axle axis.
+        drive_limits: Input name -> its rating [N m] where the removed drive joint's ``<limit effort>``
+            gives one (a gimbal's revolute joints).
     """
 
     xml: str
@@ -118,6 +120,7 @@ class Rerooted:
     ball_drive: dict[str, tuple[Actuator, ...]] = field(default_factory=dict)
     wheel_signs: dict[str, float] = field(default_factory=dict)
     removed_joints: tuple[str, ...] = ()
+    drive_limits: dict[str, float] = field(default_factory=dict)
 
     def drive_actuators(self, requested: Iterable[str]) -> list[Actuator]:
         """The inputs made by the requested drive joints (named, with a transmission or an effort).
@@ -126,11 +129,8 @@ class Rerooted:
         about its axis; the requested wheels of an axle give one, ``sum_j s_j e_j / k`` over the ``k`` requested wheels, so that a unit
         input is a unit total torque about the axle.
         """
-        requested = set(requested)
-        out: list[Actuator] = []
-        for joint, inputs in self.ball_drive.items():
-            if joint in requested:
-                out.extend(inputs)
+        requested = list(dict.fromkeys(requested))  # in the order asked for
+        out: list[Actuator] = [act for joint in requested for act in self.ball_drive.get(joint, ())]
         motors = [j for j in self.wheel_signs if j in requested]
         if motors:
             out.append(Actuator(name="+".join(motors), joints={j: self.wheel_signs[j] / len(motors) for j in motors}))
@@ -472,8 +472,10 @@ def _wheel_axis(description: Description, link: str, placements,
     """
     joint = _turning_joint(description, link)
     if shape_axis is not None and (joint is None or joint.type == "floating"):
+        _refuse_locked_wheel(description, link)
         return shape_axis, None
     if joint is None or joint.type not in ("continuous", "revolute"):
+        _refuse_locked_wheel(description, link)
         raise ModelError(f"wheel link '{link}' is not turned by a continuous or revolute joint, so it cannot roll; "
                          "put it on a continuous joint", path=description.path, element=f"link '{link}'")
     axis = placements[joint.child][:3, :3] @ np.asarray(joint.axis, dtype=float)
@@ -482,6 +484,22 @@ def _wheel_axis(description: Description, link: str, placements,
                          f"its cylinder's axis {np.round(shape_axis, 6).tolist()}; the wheel cannot roll",
                          path=description.path, element=f"joint '{joint.name}'", line=joint.line)
     return axis, joint.name
+
+
+def _refuse_locked_wheel(description: Description, link: str) -> None:
+    """A wheel whose turning joints were all locked (written fixed by :func:`_locked_as_fixed`) is named as such."""
+    declared = {el.get("name"): el.get("type") for el in _tree(description) if el.tag == "joint"}
+    parent = {j.child: j for j in description.joints.values()}
+    joint, held = parent.get(link), []
+    while joint is not None and joint.type == "fixed":
+        if declared.get(joint.name) in ("continuous", "revolute"):
+            held.append(joint)
+        joint = parent.get(joint.parent)
+    if held:
+        names = ", ".join(f"'{j.name}'" for j in held)
+        raise ModelError(f"wheel link '{link}' turns only on locked joint(s) {names}; a wheel on the ground must "
+                         f"turn: leave its motor joint unlocked", path=description.path,
+                         element=f"joint '{held[0].name}'", line=held[0].line)
 
 
 def _on_axle(description: Description, shape: _Shape, placements) -> np.ndarray:
@@ -823,6 +841,16 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
         w.hang(rx_link, free.link, free.pose, c)
         warnings.append(f"ball '{ball}' is the root link: it rolls without slip and does not spin about the "
                         "vertical, carrying what hangs inside it")
+        inside = [n for n in placements if n not in _fixed_cluster(description, ball)
+                  and description.links[n].inertial is not None]
+        mass = sum(description.links[n].inertial.mass for n in inside)
+        if mass > 0.0:
+            height = sum(description.links[n].inertial.mass * (placements[n][:3, :3] @ description.links[n].inertial.com
+                                                                + placements[n][:3, 3])[2] for n in inside) / mass - c[2]
+            if height < 0.0:
+                warnings.append(f"the {mass:.3g} kg inside ball '{ball}' hangs {-height * 1e3:.3g} mm below its centre "
+                                "at the reference pose: a pendulum-driven sphere, stable hanging, is not a balancing "
+                                "robot (shapeplan plans for bodies balanced above their ball or axle)")
         return {"couplings": tuple(couplings), "output_link": centre}
     lean_y_link = w.link("lean_y_link")
     lean_y = w.joint("lean_y", "revolute", centre, lean_y_link, (0, 0, 0), (0, 0, 0), (0, 1, 0), _LEAN_LIMIT)
@@ -830,6 +858,7 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     lean_x = w.joint("lean_x", "revolute", lean_y_link, lean_x_link, (0, 0, 0), (0, 0, 0), (1, 0, 0), _LEAN_LIMIT)
     w.hang(lean_x_link, body, body_pose, c)
     w.hang(rx_link, ball_side, ball_pose, c)
+    limits: dict[str, float] = {}
     if sph.type == "spherical" or sph.type == "floating":
         # the planar-decoupled motors of robots/ballbot: torque between ball and body about y, then x
         drive = {sph.name: (Actuator(name=f"{sph.name}_y", joints={ry: 1.0, lean_y: -1.0}),
@@ -839,13 +868,14 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     else:
         drive = _gimbal_drive(description, tree, w, drives, placements, lean_x_link, c, (ry, rx, lean_y, lean_x),
                               warnings)
+        limits = {j.name: j.effort for j in drives if j.effort is not None and j.effort > 0.0 and drive[j.name]}
         said = f"its revolute joints {', '.join(repr(j.name) for j in drives)} (a gimbal) are its drive, each " \
                "a motor when it has an effort limit, a <transmission> or is named in --actuated, acting " \
                "between ball and body about its axis"
     warnings.append(f"ball '{ball}' rolls without slip and does not spin about the vertical; {said}")
     names = tuple(j.name for j in drives)
     return {"couplings": tuple(couplings), "output_link": centre, "drive_joints": names, "ball_drive": drive,
-            "transmitted": tuple(transmitted), "removed_joints": names}
+            "transmitted": tuple(transmitted), "removed_joints": names, "drive_limits": limits}
 
 
 def _gimbal_drive(description, tree, w: _Writer, gimbal, placements, body_frame: str, c: np.ndarray, generated,

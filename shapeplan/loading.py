@@ -369,6 +369,8 @@ def load(
     )
     #: Each input's rating [N m or N], shape (m,), inf when the URDF gives none (see _effort_limits).
     system.effort_limits = _effort_limits(description, model, B_full)
+    for k, name in enumerate(input_names if rerooted is not None else ()):  # drive joints the ground model removed
+        system.effort_limits[k] = min(system.effort_limits[k], rerooted.drive_limits.get(name, np.inf))
     return system
 
 

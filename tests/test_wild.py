@@ -1,0 +1,224 @@
+"""URDFs written in the styles of published balancing robots, loaded as a user would (issue 9).
+
+The files in ``tests/fixtures/wild/`` are the project's own, each in the habits of one kind of
+published file (xacro-expanded ROS 2 balancer under base_footprint, Gazebo ballbot on a revolute
+gimbal, CAD-exported wheel-legged biped with mesh wheels, gearbox joints, Drake two-wheeler,
+cart-poles hanging or standing). Each is checked against an independent answer: a closed form,
+or the same robot written in a form the project already reads.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import shapeplan
+from shapeplan.errors import ModelError
+from conftest import run_cli
+from test_conventions import same_dynamics
+
+WILD = Path(__file__).resolve().parent / "fixtures" / "wild"
+TOL = 1e-10
+G = 9.81
+
+
+def _write(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _in_q(system: shapeplan.System, r, dr, M_r, h_r, G_r):
+    """Closed-form M, h, G in independent coordinates ``r`` mapped to the system's ``q = T (r - r_eq)``."""
+    Ti = np.linalg.inv(system.coordinates.T)
+    q = system.coordinates.T @ (r - system.coordinates.r_eq)
+    dq = system.coordinates.T @ dr
+    return q, dq, Ti.T @ M_r @ Ti, Ti.T @ h_r, Ti.T @ G_r
+
+
+# Two wheels on one axle, against the closed form of a wheeled inverted pendulum ------------------
+
+#: file, wheel radius [m], body mass [kg], COM height above the axle [m], body pitch inertia about
+#: its COM [kg m^2], both wheels' mass [kg], both wheels' spin inertia [kg m^2], input effort limit [N m]
+TWO_WHEELERS = [
+    ("ros2_balancer_footprint.urdf", 0.1, 8.0, 0.25, 0.18, 1.2, 0.006, 12.0),
+    ("drake_floating_two_wheeler.urdf", 0.15, 4.0, 0.2, 0.05, 1.0, 0.0112, math.inf),
+]
+
+
+@pytest.mark.parametrize("name, r, mb, l, Iyy, mw, Iw, limit", TWO_WHEELERS, ids=[t[0] for t in TWO_WHEELERS])
+def test_two_wheeler_has_the_closed_form_dynamics(name, r, mb, l, Iyy, mw, Iw, limit):
+    system = shapeplan.load(WILD / name)
+    assert system.model_info.ground.radius_m == pytest.approx(r, abs=1e-12)
+    assert system.F.shape == (2, 1)
+    np.testing.assert_allclose(system.effort_limits, [limit])
+    rng = np.random.default_rng(3)
+    for x, th, dx, dth in rng.uniform(-0.5, 0.5, size=(4, 4)):
+        # x: axle position along the heading [m]; th: lean about the axle, top toward +x [rad]
+        M_r = np.array([[mb + mw + Iw / r**2, mb * l * math.cos(th)], [mb * l * math.cos(th), Iyy + mb * l * l]])
+        G_r = np.array([0.0, -mb * G * l * math.sin(th)])
+        h_r = G_r + np.array([-mb * l * math.sin(th) * dth**2, 0.0])
+        q, dq, M_q, h_q, G_q = _in_q(system, np.array([x, th]), np.array([dx, dth]), M_r, h_r, G_r)
+        np.testing.assert_allclose(system.mass_matrix(q[None])[0], M_q, atol=TOL)
+        np.testing.assert_allclose(system.gravity(q[None])[0], G_q, atol=TOL)
+        np.testing.assert_allclose(system.bias(q[None], dq[None])[0], h_q, atol=TOL)
+
+
+def test_sensor_link_of_1e5_kg_with_a_bad_inertia_is_massless():
+    system = shapeplan.load(WILD / "ros2_balancer_footprint.urdf")
+    assert "link 'imu_link' (line 84): mass 1e-05 kg is 1.09e-06 of the robot's 9.20001 kg (below 1e-05) and its " \
+           "inertia is not positive semi-definite: taken as massless" in system.model_info.warnings
+
+
+def test_drake_sphere_wheels_without_limits_are_motors_through_their_transmissions():
+    system = shapeplan.load(WILD / "drake_floating_two_wheeler.urdf")
+    info = system.model_info
+    assert (info.root, info.ground.kind, info.ground.links) == ("floating", "wheel", ("left_wheel", "right_wheel"))
+    assert system.coordinates.actuators == ("left_wheel_joint+right_wheel_joint",)
+
+
+# A ballbot on a Gazebo gimbal (two revolute joints) is the ballbot on a spherical joint ----------
+
+
+def _spherical_twin(text: str) -> str:
+    """The gimbal ballbot with its two revolute joints and dummy written as one spherical joint."""
+    start = text.index('  <joint name="ball_joint_x"')
+    end = text.index('  <link name="ball_link">')
+    sph = ('  <joint name="ball_joint" type="spherical">\n    <parent link="base_link"/>\n'
+           '    <child link="ball_link"/>\n  </joint>\n')
+    text = text[:start] + sph + text[end:]
+    return text[:text.index("  <transmission")] + "</robot>\n"
+
+
+def test_gimbal_ballbot_equals_its_spherical_twin(tmp_path):
+    text = (WILD / "ballbot_dummy_links_gazebo.urdf").read_text()
+    massless = text.replace('<inertial><mass value="0.001"/><inertia ixx="1e-9" ixy="0" ixz="0" iyy="1e-9" iyz="0" '
+                            'izz="1e-9"/></inertial>', "")
+    path = _write(tmp_path, "gimbal.urdf", massless)
+    assert shapeplan.load(path).coordinates.actuators == ("ball_joint_x", "ball_joint_y")  # the transmissions
+    # named about y, then x: the twin's order (its spherical joint's inputs about y, then x)
+    gimbal = shapeplan.load(path, actuated=["ball_joint_y", "ball_joint_x"])
+    twin = shapeplan.load(_write(tmp_path, "twin.urdf", _spherical_twin(text)), actuated=["ball_joint"])
+    assert twin.coordinates.actuators == ("ball_joint_y", "ball_joint_x")
+    assert same_dynamics(gimbal, twin) < TOL  # M, h, G and F
+
+
+def test_gimbal_ballbot_as_published_says_its_dummy_rides_with_the_body():
+    system = shapeplan.load(WILD / "ballbot_dummy_links_gazebo.urdf")
+    info = system.model_info
+    assert (info.ground.kind, info.ground.link, info.ground.radius_m) == ("ball", "ball_link", 0.1)
+    assert "the gimbal's link(s) 'ball_dummy' (0.001 kg) between ball and body ride with the body" in info.warnings
+    np.testing.assert_allclose(system.effort_limits, [40.0, 40.0])
+
+
+def test_gimbal_joint_about_the_vertical_is_held_still(tmp_path):
+    text = (WILD / "ballbot_dummy_links_gazebo.urdf").read_text()
+    # a third, vertical joint (turntable) under the two horizontal ones, through another dummy
+    text = text.replace('<child link="ball_link"/>\n    <axis xyz="0 1 0"/>',
+                        '<child link="ball_dummy2"/>\n    <axis xyz="0 1 0"/>').replace(
+        '  <link name="ball_link">',
+        '  <link name="ball_dummy2"/>\n  <joint name="ball_joint_z" type="continuous">\n'
+        '    <parent link="ball_dummy2"/><child link="ball_link"/><axis xyz="0 0 1"/>\n  </joint>\n'
+        '  <link name="ball_link">')
+    system = shapeplan.load(_write(tmp_path, "b.urdf", text))
+    assert system.coordinates.actuators == ("ball_joint_x", "ball_joint_y")
+    assert "joint 'ball_joint_z' turns the ball about the vertical, which the model does not (no spin): it is " \
+           "held still" in system.model_info.warnings
+
+
+def test_ball_on_one_revolute_joint_is_a_wheel(tmp_path):
+    text = (WILD / "ballbot_dummy_links_gazebo.urdf").read_text()
+    # the x joint welded: a sphere on one revolute joint through its centre is a point-contact wheel
+    text = text.replace('<joint name="ball_joint_x" type="revolute">', '<joint name="ball_joint_x" type="fixed">')
+    system = shapeplan.load(_write(tmp_path, "b.urdf", text))
+    assert (system.model_info.ground.kind, system.n) == ("wheel", 2)
+
+
+# Locked gearbox joints, mesh wheels ------------------------------------------------------------
+
+
+def test_wheel_behind_a_locked_gearbox_joint_turns_with_its_motor(tmp_path):
+    text = (WILD / "segway_gearbox_caster.urdf").read_text()
+    locked = shapeplan.load(WILD / "segway_gearbox_caster.urdf", lock={"*backlash*": 0.0})
+    welded = text
+    for side in ("left", "right"):
+        welded = welded.replace(f'<joint name="{side}_backlash_joint" type="revolute">',
+                                f'<joint name="{side}_backlash_joint" type="fixed">')
+    fixed = shapeplan.load(_write(tmp_path, "segway.urdf", welded))
+    assert locked.model_info.ground.links == ("left_wheel", "right_wheel")  # not the caster
+    assert locked.model_info.ground.radius_m == 0.24
+    assert locked.coordinates.actuators == ("left_motor_joint+right_motor_joint",)
+    np.testing.assert_allclose(locked.effort_limits, [60.0])
+    assert same_dynamics(locked, fixed) < TOL
+
+
+def test_gearbox_joint_left_free_is_named():
+    with pytest.raises(ModelError, match=r"joint 'left_motor_joint' \(continuous\) lies between the body and the "
+                                         r"ground contact 'left_wheel'"):
+        shapeplan.load(WILD / "segway_gearbox_caster.urdf")
+
+
+def test_mesh_wheels_take_the_lowest_axle_from_a_ground_radius_alone(tmp_path):
+    mesh = shapeplan.load(WILD / "wheel_legged_mesh.urdf")
+    ground = mesh.model_info.ground
+    assert (ground.kind, ground.links, ground.radius_m) == ("wheel", ("l_wheel_link", "r_wheel_link"), 0.065)
+    assert ground.source == "lowest continuous-joint axle; sidecar [ground] radius"
+    # the same robot with cylinder collisions on its wheels needs no radius
+    text = (WILD / "wheel_legged_mesh.urdf").read_text()
+    for side in ("l", "r"):
+        text = text.replace(f'<collision><geometry><mesh filename="package://wheel_legged/meshes/{side}_wheel_link.STL"/>'
+                            '</geometry></collision>',
+                            '<collision><origin rpy="1.5707963267948966 0 0"/><geometry><cylinder radius="0.065" '
+                            'length="0.03"/></geometry></collision>')
+    _write(tmp_path, "wl.shapeplan.toml", '[lock]\n"*_hip_joint" = 0.0\n"*_knee_joint" = 0.0\n')
+    cylinders = shapeplan.load(_write(tmp_path, "wl.urdf", text))
+    assert cylinders.model_info.ground.source.startswith("collision cylinders of links")
+    assert same_dynamics(mesh, cylinders) < TOL
+    # the body COM 3 cm ahead of the hips: the upright leans back, atan(m_b d / sum m_i z_i)
+    heights = 5.2 * (0.05 + 0.36) + 2 * 0.6 * 0.27 + 2 * 0.4 * 0.09
+    assert mesh.coordinates.r_eq[1] == pytest.approx(-math.atan2(5.2 * 0.03, heights), abs=1e-9)
+
+
+# Cart-poles and a pendulum-driven sphere ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("name, upright, rate", [
+    # Drake's pole hangs at 0 (COM 0.5 m below the pin, no rotational inertia): upright at -pi, sqrt(g / l)
+    ("cartpole_drake_hanging.urdf", -math.pi, math.sqrt(G / 0.5)),
+    # pole 0.2 kg at 0.5 m, 0.0167 kg m^2 about its COM: sqrt(m g l / (I + m l^2))
+    ("cartpole_gazebo_rail.urdf", 0.0, math.sqrt(0.2 * G * 0.5 / (0.0167 + 0.2 * 0.25))),
+])
+def test_cartpole_upright_and_unstable_rate(name, upright, rate):
+    import json
+    result = run_cli("check", str(WILD / name), "--json")
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    system = shapeplan.load(WILD / name)
+    angle = system.coordinates.r_eq[-1]  # -pi and pi are the same upright
+    assert (math.cos(angle), math.sin(angle)) == pytest.approx((math.cos(upright), math.sin(upright)), abs=1e-9)
+    hyperbolic = next(p for p in report["properties"] if p["id"] == "hyperbolic")
+    assert hyperbolic["evidence"]["rates"] == pytest.approx([rate], rel=1e-6)
+
+
+def test_pendulum_driven_sphere_is_told_it_hangs():
+    result = run_cli("check", str(WILD / "pendulum_sphere_gazebo.urdf"))
+    assert result.returncode == 1
+    assert "warning: the 3 kg inside ball 'shell_link' hangs 120 mm below its centre at the reference pose: a " \
+           "pendulum-driven sphere, stable hanging, is not a balancing robot" in result.stderr
+
+
+@pytest.mark.parametrize("value", ["0", "1", "1e308"])
+def test_locking_a_wheel_joint_is_refused_naming_it(value):
+    result = run_cli("check", str(WILD / "ros2_balancer_footprint.urdf"), "--lock", f"wheel_left_joint={value}")
+    assert result.returncode == 2
+    assert "ros2_balancer_footprint.urdf:36: wheel link 'wheel_left_link' turns only on locked joint(s) " \
+           "'wheel_left_joint'; a wheel on the ground must turn: leave its motor joint unlocked" in result.stderr
+
+
+def test_locking_gearbox_and_motor_names_both():
+    with pytest.raises(ModelError, match=r"wheel link 'left_wheel' turns only on locked joint\(s\) "
+                                         r"'left_backlash_joint', 'left_motor_joint'"):
+        shapeplan.load(WILD / "segway_gearbox_caster.urdf", lock={"*backlash*": 0.0, "left_motor_joint": 0.0})
