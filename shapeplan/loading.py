@@ -34,7 +34,7 @@ from .model_info import ModelInfo
 from .robots import ERD_PREFIX, bundled_robots, bundled_urdf, erd_urdf
 from .spec import Spec, find_spec, load_spec, resolve_couplings
 from .structure import decoupling_transform, find_equilibrium, split_external_shape
-from .system import Chart, Coordinates, System
+from .system import Chart, Coordinates, System, mass_derivatives_at
 
 __all__ = ["load", "resolve_target"]
 
@@ -314,15 +314,20 @@ def load(
         return Gc.T @ pin.computeGeneralizedGravity(model, data, chart((Gc @ r + offset)[None])[0])
 
     def gravity_jacobian(r):
-        dG = pin.computeGeneralizedGravityDerivatives(model, data, chart((Gc @ r + offset)[None])[0])
-        return Gc.T @ np.array(dG) @ Gc
+        u = Gc @ r + offset
+        dG = pin.computeGeneralizedGravityDerivatives(model, data, chart.single(u))
+        return Gc.T @ np.array(dG).reshape(model.nv, model.nv) @ chart.tangent_map(u, Gc)
+
+    def mass_derivatives(r):
+        u = Gc @ r + offset
+        return mass_derivatives_at(model, data, chart.single(u), chart.tangent_map(u, Gc), Gc)
 
     def potential(r):
         return float(pin.computePotentialEnergy(model, data, chart((Gc @ r + offset)[None])[0]))
 
     rng = np.random.default_rng(seed)
     samples = rng.uniform(-0.5, 0.5, size=(4 if len(names) > 12 else 6, len(names)))
-    external, shape, max_dM, scale = split_external_shape(mass, samples)
+    external, shape, max_dM, scale = split_external_shape(mass, mass_derivatives, samples)
     if np.linalg.matrix_rank(mass(np.zeros(len(names)))) < len(names):
         massless = _massless_coordinates(mass, names)
         raise ModelError(

@@ -11,11 +11,9 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.optimize import least_squares
 
 __all__ = [
     "SPLIT_TOLERANCE",
-    "inertia_derivatives",
     "split_external_shape",
     "Equilibrium",
     "find_equilibrium",
@@ -24,27 +22,21 @@ __all__ = [
 
 #: A coordinate is external when max ``|∂M/∂r_k|`` <= SPLIT_TOLERANCE * max ``|M|`` (per unit of r_k).
 SPLIT_TOLERANCE = 1e-7
-_FD_STEP = 1e-6
-
-
-def inertia_derivatives(mass: Callable[[np.ndarray], np.ndarray], r: np.ndarray) -> np.ndarray:
-    """Central-difference ∂M/∂r_k at ``r`` (n,), shape (n, n, n) indexed [k, i, j]."""
-    n = r.size
-    out = np.empty((n, n, n))
-    for k in range(n):
-        e = np.zeros(n)
-        e[k] = _FD_STEP
-        out[k] = (mass(r + e) - mass(r - e)) / (2 * _FD_STEP)
-    return out
+#: Gravity-function evaluations allowed per start of the equilibrium search.
+_MAX_EVALUATIONS = 100
 
 
 def split_external_shape(
-    mass: Callable[[np.ndarray], np.ndarray], samples: np.ndarray
+    mass: Callable[[np.ndarray], np.ndarray],
+    mass_derivatives: Callable[[np.ndarray], np.ndarray],
+    samples: np.ndarray,
 ) -> tuple[list[int], list[int], np.ndarray, float]:
     """Split coordinates into external (M independent of them) and shape variables.
 
     Args:
         mass: ``r`` (n,) -> M (n, n).
+        mass_derivatives: ``r`` (n,) -> ∂M/∂r (n, n, n) indexed [k, i, j] (analytic, from
+            Pinocchio's RNEA derivatives: :func:`shapeplan.system.mass_derivatives_at`).
         samples: Configurations to test, shape (S, n). ∂M/∂r_k ≡ 0 on an open set means
             everywhere for these analytic functions, so any spread of samples will do.
 
@@ -57,7 +49,7 @@ def split_external_shape(
     scale = 0.0
     for r in samples:
         scale = max(scale, float(np.abs(mass(r)).max()))
-        dM = inertia_derivatives(mass, r)
+        dM = mass_derivatives(r)
         max_dM = np.maximum(max_dM, np.abs(dM).reshape(n, -1).max(axis=1))
     tol = SPLIT_TOLERANCE * max(scale, 1e-12)
     external = [k for k in range(n) if max_dM[k] <= tol]
@@ -138,17 +130,21 @@ def find_equilibrium(
         r[idx] = z
         return (N.T @ gravity_jacobian(r))[:, idx]
 
-    jac = jacobian if gravity_jacobian is not None else "2-point"
+    jac = jacobian if gravity_jacobian is not None else _forward_difference(residual)
     rng = np.random.default_rng(seed)
     seeds = [np.clip(np.zeros(idx.size), lo, hi)] + list(rng.uniform(lo, hi, size=(starts, idx.size)))
     found: list[tuple[float, float, np.ndarray, float]] = []
     for z0 in seeds:
-        sol = least_squares(residual, z0, jac=jac, bounds=(lo, hi), xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=100)
-        res = float(np.abs(sol.fun).max(initial=0.0))
-        if res <= 1e-9 * scale:
+        z, fun = _bounded_least_squares(residual, jac, z0, lo, hi)
+        res = float(np.abs(fun).max(initial=0.0))
+        # A zero the projected steps walked onto the edge of the search box is where the box stopped
+        # them (a gimbal's corner, say), not a pose; one at the start itself (a gripper at its limit) is.
+        tiny = 1e-9 * (1.0 + np.abs(z))
+        walked_to_edge = np.any((np.minimum(z - lo, hi - z) <= tiny) & (np.abs(z - z0) > tiny))
+        if res <= 1e-9 * scale and not walked_to_edge:
             r = r0.copy()
-            r[idx] = sol.x
-            found.append((float(potential(r)), float(np.linalg.norm(sol.x)), r, res))
+            r[idx] = z
+            found.append((float(potential(r)), float(np.linalg.norm(z)), r, res))
     if not found:
         return Equilibrium(r0, float(np.abs(residual(np.zeros(idx.size))).max()), float(potential(r0)), 0, False)
     top = max(v for v, *_ in found)
@@ -160,6 +156,72 @@ def find_equilibrium(
         if all(np.abs(f[2] - g).max() > 1e-6 for g in distinct):
             distinct.append(f[2])
     return Equilibrium(best[2], best[3], best[0], len(distinct), True)
+
+
+def _forward_difference(fun: Callable[[np.ndarray], np.ndarray]) -> Callable[[np.ndarray], np.ndarray]:
+    """Jacobian of ``fun`` by forward differences (step ``sqrt(eps)`` relative to each coordinate)."""
+
+    def jacobian(z: np.ndarray) -> np.ndarray:
+        f0 = fun(z)
+        out = np.empty((f0.size, z.size))
+        for k in range(z.size):
+            step = np.sqrt(np.finfo(float).eps) * max(1.0, abs(z[k]))
+            e = z.copy()
+            e[k] += step
+            out[:, k] = (fun(e) - f0) / step
+        return out
+
+    return jacobian
+
+
+def _bounded_least_squares(
+    fun: Callable[[np.ndarray], np.ndarray],
+    jac: Callable[[np.ndarray], np.ndarray],
+    z0: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A zero of ``fun`` in the box ``[lo, hi]``: Levenberg–Marquardt with projected steps.
+
+    Small and dependency-free (the checker runs it at every load, and scipy's optimiser costs
+    more to import than the whole check): quadratic convergence near a regular zero, the
+    damping takes over near singular Jacobians. At most :data:`_MAX_EVALUATIONS` evaluations
+    of ``fun``.
+
+    Returns:
+        ``(z, fun(z))``: the best point found (shape of ``z0``) and its residual.
+    """
+    z = np.clip(np.asarray(z0, float), lo, hi)
+    f = fun(z)
+    cost = float(f @ f)
+    damping = None
+    evaluations = 1
+    while evaluations < _MAX_EVALUATIONS and cost > 0.0:
+        J = jac(z)
+        H = J.T @ J
+        g = J.T @ f
+        if damping is None:
+            damping = 1e-3 * max(float(np.diag(H).max(initial=0.0)), 1e-300)
+        while evaluations < _MAX_EVALUATIONS:
+            try:
+                step = np.linalg.solve(H + damping * np.eye(z.size), -g)
+            except np.linalg.LinAlgError:
+                step = np.zeros_like(z)
+            trial = np.clip(z + step, lo, hi)
+            moved = float(np.abs(trial - z).max(initial=0.0))
+            if moved <= 1e-15 * (1.0 + float(np.abs(z).max(initial=0.0))):
+                return z, f  # no representable progress left: a zero, or a minimum of |f| on the box
+            f_trial = fun(trial)
+            evaluations += 1
+            cost_trial = float(f_trial @ f_trial)
+            if np.isfinite(cost_trial) and cost_trial < cost:
+                z, f, cost = trial, f_trial, cost_trial
+                damping = max(damping / 3.0, 1e-300)
+                break
+            damping *= 4.0
+            if not np.isfinite(damping):
+                return z, f
+    return z, f
 
 
 def decoupling_transform(

@@ -35,7 +35,7 @@ import pinocchio as pin
 from .errors import InputError
 from .model_info import ModelInfo
 
-__all__ = ["System", "Chart"]
+__all__ = ["System", "Chart", "mass_derivatives_at"]
 
 #: Cores this process may run on.
 _CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
@@ -125,6 +125,27 @@ def rnea_threads(batch: int) -> int:
 _POOL_SIZE = max(2, _CORES)
 
 
+def mass_derivatives_at(model: pin.Model, data: pin.Data, qf: np.ndarray, D: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """∂(Pᵀ M P)/∂r at one configuration, shape (n, n, n), [k, i, j] = ∂M_ij/∂r_k.
+
+    Column j of M is the RNEA at zero velocity and unit acceleration e_j minus gravity, so
+    ``∂(M e_j)/∂q = ∂RNEA(q, 0, e_j)/∂q − ∂G/∂q`` (Pinocchio has no binding for ∂M/∂q).
+
+    Args:
+        qf: Pinocchio configuration (nq,).
+        D: Tangent map ``∂(tangent of q)/∂r`` (nv, n) (:meth:`Chart.tangent_map`).
+        P: Velocity map ``v = P ṙ`` (nv, n).
+    """
+    nv, n = P.shape
+    zero = np.zeros(nv)
+    dG = pin.computeGeneralizedGravityDerivatives(model, data, qf).copy()  # views into data: copy
+    dMP = np.empty((n, nv, n))  # [k, :, j]: ∂(M_full P e_j)/∂r_k
+    for j in range(n):
+        dtau = pin.computeRNEADerivatives(model, data, qf, zero, P[:, j].copy())[0]
+        dMP[:, :, j] = ((np.asarray(dtau).reshape(nv, nv) - dG.reshape(nv, nv)) @ D).T
+    return np.einsum("ai,kaj->kij", P, dMP)
+
+
 class Chart:
     """Map from a full velocity-space vector ``u`` (nv_full,) to Pinocchio's ``q`` (nq,).
 
@@ -161,6 +182,12 @@ class Chart:
         q[cq] = np.cos(u[cv])
         q[cq + 1] = np.sin(u[cv])
         return q
+
+    def tangent_map(self, u: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """``∂(tangent of q)/∂(coordinates)`` (nv_full, n) at ``u`` (nv_full,), for ``u = P r + u0``."""
+        if not self.general:  # additive chart: d integrate(neutral, u)/du = I
+            return P
+        return pin.dIntegrate(self.model, self.neutral, u, pin.ARG1) @ P
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
         """``u`` (N, nv_full) -> ``q`` (N, nq)."""
@@ -372,9 +399,7 @@ class System:
 
     def _tangent_map(self, qf: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``D = ∂(tangent of q_full)/∂q`` (nv_full, n): the chart's Jacobian times ``P``."""
-        if not self._chart.general:  # additive chart: d integrate(neutral, u)/du = I
-            return self.P
-        return pin.dIntegrate(self.model, self._chart.neutral, u, pin.ARG1) @ self.P
+        return self._chart.tangent_map(u, self.P)
 
     def gravity_jacobian(self, q) -> np.ndarray:
         """∂G/∂q from Pinocchio's analytic gravity derivatives, shape (N, n, n), [i, k] = ∂G_i/∂q_k."""
@@ -396,18 +421,9 @@ class System:
         q = _as_batch(q, self.n, "q")
         U = q @ self.P.T + self._u0
         Qf = self._chart(U)
-        nv = self.model.nv
-        zero = np.zeros(nv)
         out = np.empty((q.shape[0], self.n, self.n, self.n))
         for i, qf in enumerate(Qf):
-            D = self._tangent_map(qf, U[i])
-            dG = pin.computeGeneralizedGravityDerivatives(self.model, self._data, qf).copy()
-            # dM_full[k][:, j] = (∂(M e_j)/∂q_tangent) D[:, k], for the columns P[:, j'] of M P
-            dMP = np.empty((self.n, nv, self.n))  # [k, :, j]: ∂(M_full P e_j)/∂q_k
-            for j in range(self.n):
-                dtau = pin.computeRNEADerivatives(self.model, self._data, qf, zero, self.P[:, j].copy())[0]
-                dMP[:, :, j] = ((dtau - dG) @ D).T
-            out[i] = np.einsum("ai,kaj->kij", self.P, dMP)
+            out[i] = mass_derivatives_at(self.model, self._data, qf, self._tangent_map(qf, U[i]), self.P)
         return out
 
     def energy(self, q, dq) -> np.ndarray:
