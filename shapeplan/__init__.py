@@ -16,6 +16,8 @@ tracking by stable inversion, on models loaded with Pinocchio.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from .errors import (
     ActuationError,
     InputError,
@@ -26,14 +28,49 @@ from .errors import (
     SpecError,
     TrajectoryError,
 )
-from .loading import load
-from .planner import plan
-from .properties import PropertyReport, PropertyResult, check
-from .robots import bundled_robots
-from .rollout import Rollout
-from .shape_plan import ShapePlan
-from .simulation import Push, simulate
-from .system import System
+
+if TYPE_CHECKING:  # for static tools; at run time these load on first use (``__getattr__`` below)
+    from .loading import load
+    from .planner import plan
+    from .properties import PropertyReport, PropertyResult, check
+    from .robots import bundled_robots
+    from .rollout import Rollout
+    from .shape_plan import ShapePlan
+    from .simulation import Push, simulate
+    from .system import System
+
+#: Public names defined in submodules, imported on first use: ``import shapeplan`` stays as
+#: light as Pinocchio itself, and scipy's optimiser, matplotlib, meshcat and yourdfpy load only
+#: with the module that needs them.
+_LAZY = {
+    "load": "loading",
+    "plan": "planner",
+    "PropertyReport": "properties",
+    "PropertyResult": "properties",
+    "check": "properties",
+    "bundled_robots": "robots",
+    "Rollout": "rollout",
+    "ShapePlan": "shape_plan",
+    "Push": "simulation",
+    "simulate": "simulation",
+    "System": "system",
+}
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'shapeplan' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __version__ = "0.1.0"
 

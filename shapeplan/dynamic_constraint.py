@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.interpolate import make_interp_spline
 
 from .errors import PlanningError
 from .system import System
@@ -148,6 +147,8 @@ def integrate_twice(t: np.ndarray, a: np.ndarray, y0: np.ndarray, v0: np.ndarray
     Returns:
         Position and velocity, each (N, p).
     """
+    from scipy.interpolate import make_interp_spline  # planning only: the checker does not pay its import
+
     spline = make_interp_spline(t, a, k=5)
     v = spline.antiderivative(1)
     y = spline.antiderivative(2)
@@ -168,6 +169,8 @@ def double_integration_operator(t: np.ndarray) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def _unit_double_integration(n: int) -> np.ndarray:
+    from scipy.interpolate import make_interp_spline
+
     s = np.linspace(0.0, 1.0, n)
     spline = make_interp_spline(s, np.eye(n), k=5)
     v = spline.antiderivative(1)
