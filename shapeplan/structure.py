@@ -14,7 +14,6 @@ import numpy as np
 
 __all__ = [
     "SPLIT_TOLERANCE",
-    "inertia_derivatives",
     "split_external_shape",
     "Equilibrium",
     "find_equilibrium",
@@ -25,27 +24,19 @@ __all__ = [
 SPLIT_TOLERANCE = 1e-7
 #: Gravity-function evaluations allowed per start of the equilibrium search.
 _MAX_EVALUATIONS = 100
-_FD_STEP = 1e-6
-
-
-def inertia_derivatives(mass: Callable[[np.ndarray], np.ndarray], r: np.ndarray) -> np.ndarray:
-    """Central-difference ∂M/∂r_k at ``r`` (n,), shape (n, n, n) indexed [k, i, j]."""
-    n = r.size
-    out = np.empty((n, n, n))
-    for k in range(n):
-        e = np.zeros(n)
-        e[k] = _FD_STEP
-        out[k] = (mass(r + e) - mass(r - e)) / (2 * _FD_STEP)
-    return out
 
 
 def split_external_shape(
-    mass: Callable[[np.ndarray], np.ndarray], samples: np.ndarray
+    mass: Callable[[np.ndarray], np.ndarray],
+    mass_derivatives: Callable[[np.ndarray], np.ndarray],
+    samples: np.ndarray,
 ) -> tuple[list[int], list[int], np.ndarray, float]:
     """Split coordinates into external (M independent of them) and shape variables.
 
     Args:
         mass: ``r`` (n,) -> M (n, n).
+        mass_derivatives: ``r`` (n,) -> ∂M/∂r (n, n, n) indexed [k, i, j] (analytic, from
+            Pinocchio's RNEA derivatives: :func:`shapeplan.system.mass_derivatives_at`).
         samples: Configurations to test, shape (S, n). ∂M/∂r_k ≡ 0 on an open set means
             everywhere for these analytic functions, so any spread of samples will do.
 
@@ -58,7 +49,7 @@ def split_external_shape(
     scale = 0.0
     for r in samples:
         scale = max(scale, float(np.abs(mass(r)).max()))
-        dM = inertia_derivatives(mass, r)
+        dM = mass_derivatives(r)
         max_dM = np.maximum(max_dM, np.abs(dM).reshape(n, -1).max(axis=1))
     tol = SPLIT_TOLERANCE * max(scale, 1e-12)
     external = [k for k in range(n) if max_dM[k] <= tol]
