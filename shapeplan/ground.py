@@ -954,6 +954,41 @@ def _mass_on_axle(tree: ET.Element, description, link: str, placements, centre: 
                      f"{where}, so that gravity does not turn the {what}")
 
 
+def _joints_on_axle(tree: ET.Element, description, contact: _Contact, placements, c: np.ndarray, a: np.ndarray,
+                    warnings: list[str]) -> dict[str, np.ndarray]:
+    """Move each wheel joint a CAD export put a little off the common axle onto it, saying so.
+
+    Coaxial partners are accepted within ``PARTNER_RTOL * r`` of one axle line; a wheel turning
+    about its own line that far off the modelled axle would swing its mass about it, and the
+    inertia would change with the ground position. Returns the placements after the move.
+    """
+    moved = dict(placements)
+    for link in contact.links:
+        joint_name = _wheel_axis(description, link, placements, a)[1]
+        if joint_name is None:
+            continue
+        joint = description.joints[joint_name]
+        d = placements[joint.child][:3, 3] - c
+        off = d - a * float(a @ d)
+        size = float(np.linalg.norm(off))
+        if size <= 1e-12:
+            continue
+        el = next(e for e in tree.findall("joint") if e.get("name") == joint_name)
+        origin = el.find("origin")
+        if origin is None:
+            origin = ET.SubElement(el, "origin")
+        origin.set("xyz", _fmt(np.asarray(joint.xyz, dtype=float) - placements[joint.parent][:3, :3].T @ off))
+        origin.set("rpy", _fmt(joint.rpy))
+        below = [joint.child]
+        for child in below:  # the wheel and everything fixed below it move with the joint
+            moved[child] = moved[child].copy()
+            moved[child][:3, 3] -= off
+            below.extend(j.child for j in description.joints.values() if j.parent == child)
+        warnings.append(f"joint '{joint_name}' of wheel '{link}' is {size * 1e3:.3g} mm off the common axle of "
+                        f"{', '.join(repr(n) for n in contact.links)} (a CAD export's offset): moved onto it")
+    return moved
+
+
 def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Contact, placements, locked, warnings):
     r = contact.radius
     c = contact.centre
@@ -966,6 +1001,7 @@ def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Cont
     world = w.world()
     gx_link_name = w.link("axle_center")
     gx = w.joint("ground_x", "prismatic", world, gx_link_name, (0, 0, r), (0, 0, 0), h, _GROUND_LIMIT)
+    placements = _joints_on_axle(tree, description, contact, placements, c, a, warnings)
     for link in contact.links:
         _mass_on_axle(tree, description, link, placements, c, a, r, warnings)
     if free.link in contact.links or _wheel_axis(description, contact.links[0], placements, a)[1] is None:

@@ -222,3 +222,17 @@ def test_locking_gearbox_and_motor_names_both():
     with pytest.raises(ModelError, match=r"wheel link 'left_wheel' turns only on locked joint\(s\) "
                                          r"'left_backlash_joint', 'left_motor_joint'"):
         shapeplan.load(WILD / "segway_gearbox_caster.urdf", lock={"*backlash*": 0.0, "left_motor_joint": 0.0})
+
+
+def test_wheel_joints_a_cad_export_put_apart_are_moved_onto_one_axle(tmp_path):
+    text = (WILD / "ros2_balancer_footprint.urdf").read_text()
+    right = '<origin xyz="0 -0.19 0" rpy="-1.5708 0 0"/>'
+    # the right wheel's joint 0.8 mm above the left's: each is 0.4 mm off their common axle
+    apart = shapeplan.load(_write(tmp_path, "apart.urdf", text.replace(right, right.replace("0 -0.19 0", "0 -0.19 0.0008"))))
+    both = text.replace(right, right.replace("0 -0.19 0", "0 -0.19 0.0004")).replace(
+        '<origin xyz="0 0.19 0" rpy="-1.5708 0 0"/>', '<origin xyz="0 0.19 0.0004" rpy="-1.5708 0 0"/>')
+    aligned = shapeplan.load(_write(tmp_path, "aligned.urdf", both))
+    assert "joint 'wheel_right_joint' of wheel 'wheel_right_link' is 0.4 mm off the common axle of " \
+           "'wheel_left_link', 'wheel_right_link' (a CAD export's offset): moved onto it" in apart.model_info.warnings
+    assert apart.coordinates.external_names == ["ground_x"]
+    assert same_dynamics(apart, aligned) < TOL
