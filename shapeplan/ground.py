@@ -28,7 +28,11 @@ gravity along -z: a sphere on a spherical joint (or the root) is a ball; a horiz
 or a sphere turned by a continuous joint (Gazebo's point-contact wheels), is a wheel. Wheels
 with mesh collisions under a ROS ``base_footprint`` root (on the ground, REP 120) take their
 radius from the axle's height above it. Otherwise the sidecar's ``[ground]`` table names the
-link, radius or kind. Every link, visual and collision of the file is kept as written;
+link, radius or kind; a radius alone (mesh collisions) stands the robot on the child of its
+body-ball spherical joint or on its lowest continuous-joint axle. A ball may also turn on two
+revolute joints with orthogonal axes through its centre (Gazebo's gimbal), each a drive.
+Locked joints are welds past the reference pose: a wheel behind a locked gearbox joint turns
+on the motor joint above it. Every link, visual and collision of the file is kept as written;
 only the joints between world, body and contact change: the generated joints end in massless
 frames at the contact centre, and the file's links hang from them by fixed joints. The
 re-rooted text then goes through the ordinary loading pipeline.
@@ -431,10 +435,16 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
     footprint = _footprint_contact(description, free, placements) if kind != "ball" else None
     if footprint is not None and not any(s.link in footprint.links and s.fits(kind) for s in known):
         return footprint  # wheels without a usable collision (meshes): their radius from the footprint
-    if ground is not None and ground.radius is not None and kind != "ball" and not any(s.fits(kind) for s in known):
-        # [ground] radius alone, wheels drawn from meshes (CAD exports): the lowest axle
+    if ground is not None and ground.radius is not None and not any(s.fits(kind) for s in known):
+        # [ground] radius alone, the ball or wheels drawn from meshes (CAD exports): the child of the
+        # body-ball spherical joint, or the lowest axle
+        balls = [j for j in description.joints.values() if j.type == "spherical" and j.child in placements]
+        if balls and kind != "wheel":
+            centre = placements[balls[0].child][:3, 3]
+            return _Contact("ball", (balls[0].child,), centre, ground.radius, np.zeros(3),
+                            f"child of spherical joint '{balls[0].name}'; sidecar [ground] radius")
         axle = _axle_contact(description, placements, ground.radius,
-                             "lowest continuous-joint axle; sidecar [ground] radius")
+                             "lowest continuous-joint axle; sidecar [ground] radius") if kind != "ball" else None
         if axle is not None:
             return axle
     if not known:

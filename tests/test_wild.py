@@ -236,3 +236,17 @@ def test_wheel_joints_a_cad_export_put_apart_are_moved_onto_one_axle(tmp_path):
            "'wheel_left_link', 'wheel_right_link' (a CAD export's offset): moved onto it" in apart.model_info.warnings
     assert apart.coordinates.external_names == ["ground_x"]
     assert same_dynamics(apart, aligned) < TOL
+
+
+def test_mesh_ball_takes_the_spherical_joints_child_from_a_ground_radius_alone(tmp_path):
+    text = (WILD / "ballbot_arms_pybullet.urdf").read_text()
+    mesh = text.replace('<collision><geometry><sphere radius="0.125"/></geometry></collision>',
+                        '<collision><geometry><mesh filename="meshes/ball.stl"/></geometry></collision>')
+    _write(tmp_path, "mesh.shapeplan.toml", '[ground]\nradius = 0.125\n')
+    lock = {"J?A*": 0.0, "J?F*": 0.0}
+    from_mesh = shapeplan.load(_write(tmp_path, "mesh.urdf", mesh), actuated=["Joint_Ball"], lock=lock)
+    sphere = shapeplan.load(WILD / "ballbot_arms_pybullet.urdf", actuated=["Joint_Ball"], lock=lock)
+    ground = from_mesh.model_info.ground
+    assert (ground.kind, ground.link, ground.radius_m) == ("ball", "Link_Ball", 0.125)
+    assert ground.source == "child of spherical joint 'Joint_Ball'; sidecar [ground] radius"
+    assert same_dynamics(from_mesh, sphere) < TOL
