@@ -113,7 +113,7 @@ class OutputCoefficients:
 
 
 def output_coefficients(system: System, qs, dqs) -> OutputCoefficients:
-    """:class:`OutputCoefficients` at shape states ``qs``, ``dqs`` (each (N, m)); ``n + 2`` batched RNEA calls."""
+    """:class:`OutputCoefficients` at shape states ``qs``, ``dqs`` (each (N, m)); ``m + 1`` batched RNEA calls."""
     M_sx, M_ss, h = system.shape_coefficients(qs, dqs)
     B, BC_s = output_coupling(system, M_sx)
     return OutputCoefficients(B, M_ss - BC_s, h, M_sx)

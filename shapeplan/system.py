@@ -357,6 +357,18 @@ class System:
         # Eigen returns a vector when one dimension is 1: restore (nv, N) before transposing
         return np.asarray(tau).reshape(self.model.nv, N).T
 
+    def _inertia_times(self, Qf: np.ndarray, A: np.ndarray) -> np.ndarray:
+        """``M(q) a`` for full arrays (N, nq), (N, nv) -> (N, nv): batched RNEA of the model without gravity."""
+        cached = getattr(self, "_weightless", None)
+        if cached is None or cached[0] is not self.model:  # built once per model (a perturbed twin has its own)
+            weightless = pin.Model(self.model)
+            weightless.gravity = pin.Motion.Zero()
+            cached = self._weightless = (self.model, pin.ModelPool(weightless, _POOL_SIZE))
+        N = Qf.shape[0]
+        Z = np.zeros((self.model.nv, N))
+        tau = pin.rneaInParallel(rnea_threads(N), cached[1], Qf.T, Z, A.T)
+        return np.asarray(tau).reshape(self.model.nv, N).T
+
     # ------------------------------------------------------------------ full dynamics
     def mass_matrix(self, q) -> np.ndarray:
         """Inertia matrix M(q) in [kg m^2]-type units, shape (N, n, n)."""
@@ -515,7 +527,7 @@ class System:
             qs, dqs: Shape trajectory and velocity, each (N, n_s).
 
         Returns:
-            ``(M_sx, M_ss, h_s)``: (N, n_s, n_x), (N, n_s, n_s), (N, n_s). Costs ``n + 2``
+            ``(M_sx, M_ss, h_s)``: (N, n_s, n_x), (N, n_s, n_s), (N, n_s). Costs ``n_s + 1``
             batched RNEA calls.
         """
         q = self._shape_full(qs)
@@ -525,12 +537,12 @@ class System:
         Qf = self.to_configuration(q)
         Ps = self.P[:, self.n_x :]
         Z = np.zeros((N, self.P.shape[0]))
-        grav = self._rnea(Qf, Z, Z) @ Ps
         h_s = self._rnea(Qf, dq @ self.P.T, Z) @ Ps
+        # M is symmetric: the shape rows of P^T M P are its shape columns, one weightless RNEA each
         M_s = np.empty((N, self.n_s, self.n))
-        for k in range(self.n):
-            A = np.ascontiguousarray(np.broadcast_to(self.P[:, k], (N, self.P.shape[0])))
-            M_s[:, :, k] = self._rnea(Qf, Z, A) @ Ps - grav
+        for j in range(self.n_s):
+            A = np.ascontiguousarray(np.broadcast_to(Ps[:, j], (N, self.P.shape[0])))
+            M_s[:, j, :] = self._inertia_times(Qf, A) @ self.P
         return M_s[:, :, : self.n_x], M_s[:, :, self.n_x :], h_s
 
     # ------------------------------------------------------------------ output
