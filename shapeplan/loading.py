@@ -300,6 +300,7 @@ def load(
     description, sidecar, lock_warnings = drop_locked_actuation(description, sidecar, locked)
     names, Gc, offset = _independent_coordinates(model, couplings)
     B_full, input_names = _actuation(description, model, sidecar, couplings, actuated, rerooted)
+    lock_warnings = tuple(lock_warnings) + (() if sidecar.actuators else _idle_drive_warning(rerooted, input_names))
     B_r = Gc.T @ B_full
 
     chart = Chart(model)
@@ -377,6 +378,18 @@ def load(
     for k, name in enumerate(input_names if rerooted is not None else ()):  # drive joints the ground model removed
         system.effort_limits[k] = min(system.effort_limits[k], rerooted.drive_limits.get(name, np.inf))
     return system
+
+
+def _idle_drive_warning(rerooted: Rerooted | None, input_names) -> tuple[str, ...]:
+    """One line when the ball or wheels stand on the ground with no motor on them (what to name)."""
+    if rerooted is None or not rerooted.drive_joints:
+        return ()
+    possible = {act.name for act in rerooted.drive_actuators(rerooted.drive_joints)}
+    if possible & set(input_names):
+        return ()
+    joints = ", ".join(rerooted.drive_joints)
+    return (f"no motor drives the {rerooted.contact.kind}: joint(s) {joints} have no <limit effort> > 0 and no "
+            f"<transmission>; name them with --actuated {joints.replace(', ', ',')} (or [[actuator]] in the sidecar)",)
 
 
 def _massless_coordinates(mass, names: list[str]) -> list[str]:

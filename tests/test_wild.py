@@ -250,3 +250,17 @@ def test_mesh_ball_takes_the_spherical_joints_child_from_a_ground_radius_alone(t
     assert (ground.kind, ground.link, ground.radius_m) == ("ball", "Link_Ball", 0.125)
     assert ground.source == "child of spherical joint 'Joint_Ball'; sidecar [ground] radius"
     assert same_dynamics(from_mesh, sphere) < TOL
+
+
+def test_wheels_with_pybullet_unlimited_effort_say_what_to_name(tmp_path):
+    text = (WILD / "ros2_balancer_footprint.urdf").read_text().replace(
+        '<limit effort="6.0" velocity="30.0"/>', '<limit effort="-1" velocity="-1"/>')
+    path = _write(tmp_path, "b.urdf", text)
+    idle = shapeplan.load(path)
+    assert idle.m == 0
+    assert "no motor drives the wheel: joint(s) wheel_left_joint, wheel_right_joint have no <limit effort> > 0 and " \
+           "no <transmission>; name them with --actuated wheel_left_joint,wheel_right_joint (or [[actuator]] in the " \
+           "sidecar)" in idle.model_info.warnings
+    named = shapeplan.load(path, actuated=["wheel_left_joint", "wheel_right_joint"])
+    assert named.m == 1 and not any(w.startswith("no motor") for w in named.model_info.warnings)
+    assert same_dynamics(named, shapeplan.load(WILD / "ros2_balancer_footprint.urdf")) < TOL
