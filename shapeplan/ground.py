@@ -26,8 +26,8 @@ The contact is the collision geometry lowest at the reference pose, which has ev
 (or at its locked value) and the root where the file (or its floating joint) puts it, with
 gravity along -z: a sphere on a spherical joint (or the root) is a ball; a horizontal cylinder,
 or a sphere turned by a continuous joint (Gazebo's point-contact wheels), is a wheel. Wheels
-with mesh collisions under a ROS ``base_footprint`` root (on the ground, REP 120) take their
-radius from the axle's height above it. Otherwise the sidecar's ``[ground]`` table names the
+with mesh collisions and a ROS ``base_footprint`` frame fixed to the body (on the ground, REP
+120) take their radius from the axle's height above it. Otherwise the sidecar's ``[ground]`` table names the
 link, radius or kind; a radius alone (mesh collisions) stands the robot on the child of its
 body-ball spherical joint or on its lowest continuous-joint axle. A ball may also turn on two
 revolute joints with orthogonal axes through its centre (Gazebo's gimbal), each a drive.
@@ -599,14 +599,17 @@ def _axle_contact(description: Description, placements, radius: float, source: s
 
 
 def _footprint_contact(description: Description, free: FreeRoot, placements) -> _Contact | None:
-    """Wheels with no usable collision, under a ROS ``base_footprint`` root.
+    """Wheels with no usable collision, and a ROS ``base_footprint`` frame fixed to the body.
 
-    ROS puts a massless ``base_footprint`` root on the ground (REP 120), so the height of the
-    lowest horizontal continuous-joint axle above it is the wheel radius.
+    ROS puts a massless ``base_footprint`` frame on the ground (REP 120), as the root or fixed
+    below the body, so the height of the lowest horizontal continuous-joint axle above it is
+    the wheel radius.
     """
-    root = free.link
-    if description.links[root].inertial is not None or "footprint" not in root.lower():
+    prints = [n for n in _fixed_cluster(description, free.link)
+              if "footprint" in n.lower() and description.links[n].inertial is None]
+    if not prints:
         return None
+    root = prints[0]
     found = _lowest_axle(description, placements)
     if found is None:
         return None

@@ -264,3 +264,18 @@ def test_wheels_with_pybullet_unlimited_effort_say_what_to_name(tmp_path):
     named = shapeplan.load(path, actuated=["wheel_left_joint", "wheel_right_joint"])
     assert named.m == 1 and not any(w.startswith("no motor") for w in named.model_info.warnings)
     assert same_dynamics(named, shapeplan.load(WILD / "ros2_balancer_footprint.urdf")) < TOL
+
+
+@pytest.mark.parametrize("footprint", ["root", "child"])
+def test_mesh_wheels_take_their_radius_from_a_base_footprint_root_or_child(tmp_path, footprint):
+    text = (WILD / "ros2_balancer_footprint.urdf").read_text()
+    text = text.replace('<collision>\n      <geometry><cylinder radius="0.1" length="0.04"/></geometry>\n    </collision>',
+                        '<collision><geometry><mesh filename="package://balancer/meshes/wheel.dae"/></geometry></collision>')
+    if footprint == "child":  # base_link the root, the footprint fixed 0.1 m below it
+        text = text.replace('<parent link="base_footprint"/>\n    <child link="base_link"/>\n    <origin xyz="0 0 0.1"',
+                            '<parent link="base_link"/>\n    <child link="base_footprint"/>\n    <origin xyz="0 0 -0.1"')
+    mesh = shapeplan.load(_write(tmp_path, "b.urdf", text))
+    ground = mesh.model_info.ground
+    assert (ground.kind, ground.links, ground.radius_m) == ("wheel", ("wheel_left_link", "wheel_right_link"), 0.1)
+    assert ground.source == "axle height above 'base_footprint' (ROS puts base_footprint on the ground)"
+    assert same_dynamics(mesh, shapeplan.load(WILD / "ros2_balancer_footprint.urdf")) < TOL
