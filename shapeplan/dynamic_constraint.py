@@ -38,6 +38,7 @@ __all__ = [
     "Linearization",
     "linearize",
     "output_linearization",
+    "solve_batched",
 ]
 
 #: Linearisations already computed, per System (a System's model does not change after loading).
@@ -53,11 +54,27 @@ class OutputConstraint:
 
     def output_acceleration(self) -> np.ndarray:
         """Γ'_y: the output acceleration [m/s^2] the shape trajectory produces, shape (N, m)."""
-        return -np.linalg.solve(self.B, self.r[..., None])[..., 0]
+        return -solve_batched(self.B, self.r)
 
     def residual(self, ydd: np.ndarray) -> np.ndarray:
         """Constraint residual ``B ÿ + r`` for a given output acceleration (N, m), in [N m]-type units."""
         return np.einsum("nij,nj->ni", self.B, ydd) + self.r
+
+
+def solve_batched(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``x`` with ``M[n] @ x[n] = b[n]`` for a batch of small systems: M (N, m, m), b (N, m) -> (N, m).
+
+    One and two inputs (every bundled robot) in closed form: numpy's batched LU costs more
+    than the inverse dynamics of the same samples at these sizes.
+    """
+    m = M.shape[-1]
+    if m == 1:
+        return b / M[:, 0]
+    if m == 2:
+        a, c, d, e = M[:, 0, 0], M[:, 0, 1], M[:, 1, 0], M[:, 1, 1]
+        det = a * e - c * d
+        return np.stack([(e * b[:, 0] - c * b[:, 1]) / det, (a * b[:, 1] - d * b[:, 0]) / det], axis=1)
+    return np.linalg.solve(M, b[..., None])[..., 0]
 
 
 def check_output(system: System) -> None:

@@ -90,8 +90,9 @@ def _is_periodic(trajectory: Trajectory) -> bool:
     return round(cycles) >= 1 and abs(cycles - round(cycles)) < 1e-9
 
 
-def _at_rest(trajectory: Trajectory, t: float) -> bool:
-    d = trajectory.derivatives(np.array([t]))[1:, 0, :]
+def _at_rest(trajectory: Trajectory, *t: float) -> bool:
+    """Whether the output is at rest (every derivative zero) at each of the times ``t`` [s]."""
+    d = trajectory.derivatives(np.array(t))[1:]
     return bool(np.abs(d).max() < 1e-12)
 
 
@@ -148,8 +149,12 @@ def _chord(system, spectral: _Spectral, ydd, q, tol, max_iter, stride: int = 1):
         dq, ddq = spectral.derivatives(q)
         c = output_coefficients(system, q[::stride], dq[::stride])
         M_sx = c.M_sx
-        if stride > 1:
-            c = OutputCoefficients(*(_resample(x, N) for x in (c.B, c.A, c.h)), M_sx)
+        if stride > 1:  # one transform pair for all three coefficients
+            n = c.h.shape[0]
+            fine = _resample(np.concatenate([c.B.reshape(n, -1), c.A.reshape(n, -1), c.h], axis=1), N)
+            nb, na = c.B[0].size, c.A[0].size
+            c = OutputCoefficients(fine[:, :nb].reshape(N, *c.B.shape[1:]),
+                                   fine[:, nb:nb + na].reshape(N, *c.A.shape[1:]), fine[:, nb + na:], M_sx)
         delta = spectral.correction(c.residual(ddq, ydd))
         q = q - delta
         update = float(np.abs(delta).max())
@@ -174,7 +179,7 @@ def _grid(trajectory: Trajectory, lin: Linearization, dt: float, coarse_dt: floa
         stride = max(c for c in range(1, target + 1) if N % c == 0)
         return 0.0, length, N, stride, 0.0, 0.0, None
     pre = float(np.log(1.0 / EPSILON) / lam_min)
-    taper = 0.0 if (_at_rest(trajectory, 0.0) and _at_rest(trajectory, trajectory.duration)) else pre
+    taper = 0.0 if _at_rest(trajectory, 0.0, trajectory.duration) else pre
     span = trajectory.duration + 2 * (pre + taper)
     Nc = sfft.next_fast_len(max(16, int(np.ceil(span / (target * dt)))), real=True)
     N = target * Nc

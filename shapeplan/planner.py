@@ -28,6 +28,7 @@ from .dynamic_constraint import (
     integrate_twice,
     output_constraint,
     output_linearization,
+    solve_batched,
 )
 from .errors import PlanningError, PropertyError, TrajectoryError
 from .inversion import solve_stable_inversion
@@ -95,7 +96,7 @@ def _through_dynamics(system: System, qs, dqs, ddqs, M_sx, d) -> tuple[np.ndarra
     ddq_x = external_from_output(system, d[2], ddqs, position=False)
     f = system.inverse_dynamics(np.hstack([q_x, qs]), np.hstack([dq_x, dqs]), np.hstack([ddq_x, ddqs]))
     m = system.m
-    delta = -np.linalg.solve(M_sx, f[:, m:, None])[..., 0]
+    delta = -solve_batched(M_sx, f[:, m:])
     return d[2] + delta @ system.C_x.T, f[:, :m] + delta @ system.M_xx.T
 
 
@@ -125,9 +126,8 @@ def _fit_trajectory(system: System, trajectory: Trajectory) -> Trajectory:
     )
 
 
-def _warn_initial_state(trajectory: Trajectory, t0: float, qs0: np.ndarray, dqs0: np.ndarray, method: str) -> None:
-    state = trajectory.derivatives(np.array([t0]), 1)
-    speed = float(np.linalg.norm(state[1, 0]))
+def _warn_initial_state(t0: float, ydot0: np.ndarray, qs0: np.ndarray, dqs0: np.ndarray, method: str) -> None:
+    speed = float(np.linalg.norm(ydot0))
     lean = float(np.abs(qs0).max())
     if speed > 1e-9 or lean > 1e-6 or float(np.abs(dqs0).max()) > 1e-6:
         warnings.warn(
@@ -249,7 +249,7 @@ def _judge(system: System, trajectory: Trajectory, result: PlannerResult, *, met
     dq_x = external_from_output(system, ydot_p, dqs, position=False)
     ddq_x = external_from_output(system, a_phys, ddqs, position=False)
     elapsed = time.perf_counter() - start
-    _warn_initial_state(trajectory, float(t[0]), qs[0], dqs[0], method)
+    _warn_initial_state(float(t[0]), ydot_des[0], qs[0], dqs[0], method)
     if not np.all(np.isfinite(y_p)):
         raise PlanningError(f"the {method} plan is not finite")
     return ShapePlan(
