@@ -112,13 +112,6 @@ def test_fig11_ballbot_circle_from_rest():
     assert r.tail_window == "last lap" and r.tail_window_s == pytest.approx([r.t[-1] - 20.0, r.t[-1]], abs=2e-3)
 
 
-def test_fig11_with_twenty_percent_model_error():
-    r = simulate(system("ballbot"), planned("ballbot", "circle"), start="rest", mismatch=0.2,
-                 controllers=controllers("ballbot"))
-    assert r.balanced
-    assert r.tail_max_error_m < 0.02
-
-
 def test_large_push_is_reported_as_a_fall():
     r = simulate(system("cartpole"), planned("cartpole", "line"), pushes=[Push(1.0, (2.0,))],
                  controllers=controllers("cartpole"), duration=10.0)
@@ -287,7 +280,8 @@ def test_nominal_tracking_stays_exact_with_the_observer():
 
 
 def test_model_error_leaves_no_offset_on_the_circle_from_rest():
-    # 20 % model error: the PD alone left 7.3 mm over the last lap; the disturbance estimate, below 2 mm.
+    # Fig. 11 with 20 % model error: the PD alone left 7.3 mm over the last lap; with the
+    # disturbance estimate it is below 2 mm (1.6 mm measured, benchmarks/fig11.py).
     r = simulate(system("ballbot"), planned("ballbot", "circle"), start="rest", duration=40.0, mismatch=0.2,
                  controllers=controllers("ballbot"))
     assert r.balanced, r.message
