@@ -967,6 +967,31 @@ def _mass_on_axle(tree: ET.Element, description, link: str, placements, centre: 
                      f"{where}, so that gravity does not turn the {what}")
 
 
+def _drop_wheel_mimics(tree: ET.Element, description, signs: Mapping[str, float], warnings: list[str]) -> None:
+    """A wheel's ``<mimic>`` of its partner says what rolling already does: dropped, saying so.
+
+    On the ground each wheel joint follows the rolling (``theta_j = s_j (x / r - lean)``), so a
+    mimic between wheels of the axle is redundant when it agrees (``multiplier = s_j / s_k``,
+    no offset) and contradicts the rolling otherwise.
+    """
+    for name in signs:
+        mimic = description.joints[name].mimic
+        if mimic is None:
+            continue
+        who = f"joint '{name}'"
+        wanted = signs[name] / signs[mimic.joint] if mimic.joint in signs else None
+        if wanted is None or abs(mimic.multiplier - wanted) > 1e-9 or mimic.offset != 0.0:
+            need = f" (rolling gives multiplier {wanted:g}, offset 0)" if wanted is not None else ""
+            raise ModelError(f"{who} turns a wheel on the ground, so its angle follows the rolling, but its <mimic> "
+                             f"makes it follow joint '{mimic.joint}' with multiplier {mimic.multiplier:g}, offset "
+                             f"{mimic.offset:g}{need}; remove the <mimic>", path=description.path,
+                             element=who, line=description.joints[name].line)
+        el = next(e for e in tree.findall("joint") if e.get("name") == name)
+        el.remove(el.find("mimic"))
+        warnings.append(f"{who}: its <mimic> of wheel joint '{mimic.joint}' agrees with the rolling, which couples "
+                        "both wheels already: dropped")
+
+
 def _joints_on_axle(tree: ET.Element, description, contact: _Contact, placements, c: np.ndarray, a: np.ndarray,
                     warnings: list[str]) -> dict[str, np.ndarray]:
     """Move each wheel joint a CAD export put a little off the common axle onto it, saying so.
@@ -1040,6 +1065,7 @@ def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Cont
         signs[joint_name] = s
         # the wheel's angle about a is lean + s theta = x / r (rolling): theta = s (x / r - lean)
         couplings.append(Coupling(joint=joint_name, follows={gx: s / r, lean: -s}))
+    _drop_wheel_mimics(tree, description, signs, warnings)
     if len(contact.links) > 1:
         warnings.append("wheels " + ", ".join(f"'{n}'" for n in contact.links) + " on one axle act as one: "
                         "the model is planar along the heading and yaw (turning) is not modelled")

@@ -279,3 +279,29 @@ def test_mesh_wheels_take_their_radius_from_a_base_footprint_root_or_child(tmp_p
     assert (ground.kind, ground.links, ground.radius_m) == ("wheel", ("wheel_left_link", "wheel_right_link"), 0.1)
     assert ground.source == "axle height above 'base_footprint' (ROS puts base_footprint on the ground)"
     assert same_dynamics(mesh, shapeplan.load(WILD / "ros2_balancer_footprint.urdf")) < TOL
+
+
+RIGHT_WHEEL = '''    <child link="wheel_right_link"/>
+    <origin xyz="0 -0.19 0" rpy="-1.5708 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit effort="6.0" velocity="30.0"/>'''
+
+
+def test_wheel_mimic_that_agrees_with_the_rolling_is_dropped(tmp_path):
+    text = (WILD / "ros2_balancer_footprint.urdf").read_text()
+    mimic = text.replace(RIGHT_WHEEL, RIGHT_WHEEL + '\n    <mimic joint="wheel_left_joint" multiplier="1" offset="0"/>')
+    system = shapeplan.load(_write(tmp_path, "m.urdf", mimic))
+    assert "joint 'wheel_right_joint': its <mimic> of wheel joint 'wheel_left_joint' agrees with the rolling, which " \
+           "couples both wheels already: dropped" in system.model_info.warnings
+    assert system.coordinates.actuators == ("wheel_left_joint+wheel_right_joint",)
+    assert same_dynamics(system, shapeplan.load(WILD / "ros2_balancer_footprint.urdf")) < TOL
+
+
+def test_wheel_mimic_that_contradicts_the_rolling_exit_2(tmp_path):
+    text = (WILD / "ros2_balancer_footprint.urdf").read_text()
+    mimic = text.replace(RIGHT_WHEEL, RIGHT_WHEEL + '\n    <mimic joint="wheel_left_joint" multiplier="-1"/>')
+    result = run_cli("check", str(_write(tmp_path, "m.urdf", mimic)))
+    assert result.returncode == 2
+    assert "m.urdf:57: joint 'wheel_right_joint' turns a wheel on the ground, so its angle follows the rolling, but " \
+           "its <mimic> makes it follow joint 'wheel_left_joint' with multiplier -1, offset 0 (rolling gives " \
+           "multiplier 1, offset 0); remove the <mimic>" in result.stderr
