@@ -41,27 +41,42 @@ def _in_q(system: shapeplan.System, r, dr, M_r, h_r, G_r):
 
 # Two wheels on one axle, against the closed form of a wheeled inverted pendulum ------------------
 
-#: file, wheel radius [m], body mass [kg], COM height above the axle [m], body pitch inertia about
-#: its COM [kg m^2], both wheels' mass [kg], both wheels' spin inertia [kg m^2], input effort limit [N m]
+def _segway():
+    """segway_gearbox_caster.urdf lumped: body 15 kg (COM 0.6 m up, 1.8 kg m^2) with a 0.05 kg caster at (0.3, -0.2)."""
+    mb = 15.05
+    dx, dz = 0.05 * 0.3 / mb, (15 * 0.6 - 0.05 * 0.2) / mb
+    Ib = 1.8 + 15 * (dx**2 + (0.6 - dz) ** 2) + 2e-6 + 0.05 * ((0.3 - dx) ** 2 + (0.2 + dz) ** 2)
+    # wheels 2.5 kg, spin inertia izz = 0.072 in a frame turned by rpy="1.5708 0 0"; shafts 0.2 kg, iyy = 2e-4
+    return mb, dx, dz, Ib, 2 * (2.5 + 0.2), 2 * (0.072 + 2e-4)
+
+
+#: file, load options, wheel radius [m], body mass [kg], body COM ahead of and above the axle [m],
+#: body pitch inertia about its COM [kg m^2], wheels' mass [kg], wheels' spin inertia [kg m^2],
+#: input effort limit [N m]
 TWO_WHEELERS = [
-    ("ros2_balancer_footprint.urdf", 0.1, 8.0, 0.25, 0.18, 1.2, 0.006, 12.0),
-    ("drake_floating_two_wheeler.urdf", 0.15, 4.0, 0.2, 0.05, 1.0, 0.0112, math.inf),
+    ("ros2_balancer_footprint.urdf", {}, 0.1, 8.0, 0.0, 0.25, 0.18, 1.2, 0.006, 12.0),
+    ("drake_floating_two_wheeler.urdf", {}, 0.15, 4.0, 0.0, 0.2, 0.05, 1.0, 0.0112, math.inf),
+    ("segway_gearbox_caster.urdf", {"lock": {"*backlash*": 0.0}}, 0.24, *_segway(), 60.0),
 ]
 
 
-@pytest.mark.parametrize("name, r, mb, l, Iyy, mw, Iw, limit", TWO_WHEELERS, ids=[t[0] for t in TWO_WHEELERS])
-def test_two_wheeler_has_the_closed_form_dynamics(name, r, mb, l, Iyy, mw, Iw, limit):
-    system = shapeplan.load(WILD / name)
+@pytest.mark.parametrize("name, options, r, mb, dx, dz, Ib, mw, Iw, limit", TWO_WHEELERS,
+                         ids=[t[0] for t in TWO_WHEELERS])
+def test_two_wheeler_has_the_closed_form_dynamics(name, options, r, mb, dx, dz, Ib, mw, Iw, limit):
+    system = shapeplan.load(WILD / name, **options)
     assert system.model_info.ground.radius_m == pytest.approx(r, abs=1e-12)
     assert system.F.shape == (2, 1)
     np.testing.assert_allclose(system.effort_limits, [limit])
+    # upright: the COM over the axle
+    assert system.coordinates.r_eq[1] == pytest.approx(-math.atan2(dx, dz), abs=1e-9)
     rng = np.random.default_rng(3)
-    for x, th, dx, dth in rng.uniform(-0.5, 0.5, size=(4, 4)):
+    for x, th, dxdt, dth in rng.uniform(-0.5, 0.5, size=(4, 4)):
         # x: axle position along the heading [m]; th: lean about the axle, top toward +x [rad]
-        M_r = np.array([[mb + mw + Iw / r**2, mb * l * math.cos(th)], [mb * l * math.cos(th), Iyy + mb * l * l]])
-        G_r = np.array([0.0, -mb * G * l * math.sin(th)])
-        h_r = G_r + np.array([-mb * l * math.sin(th) * dth**2, 0.0])
-        q, dq, M_q, h_q, G_q = _in_q(system, np.array([x, th]), np.array([dx, dth]), M_r, h_r, G_r)
+        arm, drop = dz * math.cos(th) - dx * math.sin(th), -dx * math.cos(th) - dz * math.sin(th)
+        M_r = np.array([[mb + mw + Iw / r**2, mb * arm], [mb * arm, Ib + mb * (dx * dx + dz * dz)]])
+        G_r = np.array([0.0, mb * G * drop])
+        h_r = G_r + np.array([mb * drop * dth**2, 0.0])
+        q, dq, M_q, h_q, G_q = _in_q(system, np.array([x, th]), np.array([dxdt, dth]), M_r, h_r, G_r)
         np.testing.assert_allclose(system.mass_matrix(q[None])[0], M_q, atol=TOL)
         np.testing.assert_allclose(system.gravity(q[None])[0], G_q, atol=TOL)
         np.testing.assert_allclose(system.bias(q[None], dq[None])[0], h_q, atol=TOL)
