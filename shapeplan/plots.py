@@ -249,7 +249,8 @@ def plot_rollout(rollout, system=None):
         system: The system simulated, for the shape joint names (optional).
 
     Pushes are marked where they land: a dotted vertical line at each push time on the
-    time axes, and a triangle at the robot's position on an XY path.
+    time axes, and a triangle at the robot's position on an XY path. Control periods in
+    which an input sat at its torque limit are shaded on the shape and error axes.
 
     Returns:
         The :class:`matplotlib.figure.Figure`; its axes are ``[output, shape, error]``.
@@ -290,6 +291,9 @@ def plot_rollout(rollout, system=None):
     for k, when in enumerate(push_times):
         ax_shape.axvline(when, color="C1", linestyle=":")
         ax_err.axvline(when, color="C1", linestyle=":", label="push" if k == 0 else None)
+    for k, (t0, t1) in enumerate(_saturated_spans(rollout)):
+        ax_shape.axvspan(t0, t1, color="C3", alpha=0.15, linewidth=0)
+        ax_err.axvspan(t0, t1, color="C3", alpha=0.15, linewidth=0, label="at torque limit" if k == 0 else None)
     ax_err.set_xlabel("t [s]")
     ax_err.set_ylabel("|y - y_d| [m]")
     ax_err.legend()
@@ -299,6 +303,17 @@ def plot_rollout(rollout, system=None):
     fig.suptitle(f"{rollout.robot}: {rollout.motion} from {rollout.start}, closed loop, {state}; "
                  f"final error {rollout.final_error_m:.2g} m")
     return fig
+
+
+def _saturated_spans(rollout) -> list[tuple[float, float]]:
+    """Time intervals [s] in which some input was held at its torque limit."""
+    limit = np.asarray(getattr(rollout, "torque_limit", ()), float)
+    if limit.size != rollout.tau.shape[1] or not np.isfinite(limit).any():
+        return []
+    at = (np.abs(rollout.tau) >= limit * (1 - 1e-12)).any(axis=1)
+    edges = np.flatnonzero(np.diff(np.r_[0, at.astype(int), 0]))
+    dt = float(rollout.t[1] - rollout.t[0]) if rollout.t.size > 1 else 0.0
+    return [(float(rollout.t[a]), float(rollout.t[b - 1]) + dt) for a, b in zip(edges[::2], edges[1::2])]
 
 
 def save_figure(fig, path: str | os.PathLike) -> Path:

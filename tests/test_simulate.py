@@ -296,3 +296,22 @@ def test_cli_torque_limit_flags():
     assert opted_out["torque_limit"] == [None] and opted_out["saturated_s"] == [0.0]
     override = json.loads(run_cli("cartpole", "line", "--json", "--duration", "2", "--torque-limit", "0.5").stdout)
     assert override["torque_limit"] == [0.5] and override["peak_demand"][0] >= override["max_torque"]
+
+
+def test_rollout_figure_shades_the_saturated_periods():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from shapeplan.plots import _saturated_spans, plot_rollout
+
+    r = simulate(system("ballbot"), planned("ballbot", "circle"), start="rest", duration=1.0, torque_limit=8.0,
+                 controllers=controllers("ballbot"))
+    spans = _saturated_spans(r)
+    # the spans cover exactly the control periods with an input at its limit
+    assert sum(b - a for a, b in spans) == pytest.approx(np.sum((np.abs(r.tau) >= 8.0).any(axis=1)) * 0.002, abs=1e-9)
+    assert sum(b - a for a, b in spans) >= r.saturated_s.max() - 1e-9
+    fig = plot_rollout(r, system("ballbot"))
+    assert "at torque limit" in [text.get_text() for text in fig.axes[2].get_legend().get_texts()]
+    free = simulate(system("ballbot"), planned("ballbot", "circle"), start="rest", duration=0.2,
+                    torque_limit=float("inf"), controllers=controllers("ballbot"))
+    assert _saturated_spans(free) == []
