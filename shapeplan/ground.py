@@ -550,8 +550,10 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
     for s in shapes:
         if s.link in links or not s.horizontal or np.linalg.norm(np.cross(s.axis, axis)) >= HORIZONTAL_TOL:
             continue
-        if np.linalg.norm(np.cross(s.centre - lowest.centre, axis)) < reach \
-                and abs(s.radius - lowest.radius) <= PARTNER_RTOL * lowest.radius:
+        # radii that differ: one radius for both only when [ground] gives it
+        same_radius = abs(s.radius - lowest.radius) <= PARTNER_RTOL * lowest.radius or \
+            (ground is not None and ground.radius is not None)
+        if np.linalg.norm(np.cross(s.centre - lowest.centre, axis)) < reach and same_radius:
             links.append(s.link)
             centres.append(_on_axle(description, s, placements))
     # a wheel parallel to the axle within a radius of the ground: one of a pair put off the axle (legs
@@ -562,6 +564,11 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
         if s.link in links or (ground is not None and ground.link is not None):
             continue  # with [ground] link the user chose the axle; other contacts are theirs to judge
         off_axle = np.linalg.norm(np.cross(s.centre - lowest.centre, axis))
+        if off_axle < reach and s.radius is not None:
+            raise ModelError(f"wheels '{lowest.link}' and '{s.link}' are on one axle but their radii differ "
+                             f"({lowest.radius:.4g} m and {s.radius:.4g} m, more than {PARTNER_RTOL:.0%}); give "
+                             f"[ground] radius = ... in {_sidecar_name(description)} to roll both on one radius",
+                             path=description.path, element=f"link '{s.link}'")
         how = "touches it too" if s in touching else f"is {s.lowest - lowest.lowest:.4g} m above it"
         raise ModelError(f"wheel '{lowest.link}' touches the ground and {s.describe()} {how}, but they are not "
                          f"coaxial ({off_axle:.4g} m off the axle of '{lowest.link}'); shapeplan models robots "

@@ -320,3 +320,25 @@ def test_wheel_mimic_that_contradicts_the_rolling_exit_2(tmp_path):
     assert "m.urdf:57: joint 'wheel_right_joint' turns a wheel on the ground, so its angle follows the rolling, but " \
            "its <mimic> makes it follow joint 'wheel_left_joint' with multiplier -1, offset 0 (rolling gives " \
            "multiplier 1, offset 0); remove the <mimic>" in result.stderr
+
+
+def _right_wheel_radius(radius: str) -> str:
+    text = (WILD / "ros2_balancer_footprint.urdf").read_text()
+    i = text.index('<link name="wheel_right_link">')
+    return text[:i] + text[i:].replace('radius="0.1"', f'radius="{radius}"', 2)
+
+
+def test_coaxial_wheels_of_different_radii_ask_for_one(tmp_path):
+    result = run_cli("check", str(_write(tmp_path, "b.urdf", _right_wheel_radius("0.103"))))
+    assert result.returncode == 2
+    assert "wheels 'wheel_right_link' and 'wheel_left_link' are on one axle but their radii differ (0.103 m and " \
+           "0.1 m, more than 2%); give [ground] radius = ... in b.shapeplan.toml to roll both on one radius" \
+           in result.stderr
+
+
+def test_coaxial_wheels_of_different_radii_roll_on_the_ground_radius(tmp_path):
+    _write(tmp_path, "b.shapeplan.toml", "[ground]\nradius = 0.1\n")
+    system = shapeplan.load(_write(tmp_path, "b.urdf", _right_wheel_radius("0.103")))
+    assert system.model_info.ground.links == ("wheel_right_link", "wheel_left_link")
+    assert system.model_info.ground.radius_m == 0.1
+    assert same_dynamics(system, shapeplan.load(WILD / "ros2_balancer_footprint.urdf")) < TOL
