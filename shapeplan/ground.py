@@ -30,7 +30,8 @@ with mesh collisions and a ROS ``base_footprint`` frame fixed to the body (on th
 120) take their radius from the axle's height above it. Otherwise the sidecar's ``[ground]`` table names the
 link, radius or kind; a radius alone (mesh collisions) stands the robot on the child of its
 body-ball spherical joint or on its lowest continuous-joint axle. A ball may also turn on two
-revolute joints with orthogonal axes through its centre (Gazebo's gimbal), each a drive.
+revolute joints with orthogonal axes through its centre (Gazebo's gimbal), under the body or
+carrying the body above a root ball, each joint a drive.
 Locked joints are welds past the reference pose: a wheel behind a locked gearbox joint turns
 on the motor joint above it. Every link, visual and collision of the file is kept as written;
 only the joints between world, body and contact change: the generated joints end in massless
@@ -326,6 +327,32 @@ def _gimbal(description: Description, link: str, placements, centre: np.ndarray,
             break  # the body (or a heavy link): the gimbal ends here
         joint = parent.get(joint.parent)
     return chain[::-1] if len(chain) >= 2 else []
+
+
+def _gimbal_above_root(description: Description, cluster, placements, centre: np.ndarray, radius: float) -> list:
+    """The revolute joints that carry the body above a root ball like a spherical joint, ball side first.
+
+    The mirror of :func:`_gimbal`: from the ball, one revolute joint at a time through light dummy
+    links, orthogonal axes through the ball's centre, up to the first heavy link (the body).
+    """
+    masses = {n: (l.inertial.mass if l.inertial is not None else 0.0) for n, l in description.links.items()}
+    light = GIMBAL_MASS_RATIO * sum(masses[n] for n in cluster)
+    chain, axes, links = [], [], set(cluster)
+    while len(chain) < 3:
+        out = [j for j in description.joints.values() if j.parent in links and j.type != "fixed"]
+        if len(out) != 1 or out[0].type not in ("continuous", "revolute"):
+            break
+        joint = out[0]
+        a = placements[joint.child][:3, :3] @ np.asarray(joint.axis, dtype=float)
+        through = np.linalg.norm(np.cross(centre - placements[joint.child][:3, 3], a)) < AXLE_TOL + PARTNER_RTOL * radius
+        if not through or any(abs(float(a @ b)) > HORIZONTAL_TOL for b in axes):
+            break
+        chain.append(joint)
+        axes.append(a)
+        links = set(_fixed_cluster(description, joint.child))
+        if sum(masses[n] for n in links) > light:
+            break  # the body
+    return chain if len(chain) >= 2 and sum(masses[n] for n in links) > light else []
 
 
 def _shapes(description: Description, tree: ET.Element, placements: Mapping[str, np.ndarray]) -> list[_Shape]:
@@ -816,11 +843,12 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
         cluster = _fixed_cluster(description, ball)
         above = [j for j in description.joints.values() if j.parent in cluster and j.type == "spherical"
                  and j.name not in locked]
-        if above:
-            sph = above[0]
-            drives = [sph]
-            _remove(tree, "joint", [sph.name])
-            body, body_pose, ball_side, ball_pose = sph.child, placements[sph.child], ball, free.pose
+        below = [] if above else _gimbal_above_root(description, cluster, placements, c, r)
+        if above or below:
+            drives = [above[0]] if above else below
+            sph = drives[0]
+            _remove(tree, "joint", [j.name for j in drives])
+            body, body_pose, ball_side, ball_pose = drives[-1].child, placements[drives[-1].child], ball, free.pose
     else:
         path = _path(description, free.link, ball)
         turning = [j for j in path if j.type in ("spherical", "floating") and j.name not in locked]
@@ -886,8 +914,9 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
         said = f"joint '{sph.name}' between ball and body is its drive when named in --actuated (or in a " \
                "<transmission>): one input about y, one about x"
     else:
+        # a joint's torque acts + on its child: the ball below a body-rooted gimbal, the body above a root ball
         drive = _gimbal_drive(description, tree, w, drives, placements, lean_x_link, c, (ry, rx, lean_y, lean_x),
-                              warnings)
+                              warnings, sign=-1.0 if ball == free.link else 1.0)
         limits = {j.name: j.effort for j in drives if j.effort is not None and j.effort > 0.0 and drive[j.name]}
         said = f"its revolute joints {', '.join(repr(j.name) for j in drives)} (a gimbal) are its drive, each " \
                "a motor when it has an effort limit, a <transmission> or is named in --actuated, acting " \
@@ -899,7 +928,7 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
 
 
 def _gimbal_drive(description, tree, w: _Writer, gimbal, placements, body_frame: str, c: np.ndarray, generated,
-                  warnings) -> dict[str, tuple[Actuator, ...]]:
+                  warnings, sign: float = 1.0) -> dict[str, tuple[Actuator, ...]]:
     """The inputs of a ball's revolute gimbal; its dummy links ride with the body.
 
     A torque ``tau`` about the horizontal world axis ``a`` between ball and body does the work
@@ -919,7 +948,7 @@ def _gimbal_drive(description, tree, w: _Writer, gimbal, placements, body_frame:
             raise ModelError(f"joint '{j.name}' turns the ball about {np.round(a, 6).tolist()}, neither horizontal "
                              "nor vertical; a ball's gimbal turns it about horizontal axes", path=description.path,
                              element=f"joint '{j.name}'", line=j.line)
-        coefficients = {ry: a[1], lean_y: -a[1], rx: a[0], lean_x: -a[0]}
+        coefficients = {ry: sign * a[1], lean_y: -sign * a[1], rx: sign * a[0], lean_x: -sign * a[0]}
         drive[j.name] = (Actuator(name=j.name, joints={k: float(v) for k, v in coefficients.items()
                                                        if abs(v) > 1e-12}),)
     dummies = [j.child for j in gimbal[:-1]]
@@ -927,7 +956,8 @@ def _gimbal_drive(description, tree, w: _Writer, gimbal, placements, body_frame:
         w.hang(body_frame, link, placements[link], c)
     mass = sum(description.links[n].inertial.mass for n in dummies if description.links[n].inertial is not None)
     if dummies:
-        warnings.append(f"the gimbal's link(s) {', '.join(repr(n) for n in dummies)} ({mass:.3g} kg) between ball "
+        warnings.append(f"the gimbal's link(s) {', '.join(repr(n) for n in dummies)} "
+                        f"({f'{mass:.3g} kg' if mass > 0.0 else 'massless'}) between ball "
                         "and body ride with the body")
     return drive
 

@@ -342,3 +342,35 @@ def test_coaxial_wheels_of_different_radii_roll_on_the_ground_radius(tmp_path):
     assert system.model_info.ground.links == ("wheel_right_link", "wheel_left_link")
     assert system.model_info.ground.radius_m == 0.1
     assert same_dynamics(system, shapeplan.load(WILD / "ros2_balancer_footprint.urdf")) < TOL
+
+
+def _raw(system: shapeplan.System, r: np.ndarray, dr: np.ndarray):
+    """M, h, G and the input matrix in independent coordinates ``r``, from ``q = T (r - r_eq)``."""
+    T = system.coordinates.T
+    q, dq = T @ (r - system.coordinates.r_eq), T @ dr
+    return (T.T @ system.mass_matrix(q[None])[0] @ T, T.T @ system.bias(q[None], dq[None])[0],
+            T.T @ system.gravity(q[None])[0], T.T @ system.F)
+
+
+def test_body_on_a_gimbal_above_a_root_ball_is_the_same_ballbot(tmp_path):
+    text = (WILD / "ballbot_dummy_links_gazebo.urdf").read_text().replace(
+        '<inertial><mass value="0.001"/><inertia ixx="1e-9" ixy="0" ixz="0" iyy="1e-9" iyz="0" izz="1e-9"/></inertial>', "")
+    # the ball as the root: ball -ball_joint_y-> dummy -ball_joint_x-> body
+    root_ball = text.replace('<parent link="base_link"/>\n    <child link="ball_dummy"/>',
+                             '<parent link="ball_dummy"/>\n    <child link="base_link"/>').replace(
+        '<parent link="ball_dummy"/>\n    <child link="ball_link"/>', '<parent link="ball_link"/>\n    <child link="ball_dummy"/>')
+    order = ["ball_joint_y", "ball_joint_x"]
+    above = shapeplan.load(_write(tmp_path, "root_ball.urdf", root_ball), actuated=order)
+    below = shapeplan.load(_write(tmp_path, "body_root.urdf", text), actuated=order)
+    assert above.model_info.ground.link == "ball_link" and above.coordinates.actuators == tuple(order)
+    assert "the gimbal's link(s) 'ball_dummy' (massless) between ball and body ride with the body" \
+        in above.model_info.warnings
+    rng = np.random.default_rng(7)
+    for r, dr in zip(rng.uniform(-0.5, 0.5, size=(4, 4)), rng.uniform(-1.0, 1.0, size=(4, 4))):
+        M_a, h_a, G_a, B_a = _raw(above, r, dr)
+        M_b, h_b, G_b, B_b = _raw(below, r, dr)
+        np.testing.assert_allclose(M_a, M_b, atol=TOL)
+        np.testing.assert_allclose(h_a, h_b, atol=TOL)
+        np.testing.assert_allclose(G_a, G_b, atol=TOL)
+        # a joint's torque acts on its child: the body here, the ball below a body-rooted gimbal
+        np.testing.assert_allclose(B_a, -B_b, atol=TOL)
