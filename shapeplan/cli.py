@@ -1,8 +1,9 @@
 """The ``shapeplan`` command line.
 
-Subcommands: ``robots``, ``check``, ``plan``, ``simulate``. Exit codes: 0 success; 1 the model is valid
-but a property fails (``check``), planning failed / the robot was refused (``plan``,
-``simulate``), or the simulated robot fell (``simulate``);
+Subcommands: ``robots``, ``check``, ``plan``, ``simulate``, ``robustness``. Exit codes: 0 success; 1 the
+model is valid but a property fails (``check``), planning failed / the robot was refused (``plan``,
+``simulate``, ``robustness``), the simulated robot fell (``simulate``), or a study trial did not
+succeed (``robustness``);
 2 unusable input (the message on stderr names the file, element or option at fault);
 3 an internal error (a bug: please report it). ``--json`` prints one JSON object, also when the
 robot is refused or planning fails. The properties and the planners are explained in the
@@ -28,7 +29,9 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 #: The command-line spelling of each Python parameter an InputError can name.
 _FLAGS = {"dt": "--dt", "duration": "--duration", "control_period": "--control-period", "noise": "--noise",
           "mismatch": "--mismatch", "pushes": "--push", "torque_limit": "--torque-limit", "seed": "--seed",
-          "method": "--method", "start": "--start"}
+          "method": "--method", "start": "--start", "trials": "--trials", "motion": "--motion",
+          "push_max": "--push-max", "workers": "--workers", "scheduler": "--scheduler",
+          "trial_timeout": "--trial-timeout", "resume": "--resume", "out": "--out"}
 
 
 def _version() -> str:
@@ -207,7 +210,50 @@ def _parser() -> argparse.ArgumentParser:
                      help="saturation of every input [N·m, or N for a force] (default: the URDF's effort limits)")
     sim.add_argument("--no-torque-limits", action="store_true", help="do not saturate the inputs at all")
     sim.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    _add_robustness_parser(sub)
     return parser
+
+
+def _add_robustness_parser(sub) -> None:
+    from .robustness import MISMATCH, MOTIONS, NOISE_MAX, PUSH_MAX, PUSH_MIN_FRACTION, SUCCESS_ERROR_M, TRIAL_TIMEOUT_S
+
+    study = sub.add_parser(
+        "robustness", help="Monte Carlo study of the closed loop under model error, noise and pushes",
+        description="Run TRIALS closed-loop trials of a robot, each planned on the nominal model and simulated on a "
+                    "plant with drawn mass, inertia and COM errors, sensor noise and one push, all from the trial's "
+                    "own seed; one JSON line per trial is appended to --out as it finishes. A trial succeeds when the "
+                    f"robot stays balanced and its largest error over the judged window is below {SUCCESS_ERROR_M:g} m "
+                    "(definitions in shapeplan/robustness.py). Exit 0 when every trial succeeded, 1 when one did not "
+                    "(fell, missed, or has no result) or planning failed, 2 on bad input.")
+    study.add_argument("target", metavar="ROBOT", help="a bundled robot name, erd:NAME or a URDF path")
+    study.add_argument("--motion", action="append", metavar="M",
+                       help=f"paper motion to run, repeatable: {', '.join(MOTIONS)} (default all; trial i runs the "
+                            "i-th in turn)")
+    study.add_argument("--trials", type=int, required=True, metavar="N", help="number of trials")
+    study.add_argument("--seed", type=int, default=0, metavar="S",
+                       help="seed of the study; trial i draws from SeedSequence(S).spawn's i-th child (default 0)")
+    study.add_argument("--out", required=True, metavar="FILE.jsonl", help="the study file, one JSON line per trial")
+    study.add_argument("--mismatch", type=float, default=MISMATCH, metavar="F",
+                       help=f"relative mass, inertia and COM errors each uniform in [-F, F] (default {MISMATCH:g})")
+    study.add_argument("--noise", type=float, default=NOISE_MAX, metavar="SIGMA",
+                       help=f"sensor-noise standard deviation uniform in [0, SIGMA] [rad or m] (default {NOISE_MAX:g})")
+    study.add_argument("--push-max", type=float, default=PUSH_MAX, metavar="V",
+                       help=f"push impulse uniform in [{PUSH_MIN_FRACTION:g} V, V] x total mass [m/s x kg = N s] "
+                            f"(default {PUSH_MAX:g}; 0: no push)")
+    study.add_argument("--duration", type=float, metavar="S",
+                       help="simulated time of each trial [s] (default: two laps of a periodic motion, else the whole "
+                            "plan)")
+    study.add_argument("--workers", type=int, metavar="K", help="worker processes on this machine (default: usable cores)")
+    study.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                       help="run the trials on this Dask scheduler's workers instead (pip install 'shapeplan[dask]')")
+    study.add_argument("--trial-timeout", type=float, default=TRIAL_TIMEOUT_S, metavar="S",
+                       help=f"a trial still running after S seconds is stopped and recorded as an error "
+                            f"(default {TRIAL_TIMEOUT_S:g})")
+    study.add_argument("--resume", action="store_true", help="keep the trials already in --out and run the others")
+    study.add_argument("--force", action="store_true", help="overwrite an existing --out or --plot")
+    study.add_argument("--plot", metavar="FILE",
+                       help="save a figure: success rate and error against model-error magnitude (PNG; needs matplotlib)")
+    study.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
 
 def _cmd_robots(args) -> int:
@@ -424,7 +470,45 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK if rollout.balanced else EXIT_FAILED
 
 
-_COMMANDS = {"robots": _cmd_robots, "check": _cmd_check, "plan": _cmd_plan, "simulate": _cmd_simulate}
+def _cmd_robustness(args) -> int:
+    import time
+
+    from .errors import PlanningError, PropertyError
+    from .robustness import MOTIONS, ProgressBar, Study, plot_study, run_study, summarize, summary_lines
+
+    study = Study(args.target, trials=args.trials, seed=args.seed, motions=tuple(args.motion or MOTIONS),
+                  mismatch=args.mismatch, noise=args.noise, push_max=args.push_max, duration=args.duration)
+    _refuse_overwrite([args.plot], args.force)
+    started = time.perf_counter()
+    bar = ProgressBar(args.trials) if sys.stderr.isatty() else None
+    try:
+        records = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                            force=args.force, trial_timeout=args.trial_timeout, progress=bar)
+    except (PropertyError, PlanningError) as exc:  # on the nominal model, before any trial
+        reason = f"{args.target} refused: {exc}" if isinstance(exc, PropertyError) else f"planning failed: {exc}"
+        if args.json:
+            print(json.dumps({"robot": args.target, "success": False, "refused": isinstance(exc, PropertyError),
+                              "message": reason}))
+        else:
+            print(f"shapeplan: {reason}", file=sys.stderr)
+        return EXIT_FAILED
+    summary = summarize(records)
+    if args.plot:
+        from .plots import save_figure
+
+        save_figure(plot_study(records), args.plot)
+    if args.json:
+        print(json.dumps({"robot": study.robot, "seed": study.seed, "out": str(args.out), **summary}))
+    else:
+        print(f"{study.robot}, seed {study.seed}: {args.out}")
+        print("\n".join(summary_lines(summary, time.perf_counter() - started)))
+        if args.plot:
+            print(f"  figure written to {args.plot}")
+    return EXIT_OK if summary["succeeded"] == study.trials else EXIT_FAILED
+
+
+_COMMANDS = {"robots": _cmd_robots, "check": _cmd_check, "plan": _cmd_plan, "simulate": _cmd_simulate,
+             "robustness": _cmd_robustness}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
