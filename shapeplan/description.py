@@ -554,6 +554,7 @@ def _read_limit(el: ET.Element, r: _Reader, who: str, jtype: str) -> tuple[float
         limit_el = limit
         r.edits.append(lambda: limit_el.attrib.update(lower=f"{-UNBOUNDED_LIMIT:g}", upper=f"{UNBOUNDED_LIMIT:g}"))
     else:
+        _unbounded_infinities(limit, r, who, jtype)
         lower = r.number(limit, "lower", who, default=0.0)
         upper = r.number(limit, "upper", who, default=0.0)
     values = {attr: (r.number(limit, attr, who) if limit.get(attr) is not None else None)
@@ -572,6 +573,22 @@ def _read_limit(el: ET.Element, r: _Reader, who: str, jtype: str) -> tuple[float
     if not bounded:
         lower = upper = None  # urdfdom ignores position limits on other types
     return effort, lower, upper
+
+
+def _unbounded_infinities(limit: ET.Element, r: _Reader, who: str, jtype: str) -> None:
+    """``lower="-inf"`` / ``upper="inf"`` (Isaac and CAD exports) mean no bound: written as :data:`UNBOUNDED_LIMIT`."""
+    said = []
+    for attr, sign in (("lower", -1.0), ("upper", 1.0)):
+        raw = (limit.get(attr) or "").strip()
+        try:
+            value = float(raw)
+        except ValueError:
+            continue  # r.number names the bad text
+        if math.isinf(value) and math.copysign(1.0, value) == sign:
+            said.append(f'{attr}="{raw}"')
+            limit.set(attr, f"{sign * UNBOUNDED_LIMIT:g}")
+    if said:
+        r.warn(who, limit, f"{jtype} <limit {' '.join(said)}>: taken as unbounded")
 
 
 def _expand_spherical(root: ET.Element, r: _Reader, links: dict[str, Link], joints: dict[str, Joint]) -> None:

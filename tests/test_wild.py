@@ -374,3 +374,19 @@ def test_body_on_a_gimbal_above_a_root_ball_is_the_same_ballbot(tmp_path):
         np.testing.assert_allclose(G_a, G_b, atol=TOL)
         # a joint's torque acts on its child: the body here, the ball below a body-rooted gimbal
         np.testing.assert_allclose(B_a, -B_b, atol=TOL)
+
+
+def test_infinite_wheel_limits_are_unbounded(tmp_path):
+    text = (WILD / "ros2_balancer_footprint.urdf").read_text().replace('type="continuous"', 'type="revolute"').replace(
+        '<limit effort="6.0" velocity="30.0"/>', '<limit lower="-inf" upper="inf" effort="6.0" velocity="30.0"/>')
+    system = shapeplan.load(_write(tmp_path, "b.urdf", text))
+    assert "joint 'wheel_left_joint' (line 41): revolute <limit lower=\"-inf\" upper=\"inf\">: taken as unbounded" \
+        in system.model_info.warnings
+    assert same_dynamics(system, shapeplan.load(WILD / "ros2_balancer_footprint.urdf")) < TOL
+
+
+def test_infinite_limit_the_wrong_way_round_exit_2(tmp_path):
+    text = (WILD / "cartpole_gazebo_rail.urdf").read_text().replace('lower="-15"', 'lower="inf"')
+    result = run_cli("check", str(_write(tmp_path, "c.urdf", text)))
+    assert result.returncode == 2
+    assert "joint 'slider_to_cart': <limit lower=\"inf\"> is not finite ('inf')" in result.stderr
