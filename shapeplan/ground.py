@@ -897,8 +897,8 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
                                                                 + placements[n][:3, 3])[2] for n in inside) / mass - c[2]
             if height < 0.0:
                 warnings.append(f"the {mass:.3g} kg inside ball '{ball}' hangs {-height * 1e3:.3g} mm below its centre "
-                                "at the reference pose: a pendulum-driven sphere, stable hanging, is not a balancing "
-                                "robot (shapeplan plans for bodies balanced above their ball or axle)")
+                                "at the reference pose: a pendulum-driven sphere, which the ball model (a body "
+                                "balanced above the ball on a spherical joint) does not describe")
         return {"couplings": tuple(couplings), "output_link": centre}
     lean_y_link = w.link("lean_y_link")
     lean_y = w.joint("lean_y", "revolute", centre, lean_y_link, (0, 0, 0), (0, 0, 0), (0, 1, 0), _LEAN_LIMIT)

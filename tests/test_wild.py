@@ -222,7 +222,8 @@ def test_pendulum_driven_sphere_is_told_it_hangs():
     result = run_cli("check", str(WILD / "pendulum_sphere_gazebo.urdf"))
     assert result.returncode == 1
     assert "warning: the 3 kg inside ball 'shell_link' hangs 120 mm below its centre at the reference pose: a " \
-           "pendulum-driven sphere, stable hanging, is not a balancing robot" in result.stderr
+           "pendulum-driven sphere, which the ball model (a body balanced above the ball on a spherical joint) does " \
+           "not describe" in result.stderr
 
 
 @pytest.mark.parametrize("value", ["0", "1", "1e308"])
