@@ -391,3 +391,14 @@ def test_infinite_limit_the_wrong_way_round_exit_2(tmp_path):
     result = run_cli("check", str(_write(tmp_path, "c.urdf", text)))
     assert result.returncode == 2
     assert "joint 'slider_to_cart': <limit lower=\"inf\"> is not finite ('inf')" in result.stderr
+
+
+def test_sphere_written_from_its_yoke_has_the_closed_form_zero_dynamics_rate():
+    system = shapeplan.load(WILD / "sphere_yoke_root.urdf")
+    assert (system.model_info.ground.kind, system.model_info.ground.radius_m) == ("wheel", 0.2)
+    report = shapeplan.check(system)
+    hyperbolic = next(p for p in report.properties if p.id == "hyperbolic")
+    m, l, I, r = 3.0, -0.12, 0.006, 0.2  # yoke mass [kg], COM height [m], pitch inertia [kg m^2]; shell radius [m]
+    assert hyperbolic.evidence["rates"] == pytest.approx([math.sqrt(m * G * l / (I + m * l * l + r * m * l))],
+                                                         rel=1e-9)
+    assert hyperbolic.evidence["com_height_m"] == pytest.approx(m * l / (m + 1.5), abs=1e-12)  # with the shell
