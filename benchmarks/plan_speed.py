@@ -1,13 +1,16 @@
-"""How fast the ballbot plans, against the issue's targets and a naive dynamics loop.
+"""How fast the ballbot plans, against the floor of judging a plan, the issue's targets and the horizon.
 
-Three measurements, all in one process, medians over ``--repeats`` runs after a warm-up:
+All in one process, medians over ``--repeats`` runs after a warm-up, unless said otherwise:
 
 1. per paper motion and method (exact; paper with tied maps), at dt = 0.01 s: the plan's own
-   ``plan_time_s`` and the wall time of the whole ``plan()`` call (which adds input
-   validation and the initial-state check). Targets: exact <= 50 ms, paper <= 20 ms,
-   judged on the wall time;
-2. the same against a baseline: a plain Python loop calling ``pin.rnea`` once per sample of
-   the plan's own grid (the cost of evaluating the dynamics once, naively);
+   ``plan_time_s``, the wall time of the whole ``plan()`` call (which adds input validation
+   and the property check), and the floor: one batched inverse-dynamics pass over the
+   plan's samples (``pin.rneaInParallel``, one thread, on the plan's own states), measured
+   interleaved with the plans so that the machine's load affects both alike. Targets:
+   plan_time_s <= 3x the floor; wall time exact <= 50 ms, paper <= 20 ms;
+2. the first plan in a fresh process (a subprocess per row: load, then time the first
+   ``plan()`` call and the median of the next ones). Target: first / warm <= 1.5 on the
+   wall time;
 3. scaling when the horizon doubles: circle 20 s vs 40 s (one vs two revolutions), line
    10 s vs 20 s with twice the distance, figure-8 40 s vs 80 s. Target: wall time
    ratio time(2T) / time(T) <= 2.2 (linear in the horizon);
@@ -16,7 +19,12 @@ Three measurements, all in one process, medians over ``--repeats`` runs after a 
    script, stopped at the end), in the same run. Target: the default is never slower than
    one thread (ratio <= 1.1, timing noise allowed).
 
-    python benchmarks/plan_speed.py [--repeats N] [--dt S]
+    python benchmarks/plan_speed.py [--repeats N] [--dt S] [--output FILE] [--json]
+
+``--json`` measures tables 1 and 2 only and prints one JSON object:
+``{"load_average": [start, end], "rows": [{"motion", "method", "samples", "plan_time_s",
+"wall_s", "batched_rnea_s", "plan_over_rnea", ...}], "first_plan": [{"motion", "method",
+"first_wall_s", "warm_wall_s", "first_over_warm", ...}]}``.
 
 The library is measured as it is; a MISS is a finding, not a failure of this script.
 """
@@ -26,14 +34,17 @@ from __future__ import annotations
 import argparse
 import builtins
 import contextlib
+import json
 import os
 import statistics
 import subprocess
 import sys
 import time
+import textwrap
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pinocchio as pin
 
 import shapeplan
@@ -49,6 +60,12 @@ METHODS = ("exact", "paper")
 #: Targets from the issue: wall time per plan [s] and the doubling ratio.
 TARGET_S = {"exact": 0.050, "paper": 0.020}
 TARGET_RATIO = 2.2
+#: plan_time_s may cost at most this many batched RNEA passes over the plan's samples.
+TARGET_FLOOR = 3.0
+#: The first plan in a fresh process may cost at most this factor over a warm one (wall time).
+TARGET_FIRST = 1.5
+#: Warm plans timed after the first one in each fresh process.
+FIRST_WARM_RUNS = 5
 #: The default threads may cost at most this factor over one thread (timing noise).
 TARGET_THREADS = 1.1
 #: Pause after a two-thread run [s], so that OpenMP's spinning worker does not slow the next run.
@@ -82,20 +99,69 @@ def measure(system, trajectory, method: str, dt: float, repeats: int, motion: st
     return runs[-1][0], statistics.median(p.plan_time_s for p, _ in runs), statistics.median(walls), min(walls)
 
 
-def naive_rnea_loop(system, p, repeats: int) -> float:
-    """Median time [s] of a Python loop calling ``pin.rnea`` once per sample of the plan's grid."""
+def batched_rnea_pass(system, p):
+    """A callable running one single-thread ``pin.rneaInParallel`` over the plan's samples, on its states."""
     model = system.model
-    data = model.createData()
-    Q = system.to_configuration(p.q)
-    V = p.dq @ system.P.T  # velocities and accelerations in Pinocchio's joint space
-    A = p.ddq @ system.P.T
-    times = []
+    pool = pin.ModelPool(model, 1)
+    Q = np.ascontiguousarray(system.to_configuration(p.q).T)
+    V = np.ascontiguousarray((p.dq @ system.P.T).T)  # velocities and accelerations in Pinocchio's joint space
+    A = np.ascontiguousarray((p.ddq @ system.P.T).T)
+    return lambda: pin.rneaInParallel(1, pool, Q, V, A)
+
+
+def floor_row(system, motion: str, method: str, dt: float, repeats: int) -> dict:
+    """Plan and floor, interleaved run by run: medians [s] and their ratio."""
+    trajectory = paper_motion(motion)
+    p, _ = timed_plan(system, trajectory, method, dt, motion)
+    rnea = batched_rnea_pass(system, p)
+    rnea()
+    plan_s, wall_s, rnea_s = [], [], []
     for _ in range(repeats):
+        p, wall = timed_plan(system, trajectory, method, dt, motion)
+        plan_s.append(p.plan_time_s)
+        wall_s.append(wall)
         start = time.perf_counter()
-        for i in range(Q.shape[0]):
-            pin.rnea(model, data, Q[i], V[i], A[i])
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+        rnea()
+        rnea_s.append(time.perf_counter() - start)
+    row = {"motion": motion, "method": method, "samples": int(p.t.size),
+           "plan_time_s": statistics.median(plan_s), "wall_s": statistics.median(wall_s),
+           "wall_min_s": min(wall_s), "batched_rnea_s": statistics.median(rnea_s)}
+    row["plan_over_rnea"] = row["plan_time_s"] / row["batched_rnea_s"]
+    row["meets_floor_target"] = row["plan_over_rnea"] <= TARGET_FLOOR
+    row["meets_wall_target"] = row["wall_s"] <= TARGET_S[method]
+    return row
+
+
+#: Run in a fresh interpreter: the first plan after loading, then warm ones (wall and plan_time_s [s]).
+FIRST_PLAN = textwrap.dedent("""
+    import json, statistics, sys, time, warnings
+    import shapeplan
+    from shapeplan.trajectories import paper_motion
+    warnings.simplefilter("ignore")
+    motion, method, dt, runs = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
+    system = shapeplan.load("{robot}")
+    trajectory = paper_motion(motion)
+    plan = shapeplan.plan
+    times = []
+    for _ in range(runs + 1):
+        start = time.perf_counter()
+        p = plan(system, trajectory, method, dt=dt, motion=motion)
+        times.append((time.perf_counter() - start, p.plan_time_s))
+    print(json.dumps(times))
+""").format(robot=ROBOT)
+
+
+def first_plan_row(motion: str, method: str, dt: float) -> dict:
+    """First plan against warm ones, in a fresh process."""
+    out = subprocess.run([sys.executable, "-c", FIRST_PLAN, motion, method, repr(dt), str(FIRST_WARM_RUNS)],
+                         capture_output=True, text=True, check=True).stdout
+    (first_wall, first_plan), *warm = json.loads(out)
+    row = {"motion": motion, "method": method, "first_wall_s": first_wall, "first_plan_time_s": first_plan,
+           "warm_wall_s": statistics.median(w for w, _ in warm),
+           "warm_plan_time_s": statistics.median(t for _, t in warm)}
+    row["first_over_warm"] = row["first_wall_s"] / row["warm_wall_s"]
+    row["meets_first_target"] = row["first_over_warm"] <= TARGET_FIRST
+    return row
 
 
 @contextlib.contextmanager
@@ -181,36 +247,56 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="runs per measurement for the median (default 5)")
     parser.add_argument("--dt", type=float, default=0.01, help="output sample period [s] (default 0.01)")
     parser.add_argument("--output", type=Path, metavar="FILE", help="also write the tables to FILE (markdown)")
+    parser.add_argument("--json", action="store_true", help="measure tables 1 and 2 only and print one JSON object")
     args = parser.parse_args(argv)
     if args.repeats < 1:
         parser.error("--repeats must be at least 1")
     lines: list[str] = []
 
     def print(text: str = "") -> None:  # noqa: A001 - the tables go to stdout and, with --output, to a file
-        builtins.print(text, flush=True)
+        if not args.json:
+            builtins.print(text, flush=True)
         lines.append(text)
 
+    load_start = os.getloadavg()[0]
     system = shapeplan.load(ROBOT)
     for method in METHODS:  # warm-up: property check, linearisation and first-call costs
         timed_plan(system, paper_motion("line"), method, args.dt, "line")
+    rows = [floor_row(system, motion, method, args.dt, args.repeats) for motion in MOTIONS for method in METHODS]
+    firsts = [first_plan_row(motion, method, args.dt) for motion in MOTIONS for method in METHODS]
+    if args.json:
+        builtins.print(json.dumps({"robot": ROBOT, "dt": args.dt, "repeats": args.repeats, "cpus": os.cpu_count(),
+                                   "load_average": [load_start, os.getloadavg()[0]], "rows": rows,
+                                   "first_plan": firsts}, indent=1))
+        return 0
 
     command = " ".join(["python", "benchmarks/plan_speed.py", *(argv if argv is not None else sys.argv[1:])])
-    print(f"`{command}` — {machine_facts()}.")
+    print(f"`{command}` — {machine_facts()}; 1-minute load average {load_start:.2f} at the start.")
     print()
-    print(f"Ballbot, dt = {args.dt:g} s, medians of {args.repeats} runs after a warm-up (minimum in brackets); "
-          "targets judged on the median wall time of plan(). plan / naive = plan_time_s over the time of one "
-          "Python-loop pin.rnea per sample of the same grid.")
+    print(f"Ballbot, dt = {args.dt:g} s, medians of {args.repeats} runs after a warm-up (minimum in brackets). "
+          "floor: one batched RNEA pass (pin.rneaInParallel, one thread) over the plan's samples, timed "
+          "interleaved with the plans; plan / floor = plan_time_s over it, target <= "
+          f"{TARGET_FLOOR:g}. Wall-time targets: exact <= {1e3 * TARGET_S['exact']:.0f} ms, paper <= "
+          f"{1e3 * TARGET_S['paper']:.0f} ms.")
     print()
-    print("| motion | method | samples | plan_time_s [ms] | wall (min) [ms] | target [ms] | | naive rnea loop [ms] "
-          "| plan / naive |")
+    print("| motion | method | samples | plan_time_s [ms] | floor [ms] | plan / floor | | wall (min) [ms] | |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for motion in MOTIONS:
-        for method in METHODS:
-            p, plan_s, wall_s, best_s = measure(system, paper_motion(motion), method, args.dt, args.repeats, motion)
-            naive_s = naive_rnea_loop(system, p, args.repeats)
-            target = TARGET_S[method]
-            print(f"| {motion} | {method} | {p.t.size} | {1e3 * plan_s:.1f} | {1e3 * wall_s:.1f} ({1e3 * best_s:.1f}) "
-                  f"| <= {1e3 * target:.0f} | {verdict(wall_s <= target)} | {1e3 * naive_s:.1f} | {plan_s / naive_s:.1f} |")
+    for r in rows:
+        print(f"| {r['motion']} | {r['method']} | {r['samples']} | {1e3 * r['plan_time_s']:.1f} "
+              f"| {1e3 * r['batched_rnea_s']:.2f} | {r['plan_over_rnea']:.1f} | {verdict(r['meets_floor_target'])} "
+              f"| {1e3 * r['wall_s']:.1f} ({1e3 * r['wall_min_s']:.1f}) | {verdict(r['meets_wall_target'])} |")
+    print()
+    print(f"First plan in a fresh process (one subprocess per row: load, then plan() once and {FIRST_WARM_RUNS} "
+          f"times more): wall time of the first call over the median of the others, target <= {TARGET_FIRST:g}. "
+          "The first call also runs the property check (cached on the System).")
+    print()
+    print("| motion | method | first wall [ms] | warm wall [ms] | first / warm | | first plan_time_s [ms] "
+          "| warm plan_time_s [ms] |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in firsts:
+        print(f"| {r['motion']} | {r['method']} | {1e3 * r['first_wall_s']:.1f} | {1e3 * r['warm_wall_s']:.1f} "
+              f"| {r['first_over_warm']:.2f} | {verdict(r['meets_first_target'])} | {1e3 * r['first_plan_time_s']:.1f} "
+              f"| {1e3 * r['warm_plan_time_s']:.1f} |")
     print()
     print("Horizon doubling: wall time ratio time(2T) / time(T), target <= "
           f"{TARGET_RATIO:g}; samples ratio for reference (exact adds fixed pre-/post-actuation).")

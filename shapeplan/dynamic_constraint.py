@@ -156,6 +156,12 @@ def external_from_output(system: System, y: np.ndarray, qs: np.ndarray, *, posit
 def integrate_twice(t: np.ndarray, a: np.ndarray, y0: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Integrate an acceleration twice on a grid (quintic spline, error ~dt^6).
 
+    The not-a-knot quintic spline through the samples, integrated exactly. On a uniform grid
+    (every plan's) the spline's collocation matrix is factored once per sample count and
+    the two antiderivatives are evaluated as sparse products (:func:`_unit_integrator`): the
+    same spline as ``scipy.interpolate.make_interp_spline(t, a, k=5)`` at a fraction of the
+    cost, which would otherwise be that of the plan's inverse dynamics.
+
     Args:
         t: Times [s], (N,), increasing.
         a: Acceleration samples, (N, p).
@@ -164,14 +170,149 @@ def integrate_twice(t: np.ndarray, a: np.ndarray, y0: np.ndarray, v0: np.ndarray
     Returns:
         Position and velocity, each (N, p).
     """
+    n = t.size
+    span = float(t[-1] - t[0])
+    uniform = n >= _MIN_UNIFORM and np.abs(np.diff(t) - span / (n - 1)).max() <= 1e-9 * span / (n - 1)
+    if not uniform:
+        return _integrate_twice_general(t, a, y0, v0)
+    from scipy.linalg.lapack import dgbtrs
+
+    lu, piv, dt5, dt6, E6, E7 = _unit_integrator(n)
+    c, info = dgbtrs(lu, _K, _K, np.asarray(a, float), piv)
+    c1 = np.zeros((n + 1, c.shape[1]))
+    c1[1:] = np.cumsum(c * dt5[:, None], axis=0) / (_K + 1)  # as scipy's splantider, in units of the span
+    c2 = np.zeros((n + 2, c.shape[1]))
+    c2[1:] = np.cumsum(c1 * dt6[:, None], axis=0) / (_K + 2)
+    vel = span * (E6 @ c1) + v0
+    pos = span**2 * (E7 @ c2) + y0 + (t - t[0])[:, None] * v0
+    return pos, vel
+
+
+#: Degree of the integration spline, and the fewest samples the factored path takes.
+_K = 5
+_MIN_UNIFORM = 4 * _K
+
+
+def _integrate_twice_general(t, a, y0, v0):
+    """:func:`integrate_twice` on any increasing grid, through scipy's spline objects."""
     from scipy.interpolate import make_interp_spline  # planning only: the checker does not pay its import
 
-    spline = make_interp_spline(t, a, k=5)
+    spline = make_interp_spline(t, a, k=_K)
     v = spline.antiderivative(1)
     y = spline.antiderivative(2)
     vel = v(t) - v(t[0]) + v0
     pos = y(t) - y(t[0]) - (t - t[0])[:, None] * v(t[0]) + y0 + (t - t[0])[:, None] * v0
     return pos, vel
+
+
+class _BandedDesign:
+    """A B-spline design matrix at uniform samples, row by row: row i is ``values[i]`` from column ``start[i]``.
+
+    Only the rows near the ends are computed (scipy's ``BSpline.design_matrix`` at those
+    samples); inside, the knots are uniform and every row is the previous one shifted by a
+    column. So building it costs O(n) numpy work, not a B-spline evaluation per sample.
+    """
+
+    #: Rows computed at each end; beyond them the rows repeat (the not-a-knot ends reach 2k + 2).
+    EDGE = 4 * _K
+
+    def __init__(self, u: np.ndarray, knots: np.ndarray, k: int):
+        from scipy.interpolate import BSpline
+
+        from scipy.sparse import csr_matrix
+
+        n, edge = u.size, min(self.EDGE, u.size)
+        width = knots.size - k - 1  # number of basis functions
+        self.start = np.empty(n, dtype=int)
+        self.values = np.zeros((n, k + 1))
+        # the end rows see only the knots near their end: give design_matrix just those
+        near = min(knots.size, edge + 2 * k + 2)
+        for rows, offset in ((np.arange(edge), 0), (np.arange(n - edge, n), knots.size - near)):
+            D = BSpline.design_matrix(u[rows], knots[offset : offset + near], k)
+            for r, i in enumerate(rows):
+                span = slice(D.indptr[r], D.indptr[r + 1])
+                cols = D.indices[span] + offset
+                first = max(0, min(int(cols.min()), width - k - 1))
+                self.values[i, cols - first] = D.data[span]
+                self.start[i] = first
+        self._finish(edge, width)
+
+    def _finish(self, edge: int, width: int) -> None:
+        from scipy.sparse import csr_matrix
+
+        n, k1 = self.values.shape
+        inner = np.arange(edge, n - edge)
+        self.start[inner] = self.start[edge - 1] + (inner - (edge - 1))
+        self.values[inner] = self.values[edge - 1]
+        self.columns = self.start[:, None] + np.arange(k1)
+        self.matrix = csr_matrix((self.values.ravel(), self.columns.ravel(), np.arange(0, n * k1 + 1, k1)),
+                                 shape=(n, width))
+
+    def stretched(self, n: int) -> "_BandedDesign":
+        """The same design for ``n`` uniform samples (this one having at least ``2 EDGE``, and ``n`` more):
+        B-spline values on uniform knots do not depend on the spacing, so the end rows are this one's,
+        the right ones shifted by the extra columns."""
+        edge, extra = self.EDGE, n - self.values.shape[0]
+        assert self.values.shape[0] >= 2 * edge and extra >= 0, "stretch a design with uniform rows inside"
+        out = object.__new__(_BandedDesign)
+        out.start = np.empty(n, dtype=int)
+        out.values = np.empty((n, self.values.shape[1]))
+        out.start[:edge], out.values[:edge] = self.start[:edge], self.values[:edge]
+        out.start[-edge:], out.values[-edge:] = self.start[-edge:] + extra, self.values[-edge:]
+        out._finish(edge, self.matrix.shape[1] + extra)
+        return out
+
+    def __matmul__(self, c: np.ndarray) -> np.ndarray:
+        """The matrix times coefficients ``c`` (columns, p) -> (n, p)."""
+        return self.matrix @ c
+
+
+#: Sample count of the designs that longer grids stretch (:meth:`_BandedDesign.stretched`).
+_REFERENCE_SAMPLES = 4 * _BandedDesign.EDGE
+
+
+@lru_cache(maxsize=1)
+def _reference_designs() -> tuple[_BandedDesign, ...]:
+    return _designs(_REFERENCE_SAMPLES)
+
+
+def _designs(n: int) -> tuple[_BandedDesign, ...]:
+    """Design matrices of the quintic not-a-knot spline through ``n`` uniform samples of [0, 1] and
+    of its first two antiderivatives, at the samples: (n, n), (n, n + 1), (n, n + 2)."""
+    if n > _REFERENCE_SAMPLES:
+        return tuple(d.stretched(n) for d in _reference_designs())
+    u = np.linspace(0.0, 1.0, n)
+    h = (_K + 1) // 2  # not-a-knot: the samples nearest each end are not knots
+    t5 = np.r_[np.full(_K + 1, u[0]), u[h:-h], np.full(_K + 1, u[-1])]
+    t6 = np.r_[t5[0], t5, t5[-1]]
+    t7 = np.r_[t6[0], t6, t6[-1]]
+    return _BandedDesign(u, t5, _K), _BandedDesign(u, t6, _K + 1), _BandedDesign(u, t7, _K + 2)
+
+
+@lru_cache(maxsize=16)
+def _unit_integrator(n: int):
+    """The quintic not-a-knot spline through ``n`` uniform samples of [0, 1], ready to integrate.
+
+    Returns the LU factors of its collocation matrix (LAPACK band storage) and pivots, the
+    knot-span weights of its first and second antiderivatives ((n,), (n + 1,)), and the
+    matrices evaluating those antiderivatives at the samples (:class:`_BandedDesign`,
+    (n, n + 1) and (n, n + 2)).
+    """
+    from scipy.linalg.lapack import dgbtrf
+
+    A, E6, E7 = _designs(n)
+    ab = np.zeros((3 * _K + 1, n), order="F")
+    rows = np.repeat(np.arange(n), _K + 1)
+    ab[2 * _K + rows - A.columns.ravel(), A.columns.ravel()] = A.values.ravel()
+    lu, piv, info = dgbtrf(ab, _K, _K)
+    if info != 0:
+        raise PlanningError(f"the quintic spline through {n} samples is singular (LAPACK info {info})")
+    # knot spans of the antiderivatives' knot vectors (uniform inside, shorter at the repeated ends)
+    u = np.linspace(0.0, 1.0, n)
+    h = (_K + 1) // 2
+    t5 = np.r_[np.full(_K + 1, u[0]), u[h:-h], np.full(_K + 1, u[-1])]
+    t6 = np.r_[t5[0], t5, t5[-1]]
+    return lu, piv, t5[_K + 1 :] - t5[: -_K - 1], t6[_K + 2 :] - t6[: -_K - 2], E6, E7
 
 
 def double_integration_operator(t: np.ndarray) -> np.ndarray:

@@ -1,0 +1,80 @@
+"""The planner's fast paths against the slow ways of computing the same things."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from shapeplan.dynamic_constraint import _BandedDesign, _integrate_twice_general, integrate_twice, solve_batched
+
+
+@pytest.mark.parametrize("n, start, span", [(30, 0.0, 1.0), (1001, 0.0, 10.0), (6177, -8.3, 61.76)])
+def test_factored_double_integration_is_scipys_spline(n, start, span):
+    rng = np.random.default_rng(n)
+    t = start + np.arange(n) * (span / (n - 1))
+    a = np.sin(np.outer(t, [0.3, 0.7])) + 0.01 * rng.normal(size=(n, 2))
+    y0, v0 = np.array([0.1, -0.2]), np.array([0.3, 0.05])
+    pos, vel = integrate_twice(t, a, y0, v0)
+    ref_pos, ref_vel = _integrate_twice_general(t, a, y0, v0)
+    scale = np.abs(ref_pos).max()
+    np.testing.assert_allclose(pos, ref_pos, rtol=0, atol=1e-14 * scale)
+    np.testing.assert_allclose(vel, ref_vel, rtol=0, atol=1e-14 * np.abs(ref_vel).max())
+
+
+def test_double_integration_of_a_cosine():
+    # y'' = -cos t, y(0) = 1, y'(0) = 0: y = cos t, y' = -sin t; the quintic spline's error is ~dt^6
+    t = np.linspace(0.0, 20.0, 2001)
+    pos, vel = integrate_twice(t, -np.cos(t)[:, None], np.array([1.0]), np.array([0.0]))
+    np.testing.assert_allclose(pos[:, 0], np.cos(t), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(vel[:, 0], -np.sin(t), rtol=0, atol=1e-10)
+
+
+def test_a_non_uniform_grid_takes_the_general_path():
+    t = np.linspace(0.0, 1.0, 200) ** 2
+    a = np.ones((200, 1))
+    pos, vel = integrate_twice(t, a, np.zeros(1), np.zeros(1))  # y = t^2 / 2, exactly for a polynomial
+    np.testing.assert_allclose(pos[:, 0], t**2 / 2, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(vel[:, 0], t, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("n", [20, 41, 300])
+@pytest.mark.parametrize("extra", [0, 1, 2])
+def test_banded_design_is_scipys_design_matrix(n, extra):
+    from scipy.interpolate import BSpline
+
+    u = np.linspace(0.0, 1.0, n)
+    knots = np.r_[np.zeros(6 + extra), u[3:-3], np.ones(6 + extra)]
+    full = BSpline.design_matrix(u, knots, 5 + extra).toarray()
+    design = _BandedDesign(u, knots, 5 + extra)
+    np.testing.assert_allclose(design.matrix.toarray(), full, rtol=0, atol=1e-13)
+    if n < 2 * _BandedDesign.EDGE:
+        return  # too short to have rows on uniform knots inside: nothing to stretch
+    # a longer grid from the same end rows
+    longer = design.stretched(3 * n)
+    u3 = np.linspace(0.0, 1.0, 3 * n)
+    knots3 = np.r_[np.zeros(6 + extra), u3[3:-3], np.ones(6 + extra)]
+    np.testing.assert_allclose(longer.matrix.toarray(), BSpline.design_matrix(u3, knots3, 5 + extra).toarray(),
+                               rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_batched_solve_is_numpys(m):
+    rng = np.random.default_rng(m)
+    M = rng.normal(size=(50, m, m)) + 3 * np.eye(m)
+    b = rng.normal(size=(50, m))
+    np.testing.assert_allclose(solve_batched(M, b), np.linalg.solve(M, b[..., None])[..., 0], rtol=1e-13, atol=1e-14)
+
+
+@pytest.mark.parametrize("name", ["ballbot", "cartpole", "cartpole3d"])
+def test_shape_coefficients_are_the_mass_matrix_rows(bundled, name):
+    # m + 1 weightless/gravity RNEA passes against crba and the bias of the full dynamics
+    system = bundled(name)
+    rng = np.random.default_rng(1)
+    qs = rng.uniform(-0.2, 0.2, size=(7, system.n_s))
+    dqs = rng.uniform(-1.0, 1.0, size=(7, system.n_s))
+    M_sx, M_ss, h_s = system.shape_coefficients(qs, dqs)
+    n_x = system.n_x
+    M = system.mass_matrix(np.hstack([np.zeros((7, n_x)), qs]))
+    np.testing.assert_allclose(M_sx, M[:, n_x:, :n_x], rtol=0, atol=1e-12 * np.abs(M).max())
+    np.testing.assert_allclose(M_ss, M[:, n_x:, n_x:], rtol=0, atol=1e-12 * np.abs(M).max())
+    np.testing.assert_allclose(h_s, system.h_s(qs, dqs), rtol=0, atol=1e-12 * max(1.0, np.abs(h_s).max()))
