@@ -300,6 +300,15 @@ def _turning_joint(description: Description, link: str):
     return joint
 
 
+def _gimbal_axis(joint, placements, centre: np.ndarray, radius: float, axes: list) -> np.ndarray | None:
+    """The world axis of ``joint`` when it passes through the ball's centre orthogonally to ``axes``, else ``None``."""
+    a = placements[joint.child][:3, :3] @ np.asarray(joint.axis, dtype=float)
+    through = np.linalg.norm(np.cross(centre - placements[joint.child][:3, 3], a)) < AXLE_TOL + PARTNER_RTOL * radius
+    if not through or any(abs(float(a @ b)) > HORIZONTAL_TOL for b in axes):
+        return None
+    return a
+
+
 def _gimbal(description: Description, link: str, placements, centre: np.ndarray, radius: float) -> list:
     """The revolute joints that turn ball ``link`` like a spherical joint, top first (Gazebo's way).
 
@@ -316,9 +325,8 @@ def _gimbal(description: Description, link: str, placements, centre: np.ndarray,
         if joint.type != "fixed":
             if joint.type not in ("continuous", "revolute"):
                 break
-            a = placements[joint.child][:3, :3] @ np.asarray(joint.axis, dtype=float)
-            through = np.linalg.norm(np.cross(centre - placements[joint.child][:3, 3], a)) < AXLE_TOL + PARTNER_RTOL * radius
-            if not through or any(abs(float(a @ b)) > HORIZONTAL_TOL for b in axes):
+            a = _gimbal_axis(joint, placements, centre, radius, axes)
+            if a is None:
                 break
             chain.append(joint)
             axes.append(a)
@@ -343,9 +351,8 @@ def _gimbal_above_root(description: Description, cluster, placements, centre: np
         if len(out) != 1 or out[0].type not in ("continuous", "revolute"):
             break
         joint = out[0]
-        a = placements[joint.child][:3, :3] @ np.asarray(joint.axis, dtype=float)
-        through = np.linalg.norm(np.cross(centre - placements[joint.child][:3, 3], a)) < AXLE_TOL + PARTNER_RTOL * radius
-        if not through or any(abs(float(a @ b)) > HORIZONTAL_TOL for b in axes):
+        a = _gimbal_axis(joint, placements, centre, radius, axes)
+        if a is None:
             break
         chain.append(joint)
         axes.append(a)
