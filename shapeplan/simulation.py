@@ -16,6 +16,7 @@ the torques actually applied, so saturation does not wind it up.
 
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import dataclass
 from typing import Sequence
@@ -50,7 +51,15 @@ class Push:
 
 
 class Plant:
-    """Single-state forward dynamics of a System, fast enough for a control loop."""
+    """Single-state forward dynamics of a System, fast enough for a control loop.
+
+    Two forms of the same dynamics. :meth:`acceleration` works in the System's coordinates
+    (``Pᵀ M P q̈ = F τ − Pᵀ h``, a Cholesky solve). :meth:`step` and the closed loop integrate in
+    Pinocchio's velocity space instead, where ``v = P q̇`` and the configuration is the chart of
+    ``u = P q + u0``: with ``P`` square the acceleration is one ABA (``τ_full = P⁻ᵀ F τ``); with
+    couplings (``nv > n``) it is Pinocchio's constrained forward dynamics with the constant
+    constraint ``N v̇ = 0`` (``N P = 0``), which solves the same reduced equations in one call.
+    """
 
     def __init__(self, system: System):
         self.system = system
@@ -60,9 +69,37 @@ class Plant:
         self.F = system.F
         self.n = system.n
         self._body = self._heaviest_shape_body()
+        model, nv, n = self.model, self.model.nv, system.n
+        self.nv = nv
+        #: Left inverse of P (n, nv): q̇ = P⁺ v on the coupled velocities.
+        self.P_inv = np.linalg.pinv(self.P)
+        #: Generalized force in velocity space per input (nv, m): ``Pᵀ (P⁺ᵀ F) = F``.
+        self.tau_map = self.P_inv.T @ self.F
+        self._neutral = pin.neutral(model)
+        #: ``u`` of the System's origin (nv,): ``q_full = chart(P q + u0)``.
+        self.u0 = pin.difference(model, self._neutral, system.configuration(np.zeros(n)))
+        # revolute and prismatic joints only: the chart is the identity (their neutral is 0)
+        self._identity_chart = all(j.nq == 1 and j.nv == 1 for j in model.joints[1:]) and not self._neutral.any()
+        if nv > n:
+            left = np.linalg.svd(self.P)[0]
+            self._constraint = np.ascontiguousarray(left[:, n:].T)  # N (nv - n, nv), N P = 0
+            self._drift = np.zeros(nv - n)
+        else:
+            self._constraint = None
+        self._rk4 = {}
 
     def configuration(self, q: np.ndarray) -> np.ndarray:
         return self.system.configuration(q)
+
+    def chart(self, u: np.ndarray) -> np.ndarray:
+        """Pinocchio configuration (nq,) of a velocity-space point ``u`` (nv,)."""
+        return u if self._identity_chart else pin.integrate(self.model, self._neutral, u)
+
+    def full_acceleration(self, u: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:
+        """``v̇ = P q̈`` (nv,) at ``u``, ``v = P q̇`` (nv,) under generalized forces ``tau_full`` (nv,)."""
+        if self._constraint is None:
+            return pin.aba(self.model, self.data, self.chart(u), v, tau_full)
+        return pin.forwardDynamics(self.model, self.data, self.chart(u), v, tau_full, self._constraint, self._drift, 0.0)
 
     def mass_and_bias(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """M(q) (n, n) and h(q, q̇) (n,) for one state."""
@@ -80,16 +117,19 @@ class Plant:
             raise np.linalg.LinAlgError(f"the inertia matrix of {self.system.name} is not positive definite here")
         return a
 
+    def stepper(self, h: float) -> "_RungeKutta":
+        """The classical Runge–Kutta step of length ``h`` [s] in velocity space (built once per ``h``)."""
+        if h not in self._rk4:
+            self._rk4[h] = _RungeKutta(self, h)
+        return self._rk4[h]
+
     def step(self, q, dq, tau, h):
-        """One classical Runge–Kutta step of length ``h`` [s] with ``tau`` held."""
-        a1 = self.acceleration(q, dq, tau)
-        q2, v2 = q + 0.5 * h * dq, dq + 0.5 * h * a1
-        a2 = self.acceleration(q2, v2, tau)
-        q3, v3 = q + 0.5 * h * v2, dq + 0.5 * h * a2
-        a3 = self.acceleration(q3, v3, tau)
-        q4, v4 = q + h * v3, dq + h * a3
-        a4 = self.acceleration(q4, v4, tau)
-        return (q + h / 6 * (dq + 2 * v2 + 2 * v3 + v4), dq + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4))
+        """One classical Runge–Kutta step of length ``h`` [s] with ``tau`` (m,) held; returns (q, q̇)."""
+        rk = self.stepper(h)
+        rk.state[: self.nv] = self.P @ q + self.u0
+        rk.state[self.nv :] = self.P @ dq
+        rk.step(self.tau_map @ np.asarray(tau, float))
+        return self.P_inv @ (rk.state[: self.nv] - self.u0), self.P_inv @ rk.state[self.nv :]
 
     def energy(self, q, dq) -> float:
         return float(self.system.energy(q, dq)[0])
@@ -122,6 +162,62 @@ class Plant:
         return dq + np.linalg.solve(qf_M, generalized)
 
 
+
+
+class _RungeKutta:
+    """Classical Runge–Kutta on ``x = (u, v)`` (2 nv,) with the generalized force held, in few numpy calls.
+
+    The four stage states are linear in ``(x, a1, a2, a3)`` and the result in ``(x, a1..a4)``,
+    so each is one matrix product on one buffer ``[x, a1, a2, a3, a4]`` (6 nv,): per step four
+    dynamics calls, four products and four copies, the least Python a step can cost.
+    """
+
+    def __init__(self, plant: Plant, h: float, buffer: np.ndarray | None = None):
+        nv = plant.nv
+        self.plant = plant
+        self.buffer = np.zeros(6 * nv) if buffer is None else buffer
+        #: The state ``(u, v)`` (2 nv,), a view into the buffer: the step updates it in place.
+        self.state = self.buffer[: 2 * nv]
+        self._u, self._v = self.buffer[:nv], self.buffer[nv : 2 * nv]
+        self._a = [self.buffer[(2 + i) * nv : (3 + i) * nv] for i in range(4)]
+        self._stage = np.empty(2 * nv)
+        self._stage_u, self._stage_v = self._stage[:nv], self._stage[nv:]
+        half = 0.5 * h
+
+        def rows(u_v: float, u_a, v_a) -> np.ndarray:
+            """(2 nv, 6 nv): u' = u + u_v v + Σ u_a[i] a_i, v' = v + Σ v_a[i] a_i."""
+            eye = np.eye(nv)
+            out = np.zeros((2 * nv, 6 * nv))
+            out[:nv, :nv] = eye
+            out[:nv, nv : 2 * nv] = u_v * eye
+            out[nv:, nv : 2 * nv] = eye
+            for i, (cu, cv) in enumerate(zip(u_a, v_a)):
+                out[:nv, (2 + i) * nv : (3 + i) * nv] = cu * eye
+                out[nv:, (2 + i) * nv : (3 + i) * nv] = cv * eye
+            return out
+
+        # x2 = x + h/2 k1, x3 = x + h/2 k2, x4 = x + h k3 with k_i = (v_i, a_i), written out in (x, a)
+        self._stages = (
+            rows(half, (0, 0, 0, 0), (half, 0, 0, 0)),
+            rows(half, (half * half, 0, 0, 0), (0, half, 0, 0)),
+            rows(h, (0, h * half, 0, 0), (0, 0, h, 0)),
+        )
+        sixth = h / 6
+        # u + h/6 (v1 + 2 v2 + 2 v3 + v4) and v + h/6 (a1 + 2 a2 + 2 a3 + a4)
+        self._final = rows(h, (sixth * 2 * half, sixth * 2 * half, sixth * h, 0),
+                           (sixth, 2 * sixth, 2 * sixth, sixth))
+
+    def step(self, tau_full: np.ndarray) -> None:
+        """Advance :attr:`state` by one step with ``tau_full`` (nv,) held."""
+        acc, a = self.plant.full_acceleration, self._a
+        su, sv, stage, buffer = self._stage_u, self._stage_v, self._stage, self.buffer
+        a[0][:] = acc(self._u, self._v, tau_full)
+        for i, rows in enumerate(self._stages):
+            np.matmul(rows, buffer, out=stage)
+            a[i + 1][:] = acc(su, sv, tau_full)
+        np.matmul(self._final, buffer, out=stage)
+        self.state[:] = stage
+
 def _reference(plan: ShapePlan, times: np.ndarray) -> dict[str, np.ndarray]:
     """The plan sampled at ``times`` (linear interpolation; periodic plans wrap, others hold their ends)."""
     t = times
@@ -131,6 +227,185 @@ def _reference(plan: ShapePlan, times: np.ndarray) -> dict[str, np.ndarray]:
                "y": plan.y_desired, "dy": plan.dy_desired}
     return {key: np.stack([np.interp(t, plan.t, arr[:, k]) for k in range(arr.shape[1])], axis=1)
             for key, arr in columns.items()}
+
+
+class _ClosedLoop:
+    """The control loop of :func:`simulate` as a few matrix products per period on one buffer.
+
+    Everything the controllers compute between two dynamics calls is linear in the plant's
+    state, the sensor noise, the plan's reference, the disturbance estimate, the last inputs
+    and the residual's RNEA, except the two saturations (lean compensation and torques). So
+    one buffer ``V`` holds all of them, a first product gives the fall test, the measured
+    state and the residual's RNEA arguments, a second gives the new estimate and the inputs
+    before saturation; the saturations run on plain floats. The plant integrates in velocity
+    space (:class:`_RungeKutta`, on the head of ``V``).
+
+    The results equal the straightforward loop (a Python loop over the controllers' methods)
+    to rounding: the terms are only grouped differently.
+    """
+
+    def __init__(self, plant: Plant, nominal: Plant, balancing: BalancingController, tracking: TrackingController,
+                 ref: dict[str, np.ndarray], draws: np.ndarray, dt: float, max_compensation: float):
+        system = nominal.system
+        n, m, nx, ns, nv = system.n, system.m, system.n_x, system.n_s, plant.nv
+        self.plant, self.nominal, self.dt, self.max_compensation = plant, nominal, dt, max_compensation
+        self.n, self.m, self.ns, self.nv = n, m, ns, nv
+        P, P_inv, u0, C, F = plant.P, plant.P_inv, plant.u0, system.C, system.F
+        K, K0, kp, kd = balancing.K, tracking.K0, tracking.kp, tracking.kd
+        observer = tracking.observer
+        self.observed = observer is not None
+        # the buffer: x = (u, v) and the stage accelerations | reference row | measured state
+        # (previous, then current) | estimate (4, n) | residual RNEA | last inputs | 1
+        widths = {"rk": 6 * nv, "ref": 2 * n + ns + m, "xm": 2 * n, "est": 4 * n, "rnea": nv, "tau": m, "one": 1}
+        self.at, offset = {}, 0
+        for key, width in widths.items():
+            self.at[key] = slice(offset, offset + width)
+            offset += width
+        self.V = np.zeros(offset)
+        V, at = self.V, self.at
+        self.rk = _RungeKutta(plant, dt, V[at["rk"]])
+        U, W = slice(0, nv), slice(nv, 2 * nv)
+        col = lambda key, lo=0, hi=None: slice(at[key].start + lo, at[key].start + (at[key].stop - at[key].start
+                                                                                      if hi is None else hi))
+
+        # per period: the noise draws (2n), the lean reference K0 (kp (y_d - y0) + kd ẏ_d) (ns) and the
+        # inputs' reference τ_ff + K z_d (m); the row k = steps only closes the record
+        z_ref = np.hstack([ref["q_s"], ref["dq_x"], ref["dq_s"]])
+        lean_ref = (kp * (ref["y"] - system.y0) + kd * ref["dy"]) @ K0.T
+        self.rows = np.hstack([np.vstack([draws, np.zeros((1, 2 * n))]), lean_ref, ref["tau"] + z_ref @ K.T])
+
+        # first product: |q_s| (ns), Σ x (1), measured (q, q̇) (2n), residual RNEA arguments (3 nv)
+        xm = np.zeros((2 * n, offset))
+        xm[:n, U] = P_inv
+        xm[:n, at["one"]] = (-P_inv @ u0)[:, None]
+        xm[n:, W] = P_inv
+        xm[:, col("ref", 0, 2 * n)] = np.eye(2 * n)
+        lean = xm[nx:n].copy()
+        lean[:, col("ref", 0, 2 * n)] = 0.0
+        total = np.zeros((1, offset))
+        total[0, at["rk"].start : at["rk"].start + 2 * nv] = 1.0
+        previous_q, previous_v = col("xm", 0, n), col("xm", n, 2 * n)
+        mid_u = 0.5 * P @ xm[:n]
+        mid_u[:, previous_q] += 0.5 * P
+        mid_u[:, at["one"]] += u0[:, None]
+        mid_v = 0.5 * P @ xm[n:]
+        mid_v[:, previous_v] += 0.5 * P
+        accel = P @ xm[n:] / dt
+        accel[:, previous_v] -= P / dt
+        self.first = np.vstack([lean, total, xm, mid_u, mid_v, accel])
+        self.out1 = np.empty(self.first.shape[0])
+        o = ns + 1
+        self.x_meas = self.out1[o : o + 2 * n]
+        self.mid_u, self.mid_v, self.accel = (self.out1[o + 2 * n + i * nv : o + 2 * n + (i + 1) * nv] for i in range(3))
+
+        # second product: the new estimate (4n), the lean compensation and the inputs before saturation
+        est_cols = col("est")
+        keep = np.zeros((4 * n, offset))
+        keep[:, est_cols] = np.eye(4 * n)
+        if self.observed:
+            residual = np.zeros((n, offset))  # Pᵀ RNEA(mid, mid, finite difference) − F τ_prev
+            residual[:, at["rnea"]] = P.T
+            residual[:, at["tau"]] = -F
+            w_m, w_u = observer.matched_bandwidth, observer.unmatched_bandwidth
+            update = keep.copy()
+            for block, w in ((0, w_m), (2, w_u)):  # explicit Euler of the two second-order filters
+                d0, d1 = slice(block * n, (block + 1) * n), slice((block + 1) * n, (block + 2) * n)
+                update[d0] += dt * (keep[d1] + 2.0 * w * (residual - keep[d0]))
+                update[d1] += dt * w**2 * (residual - keep[d0])
+            lean_map, torque_map = observer.lean_map, observer.torque_map
+        else:
+            update = keep
+            lean_map, torque_map = np.zeros((ns, n)), np.zeros((m, n))
+        meas = np.zeros((2 * n, offset))
+        meas[:, col("xm")] = np.eye(2 * n)
+        Kx = np.zeros((m, 2 * n))  # K on z = (q_s, q̇_x, q̇_s) in x = (q, q̇)
+        Kx[:, nx:n], Kx[:, n:] = K[:, :ns], K[:, ns:]
+        gains = np.hstack([kp * K0 @ C, kd * K0 @ C])
+
+        def second(estimate: np.ndarray) -> np.ndarray:
+            lean_rows = -gains @ meas + lean_map @ estimate[2 * n : 3 * n]
+            lean_rows[:, col("ref", 2 * n, 2 * n + ns)] += np.eye(ns)
+            tau_rows = -Kx @ meas - torque_map @ estimate[:n]
+            tau_rows[:, col("ref", 2 * n + ns, 2 * n + ns + m)] += np.eye(m)
+            return np.vstack([estimate, lean_rows, tau_rows])
+
+        self.second_first = second(keep)  # no residual before the first period has passed
+        self.second = second(update)
+        self.out2 = np.empty(self.second.shape[0])
+        self.K_lean = K[:, :ns].tolist()
+        self.xm_slot, self.est_slot, self.rnea_slot, self.tau_slot = V[at["xm"]], V[at["est"]], V[at["rnea"]], V[at["tau"]]
+        self.ref_slot = V[at["ref"]]
+        V[at["one"]] = 1.0
+
+    def coordinates(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, q̇) (N, n) each, from velocity-space states (N, 2 nv)."""
+        P_inv, nv = self.plant.P_inv, self.nv
+        return (X[:, :nv] - self.plant.u0) @ P_inv.T, X[:, nv:] @ P_inv.T
+
+    def run(self, q: np.ndarray, dq: np.ndarray, limit: np.ndarray, fall_lean: float, pending: list, t0: float):
+        """Simulate from (q, q̇) (n,) each until the last period or a fall.
+
+        Returns the states (k + 1, 2 nv), the inputs (k + 1, m), the peak demand and the
+        saturated periods per input (m,) each, the last period index k, and how it ended
+        (``None``, ``"lean"`` or ``"non-finite"``).
+        """
+        plant, nominal, rk, V, dt = self.plant, self.nominal, self.rk, self.V, self.dt
+        P, nv, ns, m = plant.P, self.nv, self.ns, self.m
+        steps = self.rows.shape[0] - 1
+        rows, first, out1, x_meas = self.rows, self.first, self.out1, self.x_meas
+        mid_u, mid_v, accel = self.mid_u, self.mid_v, self.accel
+        out2, est_slot, xm_slot, rnea_slot, tau_slot, ref_slot = (self.out2, self.est_slot, self.xm_slot,
+                                                                   self.rnea_slot, self.tau_slot, self.ref_slot)
+        state, tau_map, step, matmul, rnea = rk.state, plant.tau_map, rk.step, np.matmul, pin.rnea
+        chart, model, data = nominal.chart, nominal.model, nominal.data
+        cap, K_lean, observed = self.max_compensation, self.K_lean, self.observed
+        lim = limit.tolist()
+        demand, saturated = [0.0] * m, [0] * m
+        X = np.empty((steps + 1, 2 * nv))
+        TAU = np.zeros((steps + 1, m))
+        state[:nv] = P @ q + plant.u0
+        state[nv:] = P @ dq
+        second = self.second_first
+        fell, k = None, 0
+        for k in range(steps + 1):
+            X[k] = state
+            ref_slot[:] = rows[k]
+            matmul(first, V, out=out1)
+            head = out1[: ns + 1].tolist()
+            if not math.isfinite(head[ns]) and not np.all(np.isfinite(state)):
+                fell = "non-finite"
+                break
+            if max(map(abs, head[:ns])) > fall_lean:
+                fell = "lean"
+                break
+            if k == steps:
+                break
+            while pending and pending[0].time <= t0 + k * dt:
+                qk, dqk = self.coordinates(state[None])
+                dqk = plant.push(qk[0], dqk[0], np.asarray(pending.pop(0).impulse, float))
+                state[nv:] = P @ dqk
+                matmul(first, V, out=out1)
+            if observed and k:
+                rnea_slot[:] = rnea(model, data, chart(mid_u), mid_v, accel)
+            xm_slot[:] = x_meas
+            matmul(second, V, out=out2)
+            second = self.second
+            est_slot[:] = out2[: est_slot.size]
+            lin = out2[est_slot.size :].tolist()
+            comp = [min(max(c, -cap), cap) for c in lin[:ns]]
+            tau = []
+            for i in range(m):
+                value = lin[ns + i] + sum(g * c for g, c in zip(K_lean[i], comp))
+                size = abs(value)
+                if size > demand[i]:
+                    demand[i] = size
+                if size > lim[i]:
+                    saturated[i] += 1
+                tau.append(min(max(value, -lim[i]), lim[i]))
+            tau_slot[:] = tau
+            TAU[k] = tau
+            step(tau_map @ tau_slot)
+        return X[: k + 1], TAU[: k + 1], np.array(demand), np.array(saturated), k, fell
 
 
 def simulate(
@@ -191,10 +466,6 @@ def simulate(
     limit = checked["torque_limit"]
     if limit is None:  # the motors' ratings; a System built without them has none
         limit = np.asarray(getattr(system, "effort_limits", np.full(m, np.inf)), float)
-    observer = tracking.observer
-    model_plant = Plant(system) if observer is not None else None  # the controllers' model of the robot
-    estimate = observer.initial_state() if observer is not None else None
-    previous = None
     t0 = float(plan.t[0])
     if duration is None:
         duration = 3 * plan.duration if plan.periodic else float(plan.t[-1] - plan.t[0])
@@ -207,61 +478,29 @@ def simulate(
         q[:nx] = np.linalg.solve(system.C_x, plan.y_desired[0] - system.y0)
         dq[:] = 0.0
     rng = np.random.default_rng(seed)
+    # the same draws, in the same order, as one normal (n,) for q then one for q̇ per period
+    draws = rng.standard_normal((steps, 2 * n)) if noise > 0 else np.zeros((steps, 2 * n))
+    draws[:, :n] *= noise
+    draws[:, n:] *= 10 * noise
     pending = validate_pushes(pushes, (t0, t0 + steps * control_period), system.output_axes)
-    T = np.empty(steps + 1)
-    Q = np.empty((steps + 1, n))
-    DQ = np.empty((steps + 1, n))
-    TAU = np.zeros((steps + 1, m))
-    demand = np.zeros(m)
-    saturated = np.zeros(m, dtype=int)
-    Y = np.empty((steps + 1, system.C.shape[0]))
-    fell_at, message = None, "balanced throughout"
-    k_last = steps
+    loop = _ClosedLoop(plant, Plant(system), balancing, tracking, ref, draws, control_period, max_compensation)
     wall_start = _time.perf_counter()
-    for k in range(steps + 1):
-        t = t0 + k * control_period
-        T[k], Q[k], DQ[k] = t, q, dq
-        Y[k] = system.C @ q + system.y0
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
-            fell_at, message, k_last = t, f"the state became non-finite at t = {t:.3f} s", k
-            break
-        lean = float(np.abs(q[nx:]).max())
-        if lean > fall_lean:
-            fell_at, k_last = t, k
-            message = f"fell at t = {t:.3f} s: lean {np.degrees(lean):.1f} deg past the {np.degrees(fall_lean):.1f} deg limit"
-            break
-        if k == steps:
-            break
-        while pending and pending[0].time <= t:
-            dq = plant.push(q, dq, np.asarray(pending.pop(0).impulse, float))
-        q_meas = q + (rng.normal(0.0, noise, n) if noise > 0 else 0.0)
-        dq_meas = dq + (rng.normal(0.0, 10 * noise, n) if noise > 0 else 0.0)
-        y = system.C @ q_meas + system.y0
-        dy = system.C @ dq_meas
-        comp = tracking.compensation(ref["y"][k] - y, ref["dy"][k] - dy)
-        if observer is not None and previous is not None:
-            # residual of the nominal dynamics over the last period, at its midpoint
-            q_prev, dq_prev, tau_prev = previous
-            M_mid, h_mid = model_plant.mass_and_bias(0.5 * (q_meas + q_prev), 0.5 * (dq_meas + dq_prev))
-            residual = M_mid @ ((dq_meas - dq_prev) / control_period) + h_mid - system.F @ tau_prev
-            estimate = observer.update(estimate, residual, control_period)
-        if observer is not None:
-            comp = comp + observer.lean(estimate)
-        comp = np.clip(comp, -max_compensation, max_compensation)
-        z = np.concatenate([q_meas[nx:] - (ref["q_s"][k] + comp), dq_meas[:nx] - ref["dq_x"][k],
-                            dq_meas[nx:] - ref["dq_s"][k]])
-        tau = balancing.torque(ref["tau"][k], z)
-        if observer is not None:
-            tau = tau + observer.torque(estimate)
-        demand = np.maximum(demand, np.abs(tau))
-        saturated += np.abs(tau) > limit
-        tau = np.clip(tau, -limit, limit)
-        TAU[k] = tau
-        previous = (q_meas, dq_meas, tau)
-        q, dq = plant.step(q, dq, tau, control_period)
+    X, TAU, demand, saturated, k_last, fell = loop.run(q, dq, limit, fall_lean, pending, t0)
     sim_wall = _time.perf_counter() - wall_start
-    sl = slice(0, k_last + 1)
-    T, Q, DQ, TAU, Y, YD = T[sl], Q[sl], DQ[sl], TAU[sl], Y[sl], ref["y"][sl]
+    T = t0 + control_period * np.arange(k_last + 1)
+    Q, DQ = loop.coordinates(X)
+    Y = Q @ system.C.T + system.y0
+    YD = ref["y"][: k_last + 1]
+    fell_at, message = None, "balanced throughout"
+    if fell == "non-finite":
+        fell_at, message = T[-1], f"the state became non-finite at t = {T[-1]:.3f} s"
+        if k_last > 0:  # a plant whose inertia stopped being positive definite says so, as before
+            plant.acceleration(Q[-2], DQ[-2], TAU[-2])
+    elif fell == "lean":
+        lean = float(np.abs(Q[-1, nx:]).max())
+        fell_at = T[-1]
+        message = (f"fell at t = {fell_at:.3f} s: lean {np.degrees(lean):.1f} deg past the "
+                   f"{np.degrees(fall_lean):.1f} deg limit")
     err = np.linalg.norm(Y - YD, axis=1)
     balanced = fell_at is None
     lap = plan.duration if plan.periodic else None
