@@ -39,6 +39,7 @@ __all__ = [
     "linearize",
     "output_linearization",
     "solve_batched",
+    "inverse_batched",
 ]
 
 #: Linearisations already computed, per System (a System's model does not change after loading).
@@ -75,6 +76,20 @@ def solve_batched(M: np.ndarray, b: np.ndarray) -> np.ndarray:
         det = a * e - c * d
         return np.stack([(e * b[:, 0] - c * b[:, 1]) / det, (a * b[:, 1] - d * b[:, 0]) / det], axis=1)
     return np.linalg.solve(M, b[..., None])[..., 0]
+
+
+def inverse_batched(M: np.ndarray) -> np.ndarray:
+    """Inverses of a batch of small matrices, (N, m, m) -> (N, m, m); closed form for m <= 2 (see :func:`solve_batched`)."""
+    m = M.shape[-1]
+    if m == 1:
+        return 1.0 / M
+    if m == 2:
+        det = M[:, 0, 0] * M[:, 1, 1] - M[:, 0, 1] * M[:, 1, 0]
+        out = np.empty_like(M)
+        out[:, 0, 0], out[:, 1, 1] = M[:, 1, 1] / det, M[:, 0, 0] / det
+        out[:, 0, 1], out[:, 1, 0] = -M[:, 0, 1] / det, -M[:, 1, 0] / det
+        return out
+    return np.linalg.inv(M)
 
 
 def check_output(system: System) -> None:

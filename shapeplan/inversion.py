@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sfft
 
-from .dynamic_constraint import Linearization, OutputCoefficients, output_coefficients
+from .dynamic_constraint import Linearization, OutputCoefficients, inverse_batched, output_coefficients
 from .errors import PlanningError
 from .system import System
 from .trajectories import Trajectory
@@ -124,7 +124,7 @@ class _Spectral:
             self.iw[-1] = 0.0  # the Nyquist mode has no well-defined odd derivative
         self.w2 = w**2
         op = -self.w2[:, None, None] * lin.A0[None] + lin.G0[None]
-        self.op_inv = np.linalg.inv(op)
+        self.op_inv = inverse_batched(op)
 
     def derivatives(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         qh = sfft.rfft(q, axis=0)
