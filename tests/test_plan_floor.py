@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from shapeplan.dynamic_constraint import _BandedDesign, _integrate_twice_general, integrate_twice, solve_batched
+from shapeplan.dynamic_constraint import (
+    _BandedDesign,
+    _integrate_twice_general,
+    integrate_twice,
+    inverse_batched,
+    solve_batched,
+)
 
 
 @pytest.mark.parametrize("n, start, span", [(30, 0.0, 1.0), (1001, 0.0, 10.0), (6177, -8.3, 61.76)])
@@ -58,11 +64,12 @@ def test_banded_design_is_scipys_design_matrix(n, extra):
 
 
 @pytest.mark.parametrize("m", [1, 2, 3])
-def test_batched_solve_is_numpys(m):
+def test_batched_solve_and_inverse_are_numpys(m):
     rng = np.random.default_rng(m)
     M = rng.normal(size=(50, m, m)) + 3 * np.eye(m)
     b = rng.normal(size=(50, m))
     np.testing.assert_allclose(solve_batched(M, b), np.linalg.solve(M, b[..., None])[..., 0], rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(inverse_batched(M), np.linalg.inv(M), rtol=1e-13, atol=1e-14)
 
 
 @pytest.mark.parametrize("name", ["ballbot", "cartpole", "cartpole3d"])
