@@ -31,7 +31,9 @@ __all__ = [
     "PLAN_SECONDS_PER_SAMPLE",
     "ROLLOUT_SECONDS_PER_STEP",
     "MIN_SAMPLES_PER_MOTION",
+    "MAX_IMPULSE",
     "MAX_MAGNITUDE",
+    "MAX_NOISE",
     "positive_number",
     "validate_plan_inputs",
     "validate_simulation_inputs",
@@ -54,6 +56,10 @@ MAX_MISMATCH = 10.0
 #: Largest magnitude of a motion parameter (a length [m], rate [rad/s] or time [s]): far beyond any
 #: ground motion, and far below where squares and products of them overflow to inf.
 MAX_MAGNITUDE = 1e12
+#: Largest sensor-noise standard deviation [rad or m]: beyond it the state estimate means nothing.
+MAX_NOISE = 1.0
+#: Largest push impulse [N s] (a 100 kg robot kicked to 100 m/s).
+MAX_IMPULSE = 1e4
 
 
 def _number(value, option: str, what: str) -> float:
@@ -198,6 +204,9 @@ def validate_simulation_inputs(*, duration=None, control_period=0.002, noise=0.0
     if not (math.isfinite(noise) and noise >= 0):
         raise InputError(f"noise must be a non-negative finite standard deviation [rad or m], got {noise!r}",
                          option="noise")
+    if noise > MAX_NOISE:
+        raise InputError(f"noise = {noise:g} is a standard deviation of more than {MAX_NOISE:g} rad or m on every "
+                         "sensor: no estimate is left to balance on; give a sensor's noise, e.g. 1e-3", option="noise")
     if isinstance(seed, bool) or not isinstance(seed, (Integral, np.integer)) or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}", option="seed")
     fall_lean = positive_number(fall_lean, "fall_lean", "[rad]")
@@ -233,6 +242,9 @@ def validate_pushes(pushes, window: tuple[float, float], axes: Sequence[str]) ->
         if not (math.isfinite(time) and np.isfinite(impulse).all()) or impulse.ndim != 1:
             raise InputError(f"push {k} (t = {time:g} s, impulse {push.impulse!r}): time and impulse must be finite "
                              "numbers [s], [N s]", option="pushes")
+        if np.abs(impulse).max(initial=0.0) > MAX_IMPULSE:
+            raise InputError(f"push {k} at t = {time:g} s: an impulse of {np.abs(impulse).max():g} N s is beyond "
+                             f"{MAX_IMPULSE:g} N s, the range a balancing robot's model is meant for", option="pushes")
         if impulse.size != len(axes):
             raise InputError(
                 f"push {k} at t = {time:g} s has {impulse.size} impulse component(s) but the robot's output moves "

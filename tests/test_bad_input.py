@@ -1131,3 +1131,18 @@ def test_motion_parameters_beyond_any_ground_motion_are_refused(build, pattern):
 
     with pytest.raises(TrajectoryError, match=pattern):
         build()
+
+
+@pytest.mark.parametrize("option, value, says", [
+    ("--noise", "1e308", "more than 1 rad or m"),
+    ("--noise", "2", "more than 1 rad or m"),
+    ("--push=-5,1e308", None, "beyond 10000 N s"),
+])
+def test_absurd_noise_and_impulses_are_refused_before_simulating(option, value, says):
+    from conftest import run_cli
+
+    argv = ["simulate", "cartpole", "line", "--duration", "3", option] + ([value] if value else [])
+    result = run_cli(*argv)
+    assert result.returncode == 2, result.stderr
+    assert says in result.stderr
+    assert "RuntimeWarning" not in result.stderr
