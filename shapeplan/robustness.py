@@ -108,6 +108,8 @@ TRIAL_TIMEOUT_S = 600.0
 FALL_CAUSES = ("lean", "non-finite", "singular-inertia")
 #: Why a trial has no result: its worker died, it ran past the timeout, or it raised.
 ERROR_KINDS = ("worker-died", "timeout", "exception")
+#: Time a new worker process may take to start, load the robot and plan, beyond the trial timeout [s].
+WARM_UP_S = 60.0
 #: Seconds to wait for a Dask scheduler to answer, and for its first worker.
 CONNECT_TIMEOUT_S = 10.0
 
@@ -355,7 +357,6 @@ def run_trial(study: Study, index: int, inject: Mapping[int, str] | None = None)
             process (``os._exit``) in that trial, ``{index: "hang"}`` makes it sleep forever.
     """
     start = time.perf_counter()
-    _init_worker()
     fault = (inject or {}).get(index)
     if fault == "exit":
         os._exit(70)
@@ -456,7 +457,9 @@ class _Worker:
     def deadline(self, timeout: float) -> float:
         """When the running trial (or the warm-up before it) is overdue [s, monotonic clock]."""
         ready = self.ready_at
-        return (self.created if ready is None else max(self.submitted, ready)) + timeout
+        if ready is None:
+            return self.created + WARM_UP_S + timeout
+        return max(self.submitted, ready) + timeout
 
     def collect(self) -> dict:
         """The finished trial's line; a worker that died gives an error line and is replaced."""
@@ -540,9 +543,7 @@ def _distributed():
 
 
 def _connect(distributed, address: str):
-    if not _SCHEDULER.match(address):
-        raise InputError(f"scheduler must be a Dask scheduler address tcp://HOST:PORT, got {address!r}",
-                         option="scheduler")
+    """A client of the scheduler at ``address`` that has at least one worker (InputError otherwise)."""
     try:
         client = distributed.Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError) as exc:
@@ -557,22 +558,31 @@ def _connect(distributed, address: str):
     return client
 
 
-def _dask(study: Study, indices: Sequence[int], address: str, timeout: float, inject) -> Iterator[dict]:
+def _dask_trial(study: Study, index: int, inject) -> dict:
+    """:func:`run_trial` in a Dask worker, on one thread like the embedded engine's workers."""
+    _init_worker()
+    return run_trial(study, index, inject)
+
+
+def _dask(study: Study, indices: Sequence[int], client, timeout: float, inject) -> Iterator[dict]:
     distributed = _distributed()
-    client = _connect(distributed, address)
     running: dict = {}  # future -> (trial index, submitted at)
     try:
+        # every worker plans once before its first trial, so the timeout is charged to the trial alone
+        client.run(_init_worker)
+        client.run(_warm_up, study)
         pending = deque(indices)
         while pending or running:
             # no more trials in flight than threads, so a trial starts when it is submitted and its timeout is fair
             threads = max(1, sum(client.nthreads().values()))
             while pending and len(running) < threads:
                 index = pending.popleft()
-                running[client.submit(run_trial, study, index, inject, pure=False)] = (index, time.monotonic())
+                running[client.submit(_dask_trial, study, index, inject, pure=False)] = (index, time.monotonic())
             deadline = min(started for _, started in running.values()) + timeout
             try:
-                distributed.wait(list(running), timeout=max(0.01, deadline - time.monotonic()),
-                                 return_when="FIRST_COMPLETED")
+                with client.as_current():
+                    distributed.wait(list(running), timeout=max(0.01, deadline - time.monotonic()),
+                                     return_when="FIRST_COMPLETED")
             except TimeoutError:
                 pass
             for future in list(running):
@@ -589,7 +599,6 @@ def _dask(study: Study, indices: Sequence[int], address: str, timeout: float, in
     finally:
         if running:
             client.cancel(list(running))
-        client.close()
 
 
 def _dask_result(distributed, study: Study, future, index: int, wall: float) -> dict:
@@ -715,27 +724,29 @@ def run_study(
     if scheduler is not None and not (isinstance(scheduler, str) and _SCHEDULER.match(scheduler)):
         raise InputError(f"scheduler must be a Dask scheduler address tcp://HOST:PORT, got {scheduler!r}",
                          option="scheduler")
-    if scheduler is not None:
-        _distributed()
     path = Path(out)
     if path.is_dir():
         raise InputError(f"{path} is a folder; give a file name for the study's lines", option="out")
     if path.exists() and not (resume or force):
         raise ShapeplanError(f"{path} exists; pass --resume to continue its study or --force to start it over")
     prepare(study)
-    records, fh = _open_out(path, study, resume, force)
-    with fh:
-        done = {r["id"] for r in records}
-        todo = [i for i in range(study.trials) if i not in done]
-        if todo:
-            engine = (_dask(study, todo, scheduler, trial_timeout, inject) if scheduler is not None
+    client = _connect(_distributed(), scheduler) if scheduler is not None else None  # before touching the file
+    try:
+        records, fh = _open_out(path, study, resume, force)
+        with fh:
+            done = {r["id"] for r in records}
+            todo = [i for i in range(study.trials) if i not in done]
+            engine = (_dask(study, todo, client, trial_timeout, inject) if client is not None
                       else _embedded(study, todo, workers, trial_timeout, inject))
-            for record in engine:
+            for record in engine if todo else ():
                 fh.write(json.dumps(record, allow_nan=False) + "\n")
                 fh.flush()
                 records.append(record)
                 if progress is not None:
                     progress(record)
+    finally:
+        if client is not None:
+            client.close()
     return sorted((r for r in records if r["id"] < study.trials), key=lambda r: r["id"])
 
 
@@ -841,7 +852,7 @@ def plot_study(records: Sequence[dict], bins: int = 8):
     ok = np.array([bool(r["success"]) for r in judged])
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, layout="constrained")
     edges = np.linspace(0.0, max(size.max(initial=0.0), 1e-9), bins + 1)
-    which = np.clip(np.digitize(size, edges) - 1, 0, bins - 1)
+    which = np.clip(np.digitize(size, edges, right=True) - 1, 0, bins - 1)  # bins (lo, hi]
     centres = 0.5 * (edges[:-1] + edges[1:])
     counts = np.bincount(which, minlength=bins)
     rates = np.bincount(which, weights=ok, minlength=bins) / np.maximum(counts, 1)

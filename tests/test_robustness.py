@@ -1,0 +1,279 @@
+"""Robustness studies: per-trial seeds, identical lines from every engine, resume, dead and hung workers."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+import shapeplan
+from shapeplan import robustness
+from shapeplan.cli import main
+from shapeplan.trajectories import paper_motion
+from shapeplan.robustness import (
+    PUSH_MIN_FRACTION,
+    SUCCESS_ERROR_M,
+    ProgressBar,
+    Study,
+    draw,
+    push_window,
+    read_records,
+    run_study,
+    run_trial,
+    summarize,
+)
+
+#: Tiny trials: the cart-pole on the line and the circle, 0.3 s each (about 0.1 s of simulation).
+STUDY = Study("cartpole", trials=4, seed=3, motions=("line", "circle"), duration=0.3)
+CLI = ["robustness", "cartpole", "--motion", "line", "--motion", "circle", "--trials", "4", "--seed", "3",
+       "--duration", "0.3"]
+
+
+def without_wall_time(records):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in sorted(records, key=lambda r: r["id"])]
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """The study's lines, computed in this process, one trial after another."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SHAPEPLAN_THREADS", "1")  # as in every worker
+        return [run_trial(STUDY, i) for i in range(STUDY.trials)]
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """Two single-threaded Dask workers on the loopback; a task that kills a worker fails at once."""
+    dask = pytest.importorskip("dask")
+    distributed = pytest.importorskip("distributed")
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                      dashboard_address=None) as local:
+            yield local
+
+
+# --- draws ---
+
+
+def test_a_trial_draws_from_its_own_spawned_seed():
+    for index in (0, 2, 3):
+        rng = np.random.default_rng(np.random.SeedSequence(3).spawn(4)[index])
+        mismatch = rng.uniform(-0.2, 0.2, size=3)
+        assert draw(STUDY, index).mismatch == tuple(mismatch)
+        assert draw(STUDY, index).noise == rng.uniform(0.0, 1e-3)
+    bigger = Study("cartpole", trials=1000, seed=3, motions=("line", "circle"), duration=0.3)
+    assert draw(bigger, 2) == draw(STUDY, 2)  # trial 2 does not depend on how many trials there are
+    assert draw(Study("cartpole", trials=4, seed=4), 2) != draw(STUDY, 2)
+
+
+def test_draws_fill_their_ranges():
+    study = Study("cartpole", trials=400, seed=0, mismatch=0.1, noise=2e-3, push_max=0.5)
+    drawn = [draw(study, i) for i in range(study.trials)]
+    mismatch = np.array([d.mismatch for d in drawn])
+    assert np.abs(mismatch).max() <= 0.1 and np.abs(mismatch).max() > 0.099
+    assert abs(mismatch.mean()) < 0.01  # centred: 1200 uniforms of sd 0.058, sd of the mean 0.0017
+    pushes = np.array([d.push_per_kg for d in drawn])
+    assert pushes.min() >= PUSH_MIN_FRACTION * 0.5 and pushes.max() <= 0.5
+    assert max(d.noise for d in drawn) <= 2e-3
+
+
+def test_push_window_is_the_benchmarks_for_full_runs():
+    circle, line = robustness._plan("cartpole", "circle"), robustness._plan("cartpole", "line")  # the study's plans
+    # two laps of the 20 s circle: pushes in the first 15 s, 5 s before the judged last lap
+    assert push_window(circle, 40.0) == (0.0, 15.0)
+    # the whole line plan (22 s with pre- and post-actuation): the benchmark's table says [0.0, 6.6]
+    lo, hi = push_window(line, float(line.t[-1] - line.t[0]))
+    assert lo == 0.0 and hi == pytest.approx(6.6, abs=0.05)
+    # a run shorter than a lap is judged whole: the push lands in its first half
+    assert push_window(circle, 0.3) == (0.0, pytest.approx(0.15, abs=1e-12))
+    # a short line run ends in the pre-actuation: the push lands before the last 20 %, with time to recover
+    lo, hi = push_window(line, 2.0)
+    assert lo == line.t[0] and lo < hi < line.t[0] + 0.8 * 2.0
+
+
+# --- one trial ---
+
+
+def test_a_quiet_trial_is_simulate_on_the_nominal_model():
+    quiet = Study("cartpole", trials=1, motions=("line",), mismatch=0.0, noise=0.0, push_max=0.0, duration=0.3)
+    line = run_trial(quiet, 0)
+    system = shapeplan.load("cartpole")
+    r = shapeplan.simulate(system, shapeplan.plan(system, paper_motion("line"), motion="line"), duration=0.3)
+    assert line["inputs"]["impulse"] is None and line["inputs"]["mismatch"] == [0.0, 0.0, 0.0]
+    assert line["balanced"] is True and line["error"] is None
+    assert line["tail_max_error_m"] == r.tail_max_error_m
+    assert line["rmse_m"] == r.rmse_m
+    assert line["success"] == (r.tail_max_error_m < SUCCESS_ERROR_M)
+
+
+def test_a_trial_line_holds_its_draws_and_its_push(reference):
+    line = reference[1]
+    drawn = draw(STUDY, 1)
+    assert (line["id"], line["motion"], line["seed"]) == (1, "circle", 3)
+    assert line["inputs"]["mismatch"] == list(drawn.mismatch)
+    assert line["inputs"]["noise"] == drawn.noise
+    # cart-pole: 1.1 kg in all, a planar robot, so one impulse component of the drawn size
+    assert abs(line["inputs"]["impulse"][0]) == pytest.approx(drawn.push_per_kg * 1.1, rel=1e-12)
+    assert 0.0 <= line["inputs"]["push_time_s"] <= 0.15
+    assert line["fall"] is None and line["balanced"] is True
+    assert 0 < line["tail_max_error_m"] <= line["max_error_m"]
+    json.dumps(line, allow_nan=False)
+
+
+# --- engines ---
+
+
+def test_two_workers_write_the_lines_of_one_process(tmp_path, reference, capsys):
+    # (one worker: test_resume_runs_only_the_missing_trials; a Dask cluster: the next test)
+    pytest.importorskip("matplotlib")
+    figure = tmp_path / "study.png"
+    assert main([*CLI, "--out", str(tmp_path / "two.jsonl"), "--workers", "2", "--json", "--plot", str(figure)]) in (0, 1)
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out)
+    assert "trials," not in captured.err  # no progress bar when stderr is not a terminal
+    assert figure.read_bytes()[:4] == b"\x89PNG"
+    assert without_wall_time(read_records(tmp_path / "two.jsonl")) == without_wall_time(reference)
+    assert summary["trials"] == 4 and summary["succeeded"] == sum(r["success"] for r in reference)
+
+
+def test_a_dask_cluster_writes_the_same_lines(tmp_path, reference, cluster, capsys):
+    out = tmp_path / "dask.jsonl"
+    main([*CLI, "--out", str(out), "--scheduler", cluster.scheduler_address, "--json"])
+    assert json.loads(capsys.readouterr().out)["trials"] == 4
+    assert without_wall_time(read_records(out)) == without_wall_time(reference)
+
+
+def test_a_dead_and_a_hung_worker_cost_only_their_trials(tmp_path, reference):
+    records = run_study(STUDY, tmp_path / "faults.jsonl", workers=2, trial_timeout=2.0,
+                        inject={1: "exit", 2: "hang"})
+    errors = {r["id"]: r["error"]["kind"] for r in records if r["error"]}
+    assert errors == {1: "worker-died", 2: "timeout"}
+    assert records[2]["wall_s"] >= 2.0 and records[1]["success"] is False
+    assert records[2]["inputs"] == reference[2]["inputs"]  # an error line still says what the trial drew
+    kept = [r for r in records if r["id"] in (0, 3)]
+    assert without_wall_time(kept) == without_wall_time([reference[0], reference[3]])
+    assert summarize(records)["errors"] == {"worker-died": 1, "timeout": 1}
+
+
+def test_dask_dead_and_hung_workers_cost_only_their_trials(tmp_path, reference, cluster):
+    records = run_study(STUDY, tmp_path / "faults.jsonl", scheduler=cluster.scheduler_address, trial_timeout=3.0,
+                        inject={0: "exit", 3: "hang"})
+    assert {r["id"]: r["error"]["kind"] for r in records if r["error"]} == {0: "worker-died", 3: "timeout"}
+    kept = [r for r in records if r["id"] in (1, 2)]
+    assert without_wall_time(kept) == without_wall_time([reference[1], reference[2]])
+
+
+# --- the study file ---
+
+
+def test_resume_runs_only_the_missing_trials(tmp_path, reference, capsys):
+    out = tmp_path / "study.jsonl"
+    head = "".join(json.dumps(r) + "\n" for r in reference[:2])
+    out.write_text(head + '{"id": 2, "robot": "cartp')  # the run stopped while writing trial 2
+    assert main([*CLI, "--out", str(out), "--resume", "--workers", "1", "--json"]) in (0, 1)
+    assert json.loads(capsys.readouterr().out)["trials"] == 4
+    text = out.read_text()
+    assert text.startswith(head)  # trials 0 and 1 were kept as they were, not run again
+    assert without_wall_time(read_records(out)) == without_wall_time(reference)
+    # nothing left to run: the file stays as it is
+    assert main([*CLI, "--out", str(out), "--resume", "--json"]) in (0, 1)
+    assert out.read_text() == text
+
+
+def test_resume_refuses_the_file_of_another_study(tmp_path, reference, capsys):
+    out = tmp_path / "study.jsonl"
+    out.write_text("".join(json.dumps(r) + "\n" for r in reference[:2]))
+    before = out.read_text()
+    assert main([*CLI[:-4], "--seed", "4", "--duration", "0.3", "--out", str(out), "--resume"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert out.read_text() == before
+
+
+def test_an_existing_study_file_is_not_overwritten(tmp_path, capsys):
+    out = tmp_path / "study.jsonl"
+    out.write_text("mine\n")
+    assert main([*CLI, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "exists" in err and "--resume" in err and "--force" in err
+    assert out.read_text() == "mine\n"
+    assert main([*CLI, "--out", str(out), "--resume"]) == 2  # not a study's lines either
+    assert "not a trial line" in capsys.readouterr().err and out.read_text() == "mine\n"
+
+
+@pytest.mark.parametrize("extra, flag", [
+    (["--trials", "0"], "--trials"),
+    (["--motion", "spiral"], "--motion"),
+    (["--mismatch", "1.5"], "--mismatch"),
+    (["--noise", "-1e-3"], "--noise"),
+    (["--workers", "0"], "--workers"),
+    (["--trial-timeout", "0"], "--trial-timeout"),
+    (["--scheduler", "localhost:8786"], "--scheduler"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),  # nothing listens there
+])
+def test_bad_input_exits_2_naming_the_option(tmp_path, capsys, monkeypatch, extra, flag):
+    monkeypatch.setattr(robustness, "CONNECT_TIMEOUT_S", 1.0)
+    out = tmp_path / "study.jsonl"
+    assert main([*CLI, *extra, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert flag in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_unknown_robot_exits_2(tmp_path, capsys):
+    assert main(["robustness", "no_such_robot", "--trials", "1", "--out", str(tmp_path / "s.jsonl")]) == 2
+    assert "no_such_robot" in capsys.readouterr().err
+
+
+# --- what a study found ---
+
+
+def line(index, motion="line", *, tail=None, fall=None, error=None, mismatch=(0.1, 0.0, 0.0)):
+    balanced = None if error else fall is None
+    return {"id": index, "motion": motion, "inputs": {"mismatch": list(mismatch)}, "balanced": balanced,
+            "success": bool(balanced and tail < SUCCESS_ERROR_M), "tail_max_error_m": tail,
+            "fall": None if fall is None else {"cause": fall, "t_s": 1.0},
+            "error": None if error is None else {"kind": error, "message": ""}, "wall_s": 1.0 + index}
+
+
+def test_summary_counts_and_percentiles():
+    records = [line(0, tail=0.001), line(1, tail=0.003), line(2, "circle", tail=0.05), line(3, "circle", fall="lean"),
+               line(4, error="timeout"), line(5, tail=0.002, mismatch=(0.0, -0.15, 0.0))]
+    s = summarize(records)
+    assert (s["trials"], s["succeeded"], s["missed"]) == (6, 3, 1)
+    assert s["success_rate"] == pytest.approx(0.5, abs=1e-15)
+    assert s["falls"] == {"lean": 1} and s["errors"] == {"timeout": 1}
+    # balanced trials' errors 0.001, 0.002, 0.003, 0.05: median 0.0025, max 0.05
+    assert s["tail_error_m"]["p50"] == pytest.approx(0.0025, abs=1e-15)
+    assert s["tail_error_m"]["max"] == 0.05
+    assert s["by_motion"]["circle"]["trials"] == 2 and s["by_motion"]["circle"]["succeeded"] == 0
+    assert s["trial_wall_s"]["total"] == pytest.approx(21.0, abs=1e-12)
+    text = "\n".join(robustness.summary_lines(s))
+    assert "3/6 trials succeeded (50.0 %)" in text and "1 lean" in text and "1 timeout" in text
+
+
+def test_figure_shows_success_rate_against_model_error(tmp_path):
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    # magnitudes 0.1 (2 successes, 1 fall) and 0.2 (1 miss): rates 2/3 and 0
+    records = [line(0, tail=0.001, mismatch=(0.1, 0, 0)), line(1, tail=0.002, mismatch=(0, -0.1, 0)),
+               line(2, fall="lean", mismatch=(0, 0, 0.1)), line(3, tail=0.05, mismatch=(0.2, 0, 0)),
+               line(4, error="worker-died", mismatch=(0.2, 0, 0))]
+    fig = robustness.plot_study(records, bins=2)
+    heights = [bar.get_height() for bar in fig.axes[0].patches]
+    assert heights == pytest.approx([100 * 2 / 3, 0.0], abs=1e-9)
+    from shapeplan.plots import save_figure
+
+    path = save_figure(fig, tmp_path / "study.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_progress_bar_counts_trials():
+    stream = io.StringIO()
+    bar = ProgressBar(2, stream=stream)
+    bar({"success": True})
+    bar({"success": False})
+    assert stream.getvalue().rstrip().endswith("2/2 trials, 1 not succeeded, 0 s left")
