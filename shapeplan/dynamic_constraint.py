@@ -234,22 +234,21 @@ class _BandedDesign:
     def __init__(self, u: np.ndarray, knots: np.ndarray, k: int):
         from scipy.interpolate import BSpline
 
-        from scipy.sparse import csr_matrix
-
         n, edge = u.size, min(self.EDGE, u.size)
         width = knots.size - k - 1  # number of basis functions
+        if n <= 2 * edge:  # short grids: all rows computed
+            edge = (n + 1) // 2
         self.start = np.empty(n, dtype=int)
         self.values = np.zeros((n, k + 1))
         # the end rows see only the knots near their end: give design_matrix just those
         near = min(knots.size, edge + 2 * k + 2)
         for rows, offset in ((np.arange(edge), 0), (np.arange(n - edge, n), knots.size - near)):
             D = BSpline.design_matrix(u[rows], knots[offset : offset + near], k)
-            for r, i in enumerate(rows):
-                span = slice(D.indptr[r], D.indptr[r + 1])
-                cols = D.indices[span] + offset
-                first = max(0, min(int(cols.min()), width - k - 1))
-                self.values[i, cols - first] = D.data[span]
-                self.start[i] = first
+            cols = D.indices.reshape(rows.size, k + 1) + offset  # k + 1 consecutive basis functions a row
+            if D.nnz != rows.size * (k + 1) or np.any(np.diff(cols, axis=1) != 1):
+                raise RuntimeError("scipy's B-spline design matrix does not have k + 1 consecutive entries a row")
+            self.start[rows] = cols[:, 0]
+            self.values[rows] = D.data.reshape(rows.size, k + 1)
         self._finish(edge, width)
 
     def _finish(self, edge: int, width: int) -> None:
@@ -316,9 +315,10 @@ def _unit_integrator(n: int):
     from scipy.linalg.lapack import dgbtrf
 
     A, E6, E7 = _designs(n)
+    # LAPACK band storage ab[2k + i - j, j] = A[i, j], filled through its flat (column-major) view
     ab = np.zeros((3 * _K + 1, n), order="F")
-    rows = np.repeat(np.arange(n), _K + 1)
-    ab[2 * _K + rows - A.columns.ravel(), A.columns.ravel()] = A.values.ravel()
+    flat = A.columns * (3 * _K + 1) + 2 * _K + np.arange(n)[:, None] - A.columns
+    ab.reshape(-1, order="F")[flat.ravel()] = A.values.ravel()
     lu, piv, info = dgbtrf(ab, _K, _K)
     if info != 0:
         raise PlanningError(f"the quintic spline through {n} samples is singular (LAPACK info {info})")
