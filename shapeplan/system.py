@@ -357,17 +357,16 @@ class System:
         # Eigen returns a vector when one dimension is 1: restore (nv, N) before transposing
         return np.asarray(tau).reshape(self.model.nv, N).T
 
-    def _inertia_times(self, Qf: np.ndarray, A: np.ndarray) -> np.ndarray:
-        """``M(q) a`` for full arrays (N, nq), (N, nv) -> (N, nv): batched RNEA of the model without gravity."""
+    def _inertia_times(self, Q: np.ndarray, A: np.ndarray) -> np.ndarray:
+        """``M(q) a`` for joint-major arrays (nq, N), (nv, N) -> (nv, N): batched RNEA of the model without gravity."""
         cached = getattr(self, "_weightless", None)
         if cached is None or cached[0] is not self.model:  # built once per model (a perturbed twin has its own)
             weightless = pin.Model(self.model)
             weightless.gravity = pin.Motion.Zero()
             cached = self._weightless = (self.model, pin.ModelPool(weightless, _POOL_SIZE))
-        N = Qf.shape[0]
-        Z = np.zeros((self.model.nv, N))
-        tau = pin.rneaInParallel(rnea_threads(N), cached[1], Qf.T, Z, A.T)
-        return np.asarray(tau).reshape(self.model.nv, N).T
+        N = Q.shape[1]
+        tau = pin.rneaInParallel(rnea_threads(N), cached[1], Q, np.zeros_like(A), A)
+        return np.asarray(tau).reshape(self.model.nv, N)
 
     # ------------------------------------------------------------------ full dynamics
     def mass_matrix(self, q) -> np.ndarray:
@@ -527,8 +526,8 @@ class System:
             qs, dqs: Shape trajectory and velocity, each (N, n_s).
 
         Returns:
-            ``(M_sx, M_ss, h_s)``: (N, n_s, n_x), (N, n_s, n_s), (N, n_s). Costs ``n_s + 1``
-            batched RNEA calls.
+            ``(M_sx, M_ss, h_s)``: (N, n_s, n_x), (N, n_s, n_s), (N, n_s). Costs two batched
+            RNEA calls, over N and n_s N samples.
         """
         q = self._shape_full(qs)
         N = q.shape[0]
@@ -538,11 +537,11 @@ class System:
         Ps = self.P[:, self.n_x :]
         Z = np.zeros((N, self.P.shape[0]))
         h_s = self._rnea(Qf, dq @ self.P.T, Z) @ Ps
-        # M is symmetric: the shape rows of P^T M P are its shape columns, one weightless RNEA each
-        M_s = np.empty((N, self.n_s, self.n))
-        for j in range(self.n_s):
-            A = np.ascontiguousarray(np.broadcast_to(Ps[:, j], (N, self.P.shape[0])))
-            M_s[:, j, :] = self._inertia_times(Qf, A) @ self.P
+        # M is symmetric: the shape rows of P^T M P are its shape columns, all from one weightless RNEA
+        # over the samples repeated once per shape variable
+        Q = np.tile(Qf.T, (1, self.n_s))
+        A = np.repeat(Ps, N, axis=1)
+        M_s = (self.P.T @ self._inertia_times(Q, A)).reshape(self.n, self.n_s, N).transpose(2, 1, 0)
         return M_s[:, :, : self.n_x], M_s[:, :, self.n_x :], h_s
 
     # ------------------------------------------------------------------ output
