@@ -97,9 +97,20 @@ class Plant:
 
     def full_acceleration(self, u: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:
         """``v̇ = P q̈`` (nv,) at ``u``, ``v = P q̇`` (nv,) under generalized forces ``tau_full`` (nv,)."""
+        call, extra = self.dynamics_call()
+        return call(self.model, self.data, u, v, tau_full, *extra)
+
+    def dynamics_call(self) -> tuple:
+        """``(f, extra)``: ``f(model, data, u, v, tau_full, *extra)`` is :meth:`full_acceleration`, one call."""
         if self._constraint is None:
-            return pin.aba(self.model, self.data, self.chart(u), v, tau_full)
-        return pin.forwardDynamics(self.model, self.data, self.chart(u), v, tau_full, self._constraint, self._drift, 0.0)
+            call, extra = pin.aba, ()
+        else:
+            call, extra = pin.forwardDynamics, (self._constraint, self._drift, 0.0)
+        if self._identity_chart:
+            return call, extra
+        neutral = self._neutral
+        return (lambda model, data, u, v, tau, *rest: call(model, data, pin.integrate(model, neutral, u), v, tau, *rest),
+                extra)
 
     def mass_and_bias(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """M(q) (n, n) and h(q, q̇) (n,) for one state."""
@@ -167,56 +178,57 @@ class Plant:
 class _RungeKutta:
     """Classical Runge–Kutta on ``x = (u, v)`` (2 nv,) with the generalized force held, in few numpy calls.
 
-    The four stage states are linear in ``(x, a1, a2, a3)`` and the result in ``(x, a1..a4)``,
-    so each is one matrix product on one buffer ``[x, a1, a2, a3, a4]`` (6 nv,): per step four
-    dynamics calls, four products and four copies, the least Python a step can cost.
+    The stage states are linear in ``(x, a1, a2, a3)`` and the result in ``(x, a1..a4)``, so each
+    is one matrix product on one buffer ``[x, (skip), a1, a2, a3, a4]``: per step four dynamics
+    calls, four products and four copies (numpy's call overhead, not its arithmetic, is what a
+    step of a small model costs).
     """
 
-    def __init__(self, plant: Plant, h: float, buffer: np.ndarray | None = None):
+    def __init__(self, plant: Plant, h: float, buffer: np.ndarray | None = None, skip: int = 0):
         nv = plant.nv
-        self.plant = plant
-        self.buffer = np.zeros(6 * nv) if buffer is None else buffer
+        width = 6 * nv + skip
+        buffer = np.zeros(width) if buffer is None else buffer
         #: The state ``(u, v)`` (2 nv,), a view into the buffer: the step updates it in place.
-        self.state = self.buffer[: 2 * nv]
-        self._u, self._v = self.buffer[:nv], self.buffer[nv : 2 * nv]
-        self._a = [self.buffer[(2 + i) * nv : (3 + i) * nv] for i in range(4)]
-        self._stage = np.empty(2 * nv)
-        self._stage_u, self._stage_v = self._stage[:nv], self._stage[nv:]
-        half = 0.5 * h
+        self.state = buffer[: 2 * nv]
+        at = [2 * nv + skip + i * nv for i in range(5)]  # where a1..a4 start (and end)
+        half, sixth = 0.5 * h, h / 6
 
         def rows(u_v: float, u_a, v_a) -> np.ndarray:
-            """(2 nv, 6 nv): u' = u + u_v v + Σ u_a[i] a_i, v' = v + Σ v_a[i] a_i."""
+            """(2 nv, width): u' = u + u_v v + Σ u_a[i] a_i, v' = v + Σ v_a[i] a_i."""
             eye = np.eye(nv)
-            out = np.zeros((2 * nv, 6 * nv))
+            out = np.zeros((2 * nv, width))
             out[:nv, :nv] = eye
             out[:nv, nv : 2 * nv] = u_v * eye
             out[nv:, nv : 2 * nv] = eye
             for i, (cu, cv) in enumerate(zip(u_a, v_a)):
-                out[:nv, (2 + i) * nv : (3 + i) * nv] = cu * eye
-                out[nv:, (2 + i) * nv : (3 + i) * nv] = cv * eye
+                out[:nv, at[i] : at[i + 1]] = cu * eye
+                out[nv:, at[i] : at[i + 1]] = cv * eye
             return out
 
         # x2 = x + h/2 k1, x3 = x + h/2 k2, x4 = x + h k3 with k_i = (v_i, a_i), written out in (x, a)
-        self._stages = (
-            rows(half, (0, 0, 0, 0), (half, 0, 0, 0)),
-            rows(half, (half * half, 0, 0, 0), (0, half, 0, 0)),
-            rows(h, (0, h * half, 0, 0), (0, 0, h, 0)),
-        )
-        sixth = h / 6
+        stages = (rows(half, (0, 0, 0, 0), (half, 0, 0, 0)), rows(half, (half * half, 0, 0, 0), (0, half, 0, 0)),
+                  rows(h, (0, h * half, 0, 0), (0, 0, h, 0)))
         # u + h/6 (v1 + 2 v2 + 2 v3 + v4) and v + h/6 (a1 + 2 a2 + 2 a3 + a4)
-        self._final = rows(h, (sixth * 2 * half, sixth * 2 * half, sixth * h, 0),
-                           (sixth, 2 * sixth, 2 * sixth, sixth))
+        final = rows(h, (sixth * 2 * half, sixth * 2 * half, sixth * h, 0), (sixth, 2 * sixth, 2 * sixth, sixth))
+        stage = np.empty(2 * nv)
+        call, extra = plant.dynamics_call()
+        self._bound = (call, plant.model, plant.data, extra, buffer[:nv], buffer[nv : 2 * nv],
+                       tuple(buffer[at[i] : at[i + 1]] for i in range(4)), stage[:nv], stage[nv:],
+                       tuple(m.dot for m in stages), final.dot, buffer, stage, self.state)
 
     def step(self, tau_full: np.ndarray) -> None:
         """Advance :attr:`state` by one step with ``tau_full`` (nv,) held."""
-        acc, a = self.plant.full_acceleration, self._a
-        su, sv, stage, buffer = self._stage_u, self._stage_v, self._stage, self.buffer
-        a[0][:] = acc(self._u, self._v, tau_full)
-        for i, rows in enumerate(self._stages):
-            np.matmul(rows, buffer, out=stage)
-            a[i + 1][:] = acc(su, sv, tau_full)
-        np.matmul(self._final, buffer, out=stage)
-        self.state[:] = stage
+        f, model, data, extra, u, v, (a1, a2, a3, a4), su, sv, (s2, s3, s4), final, buffer, stage, state = self._bound
+        a1[:] = f(model, data, u, v, tau_full, *extra)
+        s2(buffer, out=stage)
+        a2[:] = f(model, data, su, sv, tau_full, *extra)
+        s3(buffer, out=stage)
+        a3[:] = f(model, data, su, sv, tau_full, *extra)
+        s4(buffer, out=stage)
+        a4[:] = f(model, data, su, sv, tau_full, *extra)
+        final(buffer, out=stage)
+        state[:] = stage
+
 
 def _reference(plan: ShapePlan, times: np.ndarray) -> dict[str, np.ndarray]:
     """The plan sampled at ``times`` (linear interpolation; periodic plans wrap, others hold their ends)."""
@@ -235,13 +247,12 @@ class _ClosedLoop:
     Everything the controllers compute between two dynamics calls is linear in the plant's
     state, the sensor noise, the plan's reference, the disturbance estimate, the last inputs
     and the residual's RNEA, except the two saturations (lean compensation and torques). So
-    one buffer ``V`` holds all of them, a first product gives the fall test, the measured
-    state and the residual's RNEA arguments, a second gives the new estimate and the inputs
-    before saturation; the saturations run on plain floats. The plant integrates in velocity
-    space (:class:`_RungeKutta`, on the head of ``V``).
-
-    The results equal the straightforward loop (a Python loop over the controllers' methods)
-    to rounding: the terms are only grouped differently.
+    one buffer ``V`` holds all of them; a first product gives the fall test, the measured
+    state and the residual's RNEA arguments, a second the new estimate and the inputs before
+    saturation, and the saturations run on plain floats. The plant integrates in velocity
+    space (:class:`_RungeKutta`, on the head of ``V``). The results equal the loop over the
+    controllers' methods (tests/reference_simulator.py) to rounding: the terms are only
+    grouped differently.
     """
 
     def __init__(self, plant: Plant, nominal: Plant, balancing: BalancingController, tracking: TrackingController,
@@ -254,19 +265,18 @@ class _ClosedLoop:
         K, K0, kp, kd = balancing.K, tracking.K0, tracking.kp, tracking.kd
         observer = tracking.observer
         self.observed = observer is not None
-        # the buffer: x = (u, v) and the stage accelerations | reference row | measured state
-        # (previous, then current) | estimate (4, n) | residual RNEA | last inputs | 1
-        widths = {"rk": 6 * nv, "ref": 2 * n + ns + m, "xm": 2 * n, "est": 4 * n, "rnea": nv, "tau": m, "one": 1}
-        self.at, offset = {}, 0
+        # V: the record (u, v, τ, τ before saturation) | stage accelerations | this period's reference row |
+        # measured (q, q̇) of the last period | estimate (4, n) | residual RNEA | 1
+        widths = {"u": nv, "v": nv, "tau": m, "raw": m, "acc": 4 * nv, "ref": 2 * n + ns + m, "xm": 2 * n,
+                  "est": 4 * n, "rnea": nv, "one": 1}
+        at, offset = {}, 0
         for key, width in widths.items():
-            self.at[key] = slice(offset, offset + width)
+            at[key] = np.arange(offset, offset + width)
             offset += width
-        self.V = np.zeros(offset)
-        V, at = self.V, self.at
-        self.rk = _RungeKutta(plant, dt, V[at["rk"]])
-        U, W = slice(0, nv), slice(nv, 2 * nv)
-        col = lambda key, lo=0, hi=None: slice(at[key].start + lo, at[key].start + (at[key].stop - at[key].start
-                                                                                      if hi is None else hi))
+        self.V = V = np.zeros(offset)
+        self.record_width = 2 * nv + 2 * m
+        self.rk = _RungeKutta(plant, dt, V[: 6 * nv + 2 * m], skip=2 * m)
+        ref_noise, ref_lean, ref_tau = at["ref"][: 2 * n], at["ref"][2 * n : 2 * n + ns], at["ref"][2 * n + ns :]
 
         # per period: the noise draws (2n), the lean reference K0 (kp (y_d - y0) + kd ẏ_d) (ns) and the
         # inputs' reference τ_ff + K z_d (m); the row k = steps only closes the record
@@ -274,17 +284,17 @@ class _ClosedLoop:
         lean_ref = (kp * (ref["y"] - system.y0) + kd * ref["dy"]) @ K0.T
         self.rows = np.hstack([np.vstack([draws, np.zeros((1, 2 * n))]), lean_ref, ref["tau"] + z_ref @ K.T])
 
-        # first product: |q_s| (ns), Σ x (1), measured (q, q̇) (2n), residual RNEA arguments (3 nv)
+        # first product: Σ x (1), ±q_s (2 ns), measured (q, q̇) (2n), the residual RNEA's arguments (3 nv)
         xm = np.zeros((2 * n, offset))
-        xm[:n, U] = P_inv
+        xm[:n, at["u"]] = P_inv
         xm[:n, at["one"]] = (-P_inv @ u0)[:, None]
-        xm[n:, W] = P_inv
-        xm[:, col("ref", 0, 2 * n)] = np.eye(2 * n)
+        xm[n:, at["v"]] = P_inv
+        xm[:, ref_noise] = np.eye(2 * n)
         lean = xm[nx:n].copy()
-        lean[:, col("ref", 0, 2 * n)] = 0.0
+        lean[:, ref_noise] = 0.0  # the true lean, not the measured one
         total = np.zeros((1, offset))
-        total[0, at["rk"].start : at["rk"].start + 2 * nv] = 1.0
-        previous_q, previous_v = col("xm", 0, n), col("xm", n, 2 * n)
+        total[0, np.r_[at["u"], at["v"]]] = 1.0
+        previous_q, previous_v = at["xm"][:n], at["xm"][n:]
         mid_u = 0.5 * P @ xm[:n]
         mid_u[:, previous_q] += 0.5 * P
         mid_u[:, at["one"]] += u0[:, None]
@@ -292,120 +302,131 @@ class _ClosedLoop:
         mid_v[:, previous_v] += 0.5 * P
         accel = P @ xm[n:] / dt
         accel[:, previous_v] -= P / dt
-        self.first = np.vstack([lean, total, xm, mid_u, mid_v, accel])
-        self.out1 = np.empty(self.first.shape[0])
-        o = ns + 1
-        self.x_meas = self.out1[o : o + 2 * n]
-        self.mid_u, self.mid_v, self.accel = (self.out1[o + 2 * n + i * nv : o + 2 * n + (i + 1) * nv] for i in range(3))
+        first = np.vstack([total, lean, -lean, xm, mid_u, mid_v, accel])
+        out1 = np.empty(first.shape[0])
+        o = 1 + 2 * ns
+        self.head, self.x_meas = out1[:o], out1[o : o + 2 * n]
+        self.mid = tuple(out1[o + 2 * n + i * nv : o + 2 * n + (i + 1) * nv] for i in range(3))
+        self.first = (first.dot, out1)
 
-        # second product: the new estimate (4n), the lean compensation and the inputs before saturation
-        est_cols = col("est")
+        # second product: the new estimate (4n), the lean compensation (ns) and the inputs before saturation (m),
+        # twice: once for the test, once as the record of τ and τ before saturation when nothing saturates
         keep = np.zeros((4 * n, offset))
-        keep[:, est_cols] = np.eye(4 * n)
+        keep[:, at["est"]] = np.eye(4 * n)
         if self.observed:
             residual = np.zeros((n, offset))  # Pᵀ RNEA(mid, mid, finite difference) − F τ_prev
             residual[:, at["rnea"]] = P.T
             residual[:, at["tau"]] = -F
-            w_m, w_u = observer.matched_bandwidth, observer.unmatched_bandwidth
             update = keep.copy()
-            for block, w in ((0, w_m), (2, w_u)):  # explicit Euler of the two second-order filters
+            for block, w in ((0, observer.matched_bandwidth), (2, observer.unmatched_bandwidth)):
                 d0, d1 = slice(block * n, (block + 1) * n), slice((block + 1) * n, (block + 2) * n)
-                update[d0] += dt * (keep[d1] + 2.0 * w * (residual - keep[d0]))
+                update[d0] += dt * (keep[d1] + 2.0 * w * (residual - keep[d0]))  # explicit Euler of each filter
                 update[d1] += dt * w**2 * (residual - keep[d0])
             lean_map, torque_map = observer.lean_map, observer.torque_map
         else:
             update = keep
             lean_map, torque_map = np.zeros((ns, n)), np.zeros((m, n))
         meas = np.zeros((2 * n, offset))
-        meas[:, col("xm")] = np.eye(2 * n)
+        meas[:, at["xm"]] = np.eye(2 * n)
         Kx = np.zeros((m, 2 * n))  # K on z = (q_s, q̇_x, q̇_s) in x = (q, q̇)
         Kx[:, nx:n], Kx[:, n:] = K[:, :ns], K[:, ns:]
         gains = np.hstack([kp * K0 @ C, kd * K0 @ C])
 
-        def second(estimate: np.ndarray) -> np.ndarray:
-            lean_rows = -gains @ meas + lean_map @ estimate[2 * n : 3 * n]
-            lean_rows[:, col("ref", 2 * n, 2 * n + ns)] += np.eye(ns)
-            tau_rows = -Kx @ meas - torque_map @ estimate[:n]
-            tau_rows[:, col("ref", 2 * n + ns, 2 * n + ns + m)] += np.eye(m)
-            return np.vstack([estimate, lean_rows, tau_rows])
+        def second(estimate: np.ndarray) -> tuple:
+            comp = -gains @ meas + lean_map @ estimate[2 * n : 3 * n]
+            comp[:, ref_lean] += np.eye(ns)
+            tau = -Kx @ meas - torque_map @ estimate[:n] + K[:, :ns] @ comp
+            tau[:, ref_tau] += np.eye(m)
+            matrix = np.vstack([estimate, comp, tau, tau])
+            return matrix.dot
 
+        out2 = np.empty(4 * n + ns + 2 * m)
         self.second_first = second(keep)  # no residual before the first period has passed
         self.second = second(update)
-        self.out2 = np.empty(self.second.shape[0])
+        self.out2 = out2
+        self.estimate, self.tail, self.taus = out2[: 4 * n], out2[4 * n :], out2[4 * n + ns :]
         self.K_lean = K[:, :ns].tolist()
-        self.xm_slot, self.est_slot, self.rnea_slot, self.tau_slot = V[at["xm"]], V[at["est"]], V[at["rnea"]], V[at["tau"]]
-        self.ref_slot = V[at["ref"]]
+        self.slots = {key: V[idx[0] : idx[-1] + 1] for key, idx in at.items()}
+        self.slots["taus"] = V[at["tau"][0] : at["raw"][-1] + 1]
+        self.slots["record"] = V[: self.record_width]
         V[at["one"]] = 1.0
+        self.tau_map = plant.tau_map.dot
 
-    def coordinates(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(q, q̇) (N, n) each, from velocity-space states (N, 2 nv)."""
-        P_inv, nv = self.plant.P_inv, self.nv
-        return (X[:, :nv] - self.plant.u0) @ P_inv.T, X[:, nv:] @ P_inv.T
+    def coordinates(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(q, q̇) (N, n) each, τ and τ before saturation (N, m) each, from records (N, 2 nv + 2 m)."""
+        P_inv, nv, m = self.plant.P_inv, self.nv, self.m
+        return ((X[:, :nv] - self.plant.u0) @ P_inv.T, X[:, nv : 2 * nv] @ P_inv.T, X[:, 2 * nv : 2 * nv + m],
+                X[:, 2 * nv + m :])
 
     def run(self, q: np.ndarray, dq: np.ndarray, limit: np.ndarray, fall_lean: float, pending: list, t0: float):
         """Simulate from (q, q̇) (n,) each until the last period or a fall.
 
-        Returns the states (k + 1, 2 nv), the inputs (k + 1, m), the peak demand and the
-        saturated periods per input (m,) each, the last period index k, and how it ended
-        (``None``, ``"lean"`` or ``"non-finite"``).
+        Returns the records (k + 1, 2 nv + 2 m) of ``(u, v, τ, τ before saturation)``, the last
+        period index k, and how it ended (``None``, ``"lean"`` or ``"non-finite"``).
         """
-        plant, nominal, rk, V, dt = self.plant, self.nominal, self.rk, self.V, self.dt
+        plant, nominal, V, dt, slots = self.plant, self.nominal, self.V, self.dt, self.slots
         P, nv, ns, m = plant.P, self.nv, self.ns, self.m
         steps = self.rows.shape[0] - 1
-        rows, first, out1, x_meas = self.rows, self.first, self.out1, self.x_meas
-        mid_u, mid_v, accel = self.mid_u, self.mid_v, self.accel
-        out2, est_slot, xm_slot, rnea_slot, tau_slot, ref_slot = (self.out2, self.est_slot, self.xm_slot,
-                                                                   self.rnea_slot, self.tau_slot, self.ref_slot)
-        state, tau_map, step, matmul, rnea = rk.state, plant.tau_map, rk.step, np.matmul, pin.rnea
-        chart, model, data = nominal.chart, nominal.model, nominal.data
-        cap, K_lean, observed = self.max_compensation, self.K_lean, self.observed
+        rows, (first, out1), head, x_meas = self.rows, self.first, self.head, self.x_meas
+        mid_u, mid_v, accel = self.mid
+        out2, estimate, tail, taus = self.out2, self.estimate, self.tail, self.taus
+        state, step, tau_map, rnea = self.rk.state, self.rk.step, self.tau_map, pin.rnea
+        ref_slot, xm_slot, est_slot, rnea_slot = slots["ref"], slots["xm"], slots["est"], slots["rnea"]
+        tau_slot, taus_slot, record = slots["tau"], slots["taus"], slots["record"]
+        model, data, neutral = nominal.model, nominal.data, pin.neutral(nominal.model)
+        identity, integrate = nominal.chart(mid_u) is mid_u, pin.integrate
+        cap, K_lean, observed, isfinite = self.max_compensation, self.K_lean, self.observed, math.isfinite
         lim = limit.tolist()
-        demand, saturated = [0.0] * m, [0] * m
-        X = np.empty((steps + 1, 2 * nv))
-        TAU = np.zeros((steps + 1, m))
+        low = min(lim)
+        tau_full = np.empty(nv)
+        X = np.empty((steps + 1, self.record_width))
         state[:nv] = P @ q + plant.u0
         state[nv:] = P @ dq
         second = self.second_first
         fell, k = None, 0
         for k in range(steps + 1):
-            X[k] = state
             ref_slot[:] = rows[k]
-            matmul(first, V, out=out1)
-            head = out1[: ns + 1].tolist()
-            if not math.isfinite(head[ns]) and not np.all(np.isfinite(state)):
+            first(V, out=out1)
+            values = head.tolist()
+            if not isfinite(values[0]) and not np.all(np.isfinite(state)):
                 fell = "non-finite"
                 break
-            if max(map(abs, head[:ns])) > fall_lean:
+            if max(values[1:]) > fall_lean:
                 fell = "lean"
                 break
             if k == steps:
                 break
+            before = None
             while pending and pending[0].time <= t0 + k * dt:
-                qk, dqk = self.coordinates(state[None])
-                dqk = plant.push(qk[0], dqk[0], np.asarray(pending.pop(0).impulse, float))
+                before = state.copy() if before is None else before  # the record keeps the state before the push
+                dqk = plant.push(*(c[0] for c in self.coordinates(record[None])[:2]),
+                                 np.asarray(pending.pop(0).impulse, float))
                 state[nv:] = P @ dqk
-                matmul(first, V, out=out1)
+                first(V, out=out1)
             if observed and k:
-                rnea_slot[:] = rnea(model, data, chart(mid_u), mid_v, accel)
+                rnea_slot[:] = rnea(model, data, mid_u if identity else integrate(model, neutral, mid_u), mid_v, accel)
             xm_slot[:] = x_meas
-            matmul(second, V, out=out2)
+            second(V, out=out2)
             second = self.second
-            est_slot[:] = out2[: est_slot.size]
-            lin = out2[est_slot.size :].tolist()
-            comp = [min(max(c, -cap), cap) for c in lin[:ns]]
-            tau = []
-            for i in range(m):
-                value = lin[ns + i] + sum(g * c for g, c in zip(K_lean[i], comp))
-                size = abs(value)
-                if size > demand[i]:
-                    demand[i] = size
-                if size > lim[i]:
-                    saturated[i] += 1
-                tau.append(min(max(value, -lim[i]), lim[i]))
-            tau_slot[:] = tau
-            TAU[k] = tau
-            step(tau_map @ tau_slot)
-        return X[: k + 1], TAU[: k + 1], np.array(demand), np.array(saturated), k, fell
+            est_slot[:] = estimate
+            lin = tail.tolist()
+            comp, raw = lin[:ns], lin[ns : ns + m]
+            bent = max(comp) > cap or min(comp) < -cap
+            if bent:  # the lean compensation saturates: the inputs from the clipped one
+                change = [min(max(c, -cap), cap) - c for c in comp]
+                raw = [r + sum(g * c for g, c in zip(gains, change)) for r, gains in zip(raw, K_lean)]
+            if bent or max(raw) > low or min(raw) < -low:
+                taus_slot[:] = [min(max(r, -b), b) for r, b in zip(raw, lim)] + raw
+            else:
+                taus_slot[:] = taus
+            X[k] = record
+            if before is not None:
+                X[k, : 2 * nv] = before
+            tau_map(tau_slot, out=tau_full)
+            step(tau_full)
+        taus_slot[:] = 0.0  # no input at the last record, as before
+        X[k] = record
+        return X[: k + 1], k, fell
 
 
 def simulate(
@@ -485,10 +506,12 @@ def simulate(
     pending = validate_pushes(pushes, (t0, t0 + steps * control_period), system.output_axes)
     loop = _ClosedLoop(plant, Plant(system), balancing, tracking, ref, draws, control_period, max_compensation)
     wall_start = _time.perf_counter()
-    X, TAU, demand, saturated, k_last, fell = loop.run(q, dq, limit, fall_lean, pending, t0)
+    X, k_last, fell = loop.run(q, dq, limit, fall_lean, pending, t0)
     sim_wall = _time.perf_counter() - wall_start
     T = t0 + control_period * np.arange(k_last + 1)
-    Q, DQ = loop.coordinates(X)
+    Q, DQ, TAU, RAW = loop.coordinates(X)
+    demand = np.abs(RAW).max(axis=0)
+    saturated = (np.abs(RAW) > limit).sum(axis=0)
     Y = Q @ system.C.T + system.y0
     YD = ref["y"][: k_last + 1]
     fell_at, message = None, "balanced throughout"
