@@ -102,6 +102,8 @@ PUSH_RECOVERY_S = 5.0
 LAPS = 2
 #: A trial succeeds when balanced and ``tail_max_error_m`` is below this [m].
 SUCCESS_ERROR_M = 0.02
+#: Control period of every trial [s] (``simulate``'s default).
+CONTROL_PERIOD_S = 0.002
 #: Default per-trial timeout [s]: far beyond the longest default trial (ballbot figure-8, about 20 s).
 TRIAL_TIMEOUT_S = 600.0
 #: Why a trial fell: lean past the limit, a non-finite state, or a plant whose inertia matrix broke.
@@ -110,6 +112,8 @@ FALL_CAUSES = ("lean", "non-finite", "singular-inertia")
 ERROR_KINDS = ("worker-died", "timeout", "exception")
 #: Time a new worker process may take to start, load the robot and plan, beyond the trial timeout [s].
 WARM_UP_S = 60.0
+#: Seconds to wait for the restart of a Dask worker stuck in a hung trial (the study goes on after them).
+RESTART_TIMEOUT_S = 10.0
 #: Seconds to wait for a Dask scheduler to answer, and for its first worker.
 CONNECT_TIMEOUT_S = 10.0
 
@@ -376,8 +380,8 @@ def _simulate_trial(study: Study, index: int, start: float) -> dict:
     inputs, p, run, push_time, impulse = _trial_setup(study, index)
     pushes = [] if impulse is None else [Push(push_time, impulse)]
     try:
-        r = simulate(nominal.system, p, duration=run, noise=inputs.noise, pushes=pushes, mismatch=inputs.mismatch,
-                     seed=inputs.noise_seed, controllers=nominal.controllers)
+        r = simulate(nominal.system, p, duration=run, control_period=CONTROL_PERIOD_S, noise=inputs.noise,
+                     pushes=pushes, mismatch=inputs.mismatch, seed=inputs.noise_seed, controllers=nominal.controllers)
     except np.linalg.LinAlgError as exc:  # the perturbed plant's own check: a fall, not a bug
         message = f"simulation stopped: {exc}"
         return _record(study, index, inputs, push_time, impulse, **{**_NO_RESULT, "balanced": False},
@@ -406,7 +410,7 @@ def prepare(study: Study) -> None:
     from .validation import simulation_steps
 
     for motion in study.motions:
-        simulation_steps(run_length(_plan(study.robot, motion), study.duration), 0.002)
+        simulation_steps(run_length(_plan(study.robot, motion), study.duration), CONTROL_PERIOD_S)
 
 
 # --- engines: each yields one finished line per trial index, in the order they complete ---
@@ -542,8 +546,8 @@ def _distributed():
     return distributed
 
 
-def _connect(distributed, address: str):
-    """A client of the scheduler at ``address`` that has at least one worker (InputError otherwise)."""
+def _connect(distributed, address: str, study: Study):
+    """A client of the scheduler at ``address`` whose workers have planned ``study`` (InputError otherwise)."""
     try:
         client = distributed.Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError) as exc:
@@ -555,6 +559,13 @@ def _connect(distributed, address: str):
         client.close()
         raise InputError(f"the Dask scheduler at {address} has no worker; start some with `dask worker {address}`",
                          option="scheduler") from None
+    try:  # every worker plans once before its first trial, so a trial's timeout is charged to the trial alone
+        client.run(_init_worker)
+        client.run(_warm_up, study)
+    except Exception as exc:  # e.g. workers without shapeplan: what they said, and the fix
+        client.close()
+        raise InputError(f"the Dask workers at {address} cannot run shapeplan ({type(exc).__name__}: {exc}); "
+                         "install shapeplan where they run", option="scheduler") from None
     return client
 
 
@@ -568,9 +579,6 @@ def _dask(study: Study, indices: Sequence[int], client, timeout: float, inject) 
     distributed = _distributed()
     running: dict = {}  # future -> (trial index, submitted at)
     try:
-        # every worker plans once before its first trial, so the timeout is charged to the trial alone
-        client.run(_init_worker)
-        client.run(_warm_up, study)
         pending = deque(indices)
         while pending or running:
             # no more trials in flight than threads, so a trial starts when it is submitted and its timeout is fair
@@ -616,7 +624,7 @@ def _stop_dask_trial(client, future) -> None:
     holders = [worker for worker, keys in client.processing().items() if key in keys]
     client.cancel(future)
     if holders:
-        client.restart_workers(holders, raise_for_error=False)
+        client.restart_workers(holders, timeout=RESTART_TIMEOUT_S, raise_for_error=False)
 
 
 # --- the study file ---
@@ -730,7 +738,7 @@ def run_study(
     if path.exists() and not (resume or force):
         raise ShapeplanError(f"{path} exists; pass --resume to continue its study or --force to start it over")
     prepare(study)
-    client = _connect(_distributed(), scheduler) if scheduler is not None else None  # before touching the file
+    client = _connect(_distributed(), scheduler, study) if scheduler is not None else None  # before touching the file
     try:
         records, fh = _open_out(path, study, resume, force)
         with fh:

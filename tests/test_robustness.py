@@ -158,7 +158,7 @@ def test_a_dead_and_a_hung_worker_cost_only_their_trials(tmp_path, reference):
 
 
 def test_dask_dead_and_hung_workers_cost_only_their_trials(tmp_path, reference, cluster):
-    records = run_study(STUDY, tmp_path / "faults.jsonl", scheduler=cluster.scheduler_address, trial_timeout=3.0,
+    records = run_study(STUDY, tmp_path / "faults.jsonl", scheduler=cluster.scheduler_address, trial_timeout=2.0,
                         inject={0: "exit", 3: "hang"})
     assert {r["id"]: r["error"]["kind"] for r in records if r["error"]} == {0: "worker-died", 3: "timeout"}
     kept = [r for r in records if r["id"] in (1, 2)]
