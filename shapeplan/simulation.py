@@ -248,34 +248,36 @@ class _ClosedLoop:
     state, the sensor noise, the plan's reference, the disturbance estimate, the last inputs
     and the residual's RNEA, except the two saturations (lean compensation and torques). So
     one buffer ``V`` holds all of them; a first product gives the fall test, the measured
-    state and the residual's RNEA arguments, a second the new estimate and the inputs before
-    saturation, and the saturations run on plain floats. The plant integrates in velocity
-    space (:class:`_RungeKutta`, on the head of ``V``). The results equal the loop over the
+    state and the residual's RNEA arguments, a second the new estimate, the inputs before
+    saturation, their generalized force and how far each saturation is from binding; only
+    when one binds do plain floats redo the inputs. The plant integrates in velocity space
+    (:class:`_RungeKutta`, on the head of ``V``). The results equal the loop over the
     controllers' methods (tests/reference_simulator.py) to rounding: the terms are only
     grouped differently.
     """
 
     def __init__(self, plant: Plant, nominal: Plant, balancing: BalancingController, tracking: TrackingController,
-                 ref: dict[str, np.ndarray], draws: np.ndarray, dt: float, max_compensation: float):
+                 ref: dict[str, np.ndarray], draws: np.ndarray, dt: float, max_compensation: float,
+                 limit: np.ndarray):
         system = nominal.system
         n, m, nx, ns, nv = system.n, system.m, system.n_x, system.n_s, plant.nv
         self.plant, self.nominal, self.dt, self.max_compensation = plant, nominal, dt, max_compensation
-        self.n, self.m, self.ns, self.nv = n, m, ns, nv
+        self.n, self.m, self.ns, self.nv, self.limit = n, m, ns, nv, limit
         P, P_inv, u0, C, F = plant.P, plant.P_inv, plant.u0, system.C, system.F
         K, K0, kp, kd = balancing.K, tracking.K0, tracking.kp, tracking.kd
         observer = tracking.observer
         self.observed = observer is not None
-        # V: the record (u, v, τ, τ before saturation) | stage accelerations | this period's reference row |
-        # measured (q, q̇) of the last period | estimate (4, n) | residual RNEA | 1
-        widths = {"u": nv, "v": nv, "tau": m, "raw": m, "acc": 4 * nv, "ref": 2 * n + ns + m, "xm": 2 * n,
-                  "est": 4 * n, "rnea": nv, "one": 1}
+        # V: the record (u, v, τ, τ before saturation) | the estimate (4, n) | stage accelerations | this
+        # period's reference row | measured (q, q̇) of the last period | the residual's RNEA | 1
+        widths = {"u": nv, "v": nv, "tau": m, "raw": m, "est": 4 * n, "acc": 4 * nv, "ref": 2 * n + ns + m,
+                  "xm": 2 * n, "rnea": nv, "one": 1}
         at, offset = {}, 0
         for key, width in widths.items():
             at[key] = np.arange(offset, offset + width)
             offset += width
         self.V = V = np.zeros(offset)
         self.record_width = 2 * nv + 2 * m
-        self.rk = _RungeKutta(plant, dt, V[: 6 * nv + 2 * m], skip=2 * m)
+        self.rk = _RungeKutta(plant, dt, V[: 6 * nv + 2 * m + 4 * n], skip=2 * m + 4 * n)
         ref_noise, ref_lean, ref_tau = at["ref"][: 2 * n], at["ref"][2 * n : 2 * n + ns], at["ref"][2 * n + ns :]
 
         # per period: the noise draws (2n), the lean reference K0 (kp (y_d - y0) + kd ẏ_d) (ns) and the
@@ -309,8 +311,9 @@ class _ClosedLoop:
         self.mid = tuple(out1[o + 2 * n + i * nv : o + 2 * n + (i + 1) * nv] for i in range(3))
         self.first = (first.dot, out1)
 
-        # second product: the new estimate (4n), the lean compensation (ns) and the inputs before saturation (m),
-        # twice: once for the test, once as the record of τ and τ before saturation when nothing saturates
+        # second product: τ before saturation twice (m, m: the record when nothing saturates), the new
+        # estimate (4n), the lean compensation (ns), the generalized force of the first τ (nv), and the
+        # margins ±q_s^c − cap, ±τ − limit (positive where a saturation binds; finite limits only)
         keep = np.zeros((4 * n, offset))
         keep[:, at["est"]] = np.eye(4 * n)
         if self.observed:
@@ -331,23 +334,30 @@ class _ClosedLoop:
         Kx = np.zeros((m, 2 * n))  # K on z = (q_s, q̇_x, q̇_s) in x = (q, q̇)
         Kx[:, nx:n], Kx[:, n:] = K[:, :ns], K[:, ns:]
         gains = np.hstack([kp * K0 @ C, kd * K0 @ C])
+        bounded = np.flatnonzero(np.isfinite(limit))
+        one = np.zeros(offset)
+        one[at["one"]] = 1.0
 
         def second(estimate: np.ndarray) -> tuple:
             comp = -gains @ meas + lean_map @ estimate[2 * n : 3 * n]
             comp[:, ref_lean] += np.eye(ns)
             tau = -Kx @ meas - torque_map @ estimate[:n] + K[:, :ns] @ comp
             tau[:, ref_tau] += np.eye(m)
-            matrix = np.vstack([estimate, comp, tau, tau])
-            return matrix.dot
+            margins = [comp - max_compensation * one, -comp - max_compensation * one,
+                       tau[bounded] - limit[bounded, None] * one, -tau[bounded] - limit[bounded, None] * one]
+            return np.vstack([tau, tau, estimate, comp, plant.tau_map @ tau, *margins]).dot
 
-        out2 = np.empty(4 * n + ns + 2 * m)
         self.second_first = second(keep)  # no residual before the first period has passed
         self.second = second(update)
+        out2 = np.empty(2 * m + 4 * n + ns + nv + 2 * ns + 2 * bounded.size)
         self.out2 = out2
-        self.estimate, self.tail, self.taus = out2[: 4 * n], out2[4 * n :], out2[4 * n + ns :]
+        o = 2 * m + 4 * n
+        self.written, self.comp, self.tau_full = out2[:o], out2[o : o + ns], out2[o + ns : o + ns + nv]
+        self.margins = out2[o + ns + nv :]
         self.K_lean = K[:, :ns].tolist()
         self.slots = {key: V[idx[0] : idx[-1] + 1] for key, idx in at.items()}
-        self.slots["taus"] = V[at["tau"][0] : at["raw"][-1] + 1]
+        self.slots["taus"] = V[at["tau"][0] : at["raw"][-1] + 1]  # τ, τ before saturation
+        self.slots["written"] = V[at["tau"][0] : at["est"][-1] + 1]  # τ, τ before saturation, estimate
         self.slots["record"] = V[: self.record_width]
         V[at["one"]] = 1.0
         self.tau_map = plant.tau_map.dot
@@ -358,7 +368,7 @@ class _ClosedLoop:
         return ((X[:, :nv] - self.plant.u0) @ P_inv.T, X[:, nv : 2 * nv] @ P_inv.T, X[:, 2 * nv : 2 * nv + m],
                 X[:, 2 * nv + m :])
 
-    def run(self, q: np.ndarray, dq: np.ndarray, limit: np.ndarray, fall_lean: float, pending: list, t0: float):
+    def run(self, q: np.ndarray, dq: np.ndarray, fall_lean: float, pending: list, t0: float):
         """Simulate from (q, q̇) (n,) each until the last period or a fall.
 
         Returns the records (k + 1, 2 nv + 2 m) of ``(u, v, τ, τ before saturation)``, the last
@@ -367,25 +377,24 @@ class _ClosedLoop:
         plant, nominal, V, dt, slots = self.plant, self.nominal, self.V, self.dt, self.slots
         P, nv, ns, m = plant.P, self.nv, self.ns, self.m
         steps = self.rows.shape[0] - 1
-        rows, (first, out1), head, x_meas = self.rows, self.first, self.head, self.x_meas
+        (first, out1), head, x_meas = self.first, self.head, self.x_meas
         mid_u, mid_v, accel = self.mid
-        out2, estimate, tail, taus = self.out2, self.estimate, self.tail, self.taus
+        out2, written, comp_view, margins, tau_fast = self.out2, self.written, self.comp, self.margins, self.tau_full
         state, step, tau_map, rnea = self.rk.state, self.rk.step, self.tau_map, pin.rnea
-        ref_slot, xm_slot, est_slot, rnea_slot = slots["ref"], slots["xm"], slots["est"], slots["rnea"]
-        tau_slot, taus_slot, record = slots["tau"], slots["taus"], slots["record"]
+        ref_slot, xm_slot, rnea_slot = slots["ref"], slots["xm"], slots["rnea"]
+        tau_slot, taus_slot, written_slot, record = slots["tau"], slots["taus"], slots["written"], slots["record"]
         model, data, neutral = nominal.model, nominal.data, pin.neutral(nominal.model)
         identity, integrate = nominal.chart(mid_u) is mid_u, pin.integrate
         cap, K_lean, observed, isfinite = self.max_compensation, self.K_lean, self.observed, math.isfinite
-        lim = limit.tolist()
-        low = min(lim)
+        lim = self.limit.tolist()
         tau_full = np.empty(nv)
         X = np.empty((steps + 1, self.record_width))
         state[:nv] = P @ q + plant.u0
         state[nv:] = P @ dq
-        second = self.second_first
+        second, regular = self.second_first, self.second
         fell, k = None, 0
-        for k in range(steps + 1):
-            ref_slot[:] = rows[k]
+        for k, row in enumerate(self.rows):
+            ref_slot[:] = row
             first(V, out=out1)
             values = head.tolist()
             if not isfinite(values[0]) and not np.all(np.isfinite(state)):
@@ -407,23 +416,22 @@ class _ClosedLoop:
                 rnea_slot[:] = rnea(model, data, mid_u if identity else integrate(model, neutral, mid_u), mid_v, accel)
             xm_slot[:] = x_meas
             second(V, out=out2)
-            second = self.second
-            est_slot[:] = estimate
-            lin = tail.tolist()
-            comp, raw = lin[:ns], lin[ns : ns + m]
-            bent = max(comp) > cap or min(comp) < -cap
-            if bent:  # the lean compensation saturates: the inputs from the clipped one
+            second = regular
+            written_slot[:] = written
+            if max(margins.tolist()) > 0.0:  # a saturation binds: the inputs again, on plain floats
+                comp = comp_view.tolist()
+                raw = taus_slot.tolist()[m:]
                 change = [min(max(c, -cap), cap) - c for c in comp]
                 raw = [r + sum(g * c for g, c in zip(gains, change)) for r, gains in zip(raw, K_lean)]
-            if bent or max(raw) > low or min(raw) < -low:
                 taus_slot[:] = [min(max(r, -b), b) for r, b in zip(raw, lim)] + raw
+                tau_map(tau_slot, out=tau_full)
+                X[k] = record
+                step(tau_full)
             else:
-                taus_slot[:] = taus
-            X[k] = record
+                X[k] = record
+                step(tau_fast)
             if before is not None:
                 X[k, : 2 * nv] = before
-            tau_map(tau_slot, out=tau_full)
-            step(tau_full)
         taus_slot[:] = 0.0  # no input at the last record, as before
         X[k] = record
         return X[: k + 1], k, fell
@@ -504,9 +512,9 @@ def simulate(
     draws[:, :n] *= noise
     draws[:, n:] *= 10 * noise
     pending = validate_pushes(pushes, (t0, t0 + steps * control_period), system.output_axes)
-    loop = _ClosedLoop(plant, Plant(system), balancing, tracking, ref, draws, control_period, max_compensation)
+    loop = _ClosedLoop(plant, Plant(system), balancing, tracking, ref, draws, control_period, max_compensation, limit)
     wall_start = _time.perf_counter()
-    X, k_last, fell = loop.run(q, dq, limit, fall_lean, pending, t0)
+    X, k_last, fell = loop.run(q, dq, fall_lean, pending, t0)
     sim_wall = _time.perf_counter() - wall_start
     T = t0 + control_period * np.arange(k_last + 1)
     Q, DQ, TAU, RAW = loop.coordinates(X)
