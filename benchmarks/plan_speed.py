@@ -160,6 +160,7 @@ def first_plan_row(motion: str, method: str, dt: float) -> dict:
            "warm_wall_s": statistics.median(w for w, _ in warm),
            "warm_plan_time_s": statistics.median(t for _, t in warm)}
     row["first_over_warm"] = row["first_wall_s"] / row["warm_wall_s"]
+    row["first_over_warm_plan_time"] = row["first_plan_time_s"] / row["warm_plan_time_s"]
     row["meets_first_target"] = row["first_over_warm"] <= TARGET_FIRST
     return row
 
@@ -288,15 +289,16 @@ def main(argv=None) -> int:
     print()
     print(f"First plan in a fresh process (one subprocess per row: load, then plan() once and {FIRST_WARM_RUNS} "
           f"times more): wall time of the first call over the median of the others, target <= {TARGET_FIRST:g}. "
-          "The first call also runs the property check (cached on the System).")
+          "The first call also runs the property check (cached on the System); the last column compares "
+          "plan_time_s, which leaves it out.")
     print()
     print("| motion | method | first wall [ms] | warm wall [ms] | first / warm | | first plan_time_s [ms] "
-          "| warm plan_time_s [ms] |")
-    print("|---|---|---|---|---|---|---|---|")
+          "| warm plan_time_s [ms] | first / warm |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in firsts:
         print(f"| {r['motion']} | {r['method']} | {1e3 * r['first_wall_s']:.1f} | {1e3 * r['warm_wall_s']:.1f} "
               f"| {r['first_over_warm']:.2f} | {verdict(r['meets_first_target'])} | {1e3 * r['first_plan_time_s']:.1f} "
-              f"| {1e3 * r['warm_plan_time_s']:.1f} |")
+              f"| {1e3 * r['warm_plan_time_s']:.1f} | {r['first_over_warm_plan_time']:.2f} |")
     print()
     print("Horizon doubling: wall time ratio time(2T) / time(T), target <= "
           f"{TARGET_RATIO:g}; samples ratio for reference (exact adds fixed pre-/post-actuation).")
