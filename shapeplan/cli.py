@@ -471,6 +471,8 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_robustness(args) -> int:
+    import contextlib
+    import signal
     import time
 
     from .errors import PlanningError, PropertyError
@@ -480,10 +482,17 @@ def _cmd_robustness(args) -> int:
                   mismatch=args.mismatch, noise=args.noise, push_max=args.push_max, duration=args.duration)
     _refuse_overwrite([args.plot], args.force)
     started = time.perf_counter()
-    bar = ProgressBar(args.trials) if sys.stderr.isatty() else None
+    bar = ProgressBar() if sys.stderr.isatty() else None
+    stop = signal.getsignal(signal.SIGTERM)
+    with contextlib.suppress(ValueError):  # (not in the main thread: no handler, default termination)
+        signal.signal(signal.SIGTERM, signal.default_int_handler)  # `kill` stops the workers too, as Ctrl-C does
     try:
         records = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                             force=args.force, trial_timeout=args.trial_timeout, progress=bar)
+    except KeyboardInterrupt:  # every finished trial is in the file already
+        print(f"\nshapeplan: interrupted; the finished trials are in {args.out}: continue with --resume",
+              file=sys.stderr)
+        return 130
     except (PropertyError, PlanningError) as exc:  # on the nominal model, before any trial
         reason = f"{args.target} refused: {exc}" if isinstance(exc, PropertyError) else f"planning failed: {exc}"
         if args.json:
@@ -492,6 +501,9 @@ def _cmd_robustness(args) -> int:
         else:
             print(f"shapeplan: {reason}", file=sys.stderr)
         return EXIT_FAILED
+    finally:
+        with contextlib.suppress(ValueError):
+            signal.signal(signal.SIGTERM, stop)
     summary = summarize(records)
     if args.plot:
         from .plots import save_figure

@@ -337,11 +337,21 @@ def _init_worker(pid=None) -> None:
     """Each worker plans and simulates on one thread: the workers are the parallelism.
 
     ``pid``: a shared ``multiprocessing.Value`` that learns this process's id (the parent stops hung
-    trials with it; a process pool has no public way to end one of its processes).
+    trials with it; a process pool has no public way to end one of its processes). Given, the
+    worker also ends itself when its parent is gone (killed without the chance to stop it).
     """
     os.environ["SHAPEPLAN_THREADS"] = "1"
     if pid is not None:
         pid.value = os.getpid()
+        import threading
+
+        threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
+
+
+def _exit_with_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(1.0)
+    os._exit(1)
 
 
 def run_trial(study: Study, index: int, inject: Mapping[int, str] | None = None) -> dict:
@@ -698,7 +708,7 @@ def run_study(
     resume: bool = False,
     force: bool = False,
     trial_timeout: float = TRIAL_TIMEOUT_S,
-    progress: Callable[[dict], None] | None = None,
+    progress: Callable[[dict, int, int], None] | None = None,
     inject: Mapping[int, str] | None = None,
 ) -> list[dict]:
     """Run the trials of ``study`` that ``out`` lacks, appending one JSON line per trial as it ends.
@@ -712,7 +722,8 @@ def run_study(
         resume: Skip the trial ids already in ``out`` (which must come from the same study).
         force: Overwrite an existing ``out``.
         trial_timeout: Wall time [s] after which a trial is stopped and recorded as an error.
-        progress: Called with each new line as it is written.
+        progress: Called as ``progress(line, done, total)`` with each new line as it is written, the
+            number of the study's trials in ``out`` and ``study.trials``.
         inject: Faults to inject, for testing (see :func:`run_trial`).
 
     Returns:
@@ -751,7 +762,7 @@ def run_study(
                 fh.flush()
                 records.append(record)
                 if progress is not None:
-                    progress(record)
+                    progress(record, len(records), study.trials)
     finally:
         if client is not None:
             client.close()
@@ -890,24 +901,23 @@ def plot_study(records: Sequence[dict], bins: int = 8):
 
 @dataclass
 class ProgressBar:
-    """A one-line progress bar on ``stream`` (a terminal): trials done, failures, time left."""
+    """A one-line progress bar on ``stream`` (a terminal): trials done, failures so far, time left.
 
-    total: int
-    done: int = 0
-    failed: int = 0
+    Pass it as ``run_study(..., progress=ProgressBar())``.
+    """
+
     stream: object = field(default_factory=lambda: sys.stderr)
     started: float = field(default_factory=time.monotonic)
-    _new: int = 0
+    failed: int = 0
+    new: int = 0
 
-    def __call__(self, record: dict) -> None:
-        self.done += 1
-        self._new += 1
+    def __call__(self, record: dict, done: int, total: int) -> None:
+        self.new += 1
         self.failed += not record["success"]
-        elapsed = time.monotonic() - self.started
-        left = elapsed / self._new * (self.total - self.done)
-        filled = int(30 * self.done / self.total)
-        self.stream.write(f"\r[{'#' * filled}{'.' * (30 - filled)}] {self.done}/{self.total} trials, "
+        left = (time.monotonic() - self.started) / self.new * (total - done)
+        filled = int(30 * done / total)
+        self.stream.write(f"\r[{'#' * filled}{'.' * (30 - filled)}] {done}/{total} trials, "
                           f"{self.failed} not succeeded, {left:.0f} s left ")
-        if self.done == self.total:
+        if done == total:
             self.stream.write("\n")
         self.stream.flush()

@@ -273,7 +273,9 @@ def test_figure_shows_success_rate_against_model_error(tmp_path):
 
 def test_progress_bar_counts_trials():
     stream = io.StringIO()
-    bar = ProgressBar(2, stream=stream)
-    bar({"success": True})
-    bar({"success": False})
-    assert stream.getvalue().rstrip().endswith("2/2 trials, 1 not succeeded, 0 s left")
+    bar = ProgressBar(stream=stream)
+    bar({"success": True}, 3, 4)  # resumed: two trials were in the file already
+    assert stream.getvalue().endswith("] 3/4 trials, 0 not succeeded, 0 s left ")
+    assert "#" * 22 + "." * 8 in stream.getvalue()
+    bar({"success": False}, 4, 4)
+    assert stream.getvalue().endswith("4/4 trials, 1 not succeeded, 0 s left \n")
