@@ -211,23 +211,26 @@ class _RungeKutta:
         # u + h/6 (v1 + 2 v2 + 2 v3 + v4) and v + h/6 (a1 + 2 a2 + 2 a3 + a4)
         final = rows(h, (sixth * 2 * half, sixth * 2 * half, sixth * h, 0), (sixth, 2 * sixth, 2 * sixth, sixth))
         stage = np.empty(2 * nv)
-        call, extra = plant.dynamics_call()
-        self._bound = (call, plant.model, plant.data, extra, buffer[:nv], buffer[nv : 2 * nv],
-                       tuple(buffer[at[i] : at[i + 1]] for i in range(4)), stage[:nv], stage[nv:],
-                       tuple(m.dot for m in stages), final.dot, buffer, stage, self.state)
+        f, extra = plant.dynamics_call()
+        a1, a2, a3, a4 = (buffer[at[i] : at[i + 1]] for i in range(4))
 
-    def step(self, tau_full: np.ndarray) -> None:
-        """Advance :attr:`state` by one step with ``tau_full`` (nv,) held."""
-        f, model, data, extra, u, v, (a1, a2, a3, a4), su, sv, (s2, s3, s4), final, buffer, stage, state = self._bound
-        a1[:] = f(model, data, u, v, tau_full, *extra)
-        s2(buffer, out=stage)
-        a2[:] = f(model, data, su, sv, tau_full, *extra)
-        s3(buffer, out=stage)
-        a3[:] = f(model, data, su, sv, tau_full, *extra)
-        s4(buffer, out=stage)
-        a4[:] = f(model, data, su, sv, tau_full, *extra)
-        final(buffer, out=stage)
-        state[:] = stage
+        def step(tau_full: np.ndarray, f=f, model=plant.model, data=plant.data, extra=extra, u=buffer[:nv],
+                 v=buffer[nv : 2 * nv], a1=a1, a2=a2, a3=a3, a4=a4, su=stage[:nv], sv=stage[nv:],
+                 s2=stages[0].dot, s3=stages[1].dot, s4=stages[2].dot, final=final.dot, buffer=buffer, stage=stage,
+                 state=self.state) -> None:
+            """Advance :attr:`state` by one step with ``tau_full`` (nv,) held."""
+            # everything bound as a default argument: local lookups only, the step is called 30 000 times a minute
+            a1[:] = f(model, data, u, v, tau_full, *extra)
+            s2(buffer, out=stage)
+            a2[:] = f(model, data, su, sv, tau_full, *extra)
+            s3(buffer, out=stage)
+            a3[:] = f(model, data, su, sv, tau_full, *extra)
+            s4(buffer, out=stage)
+            a4[:] = f(model, data, su, sv, tau_full, *extra)
+            final(buffer, out=stage)
+            state[:] = stage
+
+        self.step = step
 
 
 def _reference(plan: ShapePlan, times: np.ndarray) -> dict[str, np.ndarray]:
