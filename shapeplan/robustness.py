@@ -72,6 +72,11 @@ __all__ = [
     "ERROR_KINDS",
     "Study",
     "TrialInputs",
+    "Nominal",
+    "nominal",
+    "nominal_plan",
+    "prepare",
+    "error_record",
     "draw",
     "trial_rng",
     "run_length",
@@ -229,25 +234,29 @@ def draw(study: Study, index: int) -> TrialInputs:
 
 
 @dataclass(frozen=True)
-class _Nominal:
+class Nominal:
+    """A robot as the controllers believe it is: its System, its controllers and its total mass [kg]."""
+
     system: object
     controllers: tuple
-    mass: float  # total mass [kg]
+    mass: float
 
 
 @lru_cache(maxsize=None)
-def _nominal(robot: str) -> _Nominal:
+def nominal(robot: str) -> Nominal:
+    """The nominal ``robot`` (a name or path as :func:`shapeplan.load` takes), loaded once per process."""
     from .control import design_controllers
     from .loading import load
 
     system = load(robot)
     model = system.model
     mass = sum(model.inertias[j].mass for j in range(1, model.njoints))
-    return _Nominal(system, design_controllers(system), float(mass))
+    return Nominal(system, design_controllers(system), float(mass))
 
 
 @lru_cache(maxsize=None)
-def _plan(robot: str, motion: str):
+def nominal_plan(robot: str, motion: str):
+    """The exact plan of paper motion ``motion`` on the nominal ``robot``, made once per process."""
     import warnings
 
     from .planner import InitialStateWarning, plan
@@ -256,7 +265,7 @@ def _plan(robot: str, motion: str):
     with warnings.catch_warnings():
         # circle and figure-8 start moving; the plan's initial state is what the run starts from
         warnings.simplefilter("ignore", InitialStateWarning)
-        return plan(_nominal(robot).system, paper_motion(motion), motion=motion)
+        return plan(nominal(robot).system, paper_motion(motion), motion=motion)
 
 
 def run_length(plan, duration: float | None = None) -> float:
@@ -296,14 +305,14 @@ def _impulse(inputs: TrialInputs, mass: float, axes: int) -> tuple[float, ...]:
 
 def _trial_setup(study: Study, index: int) -> tuple[TrialInputs, object, float, float | None, tuple[float, ...] | None]:
     """(inputs, plan, run length [s], push time [s] or None, impulse [N s] or None) of trial ``index``."""
-    nominal = _nominal(study.robot)
-    p = _plan(study.robot, study.motion(index))
+    robot = nominal(study.robot)
+    p = nominal_plan(study.robot, study.motion(index))
     inputs = draw(study, index)
     run = run_length(p, study.duration)
     if study.push_max == 0:
         return inputs, p, run, None, None
     lo, hi = push_window(p, run)
-    impulse = _impulse(inputs, nominal.mass, len(nominal.system.output_axes))
+    impulse = _impulse(inputs, robot.mass, len(robot.system.output_axes))
     return inputs, p, run, lo + inputs.push_fraction * (hi - lo), impulse
 
 
@@ -386,12 +395,12 @@ def run_trial(study: Study, index: int, inject: Mapping[int, str] | None = None)
 def _simulate_trial(study: Study, index: int, start: float) -> dict:
     from .simulation import Push, simulate
 
-    nominal = _nominal(study.robot)
+    robot = nominal(study.robot)
     inputs, p, run, push_time, impulse = _trial_setup(study, index)
     pushes = [] if impulse is None else [Push(push_time, impulse)]
     try:
-        r = simulate(nominal.system, p, duration=run, control_period=CONTROL_PERIOD_S, noise=inputs.noise,
-                     pushes=pushes, mismatch=inputs.mismatch, seed=inputs.noise_seed, controllers=nominal.controllers)
+        r = simulate(robot.system, p, duration=run, control_period=CONTROL_PERIOD_S, noise=inputs.noise,
+                     pushes=pushes, mismatch=inputs.mismatch, seed=inputs.noise_seed, controllers=robot.controllers)
     except np.linalg.LinAlgError as exc:  # the perturbed plant's own check: a fall, not a bug
         message = f"simulation stopped: {exc}"
         return _record(study, index, inputs, push_time, impulse, **{**_NO_RESULT, "balanced": False},
@@ -420,7 +429,7 @@ def prepare(study: Study) -> None:
     from .validation import simulation_steps
 
     for motion in study.motions:
-        simulation_steps(run_length(_plan(study.robot, motion), study.duration), CONTROL_PERIOD_S)
+        simulation_steps(run_length(nominal_plan(study.robot, motion), study.duration), CONTROL_PERIOD_S)
 
 
 # --- engines: each yields one finished line per trial index, in the order they complete ---

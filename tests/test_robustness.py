@@ -80,7 +80,7 @@ def test_draws_fill_their_ranges():
 
 
 def test_push_window_is_the_benchmarks_for_full_runs():
-    circle, line = robustness._plan("cartpole", "circle"), robustness._plan("cartpole", "line")  # the study's plans
+    circle, line = robustness.nominal_plan("cartpole", "circle"), robustness.nominal_plan("cartpole", "line")  # the study's plans
     # two laps of the 20 s circle: pushes in the first 15 s, 5 s before the judged last lap
     assert push_window(circle, 40.0) == (0.0, 15.0)
     # the whole line plan (22 s with pre- and post-actuation): the benchmark's table says [0.0, 6.6]
