@@ -523,7 +523,6 @@ def simulate(
     Q, DQ, TAU, RAW = loop.coordinates(X)
     demand = np.abs(RAW).max(axis=0)
     saturated = (np.abs(RAW) > limit).sum(axis=0)
-    Y = Q @ system.C.T + system.y0
     YD = ref["y"][: k_last + 1]
     fell_at, message = None, "balanced throughout"
     if fell == "non-finite":
@@ -535,6 +534,17 @@ def simulate(
         fell_at = T[-1]
         message = (f"fell at t = {fell_at:.3f} s: lean {np.degrees(lean):.1f} deg past the "
                    f"{np.degrees(fall_lean):.1f} deg limit")
+    return _rollout(system, plan, start, duration, control_period, T, Q, DQ, TAU, YD, fell_at, message,
+                    limit, saturated, demand, sim_wall, errors, noise, pushes)
+
+
+def _rollout(system: System, plan: ShapePlan, start: str, duration: float, control_period: float, T: np.ndarray,
+             Q: np.ndarray, DQ: np.ndarray, TAU: np.ndarray, YD: np.ndarray, fell_at: float | None, message: str,
+             limit: np.ndarray, saturated: np.ndarray, demand: np.ndarray, sim_wall: float, errors, noise: float,
+             pushes: Sequence[Push]) -> Rollout:
+    """The Rollout of a run: its records (one row per period) and what is computed from them."""
+    nx = system.n_x
+    Y = Q @ system.C.T + system.y0
     err = np.linalg.norm(Y - YD, axis=1)
     balanced = fell_at is None
     lap = plan.duration if plan.periodic else None
