@@ -3,6 +3,11 @@
 The plant is the System's full Pinocchio dynamics (``M(q) q̈ + h(q, q̇) = F τ``, with
 couplings), integrated by classical Runge–Kutta at the control period with the inputs
 held (zero-order hold), as on a real robot whose controller runs every ``control_period``.
+The integration runs in Pinocchio's velocity space (``v = P q̇``): one ABA per stage, or
+Pinocchio's constrained forward dynamics when couplings tie velocities together; each
+control period is two matrix products on one buffer (:class:`_ClosedLoop`), so a 60 s run
+of the ballbot costs little more than a plain Python loop of ABA calls
+(``benchmarks/sim_speed.py``).
 Optionally the plant is a *perturbed* robot (masses, inertias, COM offsets scaled) while
 the controllers and the plan use the nominal model; sensors may be noisy; pushes are
 horizontal impulses on the body. A fall (lean past ``fall_lean`` or a non-finite state)
