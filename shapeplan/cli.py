@@ -227,8 +227,8 @@ def _add_robustness_parser(sub) -> None:
                     "(fell, missed, or has no result) or planning failed, 2 on bad input.")
     study.add_argument("target", metavar="ROBOT", help="a bundled robot name, erd:NAME or a URDF path")
     study.add_argument("--motion", action="append", metavar="M",
-                       help=f"paper motion to run, repeatable: {', '.join(MOTIONS)} (default all; trial i runs the "
-                            "i-th in turn)")
+                       help=f"paper motion to run, repeatable: {', '.join(MOTIONS)} (default all; trial i runs motion "
+                            "i mod their number)")
     study.add_argument("--trials", type=int, required=True, metavar="N", help="number of trials")
     study.add_argument("--seed", type=int, default=0, metavar="S",
                        help="seed of the study; trial i draws from SeedSequence(S).spawn's i-th child (default 0)")

@@ -122,6 +122,19 @@ def test_a_trial_line_holds_its_draws_and_its_push(reference):
     json.dumps(line, allow_nan=False)
 
 
+def test_a_fall_is_recorded_with_its_cause_and_time():
+    # pushes of 0.8-2 m/s x mass knock the cart-pole over (it survives 0.1 m/s x mass)
+    shoved = Study("cartpole", trials=2, motions=("circle",), push_max=2.0, duration=1.0)
+    for index in range(shoved.trials):
+        line = run_trial(shoved, index)
+        assert line["balanced"] is False and line["success"] is False
+        assert line["fall"]["cause"] == "lean"
+        # the fall comes after the push, within the run, and the message says when
+        assert line["inputs"]["push_time_s"] < line["fall"]["t_s"] <= 1.0
+        assert f"fell at t = {line['fall']['t_s']:.3f} s" in line["message"]
+    assert summarize([run_trial(shoved, 0)])["falls"] == {"lean": 1}
+
+
 # --- engines ---
 
 
