@@ -775,7 +775,8 @@ def run_study(
     finally:
         if client is not None:
             client.close()
-    return sorted((r for r in records if r["id"] < study.trials), key=lambda r: r["id"])
+    unique = {r["id"]: r for r in records if r["id"] < study.trials}  # one line per trial, if a file repeats one
+    return [unique[i] for i in sorted(unique)]
 
 
 # --- what a study found ---
