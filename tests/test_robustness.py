@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -149,6 +151,18 @@ def test_two_workers_write_the_lines_of_one_process(tmp_path, reference, capsys)
     assert figure.read_bytes()[:4] == b"\x89PNG"
     assert without_wall_time(read_records(tmp_path / "two.jsonl")) == without_wall_time(reference)
     assert summary["trials"] == 4 and summary["succeeded"] == sum(r["success"] for r in reference)
+
+
+def test_the_embedded_engine_does_not_import_dask(tmp_path):
+    probe = ("import sys\n"
+             "from shapeplan.robustness import Study, run_study\n"
+             "if __name__ == '__main__':\n"
+             f"    lines = run_study(Study('cartpole', trials=1, motions=('circle',), duration=0.05), {str(tmp_path / 's.jsonl')!r})\n"
+             "    print(len(lines), 'distributed' in sys.modules, 'dask' in sys.modules)\n")
+    script = tmp_path / "probe.py"
+    script.write_text(probe)
+    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, check=True)
+    assert result.stdout.split() == ["1", "False", "False"]
 
 
 def test_a_dask_cluster_writes_the_same_lines(tmp_path, reference, cluster, capsys):
