@@ -115,6 +115,8 @@ TRIAL_TIMEOUT_S = 600.0
 FALL_CAUSES = ("lean", "non-finite", "singular-inertia")
 #: Why a trial has no result: its worker died, it ran past the timeout, or it raised.
 ERROR_KINDS = ("worker-died", "timeout", "exception")
+#: Longest per-trial timeout accepted [s] (a week).
+MAX_TRIAL_TIMEOUT_S = 604800.0
 #: Time a new worker process may take to start, load the robot and plan, beyond the trial timeout [s].
 WARM_UP_S = 60.0
 #: Seconds to wait for the restart of a Dask worker stuck in a hung trial (the study goes on after them).
@@ -134,7 +136,7 @@ def _integer(value, option: str, least: int) -> int:
 def _fraction(value, option: str, upper: float, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, Real) or not (math.isfinite(value) and 0 <= value <= upper):
         raise InputError(f"{option} must be {what} in [0, {upper:g}], got {value!r}", option=option)
-    return float(value)
+    return float(value) + 0.0  # -0.0 is 0.0
 
 
 @dataclass(frozen=True)
@@ -749,6 +751,9 @@ def run_study(
     from .validation import positive_number
 
     trial_timeout = positive_number(trial_timeout, "trial_timeout", "[s]")
+    if trial_timeout > MAX_TRIAL_TIMEOUT_S:
+        raise InputError(f"trial_timeout must be at most {MAX_TRIAL_TIMEOUT_S:g} s (a week), got {trial_timeout:g}",
+                         option="trial_timeout")
     if scheduler is not None and not (isinstance(scheduler, str) and _SCHEDULER.match(scheduler)):
         raise InputError(f"scheduler must be a Dask scheduler address tcp://HOST:PORT, got {scheduler!r}",
                          option="scheduler")

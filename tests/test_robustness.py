@@ -236,6 +236,7 @@ def test_an_existing_study_file_is_not_overwritten(tmp_path, capsys):
     (["--noise", "-1e-3"], "--noise"),
     (["--workers", "0"], "--workers"),
     (["--trial-timeout", "0"], "--trial-timeout"),
+    (["--trial-timeout", "1e300"], "--trial-timeout"),
     (["--scheduler", "localhost:8786"], "--scheduler"),
     (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),  # nothing listens there
 ])
@@ -246,6 +247,12 @@ def test_bad_input_exits_2_naming_the_option(tmp_path, capsys, monkeypatch, extr
     err = capsys.readouterr().err
     assert flag in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_minus_zero_is_zero():
+    study = Study("cartpole", trials=1, mismatch=-0.0, noise=-0.0, push_max=-0.0)
+    assert (study.mismatch, study.noise, study.push_max) == (0.0, 0.0, 0.0)
+    assert draw(study, 0).mismatch == (0.0, 0.0, 0.0) and draw(study, 0).noise == 0.0
 
 
 def test_unknown_robot_exits_2(tmp_path, capsys):
