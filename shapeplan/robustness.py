@@ -115,6 +115,10 @@ TRIAL_TIMEOUT_S = 600.0
 FALL_CAUSES = ("lean", "non-finite", "singular-inertia")
 #: Why a trial has no result: its worker died, it ran past the timeout, or it raised.
 ERROR_KINDS = ("worker-died", "timeout", "exception")
+#: Most trials in one study (about 11 days of ballbot trials on 2 cores).
+MAX_TRIALS = 1_000_000
+#: Most worker processes on this machine.
+MAX_WORKERS = 256
 #: Longest per-trial timeout accepted [s] (a week).
 MAX_TRIAL_TIMEOUT_S = 604800.0
 #: Time a new worker process may take to start, load the robot and plan, beyond the trial timeout [s].
@@ -127,9 +131,11 @@ CONNECT_TIMEOUT_S = 10.0
 _SCHEDULER = re.compile(r"^(tcp|tls)://[^\s/:]+:\d{1,5}$")
 
 
-def _integer(value, option: str, least: int) -> int:
+def _integer(value, option: str, least: int, most: int | None = None, advice: str = "") -> int:
     if isinstance(value, bool) or not isinstance(value, Integral) or value < least:
         raise InputError(f"{option} must be an integer >= {least}, got {value!r}", option=option)
+    if most is not None and value > most:
+        raise InputError(f"{option} must be at most {most:,}, got {value:,}{advice}", option=option)
     return int(value)
 
 
@@ -145,7 +151,7 @@ class Study:
 
     Attributes:
         robot: A bundled robot name, ``erd:NAME`` or a URDF path (as :func:`shapeplan.load` takes).
-        trials: Number of trials (>= 1); trial ``i`` runs ``motions[i % len(motions)]``.
+        trials: Number of trials (1 to :data:`MAX_TRIALS`); trial ``i`` runs ``motions[i % len(motions)]``.
         seed: Seed of every draw (an integer >= 0).
         motions: Paper motions, from :data:`MOTIONS` (default all).
         mismatch: Largest relative model error, in [0, 0.9] (each error uniform in [-mismatch, mismatch]).
@@ -170,7 +176,7 @@ class Study:
     def __post_init__(self):
         if not isinstance(self.robot, (str, os.PathLike)) or not str(self.robot):
             raise InputError(f"robot must be a robot name or URDF path, got {self.robot!r}", option="robot")
-        _integer(self.trials, "trials", 1)
+        _integer(self.trials, "trials", 1, MAX_TRIALS, ": split the study into several seeds")
         _integer(self.seed, "seed", 0)
         motions = (self.motions,) if isinstance(self.motions, str) else tuple(self.motions)
         if not motions:
@@ -728,7 +734,8 @@ def run_study(
         study: The study.
         out: The study file (JSON lines). It must not exist unless ``resume`` (keep its trials,
             run the missing ones) or ``force`` (start over).
-        workers: Worker processes on this machine (default: the usable cores); ignored with ``scheduler``.
+        workers: Worker processes on this machine (default: the usable cores; at most :data:`MAX_WORKERS`);
+            ignored with ``scheduler``.
         scheduler: Address ``tcp://HOST:PORT`` of a running Dask scheduler to run the trials on instead.
         resume: Skip the trial ids already in ``out`` (which must come from the same study).
         force: Overwrite an existing ``out``.
@@ -747,7 +754,8 @@ def run_study(
     """
     if not isinstance(study, Study):
         raise TypeError(f"study must be a shapeplan.robustness.Study, got {type(study).__name__}")
-    workers = usable_cores() if workers is None else _integer(workers, "workers", 1)
+    workers = usable_cores() if workers is None else _integer(
+        workers, "workers", 1, MAX_WORKERS, f": this machine has {usable_cores()} usable cores; use --scheduler for more")
     from .validation import positive_number
 
     trial_timeout = positive_number(trial_timeout, "trial_timeout", "[s]")

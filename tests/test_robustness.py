@@ -231,6 +231,8 @@ def test_an_existing_study_file_is_not_overwritten(tmp_path, capsys):
 
 @pytest.mark.parametrize("extra, flag", [
     (["--trials", "0"], "--trials"),
+    (["--trials", "1000000000000"], "--trials"),
+    (["--workers", "100000"], "--workers"),
     (["--motion", "spiral"], "--motion"),
     (["--mismatch", "1.5"], "--mismatch"),
     (["--noise", "-1e-3"], "--noise"),
