@@ -189,10 +189,11 @@ class _RungeKutta:
     step of a small model costs).
     """
 
-    def __init__(self, plant: Plant, h: float, buffer: np.ndarray | None = None, skip: int = 0):
+    def __init__(self, plant: Plant, h: float, buffer: np.ndarray | None = None, skip: int = 0,
+                 then: np.ndarray | None = None):
         nv = plant.nv
-        width = 6 * nv + skip
-        buffer = np.zeros(width) if buffer is None else buffer
+        buffer = np.zeros(6 * nv + skip) if buffer is None else buffer
+        width = buffer.size
         #: The state ``(u, v)`` (2 nv,), a view into the buffer: the step updates it in place.
         self.state = buffer[: 2 * nv]
         at = [2 * nv + skip + i * nv for i in range(5)]  # where a1..a4 start (and end)
@@ -215,6 +216,13 @@ class _RungeKutta:
                   rows(h, (0, h * half, 0, 0), (0, 0, h, 0)))
         # u + h/6 (v1 + 2 v2 + 2 v3 + v4) and v + h/6 (a1 + 2 a2 + 2 a3 + a4)
         final = rows(h, (sixth * 2 * half, sixth * 2 * half, sixth * h, 0), (sixth, 2 * sixth, 2 * sixth, sixth))
+        if then is not None:  # rows of the buffer wanted after the step, evaluated by the same product
+            after = then.copy()
+            after[:, : 2 * nv] = 0.0
+            final = np.vstack([final, after + then[:, : 2 * nv] @ final])
+        result = np.empty(final.shape[0])
+        #: ``then`` applied to the buffer after the last step (empty without ``then``).
+        self.then_out = result[2 * nv :]
         stage = np.empty(2 * nv)
         f, extra = plant.dynamics_call()
         a1, a2, a3, a4 = (buffer[at[i] : at[i + 1]] for i in range(4))
@@ -222,7 +230,7 @@ class _RungeKutta:
         def step(tau_full: np.ndarray, f=f, model=plant.model, data=plant.data, extra=extra, u=buffer[:nv],
                  v=buffer[nv : 2 * nv], a1=a1, a2=a2, a3=a3, a4=a4, su=stage[:nv], sv=stage[nv:],
                  s2=stages[0].dot, s3=stages[1].dot, s4=stages[2].dot, final=final.dot, buffer=buffer, stage=stage,
-                 state=self.state) -> None:
+                 result=result, new=result[: 2 * nv], state=self.state) -> None:
             """Advance :attr:`state` by one step with ``tau_full`` (nv,) held."""
             # everything bound as a default argument: local lookups only, the step is called 30 000 times a minute
             a1[:] = f(model, data, u, v, tau_full, *extra)
@@ -232,8 +240,8 @@ class _RungeKutta:
             a3[:] = f(model, data, su, sv, tau_full, *extra)
             s4(buffer, out=stage)
             a4[:] = f(model, data, su, sv, tau_full, *extra)
-            final(buffer, out=stage)
-            state[:] = stage
+            final(buffer, out=result)
+            state[:] = new
 
         self.step = step
 
@@ -285,7 +293,6 @@ class _ClosedLoop:
             offset += width
         self.V = V = np.zeros(offset)
         self.record_width = 2 * nv + 2 * m
-        self.rk = _RungeKutta(plant, dt, V[: 6 * nv + 2 * m + 4 * n], skip=2 * m + 4 * n)
         ref_noise, ref_lean, ref_tau = at["ref"][: 2 * n], at["ref"][2 * n : 2 * n + ns], at["ref"][2 * n + ns :]
 
         # per period: the noise draws (2n), the lean reference K0 (kp (y_d - y0) + kd ẏ_d) (ns) and the
@@ -313,7 +320,9 @@ class _ClosedLoop:
         accel = P @ xm[n:] / dt
         accel[:, previous_v] -= P / dt
         first = np.vstack([total, lean, -lean, xm, mid_u, mid_v, accel])
-        out1 = np.empty(first.shape[0])
+        # the plant's step evaluates the next period's first product with its own last product
+        self.rk = _RungeKutta(plant, dt, V, skip=2 * m + 4 * n, then=first)
+        out1 = self.rk.then_out
         o = 1 + 2 * ns
         self.head, self.x_meas = out1[:o], out1[o : o + 2 * n]
         self.mid = tuple(out1[o + 2 * n + i * nv : o + 2 * n + (i + 1) * nv] for i in range(3))
@@ -400,10 +409,10 @@ class _ClosedLoop:
         state[:nv] = P @ q + plant.u0
         state[nv:] = P @ dq
         second, regular = self.second_first, self.second
-        fell, k = None, 0
-        for k, row in enumerate(self.rows):
-            ref_slot[:] = row
-            first(V, out=out1)
+        fell, k, rows = None, 0, self.rows
+        ref_slot[:] = rows[0]
+        first(V, out=out1)  # then each step computes the next one
+        for k in range(steps + 1):
             values = head.tolist()
             if not isfinite(values[0]) and not np.all(np.isfinite(state)):
                 fell = "non-finite"
@@ -434,9 +443,11 @@ class _ClosedLoop:
                 taus_slot[:] = [min(max(r, -b), b) for r, b in zip(raw, lim)] + raw
                 tau_map(tau_slot, out=tau_full)
                 X[k] = record
+                ref_slot[:] = rows[k + 1]
                 step(tau_full)
             else:
                 X[k] = record
+                ref_slot[:] = rows[k + 1]
                 step(tau_fast)
             if before is not None:
                 X[k, : 2 * nv] = before
