@@ -37,7 +37,7 @@ import pinocchio as pin
 import shapeplan
 from shapeplan.control import design_controllers
 from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.simulation import Plant, simulate
+from shapeplan.simulation import simulate
 from shapeplan.trajectories import paper_motion
 from machine import emit, machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
@@ -52,7 +52,7 @@ def aba_floor(system, rollout, h: float) -> float:
     data = model.createData()
     Q = system.to_configuration(rollout.q[:-1])
     V = rollout.dq[:-1] @ system.P.T
-    TAU = rollout.tau[:-1] @ Plant(system).tau_map.T
+    TAU = rollout.tau[:-1] @ (np.linalg.pinv(system.P).T @ system.F).T  # generalized forces, Pᵀ τ_full = F τ
     aba = pin.aba
     if model.nq == model.nv:
         def add(q, dv):

@@ -3,8 +3,9 @@
 The plant is the System's full Pinocchio dynamics (``M(q) q̈ + h(q, q̇) = F τ``, with
 couplings), integrated by classical Runge–Kutta at the control period with the inputs
 held (zero-order hold), as on a real robot whose controller runs every ``control_period``.
-The integration runs in Pinocchio's velocity space (``v = P q̇``): one ABA per stage, or
-Pinocchio's constrained forward dynamics when couplings tie velocities together; each
+The integration runs in Pinocchio's velocity space (``v = P q̇``): one ABA per stage (on a
+model with geared joints locked into armature where that is exact), or Pinocchio's
+constrained forward dynamics when other couplings tie velocities together; each
 control period is two matrix products on one buffer (:class:`_ClosedLoop`), so a 60 s run
 of the ballbot costs little more than a plain Python loop of ABA calls
 (``benchmarks/sim_speed.py``).
@@ -60,10 +61,13 @@ class Plant:
 
     Two forms of the same dynamics. :meth:`acceleration` works in the System's coordinates
     (``Pᵀ M P q̈ = F τ − Pᵀ h``, a Cholesky solve). :meth:`step` and the closed loop integrate in
-    Pinocchio's velocity space instead, where ``v = P q̇`` and the configuration is the chart of
-    ``u = P q + u0``: with ``P`` square the acceleration is one ABA (``τ_full = P⁻ᵀ F τ``); with
-    couplings (``nv > n``) it is Pinocchio's constrained forward dynamics with the constant
-    constraint ``N v̇ = 0`` (``N P = 0``), which solves the same reduced equations in one call.
+    a Pinocchio velocity space instead, ``v = sim_P q̇`` with the configuration the chart of
+    ``u = sim_P q + sim_u0``: with ``P`` square the acceleration is one ABA (``τ_full = P⁻ᵀ F τ``).
+    With couplings (``nv > n``) that only gear idle bodies (a ball rolling with its carriage), a
+    smaller model with those joints locked and their inertia as armature gives the same
+    accelerations with one ABA (:func:`_geared_model`, checked against the exact ones before
+    use); other couplings use Pinocchio's constrained forward dynamics with the constant
+    constraint ``N v̇ = 0`` (``N P = 0``), the same reduced equations in one call.
     """
 
     def __init__(self, system: System):
@@ -75,11 +79,6 @@ class Plant:
         self.n = system.n
         self._body = self._heaviest_shape_body()
         model, nv, n = self.model, self.model.nv, system.n
-        self.nv = nv
-        #: Left inverse of P (n, nv): q̇ = P⁺ v on the coupled velocities.
-        self.P_inv = np.linalg.pinv(self.P)
-        #: Generalized force in velocity space per input (nv, m): ``Pᵀ (P⁺ᵀ F) = F``.
-        self.tau_map = self.P_inv.T @ self.F
         self._neutral = pin.neutral(model)
         #: ``u`` of the System's origin (nv,): ``q_full = chart(P q + u0)``.
         self.u0 = pin.difference(model, self._neutral, system.configuration(np.zeros(n)))
@@ -91,6 +90,19 @@ class Plant:
             self._drift = np.zeros(nv - n)
         else:
             self._constraint = None
+        # the space the step integrates in: Pinocchio's, or a smaller model where it is exact (_geared_model)
+        self.sim_model, self.sim_P, self.sim_u0 = model, self.P, self.u0
+        self._sim_identity = self._identity_chart
+        geared = _geared_model(model, self.P, self.u0) if self._constraint is not None else None
+        if geared is not None and self._geared_matches(*geared):
+            self.sim_model, self.sim_P, self.sim_u0, self._sim_identity = geared
+            self._constraint = None
+        self.sim_data = self.sim_model.createData()
+        self.nv = self.sim_model.nv
+        #: Left inverse of ``sim_P`` (n, nv): q̇ = P⁺ v.
+        self.sim_P_inv = np.linalg.pinv(self.sim_P)
+        #: Generalized force in the integration space per input (nv, m): ``Pᵀ (P⁺ᵀ F) = F``.
+        self.tau_map = self.sim_P_inv.T @ self.F
         self._rk4 = {}
 
     def configuration(self, q: np.ndarray) -> np.ndarray:
@@ -101,9 +113,10 @@ class Plant:
         return u if self._identity_chart else pin.integrate(self.model, self._neutral, u)
 
     def full_acceleration(self, u: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:
-        """``v̇ = P q̈`` (nv,) at ``u``, ``v = P q̇`` (nv,) under generalized forces ``tau_full`` (nv,)."""
+        """``v̇ = P q̈`` (nv,) at ``u``, ``v = P q̇`` (nv,) of the integration space (``sim_P``), under
+        generalized forces ``tau_full`` (nv,)."""
         call, extra = self.dynamics_call()
-        return call(self.model, self.data, u, v, tau_full, *extra)
+        return call(self.sim_model, self.sim_data, u, v, tau_full, *extra)
 
     def dynamics_call(self) -> tuple:
         """``(f, extra)``: ``f(model, data, u, v, tau_full, *extra)`` is :meth:`full_acceleration`, one call."""
@@ -111,9 +124,9 @@ class Plant:
             call, extra = pin.aba, ()
         else:
             call, extra = pin.forwardDynamics, (self._constraint, self._drift, 0.0)
-        if self._identity_chart:
+        if self._sim_identity:
             return call, extra
-        neutral = self._neutral
+        neutral = pin.neutral(self.sim_model)
         return (lambda model, data, u, v, tau, *rest: call(model, data, pin.integrate(model, neutral, u), v, tau, *rest),
                 extra)
 
@@ -142,10 +155,28 @@ class Plant:
     def step(self, q, dq, tau, h):
         """One classical Runge–Kutta step of length ``h`` [s] with ``tau`` (m,) held; returns (q, q̇)."""
         rk = self.stepper(h)
-        rk.state[: self.nv] = self.P @ q + self.u0
-        rk.state[self.nv :] = self.P @ dq
+        rk.state[: self.nv] = self.sim_P @ q + self.sim_u0
+        rk.state[self.nv :] = self.sim_P @ dq
         rk.step(self.tau_map @ np.asarray(tau, float))
-        return self.P_inv @ (rk.state[: self.nv] - self.u0), self.P_inv @ rk.state[self.nv :]
+        return self.sim_P_inv @ (rk.state[: self.nv] - self.sim_u0), self.sim_P_inv @ rk.state[self.nv :]
+
+    def _geared_matches(self, model: pin.Model, P: np.ndarray, u0: np.ndarray, identity: bool) -> bool:
+        """Whether ABA on the geared model gives the coupled accelerations (to 1e-12) at random states."""
+        rng = np.random.default_rng(0)
+        data, P_inv = model.createData(), np.linalg.pinv(P)
+        neutral = pin.neutral(model)
+        for _ in range(6):
+            q, dq, tau = rng.uniform(-0.5, 0.5, self.n), rng.uniform(-1, 1, self.n), rng.uniform(-1, 1, self.F.shape[1])
+            u = P @ q + u0
+            qf = u if identity else pin.integrate(model, neutral, u)
+            fast = P_inv @ pin.aba(model, data, qf, P @ dq, P_inv.T @ (self.F @ tau))
+            try:
+                exact = self.acceleration(q, dq, tau)
+            except np.linalg.LinAlgError:
+                return False
+            if not np.all(np.abs(fast - exact) <= 1e-12 * max(1.0, float(np.abs(exact).max()))):
+                return False
+        return True
 
     def energy(self, q, dq) -> float:
         return float(self.system.energy(q, dq)[0])
@@ -178,6 +209,74 @@ class Plant:
         return dq + np.linalg.solve(qf_M, generalized)
 
 
+
+
+def _geared_model(model: pin.Model, P: np.ndarray, u0: np.ndarray):
+    """A smaller Pinocchio model with the same dynamics, when couplings only gear idle bodies.
+
+    A coupled joint whose velocity is a constant multiple ``c`` of a kept joint's (a ball rolling
+    with its carriage: ``θ̇ = x / r``), with nothing but such joints below it and a subtree
+    whose inertia matrix is constant, adds only ``c² I`` to the kept joint's inertia: lock it
+    and add that as the kept joint's armature, and one ABA replaces constrained dynamics.
+    ``P`` (nv, n) and ``u0`` (nv,) map the System's coordinates to the model's velocities and
+    configuration. Returns ``(model, P, u0, identity_chart)`` of the locked model, or None when the coupling
+    is of another kind; :meth:`Plant._geared_matches` then checks it against the exact
+    accelerations before it is used.
+    """
+    if any(j.nv != 1 or j.nq != 1 for j in model.joints[1:]):
+        return None
+    rows = np.asarray(P)
+    kept, slaves = [], {}  # joint id -> row; slave joint id -> (kept joint id, ratio)
+    for jid in range(1, model.njoints):
+        row = rows[model.joints[jid].idx_v]
+        basis = np.array([rows[model.joints[k].idx_v] for k in kept] + [row])
+        if np.linalg.matrix_rank(basis, tol=1e-12 * max(1.0, np.abs(rows).max())) == len(kept) + 1:
+            kept.append(jid)
+            continue
+        for k in kept:
+            base = rows[model.joints[k].idx_v]
+            ratio = float(row @ base / (base @ base)) if base @ base > 0 else 0.0
+            if np.abs(row - ratio * base).max() <= 1e-12 * max(1.0, np.abs(row).max()):
+                slaves[jid] = (k, ratio)
+                break
+        else:
+            return None
+    if not slaves or len(kept) != rows.shape[1]:
+        return None
+    if any(j not in slaves for s in slaves for j in model.subtrees[s]):
+        return None  # a kept joint below a geared one: its motion depends on the gear's angle
+    data = model.createData()
+    rng = np.random.default_rng(1)
+    armature = None
+    for _ in range(3):  # the geared block, seen by the kept joints, must be constant and diagonal
+        q = rng.uniform(-1.0, 1.0, model.nq)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        G = np.zeros((model.nv, model.nv))  # v = G v_kept, in the full model's joint order
+        for k in kept:
+            G[model.joints[k].idx_v, model.joints[k].idx_v] = 1.0
+        for s, (k, ratio) in slaves.items():
+            G[model.joints[s].idx_v, model.joints[k].idx_v] = ratio
+        S = np.zeros(model.nv, bool)
+        S[[model.joints[s].idx_v for s in slaves]] = True
+        extra = G.T @ M @ G - G[~S].T @ M[np.ix_(~S, ~S)] @ G[~S]
+        extra = extra[np.ix_(~S, ~S)]
+        if armature is None:
+            armature = extra
+        if not np.allclose(extra, armature, rtol=0, atol=1e-12 * max(1.0, np.abs(M).max())):
+            return None
+    if np.abs(armature - np.diag(np.diag(armature))).max() > 1e-12 * max(1.0, np.abs(armature).max()):
+        return None
+    locked = pin.buildReducedModel(model, sorted(slaves), pin.neutral(model))
+    names = [model.names[k] for k in kept]
+    order = [names.index(locked.names[j]) for j in range(1, locked.njoints)]
+    kept_rows = np.array([rows[model.joints[kept[i]].idx_v] for i in order])
+    kept_u0 = np.array([u0[model.joints[kept[i]].idx_v] for i in order])
+    full_armature = np.asarray(locked.armature, float).copy()
+    full_armature += np.diag(armature)[order]
+    locked.armature = full_armature
+    identity = not pin.neutral(locked).any()
+    return locked, kept_rows, kept_u0, identity
 
 
 class _RungeKutta:
@@ -227,7 +326,7 @@ class _RungeKutta:
         f, extra = plant.dynamics_call()
         a1, a2, a3, a4 = (buffer[at[i] : at[i + 1]] for i in range(4))
 
-        def step(tau_full: np.ndarray, f=f, model=plant.model, data=plant.data, extra=extra, u=buffer[:nv],
+        def step(tau_full: np.ndarray, f=f, model=plant.sim_model, data=plant.sim_data, extra=extra, u=buffer[:nv],
                  v=buffer[nv : 2 * nv], a1=a1, a2=a2, a3=a3, a4=a4, su=stage[:nv], sv=stage[nv:],
                  s2=stages[0].dot, s3=stages[1].dot, s4=stages[2].dot, final=final.dot, buffer=buffer, stage=stage,
                  result=result, new=result[: 2 * nv], state=self.state) -> None:
@@ -279,14 +378,15 @@ class _ClosedLoop:
         n, m, nx, ns, nv = system.n, system.m, system.n_x, system.n_s, plant.nv
         self.plant, self.nominal, self.dt, self.max_compensation = plant, nominal, dt, max_compensation
         self.n, self.m, self.ns, self.nv, self.limit = n, m, ns, nv, limit
-        P, P_inv, u0, C, F = plant.P, plant.P_inv, plant.u0, system.C, system.F
+        P, P_inv, u0 = plant.sim_P, plant.sim_P_inv, plant.sim_u0  # the integration space
+        P_full, u0_full, C, F = nominal.P, nominal.u0, system.C, system.F  # the residual's RNEA, on the full model
         K, K0, kp, kd = balancing.K, tracking.K0, tracking.kp, tracking.kd
         observer = tracking.observer
         self.observed = observer is not None
         # V: the record (u, v, τ, τ before saturation) | the estimate (4, n) | stage accelerations | this
         # period's reference row | measured (q, q̇) of the last period | the residual's RNEA | 1
         widths = {"u": nv, "v": nv, "tau": m, "raw": m, "est": 4 * n, "acc": 4 * nv, "ref": 2 * n + ns + m,
-                  "xm": 2 * n, "rnea": nv, "one": 1}
+                  "xm": 2 * n, "rnea": nominal.model.nv, "one": 1}
         at, offset = {}, 0
         for key, width in widths.items():
             at[key] = np.arange(offset, offset + width)
@@ -312,20 +412,21 @@ class _ClosedLoop:
         total = np.zeros((1, offset))
         total[0, np.r_[at["u"], at["v"]]] = 1.0
         previous_q, previous_v = at["xm"][:n], at["xm"][n:]
-        mid_u = 0.5 * P @ xm[:n]
-        mid_u[:, previous_q] += 0.5 * P
-        mid_u[:, at["one"]] += u0[:, None]
-        mid_v = 0.5 * P @ xm[n:]
-        mid_v[:, previous_v] += 0.5 * P
-        accel = P @ xm[n:] / dt
-        accel[:, previous_v] -= P / dt
+        mid_u = 0.5 * P_full @ xm[:n]
+        mid_u[:, previous_q] += 0.5 * P_full
+        mid_u[:, at["one"]] += u0_full[:, None]
+        mid_v = 0.5 * P_full @ xm[n:]
+        mid_v[:, previous_v] += 0.5 * P_full
+        accel = P_full @ xm[n:] / dt
+        accel[:, previous_v] -= P_full / dt
         first = np.vstack([total, lean, -lean, xm, mid_u, mid_v, accel])
         # the plant's step evaluates the next period's first product with its own last product
         self.rk = _RungeKutta(plant, dt, V, skip=2 * m + 4 * n, then=first)
         out1 = self.rk.then_out
         o = 1 + 2 * ns
         self.head, self.x_meas = out1[:o], out1[o : o + 2 * n]
-        self.mid = tuple(out1[o + 2 * n + i * nv : o + 2 * n + (i + 1) * nv] for i in range(3))
+        nf = nominal.model.nv
+        self.mid = tuple(out1[o + 2 * n + i * nf : o + 2 * n + (i + 1) * nf] for i in range(3))
         self.first = (first.dot, out1)
 
         # second product: τ before saturation twice (m, m: the record when nothing saturates), the new
@@ -335,7 +436,7 @@ class _ClosedLoop:
         keep[:, at["est"]] = np.eye(4 * n)
         if self.observed:
             residual = np.zeros((n, offset))  # Pᵀ RNEA(mid, mid, finite difference) − F τ_prev
-            residual[:, at["rnea"]] = P.T
+            residual[:, at["rnea"]] = P_full.T
             residual[:, at["tau"]] = -F
             update = keep.copy()
             for block, w in ((0, observer.matched_bandwidth), (2, observer.unmatched_bandwidth)):
@@ -381,8 +482,8 @@ class _ClosedLoop:
 
     def coordinates(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q, q̇) (N, n) each, τ and τ before saturation (N, m) each, from records (N, 2 nv + 2 m)."""
-        P_inv, nv, m = self.plant.P_inv, self.nv, self.m
-        return ((X[:, :nv] - self.plant.u0) @ P_inv.T, X[:, nv : 2 * nv] @ P_inv.T, X[:, 2 * nv : 2 * nv + m],
+        P_inv, nv, m = self.plant.sim_P_inv, self.nv, self.m
+        return ((X[:, :nv] - self.plant.sim_u0) @ P_inv.T, X[:, nv : 2 * nv] @ P_inv.T, X[:, 2 * nv : 2 * nv + m],
                 X[:, 2 * nv + m :])
 
     def run(self, q: np.ndarray, dq: np.ndarray, fall_lean: float, pending: list, t0: float):
@@ -392,7 +493,7 @@ class _ClosedLoop:
         period index k, and how it ended (``None``, ``"lean"`` or ``"non-finite"``).
         """
         plant, nominal, V, dt, slots = self.plant, self.nominal, self.V, self.dt, self.slots
-        P, nv, ns, m = plant.P, self.nv, self.ns, self.m
+        P, nv, ns, m = plant.sim_P, self.nv, self.ns, self.m
         steps = self.rows.shape[0] - 1
         (first, out1), head, x_meas = self.first, self.head, self.x_meas
         mid_u, mid_v, accel = self.mid
@@ -406,7 +507,7 @@ class _ClosedLoop:
         lim = self.limit.tolist()
         tau_full = np.empty(nv)
         X = np.empty((steps + 1, self.record_width))
-        state[:nv] = P @ q + plant.u0
+        state[:nv] = P @ q + plant.sim_u0
         state[nv:] = P @ dq
         second, regular = self.second_first, self.second
         fell, k, rows = None, 0, self.rows

@@ -8,6 +8,7 @@ the saturation times and peak demands to rounding, and a fall at the same period
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from reference_simulator import ReferencePlant, reference_simulate
 from test_simulate import ROBOTS, controllers, planned, system
@@ -75,3 +76,44 @@ def test_velocity_space_step_equals_the_reduced_step(name):
         ref = ReferencePlant(s).step(q, dq, tau, 0.002)
         np.testing.assert_allclose(fast[0], ref[0], rtol=0, atol=1e-13)
         np.testing.assert_allclose(fast[1], ref[1], rtol=0, atol=1e-12)
+
+
+def constrained_acceleration(s, q, dq, tau):
+    """q̈ from Pinocchio's constrained forward dynamics on the full model (N v̇ = 0 with N P = 0)."""
+    N = np.linalg.svd(s.P)[0][:, s.n :].T.copy()
+    tau_full = np.linalg.pinv(s.P).T @ (s.F @ tau)
+    a = pin.forwardDynamics(s.model, s.model.createData(), s.configuration(q), s.P @ dq, tau_full, N,
+                            np.zeros(N.shape[0]), 0.0)
+    return np.linalg.pinv(s.P) @ a
+
+
+def test_rolling_ball_is_geared_into_one_aba():
+    # The ballbot's ball turns with its carriage (θ̇ = 9.45 ẋ): locked, with c² I as armature, one ABA on
+    # four joints gives the accelerations of the six coupled ones.
+    s = system("ballbot")
+    plant = Plant(s)
+    assert s.model.nv == 6 and plant.sim_model.nv == 4
+    assert plant.sim_model.armature[:2] == pytest.approx([1.5545, 1.5545], abs=1e-4)
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        q, dq, tau = rng.uniform(-0.4, 0.4, 4), rng.uniform(-1.0, 1.0, 4), rng.uniform(-5.0, 5.0, 2)
+        u, v = plant.sim_P @ q + plant.sim_u0, plant.sim_P @ dq
+        geared = plant.sim_P_inv @ plant.full_acceleration(u, v, plant.tau_map @ tau)
+        np.testing.assert_allclose(geared, constrained_acceleration(s, q, dq, tau), rtol=0, atol=1e-11)
+
+
+def test_gearing_is_refused_when_the_geared_body_is_not_constant():
+    # A ball whose inertia is not isotropic (or whose centre of mass is off its axis) changes the
+    # carriage's inertia as it turns: no armature can stand for it, and the constrained dynamics are used.
+    s = system("ballbot").perturbed()
+    ball = s.model.getJointId("ball_rx")
+    body = s.model.inertias[ball]
+    s.model.inertias[ball] = pin.Inertia(body.mass, np.array([0.0, 0.0, 0.01]), np.diag([0.02, 0.01, 0.015]))
+    plant = Plant(s)
+    assert plant.sim_model.nv == 6
+    rng = np.random.default_rng(4)
+    q, dq, tau = rng.uniform(-0.4, 0.4, 4), rng.uniform(-1.0, 1.0, 4), rng.uniform(-5.0, 5.0, 2)
+    fast = Plant(s).step(q, dq, tau, 0.002)
+    ref = ReferencePlant(s).step(q, dq, tau, 0.002)
+    np.testing.assert_allclose(fast[0], ref[0], rtol=0, atol=1e-13)
+    np.testing.assert_allclose(fast[1], ref[1], rtol=0, atol=1e-12)
