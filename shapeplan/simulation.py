@@ -63,7 +63,8 @@ class Plant:
     (``Pᵀ M P q̈ = F τ − Pᵀ h``, a Cholesky solve). :meth:`step` and the closed loop integrate in
     a Pinocchio velocity space instead, ``v = sim_P q̇`` with the configuration the chart of
     ``u = sim_P q + sim_u0``: with ``P`` square the acceleration is one ABA (``τ_full = P⁻ᵀ F τ``).
-    With couplings (``nv > n``) that only gear idle bodies (a ball rolling with its carriage), a
+    With couplings (``nv > n``) that only gear idle bodies (a ball rolling with its carriage, a
+    wheel with its axle), a
     smaller model with those joints locked and their inertia as armature gives the same
     accelerations with one ABA (:func:`_geared_model`, checked against the exact ones before
     use); other couplings use Pinocchio's constrained forward dynamics with the constant
@@ -223,7 +224,7 @@ def _geared_model(model: pin.Model, P: np.ndarray, u0: np.ndarray):
     is of another kind; :meth:`Plant._geared_matches` then checks it against the exact
     accelerations before it is used.
     """
-    if any(j.nv != 1 or j.nq != 1 for j in model.joints[1:]):
+    if any(j.nv != 1 for j in model.joints[1:]):
         return None
     rows = np.asarray(P)
     kept, slaves = [], {}  # joint id -> row; slave joint id -> (kept joint id, ratio)
@@ -241,15 +242,15 @@ def _geared_model(model: pin.Model, P: np.ndarray, u0: np.ndarray):
                 break
         else:
             return None
-    if not slaves or len(kept) != rows.shape[1]:
-        return None
+    if not slaves or len(kept) != rows.shape[1] or any(model.joints[k].nq != 1 for k in kept):
+        return None  # (a geared joint may be continuous; the kept ones keep an additive chart)
     if any(j not in slaves for s in slaves for j in model.subtrees[s]):
         return None  # a kept joint below a geared one: its motion depends on the gear's angle
     data = model.createData()
     rng = np.random.default_rng(1)
     armature = None
     for _ in range(3):  # the geared block, seen by the kept joints, must be constant and diagonal
-        q = rng.uniform(-1.0, 1.0, model.nq)
+        q = pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv))
         M = pin.crba(model, data, q)
         M = np.triu(M) + np.triu(M, 1).T
         G = np.zeros((model.nv, model.nv))  # v = G v_kept, in the full model's joint order

@@ -102,18 +102,23 @@ def test_rolling_ball_is_geared_into_one_aba():
         np.testing.assert_allclose(geared, constrained_acceleration(s, q, dq, tau), rtol=0, atol=1e-11)
 
 
-def test_gearing_is_refused_when_the_geared_body_is_not_constant():
-    # A ball whose inertia is not isotropic (or whose centre of mass is off its axis) changes the
-    # carriage's inertia as it turns: no armature can stand for it, and the constrained dynamics are used.
-    s = system("ballbot").perturbed()
-    ball = s.model.getJointId("ball_rx")
-    body = s.model.inertias[ball]
-    s.model.inertias[ball] = pin.Inertia(body.mass, np.array([0.0, 0.0, 0.01]), np.diag([0.02, 0.01, 0.015]))
+@pytest.mark.parametrize("name, geared_joint", [("ballbot", "ball_rx"), ("wheeled_pendulum", "wheel")])
+def test_gearing_is_refused_when_the_geared_body_is_not_constant(name, geared_joint):
+    # A geared body whose inertia is not isotropic about its axis, or whose centre of mass is off it,
+    # changes the kept joints' inertia as it turns: no armature stands for it, so the constrained
+    # dynamics are used (on the wheeled pendulum, through the continuous wheel's (cos, sin) chart),
+    # and the closed loop still equals the reference.
+    s = system(name).perturbed()
+    joint = s.model.getJointId(geared_joint)
+    body = s.model.inertias[joint]
+    s.model.inertias[joint] = pin.Inertia(body.mass, np.array([0.01, 0.0, 0.01]), np.diag([0.02, 0.01, 0.015]))
     plant = Plant(s)
-    assert plant.sim_model.nv == 6
+    assert plant.sim_model.nv == s.model.nv > s.n
     rng = np.random.default_rng(4)
-    q, dq, tau = rng.uniform(-0.4, 0.4, 4), rng.uniform(-1.0, 1.0, 4), rng.uniform(-5.0, 5.0, 2)
-    fast = Plant(s).step(q, dq, tau, 0.002)
+    q, dq, tau = rng.uniform(-0.4, 0.4, s.n), rng.uniform(-1.0, 1.0, s.n), rng.uniform(-5.0, 5.0, s.m)
+    fast = plant.step(q, dq, tau, 0.002)
     ref = ReferencePlant(s).step(q, dq, tau, 0.002)
     np.testing.assert_allclose(fast[0], ref[0], rtol=0, atol=1e-13)
     np.testing.assert_allclose(fast[1], ref[1], rtol=0, atol=1e-12)
+    kwargs = dict(duration=1.0, controllers=controllers(name), noise=1e-3, start="rest")
+    assert_same(simulate(s, planned(name, "circle"), **kwargs), reference_simulate(s, planned(name, "circle"), **kwargs))
