@@ -8,9 +8,10 @@ simulation loop alone) is compared with the floor measured in the same run: a pl
 loop of classical RK4 steps on the robot's Pinocchio model, four ``pin.aba`` calls per step
 plus the stage arithmetic in numpy, as many steps as the simulation, each started from the
 simulated state and inputs of that period (so the floor sees the same states, and no
-controller, no coupling and no recording). On the ballbot, whose rolling ball couples six
-Pinocchio velocities to four coordinates, the simulator solves the constrained dynamics
-(``pin.forwardDynamics``) where the floor's ABA ignores the coupling.
+controller, no coupling and no recording). On the ballbot and the wheeled pendulum, whose
+ball or wheel turns with its carriage, the floor runs ABA on all of Pinocchio's joints and
+ignores the coupling; the simulator runs ABA on the model with that body locked into
+armature (``shapeplan.simulation._geared_model``), one joint per coordinate.
 
     python benchmarks/sim_speed.py [--repeats N] [--duration S] [--output FILE]
 
