@@ -11,8 +11,8 @@ come from measurements on a 2-core machine (ballbot, the heaviest bundled robot)
 * planning costs about :data:`PLAN_SECONDS_PER_SAMPLE` per sample of the motion (the exact
   planner's pre- and post-actuation included; 257 606 grid samples, dt = 1e-4 s on the
   10 s line, took 3.9 s and 380 MB);
-* a closed-loop step costs about :data:`ROLLOUT_SECONDS_PER_STEP` (0.34–0.59 ms measured
-  for the cart-pole and the ballbot).
+* a closed-loop step costs about :data:`ROLLOUT_SECONDS_PER_STEP` (24–29 µs measured for the
+  bundled robots by ``benchmarks/sim_speed.py`` on an idle machine, about twice that under load).
 """
 
 from __future__ import annotations
@@ -43,12 +43,12 @@ __all__ = [
 
 #: Most samples of the motion ``duration / dt`` a plan may have (about 4 s of planning).
 MAX_PLAN_SAMPLES = 100_000
-#: Most control periods a rollout may have (about 3 minutes of simulation).
+#: Most control periods a rollout may have (10 simulated minutes at 2 ms; about 15 s of simulation).
 MAX_ROLLOUT_STEPS = 300_000
 #: Measured planning cost per sample of the motion [s] (exact planner, ballbot, worst case).
 PLAN_SECONDS_PER_SAMPLE = 4e-5
-#: Measured cost of one closed-loop control period [s] (ballbot).
-ROLLOUT_SECONDS_PER_STEP = 6e-4
+#: Measured cost of one closed-loop control period [s] (ballbot, machine under load).
+ROLLOUT_SECONDS_PER_STEP = 5e-5
 #: Fewest samples a motion (or one period of a periodic motion) may be resolved with.
 MIN_SAMPLES_PER_MOTION = 8
 #: Largest relative model error accepted by ``mismatch`` (the plant 11 times the model).
