@@ -1069,7 +1069,7 @@ def test_plan_grid_must_resolve_a_period():
 
 @pytest.mark.parametrize("kwargs, option, pattern", [
     (dict(duration=-5.0), "duration", r"duration must be a positive finite number in \[s\], got -5.0"),
-    (dict(duration=1e9), "duration", r"500,000,000,000 steps \(about 8.33e\+04 h of simulation\); the limit is 300,000"),
+    (dict(duration=1e9), "duration", r"500,000,000,000 steps \(about 6.94e\+03 h of simulation\); the limit is 300,000"),
     (dict(control_period=0.0), "control_period", r"control_period must be a positive finite number"),
     (dict(duration=1.0, control_period=2.0), "control_period", r"longer than the 1 s simulated"),
     (dict(noise=-1e-3), "noise", r"non-negative finite standard deviation"),
