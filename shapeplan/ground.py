@@ -113,6 +113,8 @@ class Rerooted:
         wheel_signs: Wheel joint -> +-1, its axis along or against the axle axis.
         drive_limits: Input name -> its rating [N m] where the removed drive joint's ``<limit effort>``
             gives one (a gimbal's revolute joints).
+        generated_joints: Movable joints the ground model adds (ground translation, lean, ball
+            rotation): not the file's, so never offered for locking.
     """
 
     xml: str
@@ -125,6 +127,7 @@ class Rerooted:
     ball_drive: dict[str, tuple[Actuator, ...]] = field(default_factory=dict)
     wheel_signs: dict[str, float] = field(default_factory=dict)
     removed_joints: tuple[str, ...] = ()
+    generated_joints: tuple[str, ...] = ()
     drive_limits: dict[str, float] = field(default_factory=dict)
 
     def drive_actuators(self, requested: Iterable[str]) -> list[Actuator]:
@@ -820,7 +823,8 @@ def reroot(description: Description, ground: GroundSpec | None = None, *,
     info = GroundContact(link=contact.links[0], kind=contact.kind, radius_m=r, source=contact.source,
                          links=contact.links)
     result["removed_joints"] = free.removed_joints + tuple(result.get("removed_joints", ()))
-    return Rerooted(xml=xml, contact=info, warnings=tuple(warnings), **result)
+    generated = tuple(el.get("name") for el in w.created if el.tag == "joint" and el.get("type") != "fixed")
+    return Rerooted(xml=xml, contact=info, warnings=tuple(warnings), generated_joints=generated, **result)
 
 
 def _locked_as_fixed(description: Description, locked: Mapping[str, float]) -> Description:

@@ -371,7 +371,8 @@ def load(
         model_info=ModelInfo(root="world" if rerooted is None else "floating",
                              ground=None if rerooted is None else rerooted.contact, locked=locked,
                              warnings=description.warnings + lock_warnings
-                             + (() if rerooted is None else rerooted.warnings)),
+                             + (() if rerooted is None else rerooted.warnings),
+                             ground_joints=() if rerooted is None else rerooted.generated_joints),
     )
     #: Each input's rating [N m or N], shape (m,), inf when the URDF gives none (see _effort_limits).
     system.effort_limits = _effort_limits(description, model, B_full)

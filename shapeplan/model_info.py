@@ -47,12 +47,15 @@ class ModelInfo:
         ground: The ground contact, or ``None`` for a world-rooted URDF.
         locked: Locked joints and the value each is held at [rad or m].
         warnings: One line for each assumption made about the file.
+        ground_joints: Movable joints the ground model adds to a free-root file (ground
+            translation, lean, ball rotation); empty for a world-rooted file.
     """
 
     root: str = "world"
     ground: GroundContact | None = None
     locked: dict[str, float] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
+    ground_joints: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
         """The ``"model"`` object of ``shapeplan check --json``."""

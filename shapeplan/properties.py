@@ -305,7 +305,7 @@ def _counts(nb: Neighbourhood) -> PropertyResult:
         0.0,
         f"{plural(n, 'coordinate')} with {plural(m, 'input')}: the class needs n = 2m, as many shape variables "
         f"({ns}: {', '.join(nb.shape_names) or 'none'}) and external variables ({nx}: {', '.join(nb.ext_names) or 'none'}) "
-        f"as inputs ({m})" + _lock_hint(nb.shape_names, ns - nx),
+        f"as inputs ({m})" + _lock_hint(nb.shape_names, ns - nx, nb.system.model_info.ground_joints),
     )
 
 
@@ -601,11 +601,11 @@ def property_report(system: System) -> PropertyReport:
     return report
 
 
-def _lock_hint(shape_names, extra: int) -> str:
-    """For (ii): with more shape than external variables, the joints that could be locked."""
+def _lock_hint(shape_names, extra: int, generated: tuple[str, ...] = ()) -> str:
+    """For (ii): with more shape than external variables, the file's joints that could be locked."""
     if extra <= 0:
         return ""
-    joints = list(dict.fromkeys(name.split("[")[0] for name in shape_names))
-    return (f"; {extra} shape variable(s) too many: lock the joints that are not part of the balancing "
+    joints = [j for j in dict.fromkeys(name.split("[")[0] for name in shape_names) if j not in generated]
+    return (f"; {plural(extra, 'shape variable')} too many: lock the joints that are not part of the balancing "
             f"problem (--lock PATTERN[=VALUE] or the sidecar's [lock]); joints that could be locked: "
             f"{', '.join(joints)}")

@@ -159,7 +159,7 @@ def test_property_ii_names_the_joints_that_could_be_locked():
     report = shapeplan.check(shapeplan.load(TWO_WHEELER))
     ii = report["ii"]
     assert not ii.holds
-    assert ii.reason.endswith("2 shape variable(s) too many: lock the joints that are not part of the balancing "
+    assert ii.reason.endswith("2 shape variables too many: lock the joints that are not part of the balancing "
                               "problem (--lock PATTERN[=VALUE] or the sidecar's [lock]); joints that could be "
                               "locked: lean, arm_shoulder, arm_elbow")
 

@@ -402,3 +402,13 @@ def test_sphere_written_from_its_yoke_has_the_closed_form_zero_dynamics_rate():
     assert hyperbolic.evidence["rates"] == pytest.approx([math.sqrt(m * G * l / (I + m * l * l + r * m * l))],
                                                          rel=1e-9)
     assert hyperbolic.evidence["com_height_m"] == pytest.approx(m * l / (m + 1.5), abs=1e-12)  # with the shell
+
+
+def test_the_lock_hint_offers_only_the_files_joints_not_the_ground_models():
+    arms = shapeplan.load(WILD / "ballbot_arms_pybullet.urdf", actuated=["Joint_Ball"])
+    assert set(arms.model_info.ground_joints) >= {"ground_x", "ground_y", "lean_y", "lean_x"}
+    ii = next(p for p in shapeplan.check(arms).properties if p.id == "ii")
+    assert not ii.holds
+    assert ii.reason.endswith("10 shape variables too many: lock the joints that are not part of the balancing "
+                              "problem (--lock PATTERN[=VALUE] or the sidecar's [lock]); joints that could be "
+                              "locked: JLA1, JLA2, JLA3, JLF1, JLF2, JRA1, JRA2, JRA3, JRF1, JRF2")
