@@ -43,8 +43,9 @@ __all__ = ["InversionResult", "solve_stable_inversion", "EPSILON"]
 
 #: Relative size of the bounded solution at the window ends (sets the pre/post windows).
 EPSILON = 1e-10
-#: Update size [rad] at which the coarse pre-solve hands over to the fine grid.
-COARSE_TOL = 1e-8
+#: Largest fine-grid step [rad] taken with the coarse grid's coefficients; a larger one goes on
+#: with chord iterations on the fine grid.
+FINE_STEP_MAX = 1e-6
 
 
 @dataclass(frozen=True)
@@ -123,6 +124,7 @@ class _Spectral:
         if N % 2 == 0:
             self.iw[-1] = 0.0  # the Nyquist mode has no well-defined odd derivative
         self.w2 = w**2
+        self.G0, self.B0 = lin.G0, lin.B0
         op = -self.w2[:, None, None] * lin.A0[None] + lin.G0[None]
         self.op_inv = inverse_batched(op)
 
@@ -137,35 +139,72 @@ class _Spectral:
         return sfft.irfft(np.einsum("kij,kj->ki", self.op_inv, rh), n=self.N, axis=0)
 
 
-def _chord(system, spectral: _Spectral, ydd, q, tol, max_iter, stride: int = 1):
+def _interpolated(c: OutputCoefficients, q_at: np.ndarray, q: np.ndarray, G0: np.ndarray) -> OutputCoefficients:
+    """Coefficients ``c`` evaluated at shapes ``q_at`` (n, m), interpolated spectrally onto the grid of ``q`` (N, m).
+
+    Gravity's part that is linear in the shape, ``G0 q_s``, is taken out of ``h_s`` before
+    interpolating and added back with the fine shape: it carries the kinks of the desired
+    motion (the shape is only finitely smooth where a rest-to-rest motion starts and stops),
+    which a coarse interpolant would smear (3e-8 m on the ballbot's line at 0.2 s), while the
+    remainder is second order in the shape (the inertia's dependence on the shape is too, at
+    an upright equilibrium).
+    """
+    n, N = q_at.shape[0], q.shape[0]
+    h_rest = c.h - q_at @ G0.T
+    fine = _resample(np.concatenate([c.B.reshape(n, -1), c.A.reshape(n, -1), h_rest], axis=1), N)
+    nb, na = c.B[0].size, c.A[0].size
+    return OutputCoefficients(fine[:, :nb].reshape(N, *c.B.shape[1:]), fine[:, nb:nb + na].reshape(N, *c.A.shape[1:]),
+                              fine[:, nb + na:] + q @ G0.T, c.M_sx)
+
+
+def _check_update(update: float, k: int) -> None:
+    if not np.isfinite(update) or update > 10.0:
+        raise PlanningError(
+            "stable inversion diverged: the motion asks for shape excursions far from upright "
+            f"(update {update:.3g} rad at iteration {k}); slow the motion down or reduce its accelerations"
+        )
+
+
+def _remaining(update: float, previous: float) -> float:
+    """Estimated distance [rad] from the solution after a chord update, from the last two updates.
+
+    The chord iteration converges linearly; with the contraction ``θ`` measured as the ratio of
+    the last two updates, the error left after an update ``Δ`` is about ``θ / (1 − θ) |Δ|``
+    (Hairer & Wanner, *Solving ODEs II*, §IV.8). Without a measured contraction, ``|Δ|`` itself.
+    """
+    theta = update / previous if np.isfinite(previous) and previous > 0 else 1.0
+    return theta / (1.0 - theta) * update if theta < 0.5 else update
+
+
+def _chord(system, spectral: _Spectral, ydd, tol, max_iter, q=None, stride: int = 1):
     """Chord iterations; the coefficients are evaluated every ``stride`` samples and interpolated.
 
-    Returns ``(q, M_sx, iterations, converged, update)`` with ``M_sx`` on the evaluation
-    samples (every ``stride``-th), from the last iteration.
+    From rest (``q`` None) the first iterate is the linear solution: the coefficients at the
+    origin are those of the linearisation, so it needs no dynamics evaluation.
+
+    Returns ``(q, c, q_at, iterations, converged, update)``: the solution, the coefficients of
+    the last evaluation (on the evaluation samples) and the shapes they were evaluated at.
     """
-    update, k, M_sx = np.inf, 0, None
-    N = q.shape[0]
-    for k in range(1, max_iter + 1):
-        dq, ddq = spectral.derivatives(q)
-        c = output_coefficients(system, q[::stride], dq[::stride])
-        M_sx = c.M_sx
-        if stride > 1:  # one transform pair for all three coefficients
-            n = c.h.shape[0]
-            fine = _resample(np.concatenate([c.B.reshape(n, -1), c.A.reshape(n, -1), c.h], axis=1), N)
-            nb, na = c.B[0].size, c.A[0].size
-            c = OutputCoefficients(fine[:, :nb].reshape(N, *c.B.shape[1:]),
-                                   fine[:, nb:nb + na].reshape(N, *c.A.shape[1:]), fine[:, nb + na:], M_sx)
-        delta = spectral.correction(c.residual(ddq, ydd))
-        q = q - delta
-        update = float(np.abs(delta).max())
-        if not np.isfinite(update) or update > 10.0:
-            raise PlanningError(
-                "stable inversion diverged: the motion asks for shape excursions far from upright "
-                f"(update {update:.3g} rad at iteration {k}); slow the motion down or reduce its accelerations"
-            )
+    k, c, q_at, update = 0, None, None, np.inf
+    if q is None:
+        q = -spectral.correction(ydd @ spectral.B0.T)  # the residual at rest is B0 ÿ
+        k, update = 1, float(np.abs(q).max())
+        _check_update(update, k)
         if update <= tol:
-            return q, M_sx, k, True, update
-    return q, M_sx, k, False, update
+            return q, c, q_at, k, True, update
+    while k < max_iter:
+        k += 1
+        dq, ddq = spectral.derivatives(q)
+        q_at = q[::stride]
+        c = output_coefficients(system, q_at, dq[::stride])
+        fine = c if stride == 1 else _interpolated(c, q_at, q, spectral.G0)
+        delta = spectral.correction(fine.residual(ddq, ydd))
+        q = q - delta
+        previous, update = update, float(np.abs(delta).max())
+        _check_update(update, k)
+        if _remaining(update, previous) <= tol:
+            return q, c, q_at, k, True, update
+    return q, c, q_at, k, False, update
 
 
 def _grid(trajectory: Trajectory, lin: Linearization, dt: float, coarse_dt: float | None):
@@ -229,21 +268,33 @@ def solve_stable_inversion(
     desired = trajectory.derivatives(t, 2)
     ydd = desired[2] if fade is None else desired[2] * _fade(t, *fade)[:, None]
     m = system.n_s
-    iterations = 0
-    q = np.zeros((N, m))
-    if stride > 1:
-        coarse = _Spectral(N // stride, length, lin)
-        # The coarse forcing is the fine one low-passed, so the coarse solution is the fine one's
-        # smooth part and the fine stage only adds what the coarse grid cannot represent.
-        qc, _, it, _, _ = _chord(system, coarse, _resample(ydd, N // stride), np.zeros((N // stride, m)),
-                                 COARSE_TOL, max_iter)
-        iterations += it
-        q = _resample(qc, N)
     fine = _Spectral(N, length, lin)
-    q, M_sx, it, converged, update = _chord(system, fine, ydd, q, tol, max_iter, stride)
-    iterations += it
+    if stride == 1:
+        q, c, _, iterations, converged, update = _chord(system, fine, ydd, tol, max_iter)
+        M_sx = c.M_sx if c is not None else np.broadcast_to(lin.B0 @ system.C_x, (N, m, system.n_x))
+    else:
+        # The whole problem on the coarse grid, with the coarse forcing the fine one low-passed: its
+        # solution is the fine one's smooth part.
+        coarse = _Spectral(N // stride, length, lin)
+        qc, c, q_at, iterations, converged, update = _chord(system, coarse, _resample(ydd, N // stride), tol, max_iter)
+        q = _resample(qc, N)
+        if c is None:  # a linear problem: the coefficients at rest
+            rest = output_coefficients(system, np.zeros((1, m)), np.zeros((1, m)))
+            c = OutputCoefficients(*(np.repeat(x, N // stride, axis=0) for x in (rest.B, rest.A, rest.h, rest.M_sx)))
+            q_at = np.zeros((N // stride, m))
+        # The fine grid adds what the coarse one cannot represent: a chord step with the coarse
+        # coefficients, interpolated (evaluated within ``tol`` of the coarse solution). The step is
+        # small, and the coefficients depend on it only at second order; a larger one goes on
+        # with chord iterations on the fine grid.
+        dq, ddq = fine.derivatives(q)
+        delta = fine.correction(_interpolated(c, q_at, q, lin.G0).residual(ddq, ydd))
+        q = q - delta
+        fine_update = float(np.abs(delta).max())
+        iterations += 1
+        if fine_update > FINE_STEP_MAX:
+            q, c, _, it, converged, update = _chord(system, fine, ydd, tol, max_iter, q=q, stride=stride)
+            iterations += it
+        M_sx = _resample(c.M_sx, N)
     dq, ddq = fine.derivatives(q)
-    if stride > 1:
-        M_sx = _resample(M_sx, N)
     return InversionResult(t, q, dq, ddq, desired, M_sx, _is_periodic(trajectory), iterations, converged, update,
                            pre, post, length / N * stride)
