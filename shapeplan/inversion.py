@@ -23,8 +23,9 @@ uniform grid and differentiated spectrally (FFT): q̇_s and q̈_s are the exact 
 derivatives of the trigonometric interpolant of q_s. The nonlinear equation is solved by
 chord iterations with the linearised operator, diagonal in frequency,
 ``(−ω² A0 + G0)⁻¹`` (invertible for every ω when G0 is negative definite: no resonance),
-first on a coarse grid, then on the fine one starting from the Fourier-interpolated coarse
-solution.
+each evaluating the residual by one batched RNEA pass on a coarse grid; the fine grid adds
+the linear response to the forcing above the coarse grid's band
+(:func:`solve_stable_inversion`).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sfft
 
-from .dynamic_constraint import Linearization, OutputCoefficients, inverse_batched, output_coefficients
+from .dynamic_constraint import Linearization, external_from_output, inverse_batched
 from .errors import PlanningError
 from .system import System
 from .trajectories import Trajectory
@@ -43,8 +44,8 @@ __all__ = ["InversionResult", "solve_stable_inversion", "EPSILON"]
 
 #: Relative size of the bounded solution at the window ends (sets the pre/post windows).
 EPSILON = 1e-10
-#: Largest fine-grid step [rad] taken with the coarse grid's coefficients; a larger one goes on
-#: with chord iterations on the fine grid.
+#: Largest part of the shape [rad] the coarse grid cannot represent that is added as a linear
+#: response; a larger one goes on with chord iterations on the fine grid.
 FINE_STEP_MAX = 1e-6
 
 
@@ -58,14 +59,17 @@ class InversionResult:
         desired: Desired output and its first two derivatives on the grid, (3, N, m), in
             [m], [m/s], [m/s^2] (the forcing is ``desired[2]``, faded outside the plan when
             the motion does not start and end at rest).
-        M_sx: The coupling block M_sx(q_s(t)) along the solution, (N, m, m) (spectrally
-            interpolated from the coarse grid; it multiplies only tiny residuals downstream).
+        M_sx: The coupling block M_sx(q_s(t)) along the solution, (N, m, m) (from the coarse
+            grid, interpolated spectrally; it multiplies only tiny residuals downstream).
         periodic: Whether periodic boundary conditions were used.
-        iterations: Chord iterations (coarse + fine).
-        converged: Whether the last update was below the tolerance.
+        iterations: Chord iterations (coarse, and fine if the fine grid needed them).
+        converged: Whether the estimated distance from the solution after the last update
+            was within the tolerance.
         update: Size of the last update [rad].
         pre, post: Pre- and post-actuation windows [s].
         coarse_step: Sample period of the grid the dynamics were evaluated on [s].
+        fine_step: Largest size of the shape's part the coarse grid cannot represent [rad],
+            added on the fine grid as a linear response (0 when the grids coincide).
     """
 
     t: np.ndarray
@@ -81,6 +85,7 @@ class InversionResult:
     pre: float
     post: float
     coarse_step: float
+    fine_step: float
 
 
 def _is_periodic(trajectory: Trajectory) -> bool:
@@ -115,7 +120,13 @@ def _resample(x: np.ndarray, n: int) -> np.ndarray:
 
 
 class _Spectral:
-    """Spectral derivatives and the inverse linearised operator on a periodic grid of N samples."""
+    """Spectral derivatives and the inverse linearised operator on a periodic grid of N samples.
+
+    Attributes:
+        N: Samples.
+        iw, w2: ``iω`` and ``ω²`` of the real FFT's frequencies, (N // 2 + 1,) [1/s], [1/s^2].
+        op_inv: ``(−ω² A0 + G0)⁻¹`` at each frequency, (N // 2 + 1, m, m).
+    """
 
     def __init__(self, N: int, length: float, lin: Linearization):
         self.N = N
@@ -124,37 +135,43 @@ class _Spectral:
         if N % 2 == 0:
             self.iw[-1] = 0.0  # the Nyquist mode has no well-defined odd derivative
         self.w2 = w**2
-        self.G0, self.B0 = lin.G0, lin.B0
+        self.B0 = lin.B0
         op = -self.w2[:, None, None] * lin.A0[None] + lin.G0[None]
         self.op_inv = inverse_batched(op)
 
-    def derivatives(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        qh = sfft.rfft(q, axis=0)
+    def from_spectrum(self, qh: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Samples of the trigonometric polynomial with real-FFT coefficients ``qh`` and of its two derivatives."""
+        q = sfft.irfft(qh, n=self.N, axis=0)
         dq = sfft.irfft(self.iw[:, None] * qh, n=self.N, axis=0)
         ddq = sfft.irfft(-self.w2[:, None] * qh, n=self.N, axis=0)
-        return dq, ddq
+        return q, dq, ddq
+
+    def linear_response(self, forcing_h: np.ndarray) -> np.ndarray:
+        """Spectrum of the bounded solution of the linearised constraint ``A0 q̈ + G0 q = −B0 ÿ``, from ``ÿ``'s spectrum."""
+        return -np.einsum("kij,jl,kl->ki", self.op_inv, self.B0, forcing_h)
 
     def correction(self, residual: np.ndarray) -> np.ndarray:
-        rh = sfft.rfft(residual, axis=0)
-        return sfft.irfft(np.einsum("kij,kj->ki", self.op_inv, rh), n=self.N, axis=0)
+        """Spectrum of ``(−ω² A0 + G0)⁻¹ r`` for residual samples ``r`` (N, m)."""
+        return np.einsum("kij,kj->ki", self.op_inv, sfft.rfft(residual, axis=0))
 
 
-def _interpolated(c: OutputCoefficients, q_at: np.ndarray, q: np.ndarray, G0: np.ndarray) -> OutputCoefficients:
-    """Coefficients ``c`` evaluated at shapes ``q_at`` (n, m), interpolated spectrally onto the grid of ``q`` (N, m).
+def _residual(system: System, desired: np.ndarray, q, dq, ddq) -> np.ndarray:
+    """The constraint's residual ``B ÿ + A q̈_s + h_s`` at every sample, from one batched RNEA pass.
 
-    Gravity's part that is linear in the shape, ``G0 q_s``, is taken out of ``h_s`` before
-    interpolating and added back with the fine shape: it carries the kinks of the desired
-    motion (the shape is only finitely smooth where a rest-to-rest motion starts and stops),
-    which a coarse interpolant would smear (3e-8 m on the ballbot's line at 0.2 s), while the
-    remainder is second order in the shape (the inertia's dependence on the shape is too, at
-    an upright equilibrium).
+    It is the shape rows of the generalized forces along the state that follows the desired
+    output with shape ``q`` (:mod:`shapeplan.dynamic_constraint`): ``q̈_x`` from the output
+    and the shape, and the same for positions and velocities (which the shape rows do not
+    depend on when properties (iv)–(v) hold, but which make a true state of the robot).
+
+    Args:
+        desired: Output and its first two derivatives at the samples, (3, N, p).
+        q, dq, ddq: Shape and its derivatives, (N, m).
     """
-    n, N = q_at.shape[0], q.shape[0]
-    h_rest = c.h - q_at @ G0.T
-    fine = _resample(np.concatenate([c.B.reshape(n, -1), c.A.reshape(n, -1), h_rest], axis=1), N)
-    nb, na = c.B[0].size, c.A[0].size
-    return OutputCoefficients(fine[:, :nb].reshape(N, *c.B.shape[1:]), fine[:, nb:nb + na].reshape(N, *c.A.shape[1:]),
-                              fine[:, nb + na:] + q @ G0.T, c.M_sx)
+    x = [external_from_output(system, desired[0], q),
+         external_from_output(system, desired[1], dq, position=False),
+         external_from_output(system, desired[2], ddq, position=False)]
+    f = system.inverse_dynamics(np.hstack([x[0], q]), np.hstack([x[1], dq]), np.hstack([x[2], ddq]))
+    return f[:, system.n_x:]
 
 
 def _check_update(update: float, k: int) -> None:
@@ -176,35 +193,37 @@ def _remaining(update: float, previous: float) -> float:
     return theta / (1.0 - theta) * update if theta < 0.5 else update
 
 
-def _chord(system, spectral: _Spectral, ydd, tol, max_iter, q=None, stride: int = 1):
-    """Chord iterations; the coefficients are evaluated every ``stride`` samples and interpolated.
+def _chord(system, spectral: _Spectral, desired: np.ndarray, tol: float, max_iter: int, qh=None):
+    """Chord iterations ``q ← q − (−ω² A0 + G0)⁻¹ r(q)`` on one grid, each from one batched RNEA pass.
 
-    From rest (``q`` None) the first iterate is the linear solution: the coefficients at the
-    origin are those of the linearisation, so it needs no dynamics evaluation.
+    From rest (``qh`` None) the first iterate is the linear solution: the residual at rest is
+    ``B0 ÿ``, so it needs no dynamics evaluation.
 
-    Returns ``(q, c, q_at, iterations, converged, update)``: the solution, the coefficients of
-    the last evaluation (on the evaluation samples) and the shapes they were evaluated at.
+    Args:
+        desired: Output and its first two derivatives on the grid, (3, N, p); ``desired[2]`` is the forcing.
+        qh: Spectrum of the starting shape, (N // 2 + 1, m), or ``None`` to start from rest.
+
+    Returns:
+        ``(qh, iterations, converged, update)``: the solution's spectrum, the iterations, whether
+        the estimated remaining error is within ``tol`` [rad], and the last update [rad].
     """
-    k, c, q_at, update = 0, None, None, np.inf
-    if q is None:
-        q = -spectral.correction(ydd @ spectral.B0.T)  # the residual at rest is B0 ÿ
-        k, update = 1, float(np.abs(q).max())
+    k, update = 0, np.inf
+    if qh is None:
+        qh = spectral.linear_response(sfft.rfft(desired[2], axis=0))
+        k, update = 1, float(np.abs(sfft.irfft(qh, n=spectral.N, axis=0)).max())
         _check_update(update, k)
         if update <= tol:
-            return q, c, q_at, k, True, update
+            return qh, k, True, update
     while k < max_iter:
         k += 1
-        dq, ddq = spectral.derivatives(q)
-        q_at = q[::stride]
-        c = output_coefficients(system, q_at, dq[::stride])
-        fine = c if stride == 1 else _interpolated(c, q_at, q, spectral.G0)
-        delta = spectral.correction(fine.residual(ddq, ydd))
-        q = q - delta
-        previous, update = update, float(np.abs(delta).max())
+        q, dq, ddq = spectral.from_spectrum(qh)
+        delta = spectral.correction(_residual(system, desired, q, dq, ddq))
+        qh = qh - delta
+        previous, update = update, float(np.abs(sfft.irfft(delta, n=spectral.N, axis=0)).max())
         _check_update(update, k)
         if _remaining(update, previous) <= tol:
-            return q, c, q_at, k, True, update
-    return q, c, q_at, k, False, update
+            return qh, k, True, update
+    return qh, k, False, update
 
 
 def _grid(trajectory: Trajectory, lin: Linearization, dt: float, coarse_dt: float | None):
@@ -241,21 +260,24 @@ def solve_stable_inversion(
 ) -> InversionResult:
     """Solve for the bounded shape trajectory that makes the output follow ``trajectory`` exactly.
 
-    The dynamics are evaluated with Pinocchio on a coarse grid (stride ``c`` samples of the
-    fine one): first the whole problem is solved there, then on the fine grid with the
-    constraint's coefficients (smooth in time) evaluated on the coarse samples and
-    interpolated spectrally, while the accelerations, which carry the desired motion's
-    kinks, stay on the fine grid.
+    Two grids. The whole nonlinear problem is solved on a coarse grid (every ``c``-th sample
+    of the fine one) by chord iterations, each one batched RNEA pass over the coarse samples,
+    forced by the desired output acceleration low-passed to the coarse grid's band. The fine
+    grid adds, above that band, the linear response to the rest of the forcing: the shape's
+    fast part, which is small (its size is ``fine_step``) and on which the nonlinear terms act
+    only at second order. When it is not small (above :data:`FINE_STEP_MAX`), chord iterations
+    go on over the fine samples.
 
     Args:
         system: The system (decoupled coordinates).
         trajectory: Desired output, dim m.
         lin: Linearisation at the origin (:func:`~shapeplan.dynamic_constraint.linearize`).
         dt: Output sample period [s].
-        tol: Stop when the largest chord update is below this [rad].
+        tol: Stop when the estimated distance from the solution is below this [rad]
+            (:func:`_remaining`).
         max_iter: Iteration limit per grid.
         coarse_dt: Sample period of the coarse grid [s]; default min(0.2, 0.6/λ_max): the
-            constraint's coefficients vary on the zero-dynamics time scale 1/λ or slower.
+            nonlinear terms vary on the zero-dynamics time scale 1/λ or slower.
     """
     rates = lin.rates
     if np.any(rates <= 0):
@@ -267,34 +289,29 @@ def solve_stable_inversion(
     t = start + np.arange(N) * (length / N)
     desired = trajectory.derivatives(t, 2)
     ydd = desired[2] if fade is None else desired[2] * _fade(t, *fade)[:, None]
-    m = system.n_s
     fine = _Spectral(N, length, lin)
-    if stride == 1:
-        q, c, _, iterations, converged, update = _chord(system, fine, ydd, tol, max_iter)
-        M_sx = c.M_sx if c is not None else np.broadcast_to(lin.B0 @ system.C_x, (N, m, system.n_x))
-    else:
-        # The whole problem on the coarse grid, with the coarse forcing the fine one low-passed: its
-        # solution is the fine one's smooth part.
-        coarse = _Spectral(N // stride, length, lin)
-        qc, c, q_at, iterations, converged, update = _chord(system, coarse, _resample(ydd, N // stride), tol, max_iter)
-        q = _resample(qc, N)
-        if c is None:  # a linear problem: the coefficients at rest
-            rest = output_coefficients(system, np.zeros((1, m)), np.zeros((1, m)))
-            c = OutputCoefficients(*(np.repeat(x, N // stride, axis=0) for x in (rest.B, rest.A, rest.h, rest.M_sx)))
-            q_at = np.zeros((N // stride, m))
-        # The fine grid adds what the coarse one cannot represent: a chord step with the coarse
-        # coefficients, interpolated (evaluated within ``tol`` of the coarse solution). The step is
-        # small, and the coefficients depend on it only at second order; a larger one goes on
-        # with chord iterations on the fine grid.
-        dq, ddq = fine.derivatives(q)
-        delta = fine.correction(_interpolated(c, q_at, q, lin.G0).residual(ddq, ydd))
-        q = q - delta
-        fine_update = float(np.abs(delta).max())
-        iterations += 1
-        if fine_update > FINE_STEP_MAX:
-            q, c, _, it, converged, update = _chord(system, fine, ydd, tol, max_iter, q=q, stride=stride)
+    forcing_h = sfft.rfft(ydd, axis=0)
+    Nc = N // stride
+    # The whole problem on the coarse grid, forced by the fine forcing low-passed (the positions
+    # and velocities only place the state, which the shape rows do not depend on).
+    coarse = _Spectral(Nc, length, lin)
+    coarse_desired = np.stack([desired[0][::stride], desired[1][::stride],
+                               sfft.irfft(forcing_h[: Nc // 2 + 1], n=Nc, axis=0) / stride])
+    qh_c, iterations, converged, update = _chord(system, coarse, coarse_desired, tol, max_iter)
+    qh, fine_step = qh_c, 0.0
+    if stride > 1:
+        # The fine grid adds the linear response to the forcing the coarse grid cannot represent:
+        # the shape's fast part, small, on which the nonlinear terms act only at second order.
+        band = Nc // 2 if Nc % 2 == 0 else Nc // 2 + 1  # the coarse Nyquist mode goes to the fine grid
+        qh = fine.linear_response(forcing_h)
+        fine_step = float(np.abs(sfft.irfft(np.r_[np.zeros((band, qh.shape[1])), qh[band:]], n=N, axis=0)).max())
+        qh[:band] = qh_c[:band] * stride
+        if fine_step > FINE_STEP_MAX:  # not small: chord iterations on the fine grid
+            qh, it, converged, update = _chord(system, fine, np.stack([desired[0], desired[1], ydd]), tol, max_iter,
+                                               qh=qh)
             iterations += it
-        M_sx = _resample(c.M_sx, N)
-    dq, ddq = fine.derivatives(q)
+    q, dq, ddq = fine.from_spectrum(qh)
+    # M_sx depends on the shape alone, smoothly: from the coarse solution, interpolated
+    M_sx = system.coupling(q) if stride == 1 else _resample(system.coupling(sfft.irfft(qh_c, n=Nc, axis=0)), N)
     return InversionResult(t, q, dq, ddq, desired, M_sx, _is_periodic(trajectory), iterations, converged, update,
-                           pre, post, length / N * stride)
+                           pre, post, length / N * stride, fine_step)

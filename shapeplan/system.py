@@ -514,6 +514,21 @@ class System:
             M_sx[:, :, k] = self._rnea(Qf, Z, np.ascontiguousarray(A)) @ Ps - grav
         return M_sx, rest
 
+    def coupling(self, qs) -> np.ndarray:
+        """The coupling block M_sx(q_s), shape (N, n_s, n_x), from one weightless batched RNEA.
+
+        ``M_sx`` is the block of the constraint (7) that multiplies ``q̈_x``; it depends on the
+        shape only (property iv). Costs one batched RNEA call over ``n_x N`` samples.
+
+        Args:
+            qs: Shape, (N, n_s) [rad].
+        """
+        q = self._shape_full(qs)
+        N = q.shape[0]
+        Qf = self.to_configuration(q)
+        columns = self._inertia_times(np.tile(Qf.T, (1, self.n_x)), np.repeat(self.P[:, : self.n_x], N, axis=1))
+        return (self.P[:, self.n_x :].T @ columns).reshape(self.n_s, self.n_x, N).transpose(2, 0, 1)
+
     def shape_coefficients(self, qs, dqs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The coefficients of the dynamic constraint, which are smooth functions of time.
 
