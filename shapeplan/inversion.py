@@ -182,7 +182,7 @@ def _check_update(update: float, k: int) -> None:
         )
 
 
-def _remaining(update: float, previous: float) -> float:
+def remaining_error(update: float, previous: float) -> float:
     """Estimated distance [rad] from the solution after a chord update, from the last two updates.
 
     The chord iteration converges linearly; with the contraction ``θ`` measured as the ratio of
@@ -221,7 +221,7 @@ def _chord(system, spectral: _Spectral, desired: np.ndarray, tol: float, max_ite
         qh = qh - delta
         previous, update = update, float(np.abs(sfft.irfft(delta, n=spectral.N, axis=0)).max())
         _check_update(update, k)
-        if _remaining(update, previous) <= tol:
+        if remaining_error(update, previous) <= tol:
             return qh, k, True, update
     return qh, k, False, update
 
@@ -274,7 +274,7 @@ def solve_stable_inversion(
         lin: Linearisation at the origin (:func:`~shapeplan.dynamic_constraint.linearize`).
         dt: Output sample period [s].
         tol: Stop when the estimated distance from the solution is below this [rad]
-            (:func:`_remaining`).
+            (:func:`remaining_error`).
         max_iter: Iteration limit per grid.
         coarse_dt: Sample period of the coarse grid [s]; default min(0.2, 0.6/λ_max): the
             nonlinear terms vary on the zero-dynamics time scale 1/λ or slower.

@@ -37,7 +37,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from .dynamic_constraint import Linearization, double_integration_operator, output_coefficients, output_constraint
+from .dynamic_constraint import (
+    Linearization,
+    double_integration_operator,
+    inverse_batched,
+    output_coefficients,
+    output_constraint,
+)
+from .inversion import remaining_error
 from .errors import PlanningError
 from .system import System
 from .trajectories import Trajectory
@@ -103,10 +110,14 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
 
     The constraint's coefficients (B, A and h_s of :mod:`shapeplan.dynamic_constraint`)
     depend on the plan only through the small shape ``K ÿ_d``: they are evaluated with
-    Pinocchio along the current plan and held while Levenberg–Marquardt adjusts K, with
-    gravity's dependence on the shape kept to first order (∂G_s/∂q_s). The coefficients are
-    then re-evaluated at the new K, until K stops changing (a fixed point, typically 2–3
-    passes): at convergence the residual is the true one, from Pinocchio at every node.
+    Pinocchio along the current plan and held while K is fitted, with gravity's dependence on
+    the shape kept to first order (∂G_s/∂q_s). The held model is affine in K, so its
+    least-squares problem is linear and Levenberg–Marquardt's first Gauss–Newton step from
+    any start is its minimiser; that step is taken directly (one least-squares solve). The
+    coefficients are then re-evaluated at the new K, until K stops changing (a fixed point,
+    typically 2–3 passes, ended on the estimated change left, :func:`remaining_error`): at
+    convergence the residual is the true one, from Pinocchio at every node. ``tol`` is
+    unused (it is the tolerance of the free maps' solver).
     """
     m = system.n_s
     K0 = lin.K0
@@ -119,49 +130,43 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
     W = double_integration_operator(t)
     free_motion = y[0] + (t - t[0])[:, None] * yd[0]
     K = K0.copy()
-    sol, passes, settled = None, 0, False
+    passes, settled, change, cost = 0, False, np.inf, np.nan
+    stacked_rhs_prior = prior * K0.ravel()
     for passes in range(1, MAX_PASSES + 1):
         qs_ref = ydd @ K.T
         coefficients = output_coefficients(system, qs_ref, y3 @ K.T)
         A, M_sx = coefficients.A, coefficients.M_sx
-        B_inv = np.linalg.inv(coefficients.B)
+        B_inv = inverse_batched(coefficients.B)
         h_ref = coefficients.h - qs_ref @ lin.G0.T  # gravity at the current shape, re-linearised around it
-
-        def residual(x):
-            Kx = x.reshape(m, m)
-            rhs = np.einsum("nij,nj->ni", A, y4 @ Kx.T) + h_ref + (ydd @ Kx.T) @ lin.G0.T
-            a = -np.einsum("nij,nj->ni", B_inv, rhs)
-            return np.concatenate([scale_res * (W @ a + free_motion - y).ravel(), prior * (x - K0.ravel())])
-
-        # The held model is affine in K: its Jacobian is exact and constant within a pass.
-        columns = []
-        for i in range(m):
-            for j in range(m):
-                rhs = A[:, :, i] * y4[:, j : j + 1] + lin.G0[None, :, i] * ydd[:, j : j + 1]
-                da = -np.einsum("nij,nj->ni", B_inv, rhs)
-                columns.append(np.concatenate([scale_res * (W @ da).ravel(), prior * np.eye(m * m)[i * m + j]]))
-        jacobian = np.stack(columns, axis=1)
-        sol = least_squares(residual, K.ravel(), jac=lambda x: jacobian, method="lm", xtol=tol, ftol=tol, gtol=tol,
-                            max_nfev=100 * m * m)
-        K_new = sol.x.reshape(m, m)
-        change = float(np.abs(K_new - K).max() / np.abs(K0).max())
+        # The held model is affine in K: a(K) = a0 + Σ_ij K_ij da_ij, so the least-squares
+        # problem of the pass is linear, and Levenberg–Marquardt's first Gauss–Newton step is its
+        # minimiser: solved directly.
+        a0 = -np.einsum("nkl,nl->nk", B_inv, h_ref)
+        E = A[:, :, :, None] * y4[:, None, None, :] + lin.G0[None, :, :, None] * ydd[:, None, None, :]
+        da = -np.einsum("nkl,nlij->nkij", B_inv, E)  # (N, p, m, m): ∂a/∂K_ij
+        J = scale_res * np.einsum("ab,bkij->akij", W, da).reshape(-1, m * m)
+        r0 = scale_res * (W @ a0 + free_motion - y).ravel()
+        x, *_ = np.linalg.lstsq(np.vstack([J, prior * np.eye(m * m)]), np.r_[-r0, stacked_rhs_prior], rcond=None)
+        cost = float(np.sum((J @ x + r0) ** 2) + np.sum((prior * (x - K0.ravel())) ** 2))
+        K_new = x.reshape(m, m)
+        previous, change = change, float(np.abs(K_new - K).max() / np.abs(K0).max())
         K = K_new
-        if change < PASS_TOL:
+        if remaining_error(change, previous) < PASS_TOL:
             settled = True
             break
     if not np.all(np.isfinite(K)):
-        raise PlanningError("Levenberg–Marquardt produced non-finite maps")
+        raise PlanningError("the tied map is not finite: the dynamics' coefficients along the plan are singular")
     return PaperFit(
         K=np.stack([K, K, K]),
         K0=K0,
         maps="tied",
-        cost=float(np.sum(sol.fun**2)),
+        cost=cost,
         iterations=passes,
-        status=int(sol.status) if settled else 0,
-        message=(f"{sol.message} (coefficients re-evaluated {passes} times)" if settled
-                 else f"K still changing after {passes} coefficient passes"),
-        success=bool(sol.success and settled),
-        result=sol,
+        status=1 if settled else 0,
+        message=(f"K is a fixed point of the coefficient passes (estimated change left {remaining_error(change, previous):.2g}, "
+                 f"{passes} passes)" if settled else f"K still changing after {passes} coefficient passes (last change {change:.2g})"),
+        success=settled,
+        result=None,
         nodes=t,
         coupling=M_sx,
     )

@@ -461,8 +461,13 @@ class System:
 
     @property
     def M_xx(self) -> np.ndarray:
-        """M_xx at the origin, shape (n_x, n_x) (constant when property (iv) holds)."""
-        return self.mass_matrix(np.zeros(self.n))[0, : self.n_x, : self.n_x]
+        """M_xx at the origin, shape (n_x, n_x) (constant when property (iv) holds); read-only."""
+        cached = getattr(self, "_M_xx", None)
+        if cached is None or cached[0] is not self.model:  # once per model (a perturbed twin has its own)
+            M_xx = self.mass_matrix(np.zeros(self.n))[0, : self.n_x, : self.n_x]
+            M_xx.setflags(write=False)
+            cached = self._M_xx = (self.model, M_xx)
+        return cached[1]
 
     def M_xs(self, qs) -> np.ndarray:
         """M_xs(q_s), shape (N, n_x, n_s)."""
@@ -603,6 +608,15 @@ class System:
     def C_x(self) -> np.ndarray:
         """Output sensitivity to the external variables, shape (p, n_x)."""
         return self.C[:, : self.n_x]
+
+    @property
+    def C_x_inverse(self) -> np.ndarray:
+        """``C_x⁻¹``, shape (n_x, p): external variables per output (the planners need C_x invertible); read-only."""
+        cached = getattr(self, "_C_x_inverse", None)
+        if cached is None:
+            cached = self._C_x_inverse = np.linalg.inv(self.C_x)
+            cached.setflags(write=False)
+        return cached
 
     @property
     def C_s(self) -> np.ndarray:
