@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sfft
 
-from .dynamic_constraint import Linearization, external_from_output, inverse_batched
+from .dynamic_constraint import Linearization, inverse_batched
 from .errors import PlanningError
 from .system import System
 from .trajectories import Trajectory
@@ -167,10 +167,7 @@ def _residual(system: System, desired: np.ndarray, q, dq, ddq) -> np.ndarray:
         desired: Output and its first two derivatives at the samples, (3, N, p).
         q, dq, ddq: Shape and its derivatives, (N, m).
     """
-    x = [external_from_output(system, desired[0], q),
-         external_from_output(system, desired[1], dq, position=False),
-         external_from_output(system, desired[2], ddq, position=False)]
-    f = system.inverse_dynamics(np.hstack([x[0], q]), np.hstack([x[1], dq]), np.hstack([x[2], ddq]))
+    f = system.inverse_dynamics_along_output(desired, np.stack([q, dq, ddq]))
     return f[:, system.n_x:]
 
 

@@ -91,10 +91,7 @@ def _through_dynamics(system: System, qs, dqs, ddqs, M_sx, d) -> tuple[np.ndarra
     Returns:
         ``(ÿ, τ)``: physical output acceleration [m/s^2] (N, p) and torques (N, m).
     """
-    q_x = external_from_output(system, d[0], qs)
-    dq_x = external_from_output(system, d[1], dqs, position=False)
-    ddq_x = external_from_output(system, d[2], ddqs, position=False)
-    f = system.inverse_dynamics(np.hstack([q_x, qs]), np.hstack([dq_x, dqs]), np.hstack([ddq_x, ddqs]))
+    f = system.inverse_dynamics_along_output(d, np.stack([qs, dqs, ddqs]))
     m = system.m
     delta = -solve_batched(M_sx, f[:, m:])
     return d[2] + delta @ system.C_x.T, f[:, :m] + delta @ system.M_xx.T

@@ -400,6 +400,40 @@ class System:
         Qf = self.to_configuration(q)
         return self._rnea(Qf, dq @ self.P.T, ddq @ self.P.T) @ self.P
 
+    def inverse_dynamics_along_output(self, output, shape) -> np.ndarray:
+        """Generalized forces M q̈ + h along the state whose output is ``output`` at shape ``shape``.
+
+        The external variables (and their derivatives) are the ones the output implies at
+        that shape, ``q_x = C_x⁻¹ (y − y0 − C_s q_s)``; the state then goes to Pinocchio in one
+        batched RNEA pass, without forming ``q`` itself (the planners' judging pass).
+
+        Args:
+            output: Output and its first two time derivatives, (3, N, p), in [m], [m/s], [m/s^2].
+            shape: Shape and its first two time derivatives, (3, N, n_s), in [rad], [rad/s], [rad/s^2].
+
+        Returns:
+            (N, n), in the units of :meth:`inverse_dynamics`.
+        """
+        output, shape = np.asarray(output, dtype=float), np.asarray(shape, dtype=float)
+        N, p = output.shape[1], self.C.shape[0]
+        if output.shape != (3, N, p) or shape.shape != (3, N, self.n_s):
+            raise ValueError(f"output must have shape (3, N, {p}) and shape (3, N, {self.n_s}), got {output.shape} "
+                             f"and {shape.shape}")
+        by_output, by_shape, offset = self._output_maps()
+        U = output.reshape(3 * N, p) @ by_output + shape.reshape(3 * N, self.n_s) @ by_shape
+        Qf = self._chart(U[:N] + offset)
+        return self._rnea(Qf, U[N : 2 * N], U[2 * N :]) @ self.P
+
+    def _output_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pinocchio joint velocities per output and per shape rate ((p, nv), (n_s, nv)) and the position offset (nv,)."""
+        cached = getattr(self, "_output_maps_cache", None)
+        if cached is None:
+            P_x, P_s = self.P[:, : self.n_x], self.P[:, self.n_x :]
+            by_output = self.C_x_inverse.T @ P_x.T
+            by_shape = P_s.T - self.C_s.T @ by_output
+            cached = self._output_maps_cache = (by_output, by_shape, self._u0 - self.y0 @ by_output)
+        return cached
+
     def forward_dynamics(self, q, dq, tau) -> np.ndarray:
         """q̈ = M⁻¹ (F τ − h), shape (N, n); ``tau`` (m,) or (N, m)."""
         q = _as_batch(q, self.n, "q")
