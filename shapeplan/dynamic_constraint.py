@@ -173,7 +173,7 @@ def integrate_twice(t: np.ndarray, a: np.ndarray, y0: np.ndarray, v0: np.ndarray
 
     The not-a-knot quintic spline through the samples, integrated exactly. On a uniform grid
     (every plan's) the spline's collocation matrix is factored once per sample count and
-    the two antiderivatives are evaluated as sparse products (:func:`_unit_integrator`): the
+    the two antiderivatives are evaluated as banded products (:func:`_unit_integrator`): the
     same spline as ``scipy.interpolate.make_interp_spline(t, a, k=5)`` at a fraction of the
     cost, which would otherwise be that of the plan's inverse dynamics.
 
@@ -190,7 +190,7 @@ def integrate_twice(t: np.ndarray, a: np.ndarray, y0: np.ndarray, v0: np.ndarray
     uniform = n >= _MIN_UNIFORM and np.abs(np.diff(t) - span / (n - 1)).max() <= 1e-9 * span / (n - 1)
     if not uniform:
         return _integrate_twice_general(t, a, y0, v0)
-    from scipy.linalg.lapack import dgbtrs
+    from scipy.linalg.lapack import dgbtrs  # loaded with the planners' scipy.interpolate: no import cost here
 
     lu, piv, dt5, dt6, E6, E7 = _unit_integrator(n)
     c, info = dgbtrs(lu, _K, _K, np.asarray(a, float), piv)
@@ -220,47 +220,60 @@ def _integrate_twice_general(t, a, y0, v0):
     return pos, vel
 
 
+def _bspline_rows(x: np.ndarray, knots: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``k + 1`` non-zero B-splines of degree ``k`` at each of ``x`` (de Boor's triangular recurrence).
+
+    Returns:
+        ``(first, values)``: index of the first non-zero basis function at each point (rows,)
+        and their values (rows, k + 1), as in scipy's ``BSpline.design_matrix``.
+    """
+    # knot span of each point; the right end belongs to the last non-empty span
+    mu = np.clip(np.searchsorted(knots, x, side="right") - 1, k, knots.size - k - 2)
+    x = x[:, None]
+    values = np.ones((x.size, 1))
+    for j in range(1, k + 1):
+        right = knots[mu[:, None] + np.arange(1, j + 1)] - x  # t[mu + 1 + r] - x, r < j
+        left = x - knots[mu[:, None] + np.arange(1 - j, 1)]  # x - t[mu + 1 - j + r]
+        temp = values / (right + left)
+        values = np.zeros((x.size, j + 1))
+        values[:, :j] += right * temp
+        values[:, 1:] += left * temp
+    return mu - k, values
+
+
 class _BandedDesign:
     """A B-spline design matrix at uniform samples, row by row: row i is ``values[i]`` from column ``start[i]``.
 
-    Only the rows near the ends are computed (scipy's ``BSpline.design_matrix`` at those
-    samples); inside, the knots are uniform and every row is the previous one shifted by a
-    column. So building it costs O(n) numpy work, not a B-spline evaluation per sample.
+    Only the rows near the ends are computed (:func:`_bspline_rows`); inside, the knots are
+    uniform and every row is the previous one shifted by a column. So building it costs O(n)
+    numpy work, and a product with it is ``k + 1`` shifted slices inside plus the end rows.
     """
 
-    #: Rows computed at each end; beyond them the rows repeat (the not-a-knot ends reach 2k + 2).
-    EDGE = 4 * _K
+    #: Rows computed at each end; beyond them the rows repeat (the not-a-knot ends reach 2k + 2, and the
+    #: factors of the collocation matrix need 30 rows to reach their fixed point: :func:`_stretched_factors`).
+    EDGE = 8 * _K
 
     def __init__(self, u: np.ndarray, knots: np.ndarray, k: int):
-        from scipy.interpolate import BSpline
-
         n, edge = u.size, min(self.EDGE, u.size)
-        width = knots.size - k - 1  # number of basis functions
         if n <= 2 * edge:  # short grids: all rows computed
             edge = (n + 1) // 2
         self.start = np.empty(n, dtype=int)
-        self.values = np.zeros((n, k + 1))
-        # the end rows see only the knots near their end: give design_matrix just those
-        near = min(knots.size, edge + 2 * k + 2)
-        for rows, offset in ((np.arange(edge), 0), (np.arange(n - edge, n), knots.size - near)):
-            D = BSpline.design_matrix(u[rows], knots[offset : offset + near], k)
-            cols = D.indices.reshape(rows.size, k + 1) + offset  # k + 1 consecutive basis functions a row
-            if D.nnz != rows.size * (k + 1) or np.any(np.diff(cols, axis=1) != 1):
-                raise RuntimeError("scipy's B-spline design matrix does not have k + 1 consecutive entries a row")
-            self.start[rows] = cols[:, 0]
-            self.values[rows] = D.data.reshape(rows.size, k + 1)
-        self._finish(edge, width)
+        self.values = np.empty((n, k + 1))
+        rows = np.r_[np.arange(edge), np.arange(n - edge, n)]
+        self.start[rows], self.values[rows] = _bspline_rows(u[rows], knots, k)
+        self._finish(edge, knots.size - k - 1)
 
     def _finish(self, edge: int, width: int) -> None:
-        from scipy.sparse import csr_matrix
-
-        n, k1 = self.values.shape
+        n = self.values.shape[0]
         inner = np.arange(edge, n - edge)
         self.start[inner] = self.start[edge - 1] + (inner - (edge - 1))
         self.values[inner] = self.values[edge - 1]
-        self.columns = self.start[:, None] + np.arange(k1)
-        self.matrix = csr_matrix((self.values.ravel(), self.columns.ravel(), np.arange(0, n * k1 + 1, k1)),
-                                 shape=(n, width))
+        self.edge, self.width = edge, width
+
+    @property
+    def columns(self) -> np.ndarray:
+        """Column of every entry, (n, k + 1)."""
+        return self.start[:, None] + np.arange(self.values.shape[1])
 
     def stretched(self, n: int) -> "_BandedDesign":
         """The same design for ``n`` uniform samples (this one having at least ``2 EDGE``, and ``n`` more):
@@ -273,34 +286,95 @@ class _BandedDesign:
         out.values = np.empty((n, self.values.shape[1]))
         out.start[:edge], out.values[:edge] = self.start[:edge], self.values[:edge]
         out.start[-edge:], out.values[-edge:] = self.start[-edge:] + extra, self.values[-edge:]
-        out._finish(edge, self.matrix.shape[1] + extra)
+        out._finish(edge, self.width + extra)
         return out
 
     def __matmul__(self, c: np.ndarray) -> np.ndarray:
         """The matrix times coefficients ``c`` (columns, p) -> (n, p)."""
-        return self.matrix @ c
+        n, k1 = self.values.shape
+        edge = self.edge
+        out = np.empty((n, c.shape[1]))
+        ends = np.r_[0:edge, n - edge : n]
+        out[ends] = np.einsum("rj,rjp->rp", self.values[ends], c[self.start[ends][:, None] + np.arange(k1)])
+        inner = n - 2 * edge
+        if inner > 0:  # the same row, shifted: k + 1 slices of c
+            s, v = self.start[edge], self.values[edge]
+            acc = out[edge : n - edge]
+            np.multiply(c[s : s + inner], v[0], out=acc)
+            for j in range(1, k1):
+                acc += v[j] * c[s + j : s + j + inner]
+        return out
+
+    def toarray(self) -> np.ndarray:
+        """The dense matrix, (n, columns)."""
+        n = self.values.shape[0]
+        dense = np.zeros((n, self.width))
+        dense[np.arange(n)[:, None], self.columns] = self.values
+        return dense
 
 
-#: Sample count of the designs that longer grids stretch (:meth:`_BandedDesign.stretched`).
+#: Sample count of the designs and factors that longer grids stretch (:meth:`_BandedDesign.stretched`).
 _REFERENCE_SAMPLES = 4 * _BandedDesign.EDGE
-
-
-@lru_cache(maxsize=1)
-def _reference_designs() -> tuple[_BandedDesign, ...]:
-    return _designs(_REFERENCE_SAMPLES)
 
 
 def _designs(n: int) -> tuple[_BandedDesign, ...]:
     """Design matrices of the quintic not-a-knot spline through ``n`` uniform samples of [0, 1] and
     of its first two antiderivatives, at the samples: (n, n), (n, n + 1), (n, n + 2)."""
     if n > _REFERENCE_SAMPLES:
-        return tuple(d.stretched(n) for d in _reference_designs())
+        return tuple(d.stretched(n) for d in _reference()[0])
+    u = np.linspace(0.0, 1.0, n)
+    t5, t6 = _knots(n)
+    t7 = np.r_[t6[0], t6, t6[-1]]
+    return _BandedDesign(u, t5, _K), _BandedDesign(u, t6, _K + 1), _BandedDesign(u, t7, _K + 2)
+
+
+def _knots(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Knots of the quintic not-a-knot spline through ``n`` uniform samples of [0, 1] (n + 6,), and of its antiderivative."""
     u = np.linspace(0.0, 1.0, n)
     h = (_K + 1) // 2  # not-a-knot: the samples nearest each end are not knots
     t5 = np.r_[np.full(_K + 1, u[0]), u[h:-h], np.full(_K + 1, u[-1])]
-    t6 = np.r_[t5[0], t5, t5[-1]]
-    t7 = np.r_[t6[0], t6, t6[-1]]
-    return _BandedDesign(u, t5, _K), _BandedDesign(u, t6, _K + 1), _BandedDesign(u, t7, _K + 2)
+    return t5, np.r_[t5[0], t5, t5[-1]]
+
+
+def _factors(design: _BandedDesign) -> tuple[np.ndarray, np.ndarray]:
+    """LU factors (LAPACK band storage) and pivots of a collocation matrix."""
+    from scipy.linalg.lapack import dgbtrf
+
+    n = design.values.shape[0]
+    # LAPACK band storage ab[2k + i - j, j] = A[i, j], filled through its flat (column-major) view
+    ab = np.zeros((3 * _K + 1, n), order="F")
+    columns = design.columns
+    flat = columns * (3 * _K + 1) + 2 * _K + np.arange(n)[:, None] - columns
+    ab.reshape(-1, order="F")[flat.ravel()] = design.values.ravel()
+    lu, piv, info = dgbtrf(ab, _K, _K)
+    if info != 0:
+        raise PlanningError(f"the quintic spline through {n} samples is singular (LAPACK info {info})")
+    return lu, piv
+
+
+@lru_cache(maxsize=1)
+def _reference() -> tuple[tuple[_BandedDesign, ...], tuple[np.ndarray, np.ndarray]]:
+    """The designs and the collocation factors of :data:`_REFERENCE_SAMPLES` samples, which longer grids stretch."""
+    designs = _designs(_REFERENCE_SAMPLES)
+    return designs, _factors(designs[0])
+
+
+def _stretched_factors(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The collocation factors for ``n > _REFERENCE_SAMPLES`` samples, from the reference's.
+
+    Elimination runs down the band: the factors of the first columns see only the first rows,
+    which are the same for every n, and inside they reach a fixed point (to the last bit
+    within 30 columns, diagonally dominant rows: no row exchanges); the last columns see the
+    fixed point and the last rows, the same again. So the factors are the reference's first
+    and last ``EDGE`` columns with its fixed point in between, pivots shifted.
+    """
+    lu0, piv0 = _reference()[1]
+    edge, extra = _BandedDesign.EDGE, n - _REFERENCE_SAMPLES
+    lu = np.empty((lu0.shape[0], n), order="F")
+    lu[:, :edge], lu[:, n - edge :] = lu0[:, :edge], lu0[:, -edge:]
+    lu[:, edge : n - edge] = lu0[:, edge - 1 : edge]
+    piv = np.r_[piv0[:edge], np.arange(edge, n - edge, dtype=piv0.dtype), piv0[-edge:] + extra]
+    return lu, piv
 
 
 @lru_cache(maxsize=16)
@@ -310,23 +384,16 @@ def _unit_integrator(n: int):
     Returns the LU factors of its collocation matrix (LAPACK band storage) and pivots, the
     knot-span weights of its first and second antiderivatives ((n,), (n + 1,)), and the
     matrices evaluating those antiderivatives at the samples (:class:`_BandedDesign`,
-    (n, n + 1) and (n, n + 2)).
+    (n, n + 1) and (n, n + 2)). O(n) numpy work beyond the reference grid's, built once.
     """
-    from scipy.linalg.lapack import dgbtrf
-
-    A, E6, E7 = _designs(n)
-    # LAPACK band storage ab[2k + i - j, j] = A[i, j], filled through its flat (column-major) view
-    ab = np.zeros((3 * _K + 1, n), order="F")
-    flat = A.columns * (3 * _K + 1) + 2 * _K + np.arange(n)[:, None] - A.columns
-    ab.reshape(-1, order="F")[flat.ravel()] = A.values.ravel()
-    lu, piv, info = dgbtrf(ab, _K, _K)
-    if info != 0:
-        raise PlanningError(f"the quintic spline through {n} samples is singular (LAPACK info {info})")
+    if n > _REFERENCE_SAMPLES:
+        E6, E7 = (d.stretched(n) for d in _reference()[0][1:])
+        lu, piv = _stretched_factors(n)
+    else:
+        A, E6, E7 = _designs(n)
+        lu, piv = _factors(A)
     # knot spans of the antiderivatives' knot vectors (uniform inside, shorter at the repeated ends)
-    u = np.linspace(0.0, 1.0, n)
-    h = (_K + 1) // 2
-    t5 = np.r_[np.full(_K + 1, u[0]), u[h:-h], np.full(_K + 1, u[-1])]
-    t6 = np.r_[t5[0], t5, t5[-1]]
+    t5, t6 = _knots(n)
     return lu, piv, t5[_K + 1 :] - t5[: -_K - 1], t6[_K + 2 :] - t6[: -_K - 2], E6, E7
 
 
@@ -342,13 +409,9 @@ def double_integration_operator(t: np.ndarray) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def _unit_double_integration(n: int) -> np.ndarray:
-    from scipy.interpolate import make_interp_spline
-
     s = np.linspace(0.0, 1.0, n)
-    spline = make_interp_spline(s, np.eye(n), k=5)
-    v = spline.antiderivative(1)
-    y = spline.antiderivative(2)
-    W = y(s) - y(0.0) - s[:, None] * v(0.0)[None, :]
+    # the integral of every unit sample at once: the factored path's columns are W's
+    W = integrate_twice(s, np.eye(n), np.zeros(n), np.zeros(n))[0]
     W.setflags(write=False)
     return W
 

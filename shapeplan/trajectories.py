@@ -40,7 +40,7 @@ from fractions import Fraction
 from numbers import Integral
 
 import numpy as np
-from scipy.interpolate import BPoly, PPoly, make_interp_spline
+from scipy.interpolate import BPoly, make_interp_spline
 from scipy.optimize import minimize_scalar
 
 from .errors import TrajectoryError
@@ -158,14 +158,6 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
-def _taylor(state: np.ndarray, tau: np.ndarray, order: int) -> np.ndarray:
-    """``order``-th derivative of the quartic Taylor polynomial of ``state`` (5, dim) at offsets tau (N,)."""
-    out = np.zeros((tau.size, state.shape[1]))
-    for i in range(order, MAX_ORDER + 1):
-        out += np.outer(tau ** (i - order) / math.factorial(i - order), state[i])
-    return out
-
-
 # ------------------------------------------------------------------------ the contract
 
 
@@ -227,8 +219,15 @@ class Trajectory(ABC):
             Shape (max_order + 1, N, dim); entry ``[k]`` is ``evaluate(t, k)``.
         """
         max_order = _check_order(max_order, what="max_order")
-        times = _as_times(t)
-        return np.stack([self._evaluate(times, k) for k in range(max_order + 1)])
+        return self._evaluate_all(_as_times(t), max_order)
+
+    def _evaluate_all(self, t: np.ndarray, max_order: int) -> np.ndarray:
+        """Orders 0..max_order at validated times t (N,), shape (max_order + 1, N, dim).
+
+        A trajectory that shares work between orders overrides this (and has its
+        ``_evaluate(t, k)`` return entry ``[k]`` of it, bit for bit).
+        """
+        return np.stack([self._evaluate(t, k) for k in range(max_order + 1)])
 
     def state(self, t: float) -> np.ndarray:
         """Position and derivatives 1..4 at one time ``t`` [s], shape (5, dim).
@@ -292,15 +291,161 @@ class Selection(Trajectory):
     def _evaluate(self, t, order):
         return self.trajectory._evaluate(t, order)[:, list(self.indices)]
 
+    def _evaluate_all(self, t, max_order):
+        return self.trajectory._evaluate_all(t, max_order)[:, :, list(self.indices)]
+
 
 # ------------------------------------------------------------------------- polynomials
 
-# b(s) = 126 s^5 - 420 s^6 + 540 s^7 - 315 s^8 + 70 s^9 has Bernstein control points
-# (0, 0, 0, 0, 0, 1, 1, 1, 1, 1): b(0) = 0, b(1) = 1 and derivatives 1..4 zero at both ends.
-# The Bernstein form is a convex combination, so it keeps full precision near s = 1
-# where the monomial sum cancels.
-_NONIC_BLEND = BPoly(np.repeat([0.0, 1.0], 5)[:, None], [0.0, 1.0])
-_NONIC_DERIVS = tuple(_NONIC_BLEND.derivative(k) if k else _NONIC_BLEND for k in range(MAX_ORDER + 1))
+#: Degree of the polynomial that meets position and derivatives 1..4 at both ends.
+_DEGREE = 2 * MAX_ORDER + 1
+
+
+def _centre_derivatives(start: np.ndarray, goal: np.ndarray, T: float, centres: np.ndarray) -> np.ndarray:
+    """Derivatives 0..9 at times ``centres`` [s] (0 first, T last) of the degree-9 polynomial
+    from state ``start`` at 0 to ``goal`` at T (states (5, dim)), shape (len(centres), 10, dim).
+
+    The polynomial is the Bernstein one in normalised time ``s = t / T`` whose control points
+    the 10 conditions per component fix exactly, by a triangular recursion from each end
+    (``BPoly.from_derivatives``); its derivatives come by de Casteljau's algorithm and
+    ``d^k/dt^k = T^-k d^k/ds^k``. At the ends, rows 0..4 are the given states themselves, so
+    they come back exactly.
+    """
+    # about the middle position, so that the control points' differences do not lose the
+    # derivatives' digits to a large position
+    middle = 0.5 * (start[0] + goal[0])
+    offset = np.zeros_like(start)
+    offset[0] = middle
+    scale = T ** np.arange(MAX_ORDER + 1)[:, None]
+    poly = BPoly.from_derivatives([0.0, 1.0], [(start - offset) * scale, (goal - offset) * scale])
+    out = np.stack([poly(centres / T, nu=k) / T**k for k in range(_DEGREE + 1)], axis=1)
+    out[:, 0] += middle
+    out[0, : MAX_ORDER + 1] = start
+    out[-1, : MAX_ORDER + 1] = goal
+    return out
+
+
+def _taylor_table(derivs: np.ndarray, top: int) -> np.ndarray:
+    """Coefficients of the Taylor expansion whose derivatives at its centre are ``derivs[:top]``.
+
+    Entry ``[k * dim + d, j]`` multiplies ``tau^j`` in derivative k of component d: it is
+    ``derivs[k + j, d] / j!`` (zero past ``top``). Trailing zero columns are dropped, so a
+    state at rest is a table of one column: a hold costs no arithmetic.
+    """
+    table = np.zeros((MAX_ORDER + 1, derivs.shape[1], top))
+    for k in range(min(top, MAX_ORDER + 1)):
+        table[k, :, : top - k] = derivs[k:top].T
+    table = table.reshape(-1, top) / [math.factorial(j) for j in range(top)]
+    used = np.flatnonzero(np.any(table != 0.0, axis=0))
+    return _frozen(np.ascontiguousarray(table[:, : int(used[-1]) + 1 if used.size else 1]))
+
+
+def _powers(tau: np.ndarray, terms: int) -> np.ndarray:
+    """``tau^j`` for j = 0..terms-1 at offsets tau (N,), shape (terms, N), by doubling blocks.
+
+    With a table of :func:`_taylor_table`, ``table @ _powers(tau, table.shape[1])`` sums the
+    expansion for every derivative order and component in one product; at ``tau = 0`` it
+    is ``table[:, 0]`` exactly.
+    """
+    powers = np.empty((terms, tau.size))
+    powers[0] = 1.0
+    if terms > 1:
+        powers[1] = tau
+    done = 2
+    while done < terms:  # powers[done:done + k] = powers[:k] tau^done
+        k = min(done, terms - done)
+        np.multiply(powers[done - 1], tau, out=powers[done])
+        np.multiply(powers[1:k], powers[done], out=powers[done + 1 : done + k])
+        done += k
+    return powers
+
+
+def _time_major(rows: np.ndarray, orders: int, dim: int) -> np.ndarray:
+    """Rows ``(order * dim + component, N)`` as the contract's ``(orders, N, dim)``, C-contiguous."""
+    out = np.empty((orders, rows.shape[1], dim))
+    by_order = rows[: orders * dim].reshape(orders, dim, -1)
+    for d in range(dim):
+        out[:, :, d] = by_order[:, d]
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class _LocalTaylor:
+    """A degree-9 polynomial on ``[0, duration]`` summed about the nearest of a few centres,
+    all derivative orders at once.
+
+    The centres are 0, ``duration / 2`` and ``duration``; each serves the times within a
+    quarter of the span of it, so ``tau`` stays small and the power sum never cancels the way
+    one power form over the whole span does near its far end. The end expansions start from
+    the given states: a state at rest makes the leading terms exactly zero (``s^5`` relative
+    precision for a rest-to-rest move, whose symmetry ``b(1 - s) = 1 - b(s)`` is then kept to
+    rounding), and at either end the given state returns exactly. Before 0 and after
+    ``duration`` the 4th-order expansions of the end states continue it (a hold, exactly,
+    for a state at rest).
+
+    Attributes:
+        duration: Span in [s].
+        dim: Number of components.
+        centres: Expansion centres in [s], shape (C,): 0, ..., duration.
+        bounds: Upper end in [s] of the times each centre serves, shape (C,); times ``<= 0``
+            take the 4th-order expansion about 0, times ``> duration`` the one about duration.
+        tables: Coefficient tables (see :func:`_taylor_table`): before 0, one per centre, after
+            ``duration``.
+    """
+
+    duration: float
+    dim: int
+    centres: np.ndarray
+    bounds: np.ndarray
+    tables: tuple[np.ndarray, ...]
+
+    @classmethod
+    def between(cls, start: np.ndarray, goal: np.ndarray, duration: float) -> _LocalTaylor:
+        """The polynomial from state ``start`` at 0 to ``goal`` at ``duration`` [s], states (5, dim)."""
+        centres = np.array([0.0, 0.5 * duration, duration])
+        bounds = np.append(0.5 * (centres[1:] + centres[:-1]), duration)
+        derivs = _centre_derivatives(start, goal, duration, centres)
+        keep = MAX_ORDER + 1
+        tables = (
+            _taylor_table(derivs[0], keep),
+            *(_taylor_table(d, _DEGREE + 1) for d in derivs),
+            _taylor_table(derivs[-1], keep),
+        )
+        return cls(duration, start.shape[1], _frozen(centres), _frozen(bounds), tables)
+
+    def __call__(self, t: np.ndarray, max_order: int) -> np.ndarray:
+        """Orders 0..max_order at times t (N,) [s], shape (max_order + 1, N, dim)."""
+        if t.size > 1 and not (t[1:] >= t[:-1]).all():
+            order = np.argsort(t, kind="stable")
+            out = np.empty((max_order + 1, t.size, self.dim))
+            out[:, order] = self(t[order], max_order)
+            return out
+        # before 0 | about each centre | after the end, for times in increasing order; a time
+        # on a bound gets the same value from either side (to rounding; exactly at the ends)
+        cuts = [0, *np.searchsorted(t, np.append(0.0, self.bounds), side="right").tolist(), t.size]
+        moving = [k for k, table in enumerate(self.tables) if table.shape[1] > 1 and cuts[k] < cuts[k + 1]]
+        if moving:  # offsets and powers once, over the regions that are not holds
+            first, last = cuts[moving[0]], cuts[moving[-1] + 1]
+            around = np.concatenate([[0.0], self.centres, [self.duration]])
+            tau = t[first:last] - np.repeat(around[moving[0] : moving[-1] + 1], np.diff(cuts[moving[0] : moving[-1] + 2]))
+            powers = _powers(tau, max(self.tables[k].shape[1] for k in moving))
+        # filled as (order, component) rows along time, then turned time-major per component
+        rows = np.empty((self.tables[0].shape[0], t.size))
+        for k, table in enumerate(self.tables):
+            a, b = cuts[k], cuts[k + 1]
+            if k in moving:
+                rows[:, a:b] = table @ powers[: table.shape[1], a - first : b - first]
+            elif a < b:  # a hold: one column
+                rows[:, a:b] = table
+        # every order is computed whatever max_order, so that evaluate(t, k) is derivatives(t)[k] bit for bit
+        return _time_major(rows, max_order + 1, self.dim)
+
+
+def _at_rest(point: np.ndarray) -> np.ndarray:
+    """The state (5, dim) at rest at ``point`` (dim,)."""
+    state = np.zeros((MAX_ORDER + 1, point.size))
+    state[0] = point
+    return state
 
 
 @dataclass(frozen=True, eq=False)
@@ -309,7 +454,10 @@ class Nonic(Trajectory):
 
     ``x(t) = start + (goal - start) b(s)``, ``s = (t - t0) / (duration - t0)``, with the
     blend ``b(s) = 126 s^5 - 420 s^6 + 540 s^7 - 315 s^8 + 70 s^9``. At rest at ``start``
-    before ``t0`` and at ``goal`` after ``duration``.
+    before ``t0`` and at ``goal`` after ``duration`` (exactly, derivatives exactly zero).
+    Evaluated from the nearer end of the move (see :class:`NonicBlend`), so small ``s``
+    keeps relative precision and ``s`` near 1 keeps the blend's symmetry
+    ``b(1 - s) = 1 - b(s)``.
 
     Attributes:
         start: Start point, shape (dim,), in [m] (a scalar is dim 1).
@@ -324,6 +472,7 @@ class Nonic(Trajectory):
     goal: np.ndarray
     duration: float
     t0: float = 0.0
+    _poly: _LocalTaylor = field(init=False, repr=False)
 
     def __post_init__(self):
         start, goal = _point(self.start, "Nonic start"), _point(self.goal, "Nonic goal")
@@ -337,21 +486,17 @@ class Nonic(Trajectory):
         object.__setattr__(self, "goal", goal)
         object.__setattr__(self, "duration", duration)
         object.__setattr__(self, "t0", t0)
+        object.__setattr__(self, "_poly", _LocalTaylor.between(_at_rest(start), _at_rest(goal), duration - t0))
 
     @property
     def dim(self) -> int:
         return self.start.size
 
+    def _evaluate_all(self, t, max_order):
+        return self._poly(t - self.t0, max_order)
+
     def _evaluate(self, t, order):
-        move = self.duration - self.t0
-        s = (t - self.t0) / move
-        inside = (s > 0.0) & (s < 1.0)
-        # Clipping makes the hold outside the move: b(0) = 0, b(1) = 1, b^(k) = 0 there.
-        b = _NONIC_DERIVS[order](np.clip(s, 0.0, 1.0)) / move**order
-        if order > 0:
-            b = np.where(inside, b, 0.0)
-        out = np.outer(b, self.goal - self.start)
-        return out + self.start if order == 0 else out
+        return self._evaluate_all(t, order)[order]
 
 
 @dataclass(frozen=True, eq=False)
@@ -360,10 +505,11 @@ class NonicBlend(Trajectory):
 
     The 10 conditions per component fix the 10 Bernstein control points in normalised
     time exactly, by a triangular recursion from each end
-    (``scipy.interpolate.BPoly.from_derivatives``); the polynomial is then evaluated in
-    power form by Horner's rule (``PPoly.from_bernstein_basis``), which agrees with the
-    Bernstein sum to ~1e-12 relative at a twentieth of the cost. At ``t = 0`` and
-    ``t = duration`` the given states are returned exactly.
+    (``scipy.interpolate.BPoly.from_derivatives``); their differences give the
+    derivatives 5..9 at each end. The polynomial is evaluated by Horner's rule in Taylor
+    form about the nearer end, all derivative orders in one pass: it agrees with the
+    Bernstein (de Casteljau) sum to ~1e-14 of each derivative's peak at a fraction of
+    the cost. At ``t = 0`` and ``t = duration`` the given states are returned exactly.
     Outside ``[0, duration]`` the motion continues with the 4th-order Taylor
     polynomial of the boundary state at that end, so it stays C⁴ there and holds
     still when that end is at rest.
@@ -378,7 +524,7 @@ class NonicBlend(Trajectory):
     start: np.ndarray
     goal: np.ndarray
     duration: float
-    _polys: tuple = field(init=False, repr=False)
+    _poly: _LocalTaylor = field(init=False, repr=False)
 
     def __post_init__(self):
         states = []
@@ -398,32 +544,20 @@ class NonicBlend(Trajectory):
         if start.shape != goal.shape:
             raise TrajectoryError(f"NonicBlend start and goal must have the same shape, got {start.shape} and {goal.shape}")
         T = _positive(self.duration, "NonicBlend duration", "[s]")
-        # Bernstein control points from the end states, in normalised time s = t / T (where
-        # d^k/ds^k = T^k d^k/dt^k), converted once to power form: Horner evaluation is 20x
-        # faster than de Casteljau's and agrees with it to ~1e-12 relative.
-        scale = T ** np.arange(MAX_ORDER + 1)[:, None]
-        poly = PPoly.from_bernstein_basis(BPoly.from_derivatives([0.0, 1.0], [start * scale, goal * scale]))
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "goal", goal)
         object.__setattr__(self, "duration", T)
-        object.__setattr__(self, "_polys", tuple(poly.derivative(k) if k else poly for k in range(MAX_ORDER + 1)))
+        object.__setattr__(self, "_poly", _LocalTaylor.between(start, goal, T))
 
     @property
     def dim(self) -> int:
         return self.start.shape[1]
 
+    def _evaluate_all(self, t, max_order):
+        return self._poly(t, max_order)
+
     def _evaluate(self, t, order):
-        T = self.duration
-        out = (self._polys[order](np.clip(t, 0.0, T) / T) / T**order).reshape(t.size, self.dim)
-        # At the ends themselves the Taylor form returns the given states exactly; the
-        # Bernstein sum agrees only to rounding, amplified by 1/T^k in high derivatives,
-        # which would show as a spurious jump at a Piecewise join.
-        before, after = t <= 0.0, t >= self.duration
-        if before.any():
-            out[before] = _taylor(self.start, t[before], order)
-        if after.any():
-            out[after] = _taylor(self.goal, t[after] - self.duration, order)
-        return out
+        return self._poly(t, order)[order]
 
 
 # ------------------------------------------------------------------- periodic motions
@@ -470,12 +604,32 @@ class Circle(Trajectory):
     def period(self) -> float:
         return 2.0 * math.pi / abs(self.omega)
 
+    def _evaluate_all(self, t, max_order):
+        out = np.empty((max_order + 1, t.size, 2))
+        sine, cosine = _sin_cos(self.omega * t)
+        _sinusoid(out[:, :, 0], self.radius, self.omega, sine, cosine)
+        _sinusoid(out[:, :, 1], -self.radius, self.omega, sine, cosine, quarter=1)
+        out[0] += self.center
+        return out
+
     def _evaluate(self, t, order):
-        # d^k/dt^k sin(ωt) = ω^k sin(ωt + kπ/2), and likewise for cos.
-        phase = self.omega * t + order * math.pi / 2
-        gain = self.radius * self.omega**order
-        out = np.column_stack([gain * np.sin(phase), -gain * np.cos(phase)])
-        return out + self.center if order == 0 else out
+        return self._evaluate_all(t, order)[order]
+
+
+def _sin_cos(phase: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return np.sin(phase), np.cos(phase)
+
+
+def _sinusoid(out: np.ndarray, amplitude: float, omega: float, sine, cosine, quarter: int = 0) -> None:
+    """Write ``d^k/dt^k amplitude sin(ωt + quarter π/2)`` for k = 0.. into ``out[k]`` (rows of shape (N,)).
+
+    ``d^k/dt^k sin(ωt) = ω^k sin(ωt + kπ/2)``: the derivatives cycle through sin, cos, -sin,
+    -cos of the one phase, so two transcendental evaluations serve every order.
+    """
+    for k in range(out.shape[0]):
+        step = (k + quarter) % 4
+        sign = 1.0 if step < 2 else -1.0
+        np.multiply(cosine if step % 2 else sine, sign * amplitude * omega**k, out=out[k])
 
 
 def _common_period(w1: float, w2: float, max_denominator: int = 12) -> float | None:
@@ -524,14 +678,14 @@ class FigureEight(Trajectory):
     def period(self) -> float | None:
         return _common_period(self.wx, self.wy)
 
+    def _evaluate_all(self, t, max_order):
+        out = np.empty((max_order + 1, t.size, 2))
+        _sinusoid(out[:, :, 0], self.ax, self.wx, *_sin_cos(self.wx * t))
+        _sinusoid(out[:, :, 1], self.ay, self.wy, *_sin_cos(self.wy * t))
+        return out
+
     def _evaluate(self, t, order):
-        shift = order * math.pi / 2
-        return np.column_stack(
-            [
-                self.ax * self.wx**order * np.sin(self.wx * t + shift),
-                self.ay * self.wy**order * np.sin(self.wy * t + shift),
-            ]
-        )
+        return self._evaluate_all(t, order)[order]
 
 
 # ------------------------------------------------------------------------- composition
@@ -642,14 +796,25 @@ class Piecewise(Trajectory):
     def dim(self) -> int:
         return self.pieces[0].dim
 
-    def _evaluate(self, t, order):
-        # Before 0 index 0 (first piece), after the last start the last piece.
-        which = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.pieces) - 1)
-        out = np.empty((t.size, self.dim))
-        for k in np.unique(which):
-            mask = which == k
-            out[mask] = self.pieces[k]._evaluate(t[mask] - self.times[k], order)
+    def _evaluate_all(self, t, max_order):
+        out = np.empty((max_order + 1, t.size, self.dim))
+        if t.size > 1 and not (t[1:] >= t[:-1]).all():
+            # Before 0 index 0 (first piece), after the last start the last piece.
+            which = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.pieces) - 1)
+            for k in np.unique(which):
+                mask = which == k
+                out[:, mask] = self.pieces[k]._evaluate_all(t[mask] - self.times[k], max_order)
+            return out
+        # times in increasing order: piece k takes the run [times[k], times[k + 1])
+        cuts = [0, *np.searchsorted(t, self.times[1:]).tolist(), t.size]
+        for k, piece in enumerate(self.pieces):
+            a, b = cuts[k], cuts[k + 1]
+            if a < b:
+                out[:, a:b] = piece._evaluate_all(t[a:b] - self.times[k], max_order)
         return out
+
+    def _evaluate(self, t, order):
+        return self._evaluate_all(t, order)[order]
 
 
 def join_circle_leave(
