@@ -21,6 +21,7 @@ Tolerances (all relative, so that the verdict does not depend on units or robot 
 
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -28,7 +29,7 @@ from typing import Any, Callable
 import numpy as np
 import pinocchio as pin
 
-from .dynamic_constraint import linearize
+from .dynamic_constraint import output_linearization
 from .formatting import plural, quantity
 from .system import System
 
@@ -140,14 +141,21 @@ def _headline(p: PropertyResult) -> str:
 
 
 def _jsonable(a):
-    if isinstance(a, np.ndarray):
-        return [_jsonable(x) for x in a.tolist()] if a.ndim else _jsonable(a.item())
-    if isinstance(a, (list, tuple)):
-        return [_jsonable(x) for x in a]
+    if isinstance(a, (float, np.floating)):
+        return float(a) if math.isfinite(a) else str(float(a))
     if isinstance(a, dict):
         return {k: _jsonable(v) for k, v in a.items()}
-    if isinstance(a, (np.floating, float)):
-        return float(a) if np.isfinite(a) else str(float(a))
+    if isinstance(a, (list, tuple)):
+        return [_jsonable(x) for x in a]
+    if isinstance(a, np.ndarray):
+        if not a.ndim:
+            return _jsonable(a.item())
+        # whole arrays at once when their elements are already JSON numbers (or pairs of them)
+        if a.dtype.kind in "biu" or (a.dtype.kind == "f" and np.isfinite(a).all()):
+            return a.tolist()
+        if a.dtype.kind == "c":
+            return np.stack([a.real, a.imag], axis=-1).tolist()
+        return [_jsonable(x) for x in a.tolist()]
     if isinstance(a, (np.integer,)):
         return int(a)
     if isinstance(a, complex) or isinstance(a, np.complexfloating):
@@ -162,8 +170,9 @@ def _result(pid: str, holds: bool, evidence: dict, tolerance: float, reason: str
 class Neighbourhood:
     """What every property function reads: the system, its scales, the sampled neighbourhood.
 
-    Quantities several properties share (inertia over the samples, its derivatives, gravity's
-    Jacobian at the origin, the output-form linearisation) are computed once, on first use.
+    Quantities several properties share (inertia over the samples, its derivatives, gravity and
+    its Jacobian) are computed once, on first use, each in one batched call of the System at
+    the origin and the samples together.
     The verdicts already reached are in ``results`` (properties are evaluated in registry
     order, and a later one may build on an earlier one: (viii) on (vi), (x) and (xi) on (ix)).
 
@@ -200,24 +209,46 @@ class Neighbourhood:
             self._cache[key] = compute()
         return self._cache[key]
 
+    def _at_origin_and(self, samples: int) -> np.ndarray:
+        """The origin and the first ``samples`` samples, (1 + samples, n)."""
+        return np.vstack([np.zeros(self.n), self.Q[:samples]])
+
     @property
     def inertia(self) -> np.ndarray:
-        """M at the origin and at every sample, (1 + samples, n, n)."""
-        return self._once("inertia", lambda: self.system.mass_matrix(np.vstack([np.zeros(self.n), self.Q])))
+        """M at the origin and at every sample, (1 + samples, n, n): one batched RNEA without gravity."""
+        def compute():
+            system = self.system
+            Qf = system.to_configuration(self._at_origin_and(len(self.Q)))
+            N = Qf.shape[0]
+            # column j of M at sample s is the weightless RNEA at zero velocity and acceleration P e_j
+            MP = system._inertia_times(np.tile(Qf.T, (1, self.n)), np.repeat(system.P, N, axis=1))
+            M = (system.P.T @ MP).reshape(self.n, self.n, N).transpose(2, 0, 1)
+            return 0.5 * (M + M.transpose(0, 2, 1))
+        return self._once("inertia", compute)
+
+    @property
+    def gravity_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """G (7, n) and ∂G/∂q (7, n, n) at the origin and the first 6 samples (Pinocchio's gravity derivatives)."""
+        def compute():
+            Q = self._at_origin_and(6)
+            return self.system.gravity(Q), self.system.gravity_jacobian(Q)
+        return self._once("G", compute)
+
+    @property
+    def all_inertia_derivatives(self) -> np.ndarray:
+        """∂M/∂q at the origin and the first 8 samples, (9, n, n, n) indexed [sample, k, i, j]."""
+        return self._once("dM", lambda: self.system.mass_derivatives(self._at_origin_and(8)))
 
     @property
     def inertia_derivatives(self) -> np.ndarray:
         """∂M/∂q at the first 8 samples, (8, n, n, n) indexed [sample, k, i, j]."""
-        return self._once("dM", lambda: self.system.mass_derivatives(self.Q[:8]))
+        return self.all_inertia_derivatives[1:]
 
     @property
     def origin_derivatives(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """At the origin: ``M`` (n, n), ``G`` (n,), ``∂G/∂q`` (n, n) and ``∂M/∂q`` (n, n, n)."""
-        def compute():
-            zero = np.zeros(self.n)
-            return (self.inertia[0], self.system.gravity(zero)[0], self.system.gravity_jacobian(zero)[0],
-                    self.system.mass_derivatives(zero)[0])
-        return self._once("origin", compute)
+        G, dG = self.gravity_terms
+        return self.inertia[0], G[0], dG[0], self.all_inertia_derivatives[0]
 
 
 @dataclass(frozen=True)
@@ -315,15 +346,14 @@ def _gravity_symmetry(nb: Neighbourhood) -> PropertyResult:
     nx = nb.nx
     dG, Gx, worst = 0.0, 0.0, None
     if nx:
-        Q = nb.Q[:6]
-        G = nb.system.gravity(Q)
-        J = nb.system.gravity_jacobian(Q)  # [s, i, k] = ∂G_i/∂q_k
-        for gq, Jq in zip(G, J):
-            gx = np.abs(gq[:nx])
-            d = np.abs(Jq[:, :nx]).max(axis=0)  # |∂G/∂q_x[k]| over all rows
-            if max(gx.max(), d.max()) > max(Gx, dG):
-                worst = int(np.argmax(np.maximum(gx, d)))
-            Gx, dG = max(Gx, float(gx.max())), max(dG, float(d.max()))
+        G, J = (a[1:] for a in nb.gravity_terms)  # at the 6 samples; J[s, i, k] = ∂G_i/∂q_k
+        gx = np.abs(G[:, :nx])
+        d = np.abs(J[:, :, :nx]).max(axis=1)  # |∂G/∂q_x[k]| over all rows, per sample
+        per_coordinate = np.maximum(gx, d)
+        Gx, dG = float(gx.max()), float(d.max())
+        top = int(np.argmax(per_coordinate.max(axis=1)))  # the sample where gravity acts most
+        if per_coordinate[top].max() > 0.0:
+            worst = int(np.argmax(per_coordinate[top]))
     return _result(
         "iii", nx > 0 and Gx <= nb.tol_G and dG <= nb.tol_G,
         {"headline": "max_abs_Gx", "max_abs_Gx": Gx, "max_abs_dG_dqx": dG},
@@ -495,27 +525,32 @@ def _shape_follows_external(nb: Neighbourhood) -> PropertyResult:
 def _com_height_above_output(system: System) -> float:
     """Height [m] of the centre of mass of the bodies the shape variables move, above the output link, at the origin."""
     model, data = system.model, system.model.createData()
-    qf = system.configuration(np.zeros(system.n))
-    pin.framesForwardKinematics(model, data, qf)
     ids = []
     for name in system.coordinates.shape_names:
         joint = name.split("[")[0]
         if model.existJointName(joint):
             ids.append(model.getJointId(joint))
-    moved = sorted({j for i in ids for j in model.subtrees[i]})
-    mass = sum(model.inertias[j].mass for j in moved)
-    if not moved or mass <= 0:
+    subtrees, parents = model.subtrees, list(model.parents)  # each access to the bindings copies: once
+    moved = {j for i in ids for j in subtrees[i]}
+    # the moved bodies are whole subtrees: those of the moved joints whose parent does not move
+    roots = [j for j in moved if parents[j] not in moved]
+    # subtree masses and centres of mass (each in its joint's frame), then the output frame, at the origin
+    pin.centerOfMass(model, data, system.configuration(np.zeros(system.n)), True)
+    masses, coms, placements = list(data.mass), data.com, data.oMi
+    mass = sum(masses[j] for j in roots)
+    if not roots or mass <= 0:
         return float("nan")
-    com = sum(model.inertias[j].mass * data.oMi[j].act(model.inertias[j].lever) for j in moved) / mass
+    com = sum(masses[j] * placements[j].act(coms[j]) for j in roots) / mass
+    output = pin.updateFramePlacement(model, data, system._output_frame).translation
     up = -model.gravity.linear / max(np.linalg.norm(model.gravity.linear), 1e-300)
-    return float(up @ (com - system.output_point(np.zeros((1, system.n)))[0]))
+    return float(up @ (com - output))
 
 
 @register("hyperbolic", "zero dynamics hyperbolic, with an unstable rate lambda > 0", ("exact",))
 def _hyperbolic(nb: Neighbourhood) -> PropertyResult:
     """Zero-dynamics rates λ of the output-form constraint at the origin (the stable inversion's).
 
-    The rates are ``sqrt(eig(−A0⁻¹ G0))`` of :func:`shapeplan.dynamic_constraint.linearize`
+    The rates are ``sqrt(eig(−A0⁻¹ G0))`` of :func:`shapeplan.dynamic_constraint.output_linearization`
     (signed: negative when the eigenvalue is, i.e. an oscillation); the exact planner needs
     them all real and positive. The evidence adds the height of the shape-moved bodies'
     centre of mass above the output link.
@@ -526,7 +561,7 @@ def _hyperbolic(nb: Neighbourhood) -> PropertyResult:
         return _result("hyperbolic", False, {"headline": "formed", "formed": False, "com_height_m": height},
                        0.0, "the zero dynamics cannot be formed (see (ii), (vii) and (ix))")
     try:
-        lin = linearize(system)
+        lin = output_linearization(system)  # the planners' own, computed once per System
         mu = np.linalg.eigvals(-np.linalg.solve(lin.A0, lin.G0))
     except np.linalg.LinAlgError:
         return _result("hyperbolic", False, {"headline": "formed", "formed": False, "com_height_m": height}, 0.0,

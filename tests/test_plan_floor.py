@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
 from shapeplan.dynamic_constraint import (
+    _REFERENCE_SAMPLES,
     _BandedDesign,
+    _designs,
+    _factors,
     _integrate_twice_general,
+    _stretched_factors,
+    double_integration_operator,
     integrate_twice,
     inverse_batched,
     solve_batched,
@@ -43,7 +52,7 @@ def test_a_non_uniform_grid_takes_the_general_path():
     np.testing.assert_allclose(vel[:, 0], t, rtol=0, atol=1e-13)
 
 
-@pytest.mark.parametrize("n", [20, 41, 300])
+@pytest.mark.parametrize("n", [20, 41, 100, 300])
 @pytest.mark.parametrize("extra", [0, 1, 2])
 def test_banded_design_is_scipys_design_matrix(n, extra):
     from scipy.interpolate import BSpline
@@ -52,15 +61,52 @@ def test_banded_design_is_scipys_design_matrix(n, extra):
     knots = np.r_[np.zeros(6 + extra), u[3:-3], np.ones(6 + extra)]
     full = BSpline.design_matrix(u, knots, 5 + extra).toarray()
     design = _BandedDesign(u, knots, 5 + extra)
-    np.testing.assert_allclose(design.matrix.toarray(), full, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(design.toarray(), full, rtol=0, atol=1e-13)
     if n < 2 * _BandedDesign.EDGE:
         return  # too short to have rows on uniform knots inside: nothing to stretch
     # a longer grid from the same end rows
     longer = design.stretched(3 * n)
     u3 = np.linspace(0.0, 1.0, 3 * n)
     knots3 = np.r_[np.zeros(6 + extra), u3[3:-3], np.ones(6 + extra)]
-    np.testing.assert_allclose(longer.matrix.toarray(), BSpline.design_matrix(u3, knots3, 5 + extra).toarray(),
+    np.testing.assert_allclose(longer.toarray(), BSpline.design_matrix(u3, knots3, 5 + extra).toarray(),
                                rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [_REFERENCE_SAMPLES + 1, 1001, 6177])
+def test_stretched_collocation_factors_are_lapacks(n):
+    # the reference grid's LU factors, stretched, against LAPACK's banded LU of the whole collocation matrix
+    lu, piv = _stretched_factors(n)
+    direct_lu, direct_piv = _factors(_designs(n)[0])
+    np.testing.assert_array_equal(piv, direct_piv)
+    np.testing.assert_allclose(lu, direct_lu, rtol=0, atol=1e-15 * np.abs(direct_lu).max())
+
+
+@pytest.mark.parametrize("n", [20, 81, 185, 401])
+def test_double_integration_operator_is_scipys_spline(n):
+    # W from the factored path against the quintic spline through the unit samples, integrated twice by scipy
+    from scipy.interpolate import make_interp_spline
+
+    s = np.linspace(0.0, 1.0, n)
+    spline = make_interp_spline(s, np.eye(n), k=5)
+    v, y = spline.antiderivative(1), spline.antiderivative(2)
+    expected = y(s) - y(0.0) - s[:, None] * v(0.0)[None, :]
+    T = 7.5
+    W = double_integration_operator(T * s)
+    np.testing.assert_allclose(W, T**2 * expected, rtol=0, atol=1e-14 * T**2 * np.abs(expected).max())
+
+
+def test_the_factored_integration_builds_no_scipy_spline_or_sparse_matrix():
+    # the first integration on a uniform grid in a fresh process: numpy and LAPACK's banded LU only
+    probe = ("import sys, json, numpy as np\n"
+             "from shapeplan.dynamic_constraint import integrate_twice\n"
+             "t = np.linspace(0.0, 40.0, 4001)\n"
+             "pos, vel = integrate_twice(t, np.ones((t.size, 1)), np.zeros(1), np.zeros(1))\n"
+             "print(json.dumps({'loaded': [m for m in ('scipy.sparse', 'scipy.interpolate') if m in sys.modules],\n"
+             "                  'error': float(np.abs(pos[:, 0] - t**2 / 2).max())}))\n")
+    out = json.loads(subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60,
+                                    check=True).stdout)
+    assert out["loaded"] == []
+    assert out["error"] < 1e-10  # y = t^2 / 2 exactly for a constant acceleration, to rounding
 
 
 @pytest.mark.parametrize("m", [1, 2, 3])
