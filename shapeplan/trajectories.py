@@ -92,8 +92,8 @@ def _as_times(t) -> np.ndarray:
         arr = arr.reshape(1)
     if arr.ndim != 1:
         raise TrajectoryError(f"times must be a scalar or shape (N,), got shape {arr.shape}")
-    bad = ~np.isfinite(arr)
-    if bad.any():
+    if not np.isfinite(arr).all():
+        bad = ~np.isfinite(arr)
         first = int(np.flatnonzero(bad)[0])
         raise TrajectoryError(
             f"times must be finite: {int(bad.sum())} of {arr.size} are not (first at index {first}: {arr[first]})"
@@ -219,15 +219,31 @@ class Trajectory(ABC):
             Shape (max_order + 1, N, dim); entry ``[k]`` is ``evaluate(t, k)``.
         """
         max_order = _check_order(max_order, what="max_order")
-        return self._evaluate_all(_as_times(t), max_order)
+        return self._all_orders(_as_times(t), max_order)
 
-    def _evaluate_all(self, t: np.ndarray, max_order: int) -> np.ndarray:
-        """Orders 0..max_order at validated times t (N,), shape (max_order + 1, N, dim).
+    def _all_orders(self, t: np.ndarray, max_order: int) -> np.ndarray:
+        """Orders 0..max_order at validated times t (N,) in any order, shape (max_order + 1, N, dim)."""
+        out = np.empty((max_order + 1, t.size, self.dim))
+        if t.size > 1 and not (t[1:] >= t[:-1]).all():
+            order = np.argsort(t, kind="stable")
+            out[:, order] = self._evaluate_all(t[order], max_order, np.empty_like(out))
+            return out
+        return self._evaluate_all(t, max_order, out)
 
-        A trajectory that shares work between orders overrides this (and has its
-        ``_evaluate(t, k)`` return entry ``[k]`` of it, bit for bit).
+    def _evaluate_all(self, t: np.ndarray, max_order: int, out: np.ndarray) -> np.ndarray:
+        """Fill ``out`` (max_order + 1, N, dim) with orders 0..max_order at validated times t (N,),
+        non-decreasing, and return it.
+
+        A trajectory that shares work between orders overrides this, and has its
+        ``_evaluate`` be :meth:`_one_order` (entry ``[k]`` of all orders, bit for bit).
         """
-        return np.stack([self._evaluate(t, k) for k in range(max_order + 1)])
+        for k in range(max_order + 1):
+            out[k] = self._evaluate(t, k)
+        return out
+
+    def _one_order(self, t: np.ndarray, order: int) -> np.ndarray:
+        """Order ``order`` at validated times t (N,), from :meth:`_evaluate_all`, shape (N, dim)."""
+        return self._all_orders(t, order)[order]
 
     def state(self, t: float) -> np.ndarray:
         """Position and derivatives 1..4 at one time ``t`` [s], shape (5, dim).
@@ -291,8 +307,10 @@ class Selection(Trajectory):
     def _evaluate(self, t, order):
         return self.trajectory._evaluate(t, order)[:, list(self.indices)]
 
-    def _evaluate_all(self, t, max_order):
-        return self.trajectory._evaluate_all(t, max_order)[:, :, list(self.indices)]
+    def _evaluate_all(self, t, max_order, out):
+        full = np.empty((max_order + 1, t.size, self.trajectory.dim))
+        out[...] = self.trajectory._evaluate_all(t, max_order, full)[:, :, list(self.indices)]
+        return out
 
 
 # ------------------------------------------------------------------------- polynomials
@@ -360,9 +378,14 @@ def _powers(tau: np.ndarray, terms: int) -> np.ndarray:
     return powers
 
 
-def _time_major(rows: np.ndarray, orders: int, dim: int) -> np.ndarray:
-    """Rows ``(order * dim + component, N)`` as the contract's ``(orders, N, dim)``, C-contiguous."""
-    out = np.empty((orders, rows.shape[1], dim))
+def _time_major(rows: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Rows ``(order * dim + component, N)`` copied into ``out`` of the contract's shape
+    ``(orders, N, dim)``, and ``out``.
+
+    One strided copy of whole rows per component: far cheaper than a transposing copy
+    with an inner length of ``dim``.
+    """
+    orders, _, dim = out.shape
     by_order = rows[: orders * dim].reshape(orders, dim, -1)
     for d in range(dim):
         out[:, :, d] = by_order[:, d]
@@ -386,24 +409,25 @@ class _LocalTaylor:
     Attributes:
         duration: Span in [s].
         dim: Number of components.
-        centres: Expansion centres in [s], shape (C,): 0, ..., duration.
-        bounds: Upper end in [s] of the times each centre serves, shape (C,); times ``<= 0``
-            take the 4th-order expansion about 0, times ``> duration`` the one about duration.
-        tables: Coefficient tables (see :func:`_taylor_table`): before 0, one per centre, after
-            ``duration``.
+        edges: Upper ends in [s] of the regions of time but the last, shape (C + 1,): 0 (the
+            times ``<= 0`` take the 4th-order expansion about 0), then those each centre serves;
+            the times ``> duration`` take the 4th-order expansion about ``duration``.
+        around: Expansion centre in [s] of each region, C + 2 of them: 0, the C centres
+            (0, ..., duration), duration.
+        tables: Coefficient table of each region (see :func:`_taylor_table`).
     """
 
     duration: float
     dim: int
-    centres: np.ndarray
-    bounds: np.ndarray
+    edges: np.ndarray
+    around: tuple[float, ...]
     tables: tuple[np.ndarray, ...]
 
     @classmethod
     def between(cls, start: np.ndarray, goal: np.ndarray, duration: float) -> _LocalTaylor:
         """The polynomial from state ``start`` at 0 to ``goal`` at ``duration`` [s], states (5, dim)."""
         centres = np.array([0.0, 0.5 * duration, duration])
-        bounds = np.append(0.5 * (centres[1:] + centres[:-1]), duration)
+        edges = np.concatenate([[0.0], 0.5 * (centres[1:] + centres[:-1]), [duration]])
         derivs = _centre_derivatives(start, goal, duration, centres)
         keep = MAX_ORDER + 1
         tables = (
@@ -411,34 +435,31 @@ class _LocalTaylor:
             *(_taylor_table(d, _DEGREE + 1) for d in derivs),
             _taylor_table(derivs[-1], keep),
         )
-        return cls(duration, start.shape[1], _frozen(centres), _frozen(bounds), tables)
+        return cls(duration, start.shape[1], _frozen(edges), (0.0, *centres.tolist(), duration), tables)
 
-    def __call__(self, t: np.ndarray, max_order: int) -> np.ndarray:
-        """Orders 0..max_order at times t (N,) [s], shape (max_order + 1, N, dim)."""
-        if t.size > 1 and not (t[1:] >= t[:-1]).all():
-            order = np.argsort(t, kind="stable")
-            out = np.empty((max_order + 1, t.size, self.dim))
-            out[:, order] = self(t[order], max_order)
-            return out
+    def __call__(self, t: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Fill ``out`` (orders, N, dim) with orders 0..orders-1 at times t (N,) [s], non-decreasing."""
         # before 0 | about each centre | after the end, for times in increasing order; a time
         # on a bound gets the same value from either side (to rounding; exactly at the ends)
-        cuts = [0, *np.searchsorted(t, np.append(0.0, self.bounds), side="right").tolist(), t.size]
+        cuts = [0, *np.searchsorted(t, self.edges, side="right").tolist(), t.size]
         moving = [k for k, table in enumerate(self.tables) if table.shape[1] > 1 and cuts[k] < cuts[k + 1]]
         if moving:  # offsets and powers once, over the regions that are not holds
             first, last = cuts[moving[0]], cuts[moving[-1] + 1]
-            around = np.concatenate([[0.0], self.centres, [self.duration]])
-            tau = t[first:last] - np.repeat(around[moving[0] : moving[-1] + 1], np.diff(cuts[moving[0] : moving[-1] + 2]))
+            tau = t[first:last].copy()
+            for k in moving:
+                if self.around[k]:
+                    tau[cuts[k] - first : cuts[k + 1] - first] -= self.around[k]
             powers = _powers(tau, max(self.tables[k].shape[1] for k in moving))
         # filled as (order, component) rows along time, then turned time-major per component
         rows = np.empty((self.tables[0].shape[0], t.size))
         for k, table in enumerate(self.tables):
             a, b = cuts[k], cuts[k + 1]
             if k in moving:
-                rows[:, a:b] = table @ powers[: table.shape[1], a - first : b - first]
+                np.matmul(table, powers[: table.shape[1], a - first : b - first], out=rows[:, a:b])
             elif a < b:  # a hold: one column
                 rows[:, a:b] = table
-        # every order is computed whatever max_order, so that evaluate(t, k) is derivatives(t)[k] bit for bit
-        return _time_major(rows, max_order + 1, self.dim)
+        # every order is computed whatever is asked, so that evaluate(t, k) is derivatives(t)[k] bit for bit
+        return _time_major(rows, out)
 
 
 def _at_rest(point: np.ndarray) -> np.ndarray:
@@ -492,11 +513,11 @@ class Nonic(Trajectory):
     def dim(self) -> int:
         return self.start.size
 
-    def _evaluate_all(self, t, max_order):
-        return self._poly(t - self.t0, max_order)
+    def _evaluate_all(self, t, max_order, out):
+        return self._poly(t - self.t0 if self.t0 else t, out)
 
     def _evaluate(self, t, order):
-        return self._evaluate_all(t, order)[order]
+        return self._one_order(t, order)
 
 
 @dataclass(frozen=True, eq=False)
@@ -553,11 +574,11 @@ class NonicBlend(Trajectory):
     def dim(self) -> int:
         return self.start.shape[1]
 
-    def _evaluate_all(self, t, max_order):
-        return self._poly(t, max_order)
+    def _evaluate_all(self, t, max_order, out):
+        return self._poly(t, out)
 
     def _evaluate(self, t, order):
-        return self._poly(t, order)[order]
+        return self._one_order(t, order)
 
 
 # ------------------------------------------------------------------- periodic motions
@@ -604,32 +625,46 @@ class Circle(Trajectory):
     def period(self) -> float:
         return 2.0 * math.pi / abs(self.omega)
 
-    def _evaluate_all(self, t, max_order):
-        out = np.empty((max_order + 1, t.size, 2))
-        sine, cosine = _sin_cos(self.omega * t)
-        _sinusoid(out[:, :, 0], self.radius, self.omega, sine, cosine)
-        _sinusoid(out[:, :, 1], -self.radius, self.omega, sine, cosine, quarter=1)
+    def _evaluate_all(self, t, max_order, out):
+        table = _sinusoid_table(((self.radius, self.omega, 0, 0), (-self.radius, self.omega, 1, 0)))
+        _sinusoids(table, (self.omega * t,), out)
         out[0] += self.center
         return out
 
     def _evaluate(self, t, order):
-        return self._evaluate_all(t, order)[order]
+        return self._one_order(t, order)
 
 
-def _sin_cos(phase: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return np.sin(phase), np.cos(phase)
+@functools.lru_cache(maxsize=256)
+def _sinusoid_table(components: tuple[tuple[float, float, int, int], ...]) -> tuple[tuple[int, float], ...]:
+    """Which of ``sin`` and ``cos`` of which phase, times what, is each derivative of some sinusoids.
 
-
-def _sinusoid(out: np.ndarray, amplitude: float, omega: float, sine, cosine, quarter: int = 0) -> None:
-    """Write ``d^k/dt^k amplitude sin(ωt + quarter π/2)`` for k = 0.. into ``out[k]`` (rows of shape (N,)).
-
-    ``d^k/dt^k sin(ωt) = ω^k sin(ωt + kπ/2)``: the derivatives cycle through sin, cos, -sin,
-    -cos of the one phase, so two transcendental evaluations serve every order.
+    Component d is ``amplitude sin(phase_p + quarter π/2)`` with ``phase_p = ω t``, given as
+    ``(amplitude, ω, quarter, p)``. Since ``d^k/dt^k sin(ωt) = ω^k sin(ωt + kπ/2)``, the
+    derivatives cycle through sin, cos, -sin, -cos of the one phase. Entry ``k * dim + d`` is
+    ``(i, factor)``: the k-th derivative of component d is ``factor`` times entry i of
+    ``(sin phase_0, cos phase_0, sin phase_1, ...)``.
     """
+    table = []
+    for k in range(MAX_ORDER + 1):
+        for amplitude, omega, quarter, p in components:
+            step = (k + quarter) % 4
+            table.append((2 * p + step % 2, (1.0 if step < 2 else -1.0) * amplitude * omega**k))
+    return tuple(table)
+
+
+def _sinusoids(table: tuple[tuple[int, float], ...], phases: tuple[np.ndarray, ...], out: np.ndarray) -> np.ndarray:
+    """Fill ``out`` (orders, N, dim) with the sinusoids of :func:`_sinusoid_table` at ``phases`` (N,) [rad].
+
+    One sin and one cos per phase serve every order.
+    """
+    basis = [f(phase) for phase in phases for f in (np.sin, np.cos)]
+    dim = out.shape[2]
     for k in range(out.shape[0]):
-        step = (k + quarter) % 4
-        sign = 1.0 if step < 2 else -1.0
-        np.multiply(cosine if step % 2 else sine, sign * amplitude * omega**k, out=out[k])
+        for d in range(dim):
+            i, factor = table[k * dim + d]
+            np.multiply(basis[i], factor, out=out[k, :, d])
+    return out
 
 
 def _common_period(w1: float, w2: float, max_denominator: int = 12) -> float | None:
@@ -678,14 +713,12 @@ class FigureEight(Trajectory):
     def period(self) -> float | None:
         return _common_period(self.wx, self.wy)
 
-    def _evaluate_all(self, t, max_order):
-        out = np.empty((max_order + 1, t.size, 2))
-        _sinusoid(out[:, :, 0], self.ax, self.wx, *_sin_cos(self.wx * t))
-        _sinusoid(out[:, :, 1], self.ay, self.wy, *_sin_cos(self.wy * t))
-        return out
+    def _evaluate_all(self, t, max_order, out):
+        table = _sinusoid_table(((self.ax, self.wx, 0, 0), (self.ay, self.wy, 0, 1)))
+        return _sinusoids(table, (self.wx * t, self.wy * t), out)
 
     def _evaluate(self, t, order):
-        return self._evaluate_all(t, order)[order]
+        return self._one_order(t, order)
 
 
 # ------------------------------------------------------------------------- composition
@@ -796,25 +829,18 @@ class Piecewise(Trajectory):
     def dim(self) -> int:
         return self.pieces[0].dim
 
-    def _evaluate_all(self, t, max_order):
-        out = np.empty((max_order + 1, t.size, self.dim))
-        if t.size > 1 and not (t[1:] >= t[:-1]).all():
-            # Before 0 index 0 (first piece), after the last start the last piece.
-            which = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.pieces) - 1)
-            for k in np.unique(which):
-                mask = which == k
-                out[:, mask] = self.pieces[k]._evaluate_all(t[mask] - self.times[k], max_order)
-            return out
-        # times in increasing order: piece k takes the run [times[k], times[k + 1])
+    def _evaluate_all(self, t, max_order, out):
+        # piece k takes the run [times[k], times[k + 1]) of the increasing times; the first
+        # piece also what comes before 0 and the last what comes after its start
         cuts = [0, *np.searchsorted(t, self.times[1:]).tolist(), t.size]
         for k, piece in enumerate(self.pieces):
             a, b = cuts[k], cuts[k + 1]
             if a < b:
-                out[:, a:b] = piece._evaluate_all(t[a:b] - self.times[k], max_order)
+                piece._evaluate_all(t[a:b] - self.times[k], max_order, out[:, a:b])
         return out
 
     def _evaluate(self, t, order):
-        return self._evaluate_all(t, order)[order]
+        return self._one_order(t, order)
 
 
 def join_circle_leave(
