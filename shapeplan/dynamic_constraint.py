@@ -108,7 +108,7 @@ def check_output(system: System) -> None:
 
 def output_coupling(system: System, M_sx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``B = M_sx C_x⁻¹`` and ``B C_s`` for a batch ``M_sx`` (N, m, n_x); each (N, m, p), (N, m, m)."""
-    B = M_sx @ np.linalg.inv(system.C_x)
+    B = M_sx @ system.C_x_inverse
     return B, B @ system.C_s
 
 
@@ -165,7 +165,7 @@ def external_from_output(system: System, y: np.ndarray, qs: np.ndarray, *, posit
         (N, n_x).
     """
     offset = y - system.y0 if position else y
-    return (offset - qs @ system.C_s.T) @ np.linalg.inv(system.C_x).T
+    return (offset - qs @ system.C_s.T) @ system.C_x_inverse.T
 
 
 def integrate_twice(t: np.ndarray, a: np.ndarray, y0: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -220,25 +220,28 @@ def _integrate_twice_general(t, a, y0, v0):
     return pos, vel
 
 
-def _bspline_rows(x: np.ndarray, knots: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """The ``k + 1`` non-zero B-splines of degree ``k`` at each of ``x`` (de Boor's triangular recurrence).
+def _bspline_rows(x: np.ndarray, knots: np.ndarray, k: int) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The non-zero B-splines of every degree up to ``k`` at each of ``x`` (de Boor's triangular recurrence).
 
     Returns:
-        ``(first, values)``: index of the first non-zero basis function at each point (rows,)
-        and their values (rows, k + 1), as in scipy's ``BSpline.design_matrix``.
+        ``(mu, values)``: the knot span of each point (rows,), and for each degree j ≤ k the
+        ``j + 1`` B-splines of degree j on these knots that are non-zero there, from index
+        ``mu − j`` (rows, j + 1), as in scipy's ``BSpline.design_matrix``.
     """
-    # knot span of each point; the right end belongs to the last non-empty span
-    mu = np.clip(np.searchsorted(knots, x, side="right") - 1, k, knots.size - k - 2)
-    x = x[:, None]
-    values = np.ones((x.size, 1))
+    # knot span of each point in [t_k, t_{-k-1}]; the right end belongs to the last non-empty span
+    mu = np.searchsorted(knots[k : knots.size - k - 1], x, side="right") - 1 + k
+    # every knot the recurrence reads, less x: d[:, k - 1 + o] = t[mu + o] - x for o = 1 - k .. k
+    d = knots[mu[:, None] + np.arange(1 - k, k + 1)] - x[:, None]
+    values = [np.ones((x.size, 1))]
     for j in range(1, k + 1):
-        right = knots[mu[:, None] + np.arange(1, j + 1)] - x  # t[mu + 1 + r] - x, r < j
-        left = x - knots[mu[:, None] + np.arange(1 - j, 1)]  # x - t[mu + 1 - j + r]
-        temp = values / (right + left)
-        values = np.zeros((x.size, j + 1))
-        values[:, :j] += right * temp
-        values[:, 1:] += left * temp
-    return mu - k, values
+        right, left = d[:, k : k + j], d[:, k - j : k]  # t[mu + 1 + r] - x and t[mu + 1 - j + r] - x, r < j
+        temp = values[-1] / (right - left)
+        new = np.empty((x.size, j + 1))
+        new[:, :j] = right * temp
+        new[:, j] = 0.0
+        new[:, 1:] -= left * temp
+        values.append(new)
+    return mu, values
 
 
 class _BandedDesign:
@@ -254,21 +257,46 @@ class _BandedDesign:
     EDGE = 8 * _K
 
     def __init__(self, u: np.ndarray, knots: np.ndarray, k: int):
-        n, edge = u.size, min(self.EDGE, u.size)
-        if n <= 2 * edge:  # short grids: all rows computed
-            edge = (n + 1) // 2
+        rows = self.end_rows(u.size)
+        mu, values = _bspline_rows(u[rows], knots, k)
+        self._fill(u.size, rows, mu - k, values[k], knots.size - k - 1)
+
+    @classmethod
+    def end_rows(cls, n: int) -> np.ndarray:
+        """The rows computed for ``n`` samples: ``EDGE`` at each end (all of them on short grids)."""
+        edge = min(cls.EDGE, (n + 1) // 2)
+        return np.r_[0:edge, n - edge : n]
+
+    @classmethod
+    def from_rows(cls, n: int, first: np.ndarray, values: np.ndarray, width: int) -> "_BandedDesign":
+        """The design of ``n`` samples from its :meth:`end_rows`: first columns and values, and its column count."""
+        out = object.__new__(cls)
+        out._fill(n, cls.end_rows(n), first, values, width)
+        return out
+
+    def _fill(self, n: int, rows: np.ndarray, first: np.ndarray, values: np.ndarray, width: int) -> None:
         self.start = np.empty(n, dtype=int)
-        self.values = np.empty((n, k + 1))
-        rows = np.r_[np.arange(edge), np.arange(n - edge, n)]
-        self.start[rows], self.values[rows] = _bspline_rows(u[rows], knots, k)
-        self._finish(edge, knots.size - k - 1)
+        self.values = np.empty((n, values.shape[1]))
+        self.start[rows], self.values[rows] = first, values
+        self._finish(rows.size // 2, width)
 
     def _finish(self, edge: int, width: int) -> None:
-        n = self.values.shape[0]
-        inner = np.arange(edge, n - edge)
-        self.start[inner] = self.start[edge - 1] + (inner - (edge - 1))
-        self.values[inner] = self.values[edge - 1]
+        n, k1 = self.values.shape
+        if n > 2 * edge:
+            self.start[edge : n - edge] = self.start[edge - 1] + np.arange(1, n - 2 * edge + 1)
+            self.values[edge : n - edge] = self.values[edge - 1]
         self.edge, self.width = edge, width
+        # the end rows as two small dense blocks, over the columns they reach
+        self._left_columns = int(self.start[edge - 1]) + k1
+        self._right_start = int(self.start[n - edge])
+        self._left = self._dense(np.arange(edge), 0, self._left_columns)
+        self._right = self._dense(np.arange(n - edge, n), self._right_start, width)
+
+    def _dense(self, rows: np.ndarray, first: int, stop: int) -> np.ndarray:
+        block = np.zeros((rows.size, stop - first))
+        block[np.arange(rows.size)[:, None], self.start[rows, None] - first + np.arange(self.values.shape[1])] = \
+            self.values[rows]
+        return block
 
     @property
     def columns(self) -> np.ndarray:
@@ -276,11 +304,11 @@ class _BandedDesign:
         return self.start[:, None] + np.arange(self.values.shape[1])
 
     def stretched(self, n: int) -> "_BandedDesign":
-        """The same design for ``n`` uniform samples (this one having at least ``2 EDGE``, and ``n`` more):
+        """The same design for ``n`` uniform samples (this one and ``n`` having at least ``2 EDGE``):
         B-spline values on uniform knots do not depend on the spacing, so the end rows are this one's,
-        the right ones shifted by the extra columns."""
+        the right ones shifted by the extra (or fewer) columns."""
         edge, extra = self.EDGE, n - self.values.shape[0]
-        assert self.values.shape[0] >= 2 * edge and extra >= 0, "stretch a design with uniform rows inside"
+        assert min(n, self.values.shape[0]) >= 2 * edge, "stretch a design with uniform rows inside"
         out = object.__new__(_BandedDesign)
         out.start = np.empty(n, dtype=int)
         out.values = np.empty((n, self.values.shape[1]))
@@ -294,8 +322,8 @@ class _BandedDesign:
         n, k1 = self.values.shape
         edge = self.edge
         out = np.empty((n, c.shape[1]))
-        ends = np.r_[0:edge, n - edge : n]
-        out[ends] = np.einsum("rj,rjp->rp", self.values[ends], c[self.start[ends][:, None] + np.arange(k1)])
+        out[:edge] = self._left @ c[: self._left_columns]
+        out[n - edge :] = self._right @ c[self._right_start :]
         inner = n - 2 * edge
         if inner > 0:  # the same row, shifted: k + 1 slices of c
             s, v = self.start[edge], self.values[edge]
@@ -307,10 +335,7 @@ class _BandedDesign:
 
     def toarray(self) -> np.ndarray:
         """The dense matrix, (n, columns)."""
-        n = self.values.shape[0]
-        dense = np.zeros((n, self.width))
-        dense[np.arange(n)[:, None], self.columns] = self.values
-        return dense
+        return self._dense(np.arange(self.values.shape[0]), 0, self.width)
 
 
 #: Sample count of the designs and factors that longer grids stretch (:meth:`_BandedDesign.stretched`).
@@ -320,12 +345,17 @@ _REFERENCE_SAMPLES = 4 * _BandedDesign.EDGE
 def _designs(n: int) -> tuple[_BandedDesign, ...]:
     """Design matrices of the quintic not-a-knot spline through ``n`` uniform samples of [0, 1] and
     of its first two antiderivatives, at the samples: (n, n), (n, n + 1), (n, n + 2)."""
-    if n > _REFERENCE_SAMPLES:
+    if n >= 2 * _BandedDesign.EDGE and n != _REFERENCE_SAMPLES:
         return tuple(d.stretched(n) for d in _reference()[0])
     u = np.linspace(0.0, 1.0, n)
     t5, t6 = _knots(n)
     t7 = np.r_[t6[0], t6, t6[-1]]
-    return _BandedDesign(u, t5, _K), _BandedDesign(u, t6, _K + 1), _BandedDesign(u, t7, _K + 2)
+    # one recurrence on the knots of the second antiderivative gives all three: the B-splines of
+    # degree k and k + 1 on them are those on t5 and t6 (same knots, the extra end ones unused)
+    mu, values = _bspline_rows(u[_BandedDesign.end_rows(n)], t7, _K + 2)
+    first = mu - (_K + 2)
+    return tuple(_BandedDesign.from_rows(n, first, values[k], knots.size - k - 1)
+                 for k, knots in ((_K, t5), (_K + 1, t6), (_K + 2, t7)))
 
 
 def _knots(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -389,6 +419,8 @@ def _unit_integrator(n: int):
     if n > _REFERENCE_SAMPLES:
         E6, E7 = (d.stretched(n) for d in _reference()[0][1:])
         lu, piv = _stretched_factors(n)
+    elif n == _REFERENCE_SAMPLES:
+        (A, E6, E7), (lu, piv) = _reference()
     else:
         A, E6, E7 = _designs(n)
         lu, piv = _factors(A)
@@ -409,11 +441,61 @@ def double_integration_operator(t: np.ndarray) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def _unit_double_integration(n: int) -> np.ndarray:
-    s = np.linspace(0.0, 1.0, n)
-    # the integral of every unit sample at once: the factored path's columns are W's
-    W = integrate_twice(s, np.eye(n), np.zeros(n), np.zeros(n))[0]
+    if n < _MIN_UNIFORM:
+        s = np.linspace(0.0, 1.0, n)
+        W = _integrate_twice_general(s, np.eye(n), np.zeros(n), np.zeros(n))[0]
+    elif n <= _CARDINAL_SAMPLES:
+        W = _factored_double_integration(n)
+    else:
+        W = _stretched_double_integration(n)
     W.setflags(write=False)
     return W
+
+
+def _factored_double_integration(n: int) -> np.ndarray:
+    """:func:`integrate_twice` of every unit sample of [0, 1] at once, (n, n)."""
+    from scipy.linalg.lapack import dgbtrs
+
+    lu, piv, dt5, dt6, E6, E7 = _unit_integrator(n)
+    c = dgbtrs(lu, _K, _K, np.eye(n), piv)[0]
+    c1 = np.zeros((n + 1, n))
+    c1[1:] = np.cumsum(c * dt5[:, None], axis=0) / (_K + 1)
+    c2 = np.zeros((n + 2, n))
+    c2[1:] = np.cumsum(c1 * dt6[:, None], axis=0) / (_K + 2)
+    return E7 @ c2
+
+
+#: Samples within which a cardinal function of the spline decays below rounding (0.43 a sample, the
+#: quintic's dominant pole: 0.43^48 < 1e-17).
+_CARDINAL_EDGE = 48
+#: The grid whose double-integration operator longer grids stretch: its middle column is that far from both ends.
+_CARDINAL_SAMPLES = 2 * _CARDINAL_EDGE + 1
+
+
+def _stretched_double_integration(n: int) -> np.ndarray:
+    """The double-integration operator of ``n > _CARDINAL_SAMPLES`` unit samples, from the reference grid's.
+
+    Column j is the double integral of the cardinal function of sample j (the spline through
+    the unit sample there). In units of the sample spacing, a cardinal function at least
+    ``_CARDINAL_EDGE`` samples from both ends is the same function shifted, and it vanishes
+    (below rounding) farther than that from its sample: its double integral is zero before
+    the band, the reference's middle column inside it, and a straight line after it. The
+    first and last ``_CARDINAL_EDGE`` columns are the reference's, the first ones continued
+    by their straight lines, the last ones shifted.
+    """
+    edge, ref = _CARDINAL_EDGE, _CARDINAL_SAMPLES
+    R = _unit_double_integration(ref) * ((ref - 1) / (n - 1)) ** 2  # spacing 1/(ref - 1) -> 1/(n - 1)
+    middle = R[:, edge]
+    # g[d + n - 1] = W[i, j] for an inside column at d = i - j in [-(n - 1), n - 1]
+    g = np.zeros(2 * n - 1)
+    g[n - 1 - edge : n + edge] = middle
+    after = np.arange(1, n - edge)
+    g[n + edge :] = middle[-1] + after * (middle[-1] - middle[-2])
+    out = np.lib.stride_tricks.sliding_window_view(g, n)[:, ::-1].copy()  # out[i, j] = g[i - j + n - 1]
+    out[:ref, :edge] = R[:, :edge]
+    out[ref:, :edge] = R[-1, :edge] + np.arange(1, n - ref + 1)[:, None] * (R[-1, :edge] - R[-2, :edge])
+    out[n - ref :, n - edge :] = R[:, ref - edge :]
+    return out
 
 
 @dataclass(frozen=True)

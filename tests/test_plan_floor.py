@@ -72,6 +72,19 @@ def test_banded_design_is_scipys_design_matrix(n, extra):
                                rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("n", [30, 100, _REFERENCE_SAMPLES, 1001])
+def test_integration_designs_are_scipys_design_matrices(n):
+    # computed in one recurrence (short grids), the reference's, or the reference's stretched or shrunk
+    from scipy.interpolate import BSpline
+
+    u = np.linspace(0.0, 1.0, n)
+    knots = np.r_[np.zeros(6), u[3:-3], np.ones(6)]
+    for k, design in enumerate(_designs(n), start=5):
+        expected = BSpline.design_matrix(u, knots, k).toarray()
+        np.testing.assert_allclose(design.toarray(), expected, rtol=0, atol=1e-13)
+        knots = np.r_[0.0, knots, 1.0]
+
+
 @pytest.mark.parametrize("n", [_REFERENCE_SAMPLES + 1, 1001, 6177])
 def test_stretched_collocation_factors_are_lapacks(n):
     # the reference grid's LU factors, stretched, against LAPACK's banded LU of the whole collocation matrix
@@ -92,7 +105,8 @@ def test_double_integration_operator_is_scipys_spline(n):
     expected = y(s) - y(0.0) - s[:, None] * v(0.0)[None, :]
     T = 7.5
     W = double_integration_operator(T * s)
-    np.testing.assert_allclose(W, T**2 * expected, rtol=0, atol=1e-14 * T**2 * np.abs(expected).max())
+    # rounding only: the two integrals are running sums over the n samples
+    np.testing.assert_allclose(W, T**2 * expected, rtol=0, atol=n * np.finfo(float).eps * T**2 * np.abs(expected).max())
 
 
 def test_the_factored_integration_builds_no_scipy_spline_or_sparse_matrix():
