@@ -394,30 +394,27 @@ def _time_major(rows: np.ndarray, out: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class _LocalTaylor:
-    """A degree-9 polynomial on ``[0, duration]`` summed about the nearest of a few centres,
-    all derivative orders at once.
+    """Degree-9 polynomial segments between knots, each summed about the nearest of its start,
+    middle and end, all derivative orders at once.
 
-    The centres are 0, ``duration / 2`` and ``duration``; each serves the times within a
-    quarter of the span of it, so ``tau`` stays small and the power sum never cancels the way
-    one power form over the whole span does near its far end. The end expansions start from
-    the given states: a state at rest makes the leading terms exactly zero (``s^5`` relative
-    precision for a rest-to-rest move, whose symmetry ``b(1 - s) = 1 - b(s)`` is then kept to
-    rounding), and at either end the given state returns exactly. Before 0 and after
-    ``duration`` the 4th-order expansions of the end states continue it (a hold, exactly,
-    for a state at rest).
+    Each centre serves the times within a quarter of its segment, so ``tau`` stays small and
+    the power sum never cancels the way one power form over a whole segment does near its
+    far end. The end expansions start from the given states: a state at rest makes the
+    leading terms exactly zero (``s^5`` relative precision for a rest-to-rest move, whose
+    symmetry ``b(1 - s) = 1 - b(s)`` is then kept to rounding), and at either end the given
+    state returns exactly. Before the first knot and after the last the 4th-order
+    expansions of the end states continue it (a hold, exactly, for a state at rest).
 
     Attributes:
-        duration: Span in [s].
         dim: Number of components.
-        edges: Upper ends in [s] of the regions of time but the last, shape (C + 1,): 0 (the
-            times ``<= 0`` take the 4th-order expansion about 0), then those each centre serves;
-            the times ``> duration`` take the 4th-order expansion about ``duration``.
-        around: Expansion centre in [s] of each region, C + 2 of them: 0, the C centres
-            (0, ..., duration), duration.
+        edges: Upper ends in [s] of the regions of time but the last, shape (3 K + 1,) for K
+            segments: the first knot (the times up to it take the 4th-order expansion about
+            it), then those each centre serves; the times after the last knot take the
+            4th-order expansion about it.
+        around: Expansion centre in [s] of each region, 3 K + 2 of them.
         tables: Coefficient table of each region (see :func:`_taylor_table`).
     """
 
-    duration: float
     dim: int
     edges: np.ndarray
     around: tuple[float, ...]
@@ -427,15 +424,23 @@ class _LocalTaylor:
     def between(cls, start: np.ndarray, goal: np.ndarray, duration: float) -> _LocalTaylor:
         """The polynomial from state ``start`` at 0 to ``goal`` at ``duration`` [s], states (5, dim)."""
         centres = np.array([0.0, 0.5 * duration, duration])
-        edges = np.concatenate([[0.0], 0.5 * (centres[1:] + centres[:-1]), [duration]])
-        derivs = _centre_derivatives(start, goal, duration, centres)
-        keep = MAX_ORDER + 1
-        tables = (
-            _taylor_table(derivs[0], keep),
-            *(_taylor_table(d, _DEGREE + 1) for d in derivs),
-            _taylor_table(derivs[-1], keep),
-        )
-        return cls(duration, start.shape[1], _frozen(edges), (0.0, *centres.tolist(), duration), tables)
+        return cls.of_segments(np.array([0.0, duration]), _centre_derivatives(start, goal, duration, centres)[None])
+
+    @classmethod
+    def of_segments(cls, knots: np.ndarray, derivs: np.ndarray) -> _LocalTaylor:
+        """Segments between ``knots`` (K + 1,) [s], increasing, from their derivatives 0..9 at
+        their start, middle and end, ``derivs`` of shape (K, 3, 10, dim)."""
+        edges, around = [knots[0]], [knots[0]]
+        tables = [_taylor_table(derivs[0, 0], MAX_ORDER + 1)]
+        for (a, b), segment in zip(zip(knots[:-1], knots[1:]), derivs):
+            middle = 0.5 * (a + b)
+            for centre, bound, d in zip((a, middle, b), (0.5 * (a + middle), 0.5 * (middle + b), b), segment):
+                edges.append(bound)
+                around.append(centre)
+                tables.append(_taylor_table(d, _DEGREE + 1))
+        around.append(knots[-1])
+        tables.append(_taylor_table(derivs[-1, -1], MAX_ORDER + 1))
+        return cls(derivs.shape[-1], _frozen(np.array(edges, dtype=float)), tuple(map(float, around)), tuple(tables))
 
     def __call__(self, t: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Fill ``out`` (orders, N, dim) with orders 0..orders-1 at times t (N,) [s], non-decreasing."""
@@ -443,23 +448,30 @@ class _LocalTaylor:
         # on a bound gets the same value from either side (to rounding; exactly at the ends)
         cuts = [0, *np.searchsorted(t, self.edges, side="right").tolist(), t.size]
         moving = [k for k, table in enumerate(self.tables) if table.shape[1] > 1 and cuts[k] < cuts[k + 1]]
-        if moving:  # offsets and powers once, over the regions that are not holds
-            first, last = cuts[moving[0]], cuts[moving[-1] + 1]
-            tau = t[first:last].copy()
-            for k in moving:
-                if self.around[k]:
-                    tau[cuts[k] - first : cuts[k + 1] - first] -= self.around[k]
-            powers = _powers(tau, max(self.tables[k].shape[1] for k in moving))
-        # filled as (order, component) rows along time, then turned time-major per component
-        rows = np.empty((self.tables[0].shape[0], t.size))
-        for k, table in enumerate(self.tables):
-            a, b = cuts[k], cuts[k + 1]
-            if k in moving:
-                np.matmul(table, powers[: table.shape[1], a - first : b - first], out=rows[:, a:b])
-            elif a < b:  # a hold: one column
-                rows[:, a:b] = table
+        orders, _, dim = out.shape
+        for k, table in enumerate(self.tables):  # holds (a table of one column) straight into out
+            if k not in moving and cuts[k] < cuts[k + 1]:
+                for d in range(dim):
+                    out[:, cuts[k] : cuts[k + 1], d] = table[d : orders * dim : dim]
+        if not moving:
+            return out
+        # offsets and powers once, over the span of the regions that are not holds
+        first, last = cuts[moving[0]], cuts[moving[-1] + 1]
+        tau = t[first:last].copy()
+        for k in moving:
+            if self.around[k]:
+                tau[cuts[k] - first : cuts[k + 1] - first] -= self.around[k]
+        powers = _powers(tau, max(self.tables[k].shape[1] for k in moving))
+        # filled as (order, component) rows along time, then turned time-major per component;
         # every order is computed whatever is asked, so that evaluate(t, k) is derivatives(t)[k] bit for bit
-        return _time_major(rows, out)
+        rows = np.empty((self.tables[0].shape[0], last - first))
+        for k in moving:
+            a, b = cuts[k] - first, cuts[k + 1] - first
+            table = self.tables[k]
+            if a < b:
+                np.matmul(table, powers[: table.shape[1], a:b], out=rows[:, a:b])
+        _time_major(rows, out[:, first:last])
+        return out
 
 
 def _at_rest(point: np.ndarray) -> np.ndarray:
@@ -476,9 +488,9 @@ class Nonic(Trajectory):
     ``x(t) = start + (goal - start) b(s)``, ``s = (t - t0) / (duration - t0)``, with the
     blend ``b(s) = 126 s^5 - 420 s^6 + 540 s^7 - 315 s^8 + 70 s^9``. At rest at ``start``
     before ``t0`` and at ``goal`` after ``duration`` (exactly, derivatives exactly zero).
-    Evaluated from the nearer end of the move (see :class:`NonicBlend`), so small ``s``
-    keeps relative precision and ``s`` near 1 keeps the blend's symmetry
-    ``b(1 - s) = 1 - b(s)``.
+    Evaluated as a :class:`NonicBlend` between the two rests, about the nearest of the
+    move's start, middle and end, so small ``s`` keeps relative precision and ``s`` near 1
+    keeps the blend's symmetry ``b(1 - s) = 1 - b(s)``.
 
     Attributes:
         start: Start point, shape (dim,), in [m] (a scalar is dim 1).
@@ -526,11 +538,12 @@ class NonicBlend(Trajectory):
 
     The 10 conditions per component fix the 10 Bernstein control points in normalised
     time exactly, by a triangular recursion from each end
-    (``scipy.interpolate.BPoly.from_derivatives``); their differences give the
-    derivatives 5..9 at each end. The polynomial is evaluated by Horner's rule in Taylor
-    form about the nearer end, all derivative orders in one pass: it agrees with the
-    Bernstein (de Casteljau) sum to ~1e-14 of each derivative's peak at a fraction of
-    the cost. At ``t = 0`` and ``t = duration`` the given states are returned exactly.
+    (``scipy.interpolate.BPoly.from_derivatives``); de Casteljau's algorithm gives the
+    derivatives 0..9 at the start, the middle and the end once. The polynomial is then
+    evaluated as a Taylor sum about the nearest of those three, all derivative orders in
+    one matrix product: it agrees with the Bernstein sum to ~1e-14 of each derivative's
+    peak at a fraction of the cost. At ``t = 0`` and ``t = duration`` the given states are
+    returned exactly.
     Outside ``[0, duration]`` the motion continues with the 4th-order Taylor
     polynomial of the boundary state at that end, so it stays C⁴ there and holds
     still when that end is at rest.
@@ -970,13 +983,37 @@ def _make_spline(times: np.ndarray, points: np.ndarray):
     return make_interp_spline(times, points, k=9, bc_type=(rest, rest))
 
 
+def _spline_segments(times: np.ndarray, points: np.ndarray) -> _LocalTaylor:
+    """The segments of the spline through ``points`` (K + 1, dim) [m] at ``times`` (K + 1,) [s]
+    as local Taylor sums.
+
+    The spline is built about the points' middle, so that its coefficients' differences (its
+    derivatives) do not lose digits to a large position. Derivatives 0..8 are continuous at
+    the knots, so the spline gives them there whichever side it evaluates; the 9th is
+    constant on a segment, taken at its middle. At both ends the spline is at rest
+    (derivatives 1..4 zero up to rounding, made exactly zero), so it holds its end points
+    outside ``[0, duration]``.
+    """
+    middle = 0.5 * (points.max(axis=0) + points.min(axis=0))
+    spline = _make_spline(times, points - middle)
+    centres = np.stack([times[:-1], 0.5 * (times[:-1] + times[1:]), times[1:]], axis=1).ravel()
+    derivs = np.stack([spline(centres, nu=k) for k in range(_DEGREE + 1)], axis=1)
+    derivs = derivs.reshape(times.size - 1, 3, _DEGREE + 1, -1)
+    derivs[:, :, 0] += middle
+    derivs[:, :, _DEGREE] = derivs[:, 1:2, _DEGREE]
+    derivs[0, 0, 1 : MAX_ORDER + 1] = 0.0
+    derivs[-1, -1, 1 : MAX_ORDER + 1] = 0.0
+    return _LocalTaylor.of_segments(times, derivs)
+
+
 @dataclass(frozen=True, eq=False)
 class NonicSpline(Trajectory):
     """Degree-9 interpolating spline through waypoints, at rest (derivatives 1..4 zero) at both ends.
 
     It is the interpolant minimising ∫|x⁽⁵⁾|² dt with those end conditions
     (``scipy.interpolate.make_interp_spline`` with ``k=9``); C⁸ at interior knots, so
-    C⁴ as the planner needs. Outside ``[0, duration]`` it holds its end points.
+    C⁴ as the planner needs. Outside ``[0, duration]`` it holds its end points. Each
+    segment is evaluated like a :class:`NonicBlend`, all derivative orders in one pass.
 
     Time allocation when ``times`` is None: knot times proportional to chord length
     (cumulative distance between waypoints), then the whole time axis scaled uniformly
@@ -1000,7 +1037,7 @@ class NonicSpline(Trajectory):
     max_acceleration: float = 0.5
     peak_speed: float = field(init=False)
     peak_acceleration: float = field(init=False)
-    _spline: object = field(init=False, repr=False)
+    _poly: _LocalTaylor = field(init=False, repr=False)
 
     def __post_init__(self):
         try:
@@ -1034,7 +1071,6 @@ class NonicSpline(Trajectory):
             v0, a0 = _peak_norm(spline, nominal, 1), _peak_norm(spline, nominal, 2)
             alpha = max(v0 / max_speed, math.sqrt(a0 / max_acc))
             times = nominal * alpha
-            spline = _make_spline(times, points)
             peak_speed, peak_acc = v0 / alpha, a0 / alpha**2
         else:
             times = _as_times(self.times).copy()
@@ -1056,7 +1092,7 @@ class NonicSpline(Trajectory):
         object.__setattr__(self, "max_acceleration", max_acc)
         object.__setattr__(self, "peak_speed", peak_speed)
         object.__setattr__(self, "peak_acceleration", peak_acc)
-        object.__setattr__(self, "_spline", spline)
+        object.__setattr__(self, "_poly", _spline_segments(times, points))
 
     @property
     def duration(self) -> float:
@@ -1066,13 +1102,11 @@ class NonicSpline(Trajectory):
     def dim(self) -> int:
         return self.waypoints.shape[1]
 
+    def _evaluate_all(self, t, max_order, out):
+        return self._poly(t, out)
+
     def _evaluate(self, t, order):
-        # Clipping holds the end points; the end derivatives 1..4 are zero up to rounding,
-        # so outside the window they are set to exactly zero.
-        out = self._spline(np.clip(t, 0.0, self.duration), nu=order).reshape(t.size, self.dim)
-        if order > 0:
-            out[(t < 0.0) | (t > self.duration)] = 0.0
-        return out
+        return self._one_order(t, order)
 
 
 # ----------------------------------------------------------------- the paper's motions

@@ -11,17 +11,20 @@ the end points exactly.
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
 from scipy.interpolate import BPoly
 
+from shapeplan.trajectories import _make_spline
 from shapeplan.trajectories import (
     MAX_ORDER,
     Circle,
     FigureEight,
     Nonic,
     NonicBlend,
+    NonicSpline,
     Piecewise,
     join_circle_leave,
     paper_motion,
@@ -74,6 +77,17 @@ def reference_figure8(traj: FigureEight, t: np.ndarray, order: int) -> np.ndarra
                             traj.ay * traj.wy**order * np.sin(traj.wy * t + shift)])
 
 
+def reference_spline(traj: NonicSpline, t: np.ndarray, order: int) -> np.ndarray:
+    # scipy's spline of the same points, made about their middle (translation commutes with
+    # interpolation) so that its derivatives keep their digits far from the origin
+    middle = 0.5 * (traj.waypoints.max(axis=0) + traj.waypoints.min(axis=0))
+    spline = _make_spline(traj.times, traj.waypoints - middle)
+    out = spline(np.clip(t, 0.0, traj.duration), nu=order).reshape(t.size, traj.dim)
+    if order > 0:  # at rest at the ends themselves too: zero by the end conditions, not up to rounding
+        out[(t <= 0.0) | (t >= traj.duration)] = 0.0
+    return out + middle if order == 0 else out
+
+
 def reference(traj, t: np.ndarray, order: int) -> np.ndarray:
     if isinstance(traj, Piecewise):
         which = np.clip(np.searchsorted(traj.times, t, side="right") - 1, 0, len(traj.pieces) - 1)
@@ -83,12 +97,13 @@ def reference(traj, t: np.ndarray, order: int) -> np.ndarray:
             out[mask] = reference(traj.pieces[k], t[mask] - traj.times[k], order)
         return out
     return {Nonic: reference_nonic, NonicBlend: reference_blend, Circle: reference_circle,
-            FigureEight: reference_figure8}[type(traj)](traj, t, order)
+            FigureEight: reference_figure8, NonicSpline: reference_spline}[type(traj)](traj, t, order)
 
 
 def dense_grid(traj, margin: float = 3.0, n: int = 4001) -> np.ndarray:
     """A grid over the window and beyond that holds the window's ends and every join exactly."""
-    marks = [0.0, traj.duration] + list(getattr(traj, "times", [])) + [getattr(traj, "t0", 0.0)]
+    times = getattr(traj, "times", None)
+    marks = [0.0, traj.duration] + ([] if times is None else list(times)) + [getattr(traj, "t0", 0.0)]
     grid = np.linspace(-margin, traj.duration + margin, n)
     return np.unique(np.concatenate([grid, marks, np.nextafter(marks, -np.inf), np.nextafter(marks, np.inf)]))
 
@@ -119,6 +134,9 @@ CASES = {
     "figure8": lambda: paper_motion("figure8"),
     "join-circle-leave": lambda: paper_motion("join-circle-leave"),
     "join-circle-leave-fast": lambda: join_circle_leave(radius=1.0, omega=-1.0, blend=2.0, revolutions=2.0),
+    "waypoints": lambda: paper_motion("waypoints"),
+    "spline-1d-timed": lambda: NonicSpline([0.0, 1.0, -0.5, 2.0, 2.5], times=[0.0, 2.0, 3.0, 6.0, 6.5]),
+    "spline-3d-far": lambda: NonicSpline(np.array([(0, 0, 0), (1, 2, 0), (3, 2, 1), (4, 0, 2.0)]) + 500.0),
 }
 
 
@@ -184,3 +202,44 @@ def test_blend_returns_its_boundary_states_exactly():
         d = traj.derivatives([0.0, T])
         np.testing.assert_array_equal(d[:, 0], start)
         np.testing.assert_array_equal(d[:, 1], goal)
+
+
+def exact_blend_derivatives(start: np.ndarray, goal: np.ndarray, T: float, t: np.ndarray) -> np.ndarray:
+    """Derivatives 0..4 of the degree-9 Hermite polynomial, in exact rational arithmetic, (5, N, dim)."""
+    Tq = Fraction(T)
+    out = np.empty((MAX_ORDER + 1, t.size, start.shape[1]))
+    for d in range(start.shape[1]):
+        c = [Fraction(float(x)) for x in start[:, d]]  # c_i = x^(i)(0); unknown c_5..c_9 from the goal
+        rows = [[Tq ** (j - k) / math.factorial(j - k) for j in range(5, 10)] for k in range(5)]
+        rhs = [Fraction(float(goal[k, d])) - sum(c[i] * Tq ** (i - k) / math.factorial(i - k) for i in range(k, 5))
+               for k in range(5)]
+        for col in range(5):  # Gauss-Jordan, exact
+            pivot = next(r for r in range(col, 5) if rows[r][col] != 0)
+            rows[col], rows[pivot], rhs[col], rhs[pivot] = rows[pivot], rows[col], rhs[pivot], rhs[col]
+            for r in range(5):
+                if r != col and rows[r][col] != 0:
+                    f = rows[r][col] / rows[col][col]
+                    rows[r] = [a - f * b for a, b in zip(rows[r], rows[col])]
+                    rhs[r] -= f * rhs[col]
+        c += [rhs[i] / rows[i][i] for i in range(5)]
+        for n, tn in enumerate(t):
+            tq = Fraction(float(tn))
+            for k in range(MAX_ORDER + 1):
+                out[k, n, d] = float(sum(c[i] * tq ** (i - k) / math.factorial(i - k) for i in range(k, 10)))
+    return out
+
+
+@pytest.mark.parametrize(("seed", "T", "offset"), [(21, 3.0, 0.0), (22, 60.0, 0.0), (23, 0.1, 250.0)])
+def test_blend_matches_exact_rational_arithmetic(seed, T, offset):
+    """Against the Hermite polynomial solved and evaluated in fractions: 3e-14 of each derivative's peak."""
+    rng = np.random.default_rng(seed)
+    start, goal = 3.0 * rng.normal(size=(5, 2)), 3.0 * rng.normal(size=(5, 2))
+    start[0] += offset
+    goal[0] += offset
+    traj = NonicBlend(start, goal, T)
+    t = np.concatenate([np.linspace(0.0, T, 41), rng.uniform(0.0, T, 20)])
+    exact = exact_blend_derivatives(start, goal, T, t)
+    d = traj.derivatives(t)
+    for k in range(MAX_ORDER + 1):
+        peak = np.abs(exact[k]).max()
+        assert np.abs(d[k] - exact[k]).max() <= 3e-14 * peak, f"order {k}"
