@@ -143,6 +143,8 @@ def _headline(p: PropertyResult) -> str:
 def _jsonable(a):
     if isinstance(a, (float, np.floating)):
         return float(a) if math.isfinite(a) else str(float(a))
+    if a is None or isinstance(a, (str, int)):  # bool is an int
+        return a
     if isinstance(a, dict):
         return {k: _jsonable(v) for k, v in a.items()}
     if isinstance(a, (list, tuple)):
@@ -230,14 +232,40 @@ class Neighbourhood:
     def gravity_terms(self) -> tuple[np.ndarray, np.ndarray]:
         """G (7, n) and ∂G/∂q (7, n, n) at the origin and the first 6 samples (Pinocchio's gravity derivatives)."""
         def compute():
-            Q = self._at_origin_and(6)
-            return self.system.gravity(Q), self.system.gravity_jacobian(Q)
+            return self._bias_terms[0][:7], self.system.gravity_jacobian(self._at_origin_and(6))
         return self._once("G", compute)
 
     @property
     def all_inertia_derivatives(self) -> np.ndarray:
         """∂M/∂q at the origin and the first 8 samples, (9, n, n, n) indexed [sample, k, i, j]."""
-        return self._once("dM", lambda: self.system.mass_derivatives(self._at_origin_and(8)))
+        return self._bias_terms[1]
+
+    @property
+    def _bias_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """G (9, n) and ∂M/∂q (9, n, n, n) at the origin and the first 8 samples, from one batched RNEA.
+
+        The velocity terms of the dynamics are the Christoffel symbols of M:
+        ``(h(q, v) − G(q))_i = Σ_jk Γ_ijk v_j v_k`` with ``∂M_ij/∂q_k = Γ_ijk + Γ_jik``, so h at
+        ``v = 0``, ``e_j`` and ``e_j + e_k`` gives G and the analytic derivatives of M at once.
+        """
+        def compute():
+            system, n = self.system, self.n
+            Q = self._at_origin_and(8)
+            if system._chart.general:  # a curved chart: M's derivatives through its Jacobian, sample by sample
+                return system.gravity(Q), system.mass_derivatives(Q)
+            J, K = np.triu_indices(n)  # velocity e_j + e_k (e_j when j = k), after v = 0
+            V = np.zeros((1 + J.size, n))
+            V[1 + np.arange(J.size), J] = 1.0
+            V[1 + np.arange(J.size), K] = 1.0
+            h = system.bias(np.repeat(Q, len(V), axis=0), np.tile(V, (len(Q), 1))).reshape(len(Q), len(V), n)
+            G, quadratic = h[:, 0], (h[:, 1:] - h[:, :1]).transpose(0, 2, 1)  # quadratic[s, i, pair]
+            diagonal = quadratic[:, :, J == K]  # Γ_ijj, [s, i, j]
+            gamma = np.empty((len(Q), n, n, n))  # [s, i, j, k]
+            gamma[:, :, J, K] = 0.5 * (quadratic - diagonal[:, :, J] - diagonal[:, :, K])
+            gamma[:, :, np.arange(n), np.arange(n)] = diagonal
+            gamma[:, :, K, J] = gamma[:, :, J, K]
+            return G, (gamma + gamma.transpose(0, 2, 1, 3)).transpose(0, 3, 1, 2)
+        return self._once("bias", compute)
 
     @property
     def inertia_derivatives(self) -> np.ndarray:
@@ -451,8 +479,9 @@ def _inverse_times_gravity_jacobian(nb: Neighbourhood, rows: slice) -> np.ndarra
     M, G, dG, dM = nb.origin_derivatives
     block = M[nx:, rows]
     y = np.linalg.solve(block, G[nx:])
-    cols = [np.linalg.solve(block, dG[nx:, nx + k] - dM[nx + k][nx:, rows] @ y) for k in range(nb.ns)]
-    return np.stack(cols, axis=1)
+    # column k: ∂G_s/∂q_s[k] − ∂M_sr/∂q_s[k] y, all solved at once
+    rhs = dG[nx:, nx:] - np.einsum("kij,j->ik", dM[nx:, nx:, rows], y)
+    return np.linalg.solve(block, rhs)
 
 
 @register("vi", "M_sx full rank near the origin (strong inertial coupling)", _BOTH)
@@ -530,20 +559,19 @@ def _com_height_above_output(system: System) -> float:
         joint = name.split("[")[0]
         if model.existJointName(joint):
             ids.append(model.getJointId(joint))
-    subtrees, parents = model.subtrees, list(model.parents)  # each access to the bindings copies: once
-    moved = {j for i in ids for j in subtrees[i]}
+    moved = {j for i in ids for j in model.subtrees[i]}
     # the moved bodies are whole subtrees: those of the moved joints whose parent does not move
-    roots = [j for j in moved if parents[j] not in moved]
+    roots = [j for j in moved if model.parents[j] not in moved]
     # subtree masses and centres of mass (each in its joint's frame), then the output frame, at the origin
     pin.centerOfMass(model, data, system.configuration(np.zeros(system.n)), True)
-    masses, coms, placements = list(data.mass), data.com, data.oMi
+    masses, coms, placements = data.mass, data.com, data.oMi
     mass = sum(masses[j] for j in roots)
     if not roots or mass <= 0:
         return float("nan")
     com = sum(masses[j] * placements[j].act(coms[j]) for j in roots) / mass
     output = pin.updateFramePlacement(model, data, system._output_frame).translation
-    up = -model.gravity.linear / max(np.linalg.norm(model.gravity.linear), 1e-300)
-    return float(up @ (com - output))
+    gravity = model.gravity.linear
+    return float(-gravity @ (com - output)) / max(float(np.sqrt(gravity @ gravity)), 1e-300)
 
 
 @register("hyperbolic", "zero dynamics hyperbolic, with an unstable rate lambda > 0", ("exact",))
