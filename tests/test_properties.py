@@ -50,6 +50,22 @@ def test_every_bundled_robot_passes_every_property(name):
     assert all(p.reason == "" for p in report.properties)
 
 
+@pytest.mark.parametrize("name", shapeplan.bundled_robots())
+def test_inertia_derivatives_from_christoffel_symbols_are_pinocchios(name):
+    # the checker's dM/dq (one batched RNEA over velocities e_j, e_j + e_k) against Pinocchio's RNEA derivatives,
+    # and its gravity against the System's
+    from shapeplan.properties import Neighbourhood
+
+    system = shapeplan.load(name)
+    nb = Neighbourhood(system, samples=24, radius=0.1, seed=0)
+    Q = np.vstack([np.zeros(system.n), nb.Q[:8]])
+    scale = nb.scale_M
+    np.testing.assert_allclose(nb.all_inertia_derivatives, system.mass_derivatives(Q), rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(nb.gravity_terms[0], system.gravity(Q[:7]), rtol=0, atol=1e-13 * nb.scale_G)
+    np.testing.assert_allclose(nb.inertia, system.mass_matrix(np.vstack([np.zeros(system.n), nb.Q])), rtol=0,
+                               atol=1e-14 * scale)
+
+
 def test_ballbot_static_gain_matches_closed_form():
     # METHOD eq. 14: K = m_b g l / ((m_w + m_b) r^2 + I_w + m_b r l), robots/README.md parameters.
     m_w, I_w, r, m_b, l, g = 2.44, 0.0174, 0.1058, 51.66, 0.69, 9.81
