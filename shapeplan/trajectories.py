@@ -448,29 +448,28 @@ class _LocalTaylor:
         # on a bound gets the same value from either side (to rounding; exactly at the ends)
         cuts = [0, *np.searchsorted(t, self.edges, side="right").tolist(), t.size]
         moving = [k for k, table in enumerate(self.tables) if table.shape[1] > 1 and cuts[k] < cuts[k + 1]]
+        if moving:
+            # offsets and powers once, over the span of the regions that are not holds
+            first, last = cuts[moving[0]], cuts[moving[-1] + 1]
+            tau = t[first:last].copy()
+            for k in moving:
+                if self.around[k]:
+                    tau[cuts[k] - first : cuts[k + 1] - first] -= self.around[k]
+            powers = _powers(tau, max(self.tables[k].shape[1] for k in moving))
+            # filled as (order, component) rows along time, then turned time-major per component;
+            # every order is computed whatever is asked, so that evaluate(t, k) is derivatives(t)[k] bit for bit
+            rows = np.empty((self.tables[0].shape[0], last - first))
+            for k in moving:
+                table = self.tables[k]
+                a, b = cuts[k] - first, cuts[k + 1] - first
+                np.matmul(table, powers[: table.shape[1], a:b], out=rows[:, a:b])
+            _time_major(rows, out[:, first:last])
+        # then the holds (a table of one column), straight into out
         orders, _, dim = out.shape
-        for k, table in enumerate(self.tables):  # holds (a table of one column) straight into out
+        for k, table in enumerate(self.tables):
             if k not in moving and cuts[k] < cuts[k + 1]:
                 for d in range(dim):
                     out[:, cuts[k] : cuts[k + 1], d] = table[d : orders * dim : dim]
-        if not moving:
-            return out
-        # offsets and powers once, over the span of the regions that are not holds
-        first, last = cuts[moving[0]], cuts[moving[-1] + 1]
-        tau = t[first:last].copy()
-        for k in moving:
-            if self.around[k]:
-                tau[cuts[k] - first : cuts[k + 1] - first] -= self.around[k]
-        powers = _powers(tau, max(self.tables[k].shape[1] for k in moving))
-        # filled as (order, component) rows along time, then turned time-major per component;
-        # every order is computed whatever is asked, so that evaluate(t, k) is derivatives(t)[k] bit for bit
-        rows = np.empty((self.tables[0].shape[0], last - first))
-        for k in moving:
-            a, b = cuts[k] - first, cuts[k + 1] - first
-            table = self.tables[k]
-            if a < b:
-                np.matmul(table, powers[: table.shape[1], a:b], out=rows[:, a:b])
-        _time_major(rows, out[:, first:last])
         return out
 
 

@@ -243,3 +243,24 @@ def test_blend_matches_exact_rational_arithmetic(seed, T, offset):
     for k in range(MAX_ORDER + 1):
         peak = np.abs(exact[k]).max()
         assert np.abs(d[k] - exact[k]).max() <= 3e-14 * peak, f"order {k}"
+
+
+def test_a_hold_between_moving_segments_is_kept():
+    """Segments move, hold, move: the hold in the middle is exact and the moves are the nonics."""
+    from shapeplan.trajectories import _centre_derivatives, _LocalTaylor
+
+    rest = [np.zeros((5, 1)) for _ in range(3)]
+    for state, x in zip(rest, (0.0, 1.0, -0.5)):
+        state[0] = x
+    pairs = ((rest[0], rest[1]), (rest[1], rest[1]), (rest[1], rest[2]))
+    derivs = np.stack([_centre_derivatives(a, b, 2.0, np.array([0.0, 1.0, 2.0])) for a, b in pairs])
+    poly = _LocalTaylor.of_segments(np.array([0.0, 2.0, 4.0, 6.0]), derivs)
+    t = np.linspace(-1.0, 7.0, 801)
+    out = poly(t, np.empty((5, t.size, 1)))
+    hold = (t >= 2.0) & (t <= 4.0)
+    np.testing.assert_array_equal(out[0, hold], 1.0)
+    np.testing.assert_array_equal(out[1:, hold], 0.0)
+    moves = Piecewise([Nonic(0.0, 1.0, 2.0), Nonic(1.0, 1.0, 2.0), Nonic(1.0, -0.5, 2.0)])
+    expected = moves.derivatives(t)
+    for k in range(MAX_ORDER + 1):
+        np.testing.assert_allclose(out[k], expected[k], rtol=0, atol=1e-14 * np.abs(expected[k]).max())
