@@ -1,11 +1,13 @@
 """The all-orders evaluation of the trajectories against the formulas it replaced.
 
-The references below are the previous implementations, kept verbatim in spirit: the
-nonic blend as a scipy ``BPoly`` (de Casteljau) per derivative order, a NonicBlend as
-the ``BPoly`` of its boundary states with the 4th-order Taylor continuation outside,
-the sinusoids as ``sin(ωt + kπ/2)`` per order, and Piecewise dispatch per piece per
-order. Agreement is asked to 1e-13 of each derivative's peak on dense grids that hold
-the end points exactly.
+References, one derivative order at a time: the rest-to-rest blend as a scipy ``BPoly``
+(de Casteljau), as Nonic evaluated it; a NonicBlend as the ``BPoly`` of its boundary
+states with the 4th-order Taylor continuation outside (the Bernstein form its power form
+was converted from; that power form was itself only good to ~1e-12 of the peak); scipy's
+``BSpline`` for NonicSpline; ``sin(ωt + kπ/2)`` for the sinusoids; Piecewise dispatch per
+piece. Agreement is asked to 1e-13 of each derivative's peak on dense grids that hold the
+end points and joins exactly. Blends are also checked against the Hermite polynomial
+solved and evaluated in exact rational arithmetic.
 """
 
 from __future__ import annotations
@@ -17,7 +19,6 @@ import numpy as np
 import pytest
 from scipy.interpolate import BPoly
 
-from shapeplan.trajectories import _make_spline
 from shapeplan.trajectories import (
     MAX_ORDER,
     Circle,
@@ -26,6 +27,9 @@ from shapeplan.trajectories import (
     NonicBlend,
     NonicSpline,
     Piecewise,
+    _centre_derivatives,
+    _LocalTaylor,
+    _make_spline,
     join_circle_leave,
     paper_motion,
 )
@@ -247,8 +251,6 @@ def test_blend_matches_exact_rational_arithmetic(seed, T, offset):
 
 def test_a_hold_between_moving_segments_is_kept():
     """Segments move, hold, move: the hold in the middle is exact and the moves are the nonics."""
-    from shapeplan.trajectories import _centre_derivatives, _LocalTaylor
-
     rest = [np.zeros((5, 1)) for _ in range(3)]
     for state, x in zip(rest, (0.0, 1.0, -0.5)):
         state[0] = x
