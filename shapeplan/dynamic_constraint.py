@@ -194,10 +194,7 @@ def integrate_twice(t: np.ndarray, a: np.ndarray, y0: np.ndarray, v0: np.ndarray
 
     lu, piv, dt5, dt6, E6, E7 = _unit_integrator(n)
     c, info = dgbtrs(lu, _K, _K, np.asarray(a, float), piv)
-    c1 = np.zeros((n + 1, c.shape[1]))
-    c1[1:] = np.cumsum(c * dt5[:, None], axis=0) / (_K + 1)  # as scipy's splantider, in units of the span
-    c2 = np.zeros((n + 2, c.shape[1]))
-    c2[1:] = np.cumsum(c1 * dt6[:, None], axis=0) / (_K + 2)
+    c1, c2 = _antiderivative_coefficients(c, dt5, dt6)
     vel = span * (E6 @ c1) + v0
     pos = span**2 * (E7 @ c2) + y0 + (t - t[0])[:, None] * v0
     return pos, vel
@@ -206,6 +203,17 @@ def integrate_twice(t: np.ndarray, a: np.ndarray, y0: np.ndarray, v0: np.ndarray
 #: Degree of the integration spline, and the fewest samples the factored path takes.
 _K = 5
 _MIN_UNIFORM = 4 * _K
+
+
+def _antiderivative_coefficients(c: np.ndarray, dt5: np.ndarray, dt6: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """B-spline coefficients (n + 1, p), (n + 2, p) of the first two antiderivatives of the spline with
+    coefficients ``c`` (n, p), as scipy's ``splantider``, in units of the span (knot-span weights of
+    :func:`_unit_integrator`)."""
+    c1 = np.zeros((c.shape[0] + 1, c.shape[1]))
+    c1[1:] = np.cumsum(c * dt5[:, None], axis=0) / (_K + 1)
+    c2 = np.zeros((c.shape[0] + 2, c.shape[1]))
+    c2[1:] = np.cumsum(c1 * dt6[:, None], axis=0) / (_K + 2)
+    return c1, c2
 
 
 def _integrate_twice_general(t, a, y0, v0):
@@ -457,12 +465,7 @@ def _factored_double_integration(n: int) -> np.ndarray:
     from scipy.linalg.lapack import dgbtrs
 
     lu, piv, dt5, dt6, E6, E7 = _unit_integrator(n)
-    c = dgbtrs(lu, _K, _K, np.eye(n), piv)[0]
-    c1 = np.zeros((n + 1, n))
-    c1[1:] = np.cumsum(c * dt5[:, None], axis=0) / (_K + 1)
-    c2 = np.zeros((n + 2, n))
-    c2[1:] = np.cumsum(c1 * dt6[:, None], axis=0) / (_K + 2)
-    return E7 @ c2
+    return E7 @ _antiderivative_coefficients(dgbtrs(lu, _K, _K, np.eye(n), piv)[0], dt5, dt6)[1]
 
 
 #: Samples within which a cardinal function of the spline decays below rounding (0.43 a sample, the
