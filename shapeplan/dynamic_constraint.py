@@ -253,11 +253,12 @@ def _bspline_rows(x: np.ndarray, knots: np.ndarray, k: int) -> tuple[np.ndarray,
 
 
 class _BandedDesign:
-    """A B-spline design matrix at uniform samples, row by row: row i is ``values[i]`` from column ``start[i]``.
+    """A B-spline design matrix at uniform samples: row i holds ``k + 1`` values from column ``start[i]``.
 
-    Only the rows near the ends are computed (:func:`_bspline_rows`); inside, the knots are
-    uniform and every row is the previous one shifted by a column. So building it costs O(n)
-    numpy work, and a product with it is ``k + 1`` shifted slices inside plus the end rows.
+    Only the rows near the ends are computed (:func:`_bspline_rows`) and kept, as two small
+    dense blocks; inside, the knots are uniform and every row is the last left end row
+    shifted by one more column. So a design of any length is its end rows (stretching one is
+    O(1)), and a product with it is the two blocks plus ``k + 1`` shifted slices inside.
     """
 
     #: Rows computed at each end; beyond them the rows repeat (the not-a-knot ends reach 2k + 2, and the
@@ -265,85 +266,94 @@ class _BandedDesign:
     EDGE = 8 * _K
 
     def __init__(self, u: np.ndarray, knots: np.ndarray, k: int):
-        rows = self.end_rows(u.size)
-        mu, values = _bspline_rows(u[rows], knots, k)
-        self._fill(u.size, rows, mu - k, values[k], knots.size - k - 1)
+        mu, values = _bspline_rows(u[self.end_rows(u.size)], knots, k)
+        self._set(u.size, mu - k, values[k], knots.size - k - 1)
 
     @classmethod
     def end_rows(cls, n: int) -> np.ndarray:
         """The rows computed for ``n`` samples: ``EDGE`` at each end (all of them on short grids)."""
         edge = min(cls.EDGE, (n + 1) // 2)
-        return np.r_[0:edge, n - edge : n]
+        return np.concatenate([np.arange(edge), np.arange(n - edge, n)])
 
     @classmethod
     def from_rows(cls, n: int, first: np.ndarray, values: np.ndarray, width: int) -> "_BandedDesign":
         """The design of ``n`` samples from its :meth:`end_rows`: first columns and values, and its column count."""
         out = object.__new__(cls)
-        out._fill(n, cls.end_rows(n), first, values, width)
+        out._set(n, first, values, width)
         return out
 
-    def _fill(self, n: int, rows: np.ndarray, first: np.ndarray, values: np.ndarray, width: int) -> None:
-        self.start = np.empty(n, dtype=int)
-        self.values = np.empty((n, values.shape[1]))
-        self.start[rows], self.values[rows] = first, values
-        self._finish(rows.size // 2, width)
+    def _set(self, n: int, first: np.ndarray, values: np.ndarray, width: int) -> None:
+        self.n, self.width, self.edge = n, width, first.size // 2
+        self._first, self._values = first, values  # the end rows, left then right
+        edge, k1 = self.edge, values.shape[1]
+        # the end rows as two dense blocks, over the columns they reach
+        self._left_columns = int(first[edge - 1]) + k1
+        self._right_start = int(first[edge])
+        self._left = self._block(slice(0, edge), 0, self._left_columns)
+        self._right = self._block(slice(edge, None), self._right_start, width)
 
-    def _finish(self, edge: int, width: int) -> None:
-        n, k1 = self.values.shape
-        if n > 2 * edge:
-            self.start[edge : n - edge] = self.start[edge - 1] + np.arange(1, n - 2 * edge + 1)
-            self.values[edge : n - edge] = self.values[edge - 1]
-        self.edge, self.width = edge, width
-        # the end rows as two small dense blocks, over the columns they reach
-        self._left_columns = int(self.start[edge - 1]) + k1
-        self._right_start = int(self.start[n - edge])
-        self._left = self._dense(np.arange(edge), 0, self._left_columns)
-        self._right = self._dense(np.arange(n - edge, n), self._right_start, width)
-
-    def _dense(self, rows: np.ndarray, first: int, stop: int) -> np.ndarray:
-        block = np.zeros((rows.size, stop - first))
-        block[np.arange(rows.size)[:, None], self.start[rows, None] - first + np.arange(self.values.shape[1])] = \
-            self.values[rows]
+    def _block(self, rows: slice, first_column: int, stop: int) -> np.ndarray:
+        first, values = self._first[rows], self._values[rows]
+        block = np.zeros((first.size, stop - first_column))
+        block[np.arange(first.size)[:, None], first[:, None] - first_column + np.arange(values.shape[1])] = values
         return block
+
+    @property
+    def start(self) -> np.ndarray:
+        """First column of every row, (n,)."""
+        edge, n = self.edge, self.n
+        out = np.empty(n, dtype=int)
+        out[:edge], out[n - edge :] = self._first[:edge], self._first[edge:]
+        out[edge : n - edge] = self._first[edge - 1] + np.arange(1, n - 2 * edge + 1)
+        return out
+
+    @property
+    def values(self) -> np.ndarray:
+        """The non-zero values of every row, (n, k + 1)."""
+        edge, n = self.edge, self.n
+        out = np.empty((n, self._values.shape[1]))
+        out[:edge], out[n - edge :] = self._values[:edge], self._values[edge:]
+        out[edge : n - edge] = self._values[edge - 1]
+        return out
 
     @property
     def columns(self) -> np.ndarray:
         """Column of every entry, (n, k + 1)."""
-        return self.start[:, None] + np.arange(self.values.shape[1])
+        return self.start[:, None] + np.arange(self._values.shape[1])
 
     def stretched(self, n: int) -> "_BandedDesign":
         """The same design for ``n`` uniform samples (this one and ``n`` having at least ``2 EDGE``):
         B-spline values on uniform knots do not depend on the spacing, so the end rows are this one's,
         the right ones shifted by the extra (or fewer) columns."""
-        edge, extra = self.EDGE, n - self.values.shape[0]
-        assert min(n, self.values.shape[0]) >= 2 * edge, "stretch a design with uniform rows inside"
+        extra = n - self.n
+        assert min(n, self.n) >= 2 * self.EDGE, "stretch a design with uniform rows inside"
         out = object.__new__(_BandedDesign)
-        out.start = np.empty(n, dtype=int)
-        out.values = np.empty((n, self.values.shape[1]))
-        out.start[:edge], out.values[:edge] = self.start[:edge], self.values[:edge]
-        out.start[-edge:], out.values[-edge:] = self.start[-edge:] + extra, self.values[-edge:]
-        out._finish(edge, self.width + extra)
+        out.n, out.width, out.edge = n, self.width + extra, self.edge
+        out._first = np.r_[self._first[: self.edge], self._first[self.edge :] + extra]
+        out._values, out._left, out._left_columns, out._right = self._values, self._left, self._left_columns, self._right
+        out._right_start = self._right_start + extra
         return out
 
     def __matmul__(self, c: np.ndarray) -> np.ndarray:
         """The matrix times coefficients ``c`` (columns, p) -> (n, p)."""
-        n, k1 = self.values.shape
-        edge = self.edge
+        n, edge = self.n, self.edge
         out = np.empty((n, c.shape[1]))
         out[:edge] = self._left @ c[: self._left_columns]
         out[n - edge :] = self._right @ c[self._right_start :]
         inner = n - 2 * edge
         if inner > 0:  # the same row, shifted: k + 1 slices of c
-            s, v = self.start[edge], self.values[edge]
+            s, v = int(self._first[edge - 1]) + 1, self._values[edge - 1]
             acc = out[edge : n - edge]
             np.multiply(c[s : s + inner], v[0], out=acc)
-            for j in range(1, k1):
+            for j in range(1, v.size):
                 acc += v[j] * c[s + j : s + j + inner]
         return out
 
     def toarray(self) -> np.ndarray:
         """The dense matrix, (n, columns)."""
-        return self._dense(np.arange(self.values.shape[0]), 0, self.width)
+        dense = np.zeros((self.n, self.width))
+        dense[np.arange(self.n)[:, None], self.columns] = self.values
+        return dense
 
 
 #: Sample count of the designs and factors that longer grids stretch (:meth:`_BandedDesign.stretched`).
@@ -370,15 +380,15 @@ def _knots(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Knots of the quintic not-a-knot spline through ``n`` uniform samples of [0, 1] (n + 6,), and of its antiderivative."""
     u = np.linspace(0.0, 1.0, n)
     h = (_K + 1) // 2  # not-a-knot: the samples nearest each end are not knots
-    t5 = np.r_[np.full(_K + 1, u[0]), u[h:-h], np.full(_K + 1, u[-1])]
-    return t5, np.r_[t5[0], t5, t5[-1]]
+    t5 = np.concatenate([np.zeros(_K + 1), u[h:-h], np.ones(_K + 1)])
+    return t5, np.concatenate([[0.0], t5, [1.0]])
 
 
 def _factors(design: _BandedDesign) -> tuple[np.ndarray, np.ndarray]:
     """LU factors (LAPACK band storage) and pivots of a collocation matrix."""
     from scipy.linalg.lapack import dgbtrf
 
-    n = design.values.shape[0]
+    n = design.n
     # LAPACK band storage ab[2k + i - j, j] = A[i, j], filled through its flat (column-major) view
     ab = np.zeros((3 * _K + 1, n), order="F")
     columns = design.columns
