@@ -42,6 +42,7 @@ __all__ = [
     "register",
     "check",
     "property_report",
+    "property_verdicts",
     "required_properties",
     "PROPERTY_IDS",
     "PROPERTY_TITLES",
@@ -288,12 +289,14 @@ class Property:
         title: What it says, in one line.
         decide: ``Neighbourhood -> PropertyResult``; its docstring says what is computed.
         needed_by: The planner methods that rely on it (``"exact"``, ``"paper"``).
+        uses: The properties whose verdicts it reads (``Neighbourhood.results``), registered before it.
     """
 
     id: str
     title: str
     decide: Callable[[Neighbourhood], PropertyResult]
     needed_by: tuple[str, ...] = ()
+    uses: tuple[str, ...] = ()
 
 
 #: Every property, in the order they are checked and reported.
@@ -301,13 +304,16 @@ REGISTRY: dict[str, Property] = {}
 _BOTH = ("exact", "paper")
 
 
-def register(pid: str, title: str, needed_by: tuple[str, ...] = ()):
-    """Decorator: add a property function to :data:`REGISTRY` under ``pid``."""
+def register(pid: str, title: str, needed_by: tuple[str, ...] = (), uses: tuple[str, ...] = ()):
+    """Decorator: add a property function to :data:`REGISTRY` under ``pid`` (``uses``: see :class:`Property`)."""
 
     def add(fun: Callable[[Neighbourhood], PropertyResult]):
         if pid in REGISTRY:
             raise ValueError(f"property '{pid}' registered twice")
-        REGISTRY[pid] = Property(pid, title, fun, needed_by)
+        unknown = [u for u in uses if u not in REGISTRY]
+        if unknown:
+            raise ValueError(f"property '{pid}' uses {', '.join(unknown)}, not registered before it")
+        REGISTRY[pid] = Property(pid, title, fun, needed_by, uses)
         return fun
 
     return add
@@ -497,7 +503,7 @@ def _gravity_stiffness(nb: Neighbourhood) -> PropertyResult:
     return _jacobian_property(nb, "vii", lambda: nb.origin_derivatives[2][nx:, nx:], "dG_s/dq_s", nb.scale_G)
 
 
-@register("viii", "d(M_sx^-1 G_s)/dq_s invertible at the origin", _BOTH)
+@register("viii", "d(M_sx^-1 G_s)/dq_s invertible at the origin", _BOTH, uses=("vi",))
 def _static_gain(nb: Neighbourhood) -> PropertyResult:
     """``∂(M_sx⁻¹ G_s)/∂q_s`` at the origin; its negative is K (shape to external acceleration), K⁰ = K⁻¹."""
     nx, ns = nb.nx, nb.ns
@@ -519,7 +525,7 @@ def _mss_rank(nb: Neighbourhood) -> PropertyResult:
     return _rank_property(nb, "ix", nb.inertia[:, nb.nx :, nb.nx :], "M_ss")
 
 
-@register("x", "d(M_ss^-1 G_s)/dq_s invertible at the origin")
+@register("x", "d(M_ss^-1 G_s)/dq_s invertible at the origin", uses=("ix",))
 def _zero_dynamics_stiffness(nb: Neighbourhood) -> PropertyResult:
     """``∂(M_ss⁻¹ G_s)/∂q_s`` at the origin, with the zero-dynamics eigenvalues ±sqrt(eig(−J))."""
     if not nb.results["ix"].holds:
@@ -536,7 +542,7 @@ def _zero_dynamics_stiffness(nb: Neighbourhood) -> PropertyResult:
     return x
 
 
-@register("xi", "M_ss^-1 M_sx non-zero at the origin")
+@register("xi", "M_ss^-1 M_sx non-zero at the origin", uses=("ix",))
 def _shape_follows_external(nb: Neighbourhood) -> PropertyResult:
     """``max |M_ss⁻¹ M_sx|`` at the origin."""
     nx, ns = nb.nx, nb.ns
@@ -574,7 +580,8 @@ def _com_height_above_output(system: System) -> float:
     return float(-gravity @ (com - output)) / max(float(np.sqrt(gravity @ gravity)), 1e-300)
 
 
-@register("hyperbolic", "zero dynamics hyperbolic, with an unstable rate lambda > 0", ("exact",))
+@register("hyperbolic", "zero dynamics hyperbolic, with an unstable rate lambda > 0", ("exact",),
+          uses=("ix", "vii"))
 def _hyperbolic(nb: Neighbourhood) -> PropertyResult:
     """Zero-dynamics rates λ of the output-form constraint at the origin (the stable inversion's).
 
@@ -631,7 +638,11 @@ def required_properties(method: str) -> tuple[str, ...]:
     return tuple(pid for pid, p in REGISTRY.items() if method in p.needed_by)
 
 
-def check(system: System, *, samples: int = 24, radius: float = 0.1, seed: int = 0) -> PropertyReport:
+#: :func:`check`'s default neighbourhood: samples, half-width [rad] or [m], seed.
+_SAMPLES, _RADIUS, _SEED = 24, 0.1, 0
+
+
+def check(system: System, *, samples: int = _SAMPLES, radius: float = _RADIUS, seed: int = _SEED) -> PropertyReport:
     """Check kinetic symmetry, properties (i)–(xi) of METHOD.md §2 and what the exact planner needs.
 
     Every property of :data:`REGISTRY` is decided in order on one :class:`Neighbourhood`.
@@ -643,24 +654,61 @@ def check(system: System, *, samples: int = 24, radius: float = 0.1, seed: int =
             [rad] or [m]; external variables are sampled over ±1.
         seed: Seed of the neighbourhood samples.
     """
-    nb = Neighbourhood(system, samples, radius, seed)
+    return _report(_decide(Neighbourhood(system, samples, radius, seed), PROPERTY_IDS))
+
+
+def _decide(nb: Neighbourhood, ids) -> Neighbourhood:
+    """Decide the properties ``ids`` not decided yet on ``nb``, with those they use, in registry order."""
+    wanted = set(ids)
+    unknown = sorted(wanted - REGISTRY.keys())
+    if unknown:
+        raise KeyError(f"no property {', '.join(map(repr, unknown))}; valid: {', '.join(PROPERTY_IDS)}")
+    for pid in reversed(PROPERTY_IDS):  # later properties use earlier ones only
+        if pid in wanted:
+            wanted.update(REGISTRY[pid].uses)
     for pid, prop in REGISTRY.items():
-        nb.results[pid] = prop.decide(nb)
-    c = system.coordinates
+        if pid in wanted and pid not in nb.results:
+            nb.results[pid] = prop.decide(nb)
+    return nb
+
+
+def _report(nb: Neighbourhood) -> PropertyReport:
+    system, c = nb.system, nb.system.coordinates
     eq = system.equilibrium
     origin_names = {c.independent[k]: float(eq.r[k]) for k in c.shape} if eq is not None else {}
-    return PropertyReport(system.name, nb.ext_names, nb.shape_names, tuple(nb.results.values()), origin_names)
+    verdicts = tuple(nb.results[pid] for pid in PROPERTY_IDS)
+    return PropertyReport(system.name, nb.ext_names, nb.shape_names, verdicts, origin_names)
 
 
 #: Reports already computed with the default arguments, per System.
 _REPORTS: "weakref.WeakKeyDictionary[System, PropertyReport]" = weakref.WeakKeyDictionary()
+#: The neighbourhood of :func:`check`'s default arguments, per System, with the verdicts decided on it so far.
+_NEIGHBOURHOODS: "weakref.WeakKeyDictionary[System, Neighbourhood]" = weakref.WeakKeyDictionary()
+
+
+def _default_neighbourhood(system: System) -> Neighbourhood:
+    nb = _NEIGHBOURHOODS.get(system)
+    if nb is None:
+        nb = _NEIGHBOURHOODS[system] = Neighbourhood(system, _SAMPLES, _RADIUS, _SEED)
+    return nb
+
+
+def property_verdicts(system: System, ids) -> dict[str, PropertyResult]:
+    """The verdicts on the properties ``ids`` (e.g. :func:`required_properties`), by id.
+
+    Decided with :func:`check`'s default arguments, with the properties they use, once per
+    System and then cached: a planner pays for what it needs, and :func:`property_report`
+    later for the rest only. The verdicts are :func:`check`'s.
+    """
+    nb = _decide(_default_neighbourhood(system), ids)
+    return {pid: nb.results[pid] for pid in ids}
 
 
 def property_report(system: System) -> PropertyReport:
     """:func:`check` with its default arguments, computed once per System and then cached."""
     report = _REPORTS.get(system)
     if report is None:
-        report = _REPORTS[system] = check(system)
+        report = _REPORTS[system] = _report(_decide(_default_neighbourhood(system), PROPERTY_IDS))
     return report
 
 

@@ -66,6 +66,36 @@ def test_inertia_derivatives_from_christoffel_symbols_are_pinocchios(name):
                                atol=1e-14 * scale)
 
 
+def test_properties_use_only_verdicts_registered_before_them():
+    from shapeplan.properties import REGISTRY, register
+
+    order = list(PROPERTY_IDS)
+    for pid, prop in REGISTRY.items():
+        assert all(order.index(u) < order.index(pid) for u in prop.uses), pid
+    assert REGISTRY["viii"].uses == ("vi",) and REGISTRY["hyperbolic"].uses == ("ix", "vii")
+    with pytest.raises(ValueError, match="uses later_one, not registered before it"):
+        register("early_one", "a property using one not registered yet", uses=("later_one",))(lambda nb: None)
+    assert "early_one" not in REGISTRY
+
+
+def test_verdicts_decide_what_is_asked_and_what_it_uses_once():
+    # a planner's verdicts first, then the whole report: the same verdicts as check(), each decided once
+    from shapeplan.properties import _NEIGHBOURHOODS, property_report, property_verdicts, required_properties
+
+    system = shapeplan.load("ballbot")
+    paper = property_verdicts(system, required_properties("paper"))
+    assert list(paper) == list(required_properties("paper"))
+    assert set(_NEIGHBOURHOODS[system].results) == set(required_properties("paper"))
+    exact = property_verdicts(system, ["hyperbolic"])
+    assert set(_NEIGHBOURHOODS[system].results) == set(required_properties("paper")) | {"ix", "hyperbolic"}
+    assert paper["viii"] is property_verdicts(system, ["viii"])["viii"]  # cached, not decided again
+    reference = shapeplan.check(system)
+    assert exact["hyperbolic"].to_dict() == reference["hyperbolic"].to_dict()
+    assert property_report(system).to_dict() == reference.to_dict()
+    with pytest.raises(KeyError, match="no property 'xii'; valid: kinetic_symmetry"):
+        property_verdicts(system, ["xii"])
+
+
 def test_ballbot_static_gain_matches_closed_form():
     # METHOD eq. 14: K = m_b g l / ((m_w + m_b) r^2 + I_w + m_b r l), robots/README.md parameters.
     m_w, I_w, r, m_b, l, g = 2.44, 0.0174, 0.1058, 51.66, 0.69, 9.81
