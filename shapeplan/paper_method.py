@@ -128,10 +128,9 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
     scale_res = 1.0 / (size * np.sqrt(n_fit))
     prior = PRIOR_WEIGHT / np.abs(K0).max()
     W = double_integration_operator(t)
-    free_motion = y[0] + (t - t[0])[:, None] * yd[0]
+    drift = y[0] + (t - t[0])[:, None] * yd[0] - y  # the output's error with no acceleration at all
     K = K0.copy()
     passes, settled, change, cost = 0, False, np.inf, np.nan
-    stacked_rhs_prior = prior * K0.ravel()
     for passes in range(1, MAX_PASSES + 1):
         qs_ref = ydd @ K.T
         coefficients = output_coefficients(system, qs_ref, y3 @ K.T)
@@ -144,10 +143,15 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
         a0 = -np.einsum("nkl,nl->nk", B_inv, h_ref)
         E = A[:, :, :, None] * y4[:, None, None, :] + lin.G0[None, :, :, None] * ydd[:, None, None, :]
         da = -np.einsum("nkl,nlij->nkij", B_inv, E)  # (N, p, m, m): ∂a/∂K_ij
-        J = scale_res * np.einsum("ab,bkij->akij", W, da).reshape(-1, m * m)
-        r0 = scale_res * (W @ a0 + free_motion - y).ravel()
-        x, *_ = np.linalg.lstsq(np.vstack([J, prior * np.eye(m * m)]), np.r_[-r0, stacked_rhs_prior], rcond=None)
-        cost = float(np.sum((J @ x + r0) ** 2) + np.sum((prior * (x - K0.ravel())) ** 2))
+        # residual = J x + r0 over the nodes, prior (x − vec K⁰) for the pull; normal equations
+        # from one Gram matrix of [J, r0] (m² + 1 columns)
+        n = t.size
+        Jr = (W @ np.concatenate([da.reshape(n, -1, m * m), a0[:, :, None]], axis=2).reshape(n, -1)).reshape(n, -1, m * m + 1)
+        Jr[:, :, -1] += drift
+        Jr = scale_res * Jr.reshape(-1, m * m + 1)
+        gram = Jr.T @ Jr
+        x = np.linalg.solve(gram[:-1, :-1] + prior**2 * np.eye(m * m), prior**2 * K0.ravel() - gram[:-1, -1])
+        cost = float(gram[-1, -1] + 2 * x @ gram[:-1, -1] + x @ gram[:-1, :-1] @ x + prior**2 * np.sum((x - K0.ravel()) ** 2))
         K_new = x.reshape(m, m)
         previous, change = change, float(np.abs(K_new - K).max() / np.abs(K0).max())
         K = K_new

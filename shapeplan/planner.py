@@ -18,6 +18,7 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -72,6 +73,43 @@ def _coupling_along(system: System, t, qs, dqs, stride: int) -> np.ndarray:
         return M_sx
     k = min(5, idx.size - 1)
     return make_interp_spline(t[idx], M_sx.reshape(idx.size, -1), k=k)(t).reshape(t.size, *M_sx.shape[1:])
+
+
+def _interpolate_uniform(start: float, step: float, values: np.ndarray, t: np.ndarray, points: int = 6) -> np.ndarray:
+    """Local Lagrange interpolation of samples on a uniform grid: degree ``points − 1``, error O(step^points).
+
+    Each time uses the ``points`` samples around it (shifted inwards at the ends), so the cost
+    is O(N points) numpy work and no spline has to be built.
+
+    Args:
+        start, step: First node and node spacing [s] (n nodes).
+        values: Samples at the nodes, (n, ...), n >= ``points``.
+        t: Times to interpolate at [s], (N,).
+
+    Returns:
+        (N, ...).
+    """
+    n = values.shape[0]
+    u = (np.asarray(t, float) - start) / step
+    first = np.clip(np.floor(u).astype(int) - (points // 2 - 1), 0, n - points)
+    s = u - first  # position within the stencil, in node spacings
+    # Lagrange basis polynomials in power form: L_j(s) = Σ_d C[d, j] s^d (inverse Vandermonde)
+    powers = np.empty((s.size, points))
+    powers[:, 0] = 1.0
+    for d in range(1, points):
+        powers[:, d] = powers[:, d - 1] * s
+    weights = powers @ _lagrange_power_basis(points)
+    flat = values.reshape(n, -1)
+    out = weights[:, :1] * np.take(flat, first, axis=0)
+    for j in range(1, points):
+        out += weights[:, j : j + 1] * np.take(flat, first + j, axis=0)
+    return out.reshape(s.size, *values.shape[1:])
+
+
+@lru_cache(maxsize=4)
+def _lagrange_power_basis(points: int) -> np.ndarray:
+    """Coefficients ``C[d, j]`` of the Lagrange basis on nodes 0..points−1: ``L_j(s) = Σ_d C[d, j] s^d``."""
+    return np.linalg.inv(np.vander(np.arange(points, dtype=float), points, increasing=True))
 
 
 def _through_dynamics(system: System, qs, dqs, ddqs, M_sx, d) -> tuple[np.ndarray, np.ndarray]:
@@ -212,9 +250,8 @@ def _solve_paper(system: System, trajectory: Trajectory, lin, dt: float, maps: s
     d = trajectory.derivatives(t)
     Kq, Kv, Ka = fit.K
     qs, dqs, ddqs = d[2] @ Kq.T, d[3] @ Kq.T, d[4] @ Kq.T
-    if fit.coupling is not None:  # M_sx at the fit's nodes, from the last pass: smooth in time
-        M_sx = make_interp_spline(fit.nodes, fit.coupling.reshape(fit.nodes.size, -1), k=5)(t).reshape(
-            t.size, *fit.coupling.shape[1:])
+    if fit.coupling is not None:  # M_sx at the fit's (uniform) nodes, from the last pass: smooth in time
+        M_sx = _interpolate_uniform(fit.nodes[0], fit.nodes[1] - fit.nodes[0], fit.coupling, t)
     else:
         M_sx = _coupling_along(system, t, qs, dqs, stride=max(1, int(0.1 / dt)))
     a_internal = None
