@@ -322,16 +322,22 @@ class _BandedDesign:
         return self.start[:, None] + np.arange(self._values.shape[1])
 
     def stretched(self, n: int) -> "_BandedDesign":
-        """The same design for ``n`` uniform samples (this one and ``n`` having at least ``2 EDGE``):
-        B-spline values on uniform knots do not depend on the spacing, so the end rows are this one's,
-        the right ones shifted by the extra (or fewer) columns."""
-        extra = n - self.n
-        assert min(n, self.n) >= 2 * self.EDGE, "stretch a design with uniform rows inside"
+        """The same design for ``n`` uniform samples (this one having ``2 EDGE`` rows or more, ``n`` at least
+        :data:`_MIN_STRETCH`): B-spline values on uniform knots do not depend on the spacing, so the end rows
+        are this one's (fewer of them on a shorter grid), the right ones shifted by the extra (or fewer) columns."""
+        extra, edge = n - self.n, min(self.edge, (n + 1) // 2)
+        assert self.n >= 2 * self.EDGE and n >= _MIN_STRETCH, "stretch a design with uniform rows inside"
         out = object.__new__(_BandedDesign)
-        out.n, out.width, out.edge = n, self.width + extra, self.edge
-        out._first = np.r_[self._first[: self.edge], self._first[self.edge :] + extra]
-        out._values, out._left, out._left_columns, out._right = self._values, self._left, self._left_columns, self._right
-        out._right_start = self._right_start + extra
+        out.n, out.width, out.edge = n, self.width + extra, edge
+        # a shorter grid than two of these edges keeps the outer end rows, and the parts of the blocks they reach
+        left, right = slice(0, edge), slice(2 * self.edge - edge, 2 * self.edge)
+        out._first = np.concatenate([self._first[left], self._first[right] + extra])
+        out._values = np.concatenate([self._values[left], self._values[right]])
+        out._left_columns = int(out._first[edge - 1]) + self._values.shape[1]
+        out._left = self._left[:edge, : out._left_columns]
+        skipped = int(self._first[right.start]) - self._right_start  # columns before the kept right rows
+        out._right = self._right[self.edge - edge :, skipped:]
+        out._right_start = self._right_start + skipped + extra
         return out
 
     def __matmul__(self, c: np.ndarray) -> np.ndarray:
@@ -358,12 +364,15 @@ class _BandedDesign:
 
 #: Sample count of the designs and factors that longer grids stretch (:meth:`_BandedDesign.stretched`).
 _REFERENCE_SAMPLES = 4 * _BandedDesign.EDGE
+#: The fewest samples whose designs are stretched ones: the rows that see the repeated end knots are
+#: the first and last 10 (degree 7), and stretching keeps at least half of the grid's rows at each end.
+_MIN_STRETCH = 48
 
 
 def _designs(n: int) -> tuple[_BandedDesign, ...]:
     """Design matrices of the quintic not-a-knot spline through ``n`` uniform samples of [0, 1] and
     of its first two antiderivatives, at the samples: (n, n), (n, n + 1), (n, n + 2)."""
-    if n >= 2 * _BandedDesign.EDGE and n != _REFERENCE_SAMPLES:
+    if n >= _MIN_STRETCH and n != _REFERENCE_SAMPLES:
         return tuple(d.stretched(n) for d in _reference()[0])
     u = np.linspace(0.0, 1.0, n)
     t5, t6 = _knots(n)

@@ -72,7 +72,7 @@ def test_banded_design_is_scipys_design_matrix(n, extra):
                                rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("n", [30, 100, _REFERENCE_SAMPLES, 1001])
+@pytest.mark.parametrize("n", [30, 48, 63, 64, 100, _REFERENCE_SAMPLES, 1001])
 def test_integration_designs_are_scipys_design_matrices(n):
     # computed in one recurrence (short grids), the reference's, or the reference's stretched or shrunk
     from scipy.interpolate import BSpline
