@@ -21,14 +21,17 @@ constant m×m maps fitted by Levenberg–Marquardt from ``K⁰`` to the cost (22
    of the cost. A weak pull towards K⁰ (weight :data:`PRIOR_WEIGHT`, relative) fixes
    those directions and changes nothing measurable in the others.
 
-So ``maps="tied"`` (the default) fits one map ``K = K_q = K_q̇ = K_q̈`` by
-Levenberg–Marquardt from K⁰ to the *position* error of eq. (18) integrated twice from the
+So ``maps="tied"`` (the default) fits one map ``K = K_q = K_q̇ = K_q̈`` from K⁰ to the
+*position* error of eq. (18) integrated twice from the
 desired initial state, on a grid of :data:`FIT_STEP` seconds (the integrand is smooth on the
 scale of seconds, so the result does not depend on the output sample period), normalised
 by the motion's size so that tolerances are unit-free; the dynamics' coefficients come from
 Pinocchio along the current plan and are refreshed until K is a fixed point (see
-:func:`_fit_tied`). Its internal and physical errors coincide. ``maps="free"`` is the paper as written (three maps, cost (22) by Gauss–Legendre
-quadrature), kept to show the degeneracy: its internal and physical errors differ.
+:func:`_fit_tied`; with the coefficients held the problem is linear in K, so the minimiser
+Levenberg–Marquardt would reach is solved for directly). Its internal and physical errors
+coincide. ``maps="free"`` is the paper as written (three maps, cost (22) by Gauss–Legendre
+quadrature, Levenberg–Marquardt), kept to show the degeneracy: its internal and physical
+errors differ.
 """
 
 from __future__ import annotations
@@ -72,11 +75,15 @@ class PaperFit:
             [rad/s^2 per m/s^4].
         K0: The initial guess (inverse static Jacobian), (m, m).
         maps: ``"tied"`` or ``"free"``.
-        cost: Final normalised cost (mean square residual / mean square ÿ_d).
+        cost: Final cost: for ``"free"`` the normalised acceleration residual (mean square
+            residual / mean square ÿ_d), for ``"tied"`` the sum of squares of the normalised
+            position residual and the pull towards K⁰.
         iterations: For ``"tied"``: evaluations of the dynamics' coefficients with Pinocchio
             (passes of the fixed point); for ``"free"``: function evaluations of Levenberg–Marquardt.
-        status: scipy's status code; ``message`` its text.
-        result: The raw ``scipy.optimize.OptimizeResult``.
+        status: For ``"free"``: scipy's status code; for ``"tied"``: 1 when K settled as a fixed
+            point, else 0. ``message`` says which.
+        result: For ``"free"``: the raw ``scipy.optimize.OptimizeResult``; for ``"tied"``:
+            ``None`` (each pass is one linear least-squares solve).
         nodes, coupling: For ``"tied"``: the fit's time nodes [s] (M,) and M_sx along the
             final plan there (M, m, m), from Pinocchio (reused to judge the plan).
     """
@@ -106,7 +113,7 @@ def _quadrature(duration: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: float) -> PaperFit:
-    """The tied map K by Levenberg–Marquardt from K⁰ on the position error (module docstring).
+    """The tied map K from K⁰ by least squares on the position error (module docstring).
 
     The constraint's coefficients (B, A and h_s of :mod:`shapeplan.dynamic_constraint`)
     depend on the plan only through the small shape ``K ÿ_d``: they are evaluated with
@@ -179,7 +186,7 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
 def fit_paper_maps(
     system: System, trajectory: Trajectory, lin: Linearization, *, maps: str = "tied", tol: float = 1e-12
 ) -> PaperFit:
-    """Fit the paper's constant maps by Levenberg–Marquardt from K⁰ (see module docstring)."""
+    """Fit the paper's constant maps from K⁰ (see module docstring); ``tol`` is Levenberg–Marquardt's, for the free maps."""
     if maps not in MAPS:
         raise ValueError(f"maps must be one of {MAPS}, got {maps!r}")
     if maps == "tied":
