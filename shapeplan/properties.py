@@ -1,14 +1,18 @@
 """``check``: kinetic symmetry, properties (i)–(xi) of METHOD.md §2 and the exact planner's need, each with evidence.
 
 The checker is a registry (:data:`REGISTRY`): one function per property, registered with
-:func:`register` under its id with its title and the planners that need it, evaluated in
-order on one :class:`Neighbourhood`. Besides (i)–(xi), ``hyperbolic`` checks what the exact
+:func:`register` under its id with its title, the planners that need it and the verdicts
+it builds on, evaluated in order on one :class:`Neighbourhood` (all of them by :func:`check`,
+those a planner needs by :func:`property_verdicts`). Besides (i)–(xi), ``hyperbolic`` checks what the exact
 planner (stable inversion) needs: zero dynamics about the upright with unstable rates λ > 0.
 
 Everything is evaluated in the System's decoupled coordinates, about the upright
 equilibrium the loader found (not the zero configuration), on a neighbourhood sampled with
-a seeded generator. Derivatives of gravity and inertia are Pinocchio's analytic ones
-(:meth:`System.gravity_jacobian`, :meth:`System.mass_derivatives`).
+a seeded generator. Derivatives of gravity and inertia are analytic: Pinocchio's gravity
+derivatives (:meth:`System.gravity_jacobian`), and the inertia's from the Christoffel symbols
+that one batched RNEA over a few velocities gives (:meth:`System.mass_derivatives`, Pinocchio's
+RNEA derivatives, for charts that bend the coordinates). Each quantity is evaluated in one
+batched call at the origin and the samples together.
 
 Tolerances (all relative, so that the verdict does not depend on units or robot size):
 
@@ -401,7 +405,7 @@ def _gravity_symmetry(nb: Neighbourhood) -> PropertyResult:
 
 @register("iv", "M_xx constant", _BOTH)
 def _mxx_constant(nb: Neighbourhood) -> PropertyResult:
-    """``∂M_xx/∂q_s`` (Pinocchio's RNEA derivatives) vanishes at 8 samples."""
+    """``∂M_xx/∂q_s`` (analytic: ``Neighbourhood.inertia_derivatives``) vanishes at 8 samples."""
     nx, ns = nb.nx, nb.ns
     dMxx = float(np.abs(nb.inertia_derivatives[:, nx:, :nx, :nx]).max()) if nx and ns else 0.0
     return _result(
