@@ -44,6 +44,8 @@ __all__ = [
 
 #: Linearisations already computed, per System (a System's model does not change after loading).
 _LINEARIZATIONS: "weakref.WeakKeyDictionary[System, Linearization]" = weakref.WeakKeyDictionary()
+#: Systems whose output :func:`check_output` accepted (the output map is fixed at loading).
+_INVERTIBLE_OUTPUTS: "weakref.WeakSet[System]" = weakref.WeakSet()
 
 
 @dataclass(frozen=True)
@@ -93,7 +95,9 @@ def inverse_batched(M: np.ndarray) -> np.ndarray:
 
 
 def check_output(system: System) -> None:
-    """Refuse systems whose output the planners cannot invert."""
+    """Refuse systems whose output the planners cannot invert (checked once per System)."""
+    if system in _INVERTIBLE_OUTPUTS:
+        return
     if system.output_nonlinearity > 1e-9:
         raise PlanningError(
             f"the output (position of link '{system.output_link}') is not a linear function of the coordinates "
@@ -104,6 +108,7 @@ def check_output(system: System) -> None:
             f"the output (position of link '{system.output_link}') is not moved independently by the external "
             f"variables (C_x = {system.C_x.tolist()}): pick another output_link in the sidecar"
         )
+    _INVERTIBLE_OUTPUTS.add(system)
 
 
 def output_coupling(system: System, M_sx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
