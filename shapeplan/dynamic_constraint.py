@@ -564,3 +564,13 @@ def output_linearization(system: System) -> Linearization:
     if lin is None:
         lin = _LINEARIZATIONS[system] = linearize(system)
     return lin
+
+
+def prepare_integration() -> None:
+    """Build the tables every uniform grid's integrator is stretched from (about 1 ms, once).
+
+    They depend on nothing but the spline's degree; the planners build them when they are
+    imported, so that the first plan does not (the checker, which does not integrate, never does).
+    """
+    _reference()
+    _unit_double_integration(_CARDINAL_SAMPLES)

@@ -378,6 +378,11 @@ def load(
     system.effort_limits = _effort_limits(description, model, B_full)
     for k, name in enumerate(input_names if rerooted is not None else ()):  # drive joints the ground model removed
         system.effort_limits[k] = min(system.effort_limits[k], rerooted.drive_limits.get(name, np.inf))
+    # The verdicts the planners need are the model's: decided (and cached) with it, so that no
+    # plan pays for them; shapeplan.check reports them with the rest.
+    from .properties import property_verdicts, required_properties
+
+    property_verdicts(system, tuple(dict.fromkeys(required_properties("exact") + required_properties("paper"))))
     return system
 
 

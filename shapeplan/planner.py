@@ -25,6 +25,7 @@ from scipy.interpolate import make_interp_spline
 
 from .dynamic_constraint import (
     check_output,
+    prepare_integration,
     external_from_output,
     integrate_twice,
     output_constraint,
@@ -34,7 +35,7 @@ from .dynamic_constraint import (
 from .errors import PlanningError, PropertyError, TrajectoryError
 from .inversion import solve_stable_inversion
 from .paper_method import MAPS, fit_paper_maps
-from .properties import property_report, required_properties
+from .properties import property_verdicts, required_properties
 from .shape_plan import PlanStatus, ShapePlan
 from .system import System
 from .trajectories import Trajectory
@@ -43,6 +44,8 @@ from .validation import validate_plan_inputs
 __all__ = ["plan", "evaluate_output", "METHODS", "SOLVERS", "PlannerResult", "PlanStatus", "InitialStateWarning"]
 
 METHODS = ("exact", "paper")
+
+prepare_integration()
 
 
 class InitialStateWarning(UserWarning):
@@ -136,9 +139,8 @@ def _through_dynamics(system: System, qs, dqs, ddqs, M_sx, d) -> tuple[np.ndarra
 
 
 def _require_properties(system: System, method: str) -> None:
-    report = property_report(system)
-    for pid in required_properties(method):
-        p = report[pid]
+    verdicts = property_verdicts(system, required_properties(method))
+    for pid, p in verdicts.items():
         if not p.holds:
             raise PropertyError(
                 f"{system.name}: property ({pid}) — {p.title} — fails, and the {method} planner needs it: {p.reason}",

@@ -225,12 +225,7 @@ class Neighbourhood:
         """M at the origin and at every sample, (1 + samples, n, n): one batched RNEA without gravity."""
         def compute():
             system = self.system
-            Qf = system.to_configuration(self._at_origin_and(len(self.Q)))
-            N = Qf.shape[0]
-            # column j of M at sample s is the weightless RNEA at zero velocity and acceleration P e_j
-            MP = system._inertia_times(np.tile(Qf.T, (1, self.n)), np.repeat(system.P, N, axis=1))
-            M = (system.P.T @ MP).reshape(self.n, self.n, N).transpose(2, 0, 1)
-            return 0.5 * (M + M.transpose(0, 2, 1))
+            return system.mass_matrix(self._at_origin_and(len(self.Q)))
         return self._once("inertia", compute)
 
     @property
@@ -256,7 +251,7 @@ class Neighbourhood:
         def compute():
             system, n = self.system, self.n
             Q = self._at_origin_and(8)
-            if system._chart.general:  # a curved chart: M's derivatives through its Jacobian, sample by sample
+            if system.curved_chart:  # a curved chart: M's derivatives through its Jacobian, sample by sample
                 return system.gravity(Q), system.mass_derivatives(Q)
             J, K = np.triu_indices(n)  # velocity e_j + e_k (e_j when j = k), after v = 0
             V = np.zeros((1 + J.size, n))
@@ -579,7 +574,7 @@ def _com_height_above_output(system: System) -> float:
     if not roots or mass <= 0:
         return float("nan")
     com = sum(masses[j] * placements[j].act(coms[j]) for j in roots) / mass
-    output = pin.updateFramePlacement(model, data, system._output_frame).translation
+    output = pin.updateFramePlacement(model, data, system.output_frame).translation
     gravity = model.gravity.linear
     return float(-gravity @ (com - output)) / max(float(np.sqrt(gravity @ gravity)), 1e-300)
 

@@ -333,6 +333,17 @@ class System:
         self._fit_output()
 
     @property
+    def output_frame(self) -> int:
+        """Pinocchio frame id of the output link's frame."""
+        return self._output_frame
+
+    @property
+    def curved_chart(self) -> bool:
+        """Whether the coordinates reach Pinocchio's configuration through a curved chart (a free-flyer or
+        spherical joint), so that derivatives need its Jacobian, not the identity."""
+        return self._chart.general
+
+    @property
     def actuation(self) -> np.ndarray:
         """Actuation matrix F in these coordinates, shape (n, m) (``[I; 0]`` when (i) holds)."""
         return self.F
@@ -370,12 +381,19 @@ class System:
 
     # ------------------------------------------------------------------ full dynamics
     def mass_matrix(self, q) -> np.ndarray:
-        """Inertia matrix M(q) in [kg m^2]-type units, shape (N, n, n)."""
+        """Inertia matrix M(q) in [kg m^2]-type units, shape (N, n, n).
+
+        One sample by Pinocchio's CRBA; a batch by one weightless batched RNEA whose column j
+        at each sample is the acceleration ``P e_j`` (the same matrix, to rounding).
+        """
         q = _as_batch(q, self.n, "q")
         Qf = self.to_configuration(q)
-        out = np.empty((q.shape[0], self.n, self.n))
-        for i, qf in enumerate(Qf):
-            out[i] = self.P.T @ pin.crba(self.model, self._data, qf) @ self.P
+        N = Qf.shape[0]
+        if N == 1:
+            out = (self.P.T @ pin.crba(self.model, self._data, Qf[0]) @ self.P)[None]
+        else:
+            columns = self._inertia_times(np.tile(Qf.T, (1, self.n)), np.repeat(self.P, N, axis=1))
+            out = (self.P.T @ columns).reshape(self.n, self.n, N).transpose(2, 0, 1)
         return 0.5 * (out + out.transpose(0, 2, 1))
 
     def bias(self, q, dq) -> np.ndarray:

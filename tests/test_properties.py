@@ -79,16 +79,17 @@ def test_properties_use_only_verdicts_registered_before_them():
 
 
 def test_verdicts_decide_what_is_asked_and_what_it_uses_once():
-    # a planner's verdicts first, then the whole report: the same verdicts as check(), each decided once
+    # loading decides the planners' verdicts, and what they use; the whole report later adds the
+    # rest: the same verdicts as check(), each decided once
     from shapeplan.properties import _NEIGHBOURHOODS, property_report, property_verdicts, required_properties
 
     system = shapeplan.load("ballbot")
+    decided = _NEIGHBOURHOODS[system].results
+    assert set(decided) == set(required_properties("paper")) | {"ix", "hyperbolic"}  # hyperbolic uses ix
     paper = property_verdicts(system, required_properties("paper"))
     assert list(paper) == list(required_properties("paper"))
-    assert set(_NEIGHBOURHOODS[system].results) == set(required_properties("paper"))
+    assert paper["viii"] is decided["viii"]  # cached by the loader, not decided again
     exact = property_verdicts(system, ["hyperbolic"])
-    assert set(_NEIGHBOURHOODS[system].results) == set(required_properties("paper")) | {"ix", "hyperbolic"}
-    assert paper["viii"] is property_verdicts(system, ["viii"])["viii"]  # cached, not decided again
     reference = shapeplan.check(system)
     assert exact["hyperbolic"].to_dict() == reference["hyperbolic"].to_dict()
     assert property_report(system).to_dict() == reference.to_dict()
