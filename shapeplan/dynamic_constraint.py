@@ -352,12 +352,10 @@ class _BandedDesign:
         out[:edge] = self._left @ c[: self._left_columns]
         out[n - edge :] = self._right @ c[self._right_start :]
         inner = n - 2 * edge
-        if inner > 0:  # the same row, shifted: k + 1 slices of c
+        if inner > 0:  # the same row, shifted: a correlation of each column of c with it
             s, v = int(self._first[edge - 1]) + 1, self._values[edge - 1]
-            acc = out[edge : n - edge]
-            np.multiply(c[s : s + inner], v[0], out=acc)
-            for j in range(1, v.size):
-                acc += v[j] * c[s + j : s + j + inner]
+            for col in range(c.shape[1]):
+                out[edge : n - edge, col] = np.correlate(c[s : s + inner + v.size - 1, col], v, mode="valid")
         return out
 
     def toarray(self) -> np.ndarray:

@@ -44,7 +44,6 @@ from .dynamic_constraint import (
     Linearization,
     double_integration_operator,
     inverse_batched,
-    output_coefficients,
     output_constraint,
 )
 from .inversion import remaining_error
@@ -137,34 +136,37 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
     W = double_integration_operator(t)
     drift = y[0] + (t - t[0])[:, None] * yd[0] - y  # the output's error with no acceleration at all
     K = K0.copy()
-    passes, settled, change, cost = 0, False, np.inf, np.nan
+    passes, settled, change = 0, False, np.inf
+    rates = np.stack([ydd, y3]).reshape(-1, ydd.shape[1])  # ÿ_d and y_d⁽³⁾: the shape and its rate per K
+    C_x, C_s, G0 = system.C_x, system.C_s, lin.G0
+    eye = np.eye(m * m)
     for passes in range(1, MAX_PASSES + 1):
-        qs_ref = ydd @ K.T
-        coefficients = output_coefficients(system, qs_ref, y3 @ K.T)
-        A, M_sx = coefficients.A, coefficients.M_sx
-        B_inv = inverse_batched(coefficients.B)
-        h_ref = coefficients.h - qs_ref @ lin.G0.T  # gravity at the current shape, re-linearised around it
+        qs_ref, dqs_ref = (rates @ K.T).reshape(2, n_fit, m)
+        M_sx, M_ss, h = system.shape_coefficients(qs_ref, dqs_ref)
+        h_ref = h - qs_ref @ G0.T  # gravity at the current shape, re-linearised around it
         # The held model is affine in K: a(K) = a0 + Σ_ij K_ij da_ij, so the least-squares
         # problem of the pass is linear, and Levenberg–Marquardt's first Gauss–Newton step is its
-        # minimiser: solved directly.
-        a0 = -np.einsum("nkl,nl->nk", B_inv, h_ref)
-        E = A[:, :, :, None] * y4[:, None, None, :] + lin.G0[None, :, :, None] * ydd[:, None, None, :]
-        da = -np.einsum("nkl,nlij->nkij", B_inv, E)  # (N, p, m, m): ∂a/∂K_ij
+        # minimiser: solved directly. With B = M_sx C_x⁻¹ and A = M_ss − B C_s (dynamic_constraint),
+        # a = −B⁻¹ (A q̈_s + h) = −F (M_ss q̈_s + h) + C_s q̈_s, F = B⁻¹ = C_x M_sx⁻¹.
+        F = C_x @ inverse_batched(M_sx)
+        a0 = -np.einsum("nkl,nl->nk", F, h_ref)
+        FA, FG = F @ M_ss - C_s, F @ G0
+        da = -(FA[:, :, :, None] * y4[:, None, None, :] + FG[:, :, :, None] * ydd[:, None, None, :])  # ∂a/∂K_ij
         # residual = J x + r0 over the nodes, prior (x − vec K⁰) for the pull; normal equations
         # from one Gram matrix of [J, r0] (m² + 1 columns)
-        n = t.size
-        Jr = (W @ np.concatenate([da.reshape(n, -1, m * m), a0[:, :, None]], axis=2).reshape(n, -1)).reshape(n, -1, m * m + 1)
+        Jr = (W @ np.concatenate([da.reshape(n_fit, -1, m * m), a0[:, :, None]], axis=2).reshape(n_fit, -1))
+        Jr = Jr.reshape(n_fit, -1, m * m + 1)
         Jr[:, :, -1] += drift
         Jr = scale_res * Jr.reshape(-1, m * m + 1)
         gram = Jr.T @ Jr
-        x = np.linalg.solve(gram[:-1, :-1] + prior**2 * np.eye(m * m), prior**2 * K0.ravel() - gram[:-1, -1])
-        cost = float(gram[-1, -1] + 2 * x @ gram[:-1, -1] + x @ gram[:-1, :-1] @ x + prior**2 * np.sum((x - K0.ravel()) ** 2))
+        x = np.linalg.solve(gram[:-1, :-1] + prior**2 * eye, prior**2 * K0.ravel() - gram[:-1, -1])
         K_new = x.reshape(m, m)
         previous, change = change, float(np.abs(K_new - K).max() / np.abs(K0).max())
         K = K_new
         if remaining_error(change, previous) < PASS_TOL:
             settled = True
             break
+    cost = float(gram[-1, -1] + 2 * x @ gram[:-1, -1] + x @ gram[:-1, :-1] @ x + prior**2 * np.sum((x - K0.ravel()) ** 2))
     if not np.all(np.isfinite(K)):
         raise PlanningError("the tied map is not finite: the dynamics' coefficients along the plan are singular")
     return PaperFit(

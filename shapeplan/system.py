@@ -170,11 +170,16 @@ class Chart:
                 self.general = True
         self._lin = (np.array(lin_q, int), np.array(lin_v, int))
         self._cont = (np.array(cont_q, int), np.array(cont_v, int))
+        #: Every joint additive, in order (q = neutral + u): the common case, taken without indexing.
+        self.additive = (not self.general and not cont_q and model.nq == model.nv
+                         and lin_q == list(range(model.nq)) and lin_v == lin_q)
 
     def single(self, u: np.ndarray) -> np.ndarray:
         """``u`` (nv_full,) -> ``q`` (nq,), without batch overhead (for control loops)."""
         if self.general:
             return pin.integrate(self.model, self.neutral, u)
+        if self.additive:
+            return self.neutral + u
         q = self.neutral.copy()
         lq, lv = self._lin
         q[lq] += u[lv]
@@ -194,12 +199,15 @@ class Chart:
         N = u.shape[0]
         if self.general:
             return np.stack([pin.integrate(self.model, self.neutral, u[i]) for i in range(N)])
+        if self.additive:
+            return self.neutral + u
         q = np.tile(self.neutral, (N, 1))
         lq, lv = self._lin
         q[:, lq] = self.neutral[lq] + u[:, lv]
         cq, cv = self._cont
-        q[:, cq] = np.cos(u[:, cv])
-        q[:, cq + 1] = np.sin(u[:, cv])
+        if cq.size:
+            q[:, cq] = np.cos(u[:, cv])
+            q[:, cq + 1] = np.sin(u[:, cv])
         return q
 
 
