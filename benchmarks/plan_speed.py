@@ -4,27 +4,31 @@ All in one process, medians over ``--repeats`` runs after a warm-up, unless said
 
 1. per paper motion and method (exact; paper with tied maps), at dt = 0.01 s: the plan's own
    ``plan_time_s``, the wall time of the whole ``plan()`` call (which adds input validation
-   and the property check), and the floor: one batched inverse-dynamics pass over the
+   and looking up the property verdicts), and the floor: one batched inverse-dynamics pass over the
    plan's samples (``pin.rneaInParallel``, one thread, on the plan's own states), measured
    interleaved with the plans so that the machine's load affects both alike. Targets:
    plan_time_s <= 3x the floor; wall time exact <= 50 ms, paper <= 20 ms;
-2. the first plan in a fresh process (a subprocess per row: load, then time the first
-   ``plan()`` call and the median of the next ones). Target: first / warm <= 1.5 on the
+2. the first plan in a fresh process (three subprocesses per row, each: load, then time the
+   first ``plan()`` call and the next ones; medians). Target: first / warm <= 1.5 on the
    wall time;
-3. scaling when the horizon doubles: circle 20 s vs 40 s (one vs two revolutions), line
+3. the light start: ``python -c "import pinocchio, numpy"``, ``python -c "import shapeplan"``
+   and ``shapeplan check ballbot``, each as a whole process, interleaved. Target: the check
+   <= 2x the import;
+4. scaling when the horizon doubles: circle 20 s vs 40 s (one vs two revolutions), line
    10 s vs 20 s with twice the distance, figure-8 40 s vs 80 s. Target: wall time
    ratio time(2T) / time(T) <= 2.2 (linear in the horizon);
-4. threads of the batched dynamics: the default choice against ``SHAPEPLAN_THREADS=1`` and
+5. threads of the batched dynamics: the default choice against ``SHAPEPLAN_THREADS=1`` and
    ``=2``, on the machine as found and with two busy processes beside it (spawned by this
    script, stopped at the end), in the same run. Target: the default is never slower than
    one thread (ratio <= 1.1, timing noise allowed).
 
     python benchmarks/plan_speed.py [--repeats N] [--dt S] [--output FILE] [--json]
 
-``--json`` measures tables 1 and 2 only and prints one JSON object:
+``--json`` measures tables 1, 2 and 3 only and prints one JSON object:
 ``{"load_average": [start, end], "rows": [{"motion", "method", "samples", "plan_time_s",
 "wall_s", "batched_rnea_s", "plan_over_rnea", ...}], "first_plan": [{"motion", "method",
-"first_wall_s", "warm_wall_s", "first_over_warm", ...}]}``.
+"first_wall_s", "warm_wall_s", "first_over_warm", ...}], "start": [{"command", "median_s",
+"min_s", "over_import"}]}``.
 
 The library is measured as it is; a MISS is a finding, not a failure of this script.
 """
@@ -64,8 +68,19 @@ TARGET_RATIO = 2.2
 TARGET_FLOOR = 3.0
 #: The first plan in a fresh process may cost at most this factor over a warm one (wall time).
 TARGET_FIRST = 1.5
-#: Warm plans timed after the first one in each fresh process.
+#: Warm plans timed after the first one in each fresh process, and fresh processes per row.
 FIRST_WARM_RUNS = 5
+FIRST_PROCESSES = 3
+#: ``shapeplan check ballbot`` as a whole process may take at most this factor over importing Pinocchio and numpy.
+TARGET_START = 2.0
+#: Runs of each start-up command (interleaved).
+START_RUNS = 11
+#: The start-up commands: what the light start is measured against, and what it measures.
+START_COMMANDS = (
+    ("python -c \"import pinocchio, numpy\"", [sys.executable, "-c", "import pinocchio, numpy"]),
+    ("python -c \"import shapeplan\"", [sys.executable, "-c", "import shapeplan"]),
+    ("shapeplan check ballbot", [sys.executable, "-m", "shapeplan", "check", "ballbot"]),
+)
 #: The default threads may cost at most this factor over one thread (timing noise).
 TARGET_THREADS = 1.1
 #: Pause after a two-thread run [s], so that OpenMP's spinning worker does not slow the next run.
@@ -152,17 +167,32 @@ FIRST_PLAN = textwrap.dedent("""
 
 
 def first_plan_row(motion: str, method: str, dt: float) -> dict:
-    """First plan against warm ones, in a fresh process."""
-    out = subprocess.run([sys.executable, "-c", FIRST_PLAN, motion, method, repr(dt), str(FIRST_WARM_RUNS)],
-                         capture_output=True, text=True, check=True).stdout
-    (first_wall, first_plan), *warm = json.loads(out)
-    row = {"motion": motion, "method": method, "first_wall_s": first_wall, "first_plan_time_s": first_plan,
-           "warm_wall_s": statistics.median(w for w, _ in warm),
-           "warm_plan_time_s": statistics.median(t for _, t in warm)}
+    """First plan against warm ones, in fresh processes: medians over :data:`FIRST_PROCESSES` of them."""
+    runs = []
+    for _ in range(FIRST_PROCESSES):
+        out = subprocess.run([sys.executable, "-c", FIRST_PLAN, motion, method, repr(dt), str(FIRST_WARM_RUNS)],
+                             capture_output=True, text=True, check=True).stdout
+        runs.append(json.loads(out))
+    row = {"motion": motion, "method": method,
+           "first_wall_s": statistics.median(run[0][0] for run in runs),
+           "first_plan_time_s": statistics.median(run[0][1] for run in runs),
+           "warm_wall_s": statistics.median(w for run in runs for w, _ in run[1:]),
+           "warm_plan_time_s": statistics.median(t for run in runs for _, t in run[1:])}
     row["first_over_warm"] = row["first_wall_s"] / row["warm_wall_s"]
     row["first_over_warm_plan_time"] = row["first_plan_time_s"] / row["warm_plan_time_s"]
     row["meets_first_target"] = row["first_over_warm"] <= TARGET_FIRST
     return row
+
+
+def start_times(runs: int) -> dict[str, list[float]]:
+    """Wall times [s] of each start-up command as a whole process, the commands interleaved run by run."""
+    times: dict[str, list[float]] = {label: [] for label, _ in START_COMMANDS}
+    for _ in range(runs):
+        for label, command in START_COMMANDS:
+            start = time.perf_counter()
+            subprocess.run(command, capture_output=True, check=True)
+            times[label].append(time.perf_counter() - start)
+    return times
 
 
 @contextlib.contextmanager
@@ -265,10 +295,14 @@ def main(argv=None) -> int:
         timed_plan(system, paper_motion("line"), method, args.dt, "line")
     rows = [floor_row(system, motion, method, args.dt, args.repeats) for motion in MOTIONS for method in METHODS]
     firsts = [first_plan_row(motion, method, args.dt) for motion in MOTIONS for method in METHODS]
+    starts = start_times(START_RUNS)
+    base = statistics.median(starts[START_COMMANDS[0][0]])
+    start_rows = [{"command": label, "median_s": statistics.median(times), "min_s": min(times),
+                   "over_import": statistics.median(times) / base} for label, times in starts.items()]
     if args.json:
         builtins.print(json.dumps({"robot": ROBOT, "dt": args.dt, "repeats": args.repeats, "cpus": os.cpu_count(),
                                    "load_average": [load_start, os.getloadavg()[0]], "rows": rows,
-                                   "first_plan": firsts}, indent=1))
+                                   "first_plan": firsts, "start": start_rows}, indent=1))
         return 0
 
     command = " ".join(["python", "benchmarks/plan_speed.py", *(argv if argv is not None else sys.argv[1:])])
@@ -287,10 +321,11 @@ def main(argv=None) -> int:
               f"| {1e3 * r['batched_rnea_s']:.2f} | {r['plan_over_rnea']:.1f} | {verdict(r['meets_floor_target'])} "
               f"| {1e3 * r['wall_s']:.1f} ({1e3 * r['wall_min_s']:.1f}) | {verdict(r['meets_wall_target'])} |")
     print()
-    print(f"First plan in a fresh process (one subprocess per row: load, then plan() once and {FIRST_WARM_RUNS} "
-          f"times more): wall time of the first call over the median of the others, target <= {TARGET_FIRST:g}. "
-          "The first call also runs the property check (cached on the System); the last column compares "
-          "plan_time_s, which leaves it out.")
+    print(f"First plan in a fresh process ({FIRST_PROCESSES} subprocesses per row, each: load, then plan() once "
+          f"and {FIRST_WARM_RUNS} times more): median wall time of the first calls over the median of the others, "
+          f"target <= {TARGET_FIRST:g}. The loader decides the property verdicts the planners need (with the "
+          "model), and importing the planners builds the integrators' reference tables; the last column "
+          "compares plan_time_s, which leaves out validation and the verdicts' lookup.")
     print()
     print("| motion | method | first wall [ms] | warm wall [ms] | first / warm | | first plan_time_s [ms] "
           "| warm plan_time_s [ms] | first / warm |")
@@ -299,6 +334,15 @@ def main(argv=None) -> int:
         print(f"| {r['motion']} | {r['method']} | {1e3 * r['first_wall_s']:.1f} | {1e3 * r['warm_wall_s']:.1f} "
               f"| {r['first_over_warm']:.2f} | {verdict(r['meets_first_target'])} | {1e3 * r['first_plan_time_s']:.1f} "
               f"| {1e3 * r['warm_plan_time_s']:.1f} | {r['first_over_warm_plan_time']:.2f} |")
+    print()
+    print(f"Light start: each command as a whole process, {START_RUNS} runs interleaved, median (minimum in "
+          f"brackets); target: `shapeplan check ballbot` <= {TARGET_START:g}x importing Pinocchio and numpy.")
+    print()
+    print("| command | wall [s] | over the import | |")
+    print("|---|---|---|---|")
+    for r in start_rows:
+        mark = verdict(r["over_import"] <= TARGET_START) if r["command"] == START_COMMANDS[-1][0] else ""
+        print(f"| `{r['command']}` | {r['median_s']:.3f} ({r['min_s']:.3f}) | {r['over_import']:.2f} | {mark} |")
     print()
     print("Horizon doubling: wall time ratio time(2T) / time(T), target <= "
           f"{TARGET_RATIO:g}; samples ratio for reference (exact adds fixed pre-/post-actuation).")

@@ -138,7 +138,9 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
     K = K0.copy()
     passes, settled, change = 0, False, np.inf
     rates = np.stack([ydd, y3]).reshape(-1, ydd.shape[1])  # ÿ_d and y_d⁽³⁾: the shape and its rate per K
-    C_x, C_s, G0 = system.C_x, system.C_s, lin.G0
+    forcing = np.stack([y4, ydd], axis=1)  # what multiplies K in q̈_s and in gravity's linear part, (N, 2, p)
+    C_s, G0 = system.C_s, lin.G0
+    G0_at_nodes = np.broadcast_to(G0, (n_fit, m, m))
     eye = np.eye(m * m)
     for passes in range(1, MAX_PASSES + 1):
         qs_ref, dqs_ref = (rates @ K.T).reshape(2, n_fit, m)
@@ -147,15 +149,17 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
         # The held model is affine in K: a(K) = a0 + Σ_ij K_ij da_ij, so the least-squares
         # problem of the pass is linear, and Levenberg–Marquardt's first Gauss–Newton step is its
         # minimiser: solved directly. With B = M_sx C_x⁻¹ and A = M_ss − B C_s (dynamic_constraint),
-        # a = −B⁻¹ (A q̈_s + h) = −F (M_ss q̈_s + h) + C_s q̈_s, F = B⁻¹ = C_x M_sx⁻¹.
-        F = C_x @ inverse_batched(M_sx)
-        a0 = -np.einsum("nkl,nl->nk", F, h_ref)
-        FA, FG = F @ M_ss - C_s, F @ G0
-        da = -(FA[:, :, :, None] * y4[:, None, None, :] + FG[:, :, :, None] * ydd[:, None, None, :])  # ∂a/∂K_ij
+        # a = −B⁻¹ (A q̈_s + h) = −F (M_ss q̈_s + h) + C_s q̈_s, F = B⁻¹ = C_x M_sx⁻¹:
+        # da_ij = −(F M_ss − C_s)[:, i] (y_d⁽⁴⁾)_j − (F G0)[:, i] (ÿ_d)_j and a0 = −F h_ref.
+        FT = (system.C_x @ inverse_batched(M_sx)) @ np.concatenate([M_ss, G0_at_nodes, h_ref[:, :, None]], axis=2)
+        by_forcing = FT[:, :, : 2 * m].reshape(n_fit, -1, 2, m)
+        by_forcing[:, :, 0] -= C_s
+        design = np.empty((n_fit, FT.shape[1], m * m + 1))  # [da_ij ..., a0] per node and output component
+        design[:, :, :-1] = -np.einsum("nkci,ncj->nkij", by_forcing, forcing).reshape(n_fit, -1, m * m)
+        design[:, :, -1] = -FT[:, :, -1]
         # residual = J x + r0 over the nodes, prior (x − vec K⁰) for the pull; normal equations
         # from one Gram matrix of [J, r0] (m² + 1 columns)
-        Jr = (W @ np.concatenate([da.reshape(n_fit, -1, m * m), a0[:, :, None]], axis=2).reshape(n_fit, -1))
-        Jr = Jr.reshape(n_fit, -1, m * m + 1)
+        Jr = (W @ design.reshape(n_fit, -1)).reshape(design.shape)
         Jr[:, :, -1] += drift
         Jr = scale_res * Jr.reshape(-1, m * m + 1)
         gram = Jr.T @ Jr

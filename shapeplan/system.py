@@ -609,14 +609,12 @@ class System:
             ``(M_sx, M_ss, h_s)``: (N, n_s, n_x), (N, n_s, n_s), (N, n_s). Costs two batched
             RNEA calls, over N and n_s N samples.
         """
-        q = self._shape_full(qs)
-        N = q.shape[0]
-        dq = np.zeros_like(q)
-        dq[:, self.n_x :] = _as_batch(dqs, self.n_s, "dq_s")
-        Qf = self.to_configuration(q)
+        qs = _as_batch(qs, self.n_s, "q_s")
+        dqs = _as_batch(dqs, self.n_s, "dq_s")
+        N = qs.shape[0]
         Ps = self.P[:, self.n_x :]
-        Z = np.zeros((N, self.P.shape[0]))
-        h_s = self._rnea(Qf, dq @ self.P.T, Z) @ Ps
+        Qf = self._chart(qs @ Ps.T + self._u0)  # the external variables at 0: M and h do not depend on them
+        h_s = self._rnea(Qf, dqs @ Ps.T, np.zeros((N, self.P.shape[0]))) @ Ps
         # M is symmetric: the shape rows of P^T M P are its shape columns, all from one weightless RNEA
         # over the samples repeated once per shape variable
         Q = np.tile(Qf.T, (1, self.n_s))
