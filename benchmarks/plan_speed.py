@@ -6,7 +6,7 @@ All in one process, medians over ``--repeats`` runs after a warm-up, unless said
    ``plan_time_s``, the wall time of the whole ``plan()`` call (which adds input validation
    and looking up the property verdicts), and the floor: one batched inverse-dynamics pass over the
    plan's samples (``pin.rneaInParallel``, one thread, on the plan's own states), measured
-   interleaved with the plans so that the machine's load affects both alike. Targets:
+   interleaved with the plans (on one thread too) so that the machine's load affects both alike. Targets:
    plan_time_s <= 3x the floor; wall time exact <= 50 ms, paper <= 20 ms;
 2. the first plan in a fresh process (three subprocesses per row, each: load, then time the
    first ``plan()`` call and the next ones; medians). Target: first / warm <= 1.5 on the
@@ -125,14 +125,15 @@ def batched_rnea_pass(system, p):
 
 
 def floor_row(system, motion: str, method: str, dt: float, repeats: int) -> dict:
-    """Plan and floor, interleaved run by run: medians [s] and their ratio."""
+    """Plan and floor, interleaved run by run, both on one thread: medians [s] and their ratio."""
     trajectory = paper_motion(motion)
     p, _ = timed_plan(system, trajectory, method, dt, motion)
     rnea = batched_rnea_pass(system, p)
     rnea()
     plan_s, wall_s, rnea_s = [], [], []
     for _ in range(repeats):
-        p, wall = timed_plan(system, trajectory, method, dt, motion)
+        with threads_setting("1"):  # the floor runs on one thread: so does the plan it is compared with
+            p, wall = timed_plan(system, trajectory, method, dt, motion)
         plan_s.append(p.plan_time_s)
         wall_s.append(wall)
         start = time.perf_counter()
@@ -310,7 +311,7 @@ def main(argv=None) -> int:
     print()
     print(f"Ballbot, dt = {args.dt:g} s, medians of {args.repeats} runs after a warm-up (minimum in brackets). "
           "floor: one batched RNEA pass (pin.rneaInParallel, one thread) over the plan's samples, timed "
-          "interleaved with the plans; plan / floor = plan_time_s over it, target <= "
+          "interleaved with the plans, which run on one thread too (SHAPEPLAN_THREADS=1); plan / floor = plan_time_s over it, target <= "
           f"{TARGET_FLOOR:g}. Wall-time targets: exact <= {1e3 * TARGET_S['exact']:.0f} ms, paper <= "
           f"{1e3 * TARGET_S['paper']:.0f} ms.")
     print()
