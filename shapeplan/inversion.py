@@ -70,6 +70,8 @@ class InversionResult:
         coarse_step: Sample period of the grid the dynamics were evaluated on [s].
         fine_step: Largest size of the shape's part the coarse grid cannot represent [rad],
             added on the fine grid as a linear response (0 when the grids coincide).
+        remaining: Estimated distance from the solution after the last update [rad]
+            (:func:`remaining_error`).
     """
 
     t: np.ndarray
@@ -86,6 +88,7 @@ class InversionResult:
     post: float
     coarse_step: float
     fine_step: float
+    remaining: float
 
 
 def _is_periodic(trajectory: Trajectory) -> bool:
@@ -201,8 +204,9 @@ def _chord(system, spectral: _Spectral, desired: np.ndarray, tol: float, max_ite
         qh: Spectrum of the starting shape, (N // 2 + 1, m), or ``None`` to start from rest.
 
     Returns:
-        ``(qh, iterations, converged, update)``: the solution's spectrum, the iterations, whether
-        the estimated remaining error is within ``tol`` [rad], and the last update [rad].
+        ``(qh, iterations, converged, update, remaining)``: the solution's spectrum, the
+        iterations, whether the estimated remaining error is within ``tol``, the last update
+        and that estimate [rad].
     """
     k, update = 0, np.inf
     if qh is None:
@@ -210,7 +214,8 @@ def _chord(system, spectral: _Spectral, desired: np.ndarray, tol: float, max_ite
         k, update = 1, float(np.abs(sfft.irfft(qh, n=spectral.N, axis=0)).max())
         _check_update(update, k)
         if update <= tol:
-            return qh, k, True, update
+            return qh, k, True, update, update
+    remaining = update
     while k < max_iter:
         k += 1
         q, dq, ddq = spectral.from_spectrum(qh)
@@ -218,9 +223,10 @@ def _chord(system, spectral: _Spectral, desired: np.ndarray, tol: float, max_ite
         qh = qh - delta
         previous, update = update, float(np.abs(sfft.irfft(delta, n=spectral.N, axis=0)).max())
         _check_update(update, k)
-        if remaining_error(update, previous) <= tol:
-            return qh, k, True, update
-    return qh, k, False, update
+        remaining = remaining_error(update, previous)
+        if remaining <= tol:
+            return qh, k, True, update, remaining
+    return qh, k, False, update, remaining
 
 
 def _grid(trajectory: Trajectory, lin: Linearization, dt: float, coarse_dt: float | None):
@@ -294,7 +300,7 @@ def solve_stable_inversion(
     coarse = _Spectral(Nc, length, lin)
     coarse_desired = np.stack([desired[0][::stride], desired[1][::stride],
                                sfft.irfft(forcing_h[: Nc // 2 + 1], n=Nc, axis=0) / stride])
-    qh_c, iterations, converged, update = _chord(system, coarse, coarse_desired, tol, max_iter)
+    qh_c, iterations, converged, update, remaining = _chord(system, coarse, coarse_desired, tol, max_iter)
     qh, fine_step = qh_c, 0.0
     if stride > 1:
         # The fine grid adds the linear response to the forcing the coarse grid cannot represent:
@@ -304,11 +310,11 @@ def solve_stable_inversion(
         fine_step = float(np.abs(sfft.irfft(np.r_[np.zeros((band, qh.shape[1])), qh[band:]], n=N, axis=0)).max())
         qh[:band] = qh_c[:band] * stride
         if fine_step > FINE_STEP_MAX:  # not small: chord iterations on the fine grid
-            qh, it, converged, update = _chord(system, fine, np.stack([desired[0], desired[1], ydd]), tol, max_iter,
-                                               qh=qh)
+            qh, it, converged, update, remaining = _chord(system, fine, np.stack([desired[0], desired[1], ydd]), tol,
+                                                          max_iter, qh=qh)
             iterations += it
     q, dq, ddq = fine.from_spectrum(qh)
     # M_sx depends on the shape alone, smoothly: from the coarse solution, interpolated
     M_sx = system.coupling(q) if stride == 1 else _resample(system.coupling(sfft.irfft(qh_c, n=Nc, axis=0)), N)
     return InversionResult(t, q, dq, ddq, desired, M_sx, _is_periodic(trajectory), iterations, converged, update,
-                           pre, post, length / N * stride, fine_step)
+                           pre, post, length / N * stride, fine_step, remaining)

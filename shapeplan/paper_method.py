@@ -38,6 +38,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import numpy as np
+from scipy.linalg.lapack import dposv
 from scipy.optimize import least_squares
 
 from .dynamic_constraint import (
@@ -163,7 +164,9 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
         Jr[:, :, -1] += drift
         Jr = scale_res * Jr.reshape(-1, m * m + 1)
         gram = Jr.T @ Jr
-        x = np.linalg.solve(gram[:-1, :-1] + prior**2 * eye, prior**2 * K0.ravel() - gram[:-1, -1])
+        _, x, info = dposv(gram[:-1, :-1] + prior**2 * eye, prior**2 * K0.ravel() - gram[:-1, -1])  # SPD: Cholesky
+        if info != 0:
+            raise PlanningError(f"the tied map's normal equations are not positive definite (LAPACK info {info})")
         K_new = x.reshape(m, m)
         previous, change = change, float(np.abs(K_new - K).max() / np.abs(K0).max())
         K = K_new

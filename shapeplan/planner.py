@@ -228,7 +228,8 @@ def _solve_exact(system: System, trajectory: Trajectory, lin, dt: float, maps: s
     if res.periodic:  # later cycles: same derivatives, positions from the trajectory itself
         d = d.copy()
         d[0] = trajectory.evaluate(t, 0)
-    message = (f"stable inversion converged (last update {res.update:.2g} rad)" if res.converged
+    message = (f"stable inversion converged (last update {res.update:.2g} rad, estimated error left "
+               f"{res.remaining:.2g} rad)" if res.converged
                else f"stable inversion stopped at the iteration limit (last update {res.update:.2g} rad)")
     return PlannerResult(
         t=t, qs=res.qs[idx], dqs=res.dqs[idx], ddqs=res.ddqs[idx], M_sx=res.M_sx[idx], desired=d,
