@@ -163,11 +163,11 @@ def external_from_output(system: System, y: np.ndarray, qs: np.ndarray, *, posit
     the offset ``y0`` drops out.
 
     Args:
-        y: Output [m] (or [m/s], [m/s^2]), (N, p).
-        qs: Shape [rad] (or its derivative), (N, m).
+        y: Output [m] (or [m/s], [m/s^2]), (N, p), or any batch (..., p).
+        qs: Shape [rad] (or its derivative), (N, m), or the same batch (..., m).
 
     Returns:
-        (N, n_x).
+        (N, n_x), or (..., n_x).
     """
     offset = y - system.y0 if position else y
     return (offset - qs @ system.C_s.T) @ system.C_x_inverse.T
@@ -215,9 +215,9 @@ def _antiderivative_coefficients(c: np.ndarray, dt5: np.ndarray, dt6: np.ndarray
     coefficients ``c`` (n, p), as scipy's ``splantider``, in units of the span (knot-span weights of
     :func:`_unit_integrator`)."""
     c1 = np.zeros((c.shape[0] + 1, c.shape[1]))
-    c1[1:] = np.cumsum(c * dt5[:, None], axis=0) / (_K + 1)
+    np.cumsum(c * (dt5[:, None] / (_K + 1)), axis=0, out=c1[1:])
     c2 = np.zeros((c.shape[0] + 2, c.shape[1]))
-    c2[1:] = np.cumsum(c1 * dt6[:, None], axis=0) / (_K + 2)
+    np.cumsum(c1 * (dt6[:, None] / (_K + 2)), axis=0, out=c2[1:])
     return c1, c2
 
 

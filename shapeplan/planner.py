@@ -94,7 +94,7 @@ def _interpolate_uniform(start: float, step: float, values: np.ndarray, t: np.nd
     """
     n = values.shape[0]
     u = (np.asarray(t, float) - start) / step
-    first = np.clip(np.floor(u).astype(int) - (points // 2 - 1), 0, n - points)
+    first = np.minimum(np.maximum(np.floor(u).astype(int) - (points // 2 - 1), 0), n - points)
     s = u - first  # position within the stencil, in node spacings
     # Lagrange basis polynomials in power form: L_j(s) = Σ_d C[d, j] s^d (inverse Vandermonde)
     powers = np.empty((s.size, points))
@@ -115,7 +115,7 @@ def _lagrange_power_basis(points: int) -> np.ndarray:
     return np.linalg.inv(np.vander(np.arange(points, dtype=float), points, increasing=True))
 
 
-def _through_dynamics(system: System, qs, dqs, ddqs, M_sx, d) -> tuple[np.ndarray, np.ndarray]:
+def _through_dynamics(system: System, shape, M_sx, d) -> tuple[np.ndarray, np.ndarray]:
     """What a planned shape trajectory does: output acceleration and input torques at every sample.
 
     One batched inverse-dynamics pass (Pinocchio RNEA at every sample) along the state that
@@ -125,14 +125,14 @@ def _through_dynamics(system: System, qs, dqs, ddqs, M_sx, d) -> tuple[np.ndarra
     torques by ``M_xx δq̈_x`` (M_xx constant, h independent of q̇_x: properties iv–v).
 
     Args:
-        qs, dqs, ddqs: Planned shape and its true time derivatives, (N, m).
+        shape: Planned shape and its true first two time derivatives, (3, N, m).
         M_sx: M_sx along the plan, (N, m, m).
         d: Desired output and its first two derivatives, (3, N, p).
 
     Returns:
         ``(ÿ, τ)``: physical output acceleration [m/s^2] (N, p) and torques (N, m).
     """
-    f = system.inverse_dynamics_along_output(d, np.stack([qs, dqs, ddqs]))
+    f = system.inverse_dynamics_along_output(d, shape)
     m = system.m
     delta = -solve_batched(M_sx, f[:, m:])
     return d[2] + delta @ system.C_x.T, f[:, :m] + delta @ system.M_xx.T
@@ -252,7 +252,7 @@ def _solve_paper(system: System, trajectory: Trajectory, lin, dt: float, maps: s
     t = np.linspace(0.0, trajectory.duration, int(round(trajectory.duration / dt)) + 1)
     d = trajectory.derivatives(t)
     Kq, Kv, Ka = fit.K
-    qs, dqs, ddqs = d[2] @ Kq.T, d[3] @ Kq.T, d[4] @ Kq.T
+    qs, dqs, ddqs = d[2:] @ Kq.T  # q_s = K_q ÿ_d and its true derivatives
     if fit.coupling is not None:
         # M_sx at the fit's (uniform) nodes, from the last pass, is smooth in time: cubic interpolation
         # changes the judged errors by 4e-8 of themselves against a degree-7 one (ballbot, paper motions)
@@ -278,15 +278,16 @@ def _judge(system: System, trajectory: Trajectory, result: PlannerResult, *, met
     """Put the planned shape through the dynamics and measure what it does (module docstring)."""
     qs, dqs, ddqs, d, t = result.qs, result.dqs, result.ddqs, result.desired, result.t
     y_des, ydot_des = d[0], d[1]
-    a_phys, tau = _through_dynamics(system, qs, dqs, ddqs, result.M_sx, d)
+    shape = np.stack([qs, dqs, ddqs])
+    a_phys, tau = _through_dynamics(system, shape, result.M_sx, d)
     y_p, ydot_p, rmse, max_err = evaluate_output(t, a_phys, y_des, ydot_des)
     if result.a_internal is None:
         y_i, irmse, imax = y_p, rmse, max_err
     else:
         y_i, _, irmse, imax = evaluate_output(t, result.a_internal, y_des, ydot_des)
-    q_x = external_from_output(system, y_p, qs)
-    dq_x = external_from_output(system, ydot_p, dqs, position=False)
-    ddq_x = external_from_output(system, a_phys, ddqs, position=False)
+    # the external variables the planned output implies, with their derivatives, in one product
+    planned = np.stack([y_p - system.y0, ydot_p, a_phys])
+    q_x, dq_x, ddq_x = external_from_output(system, planned, shape, position=False)
     elapsed = time.perf_counter() - start
     _warn_initial_state(float(t[0]), ydot_des[0], qs[0], dqs[0], method)
     if not np.all(np.isfinite(y_p)):
