@@ -133,7 +133,8 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
     y, yd, ydd, y3, y4 = trajectory.derivatives(t)
     size = max(float(np.abs(y - y[0]).max()), float(np.abs(ydd).max()), 1e-9)
     scale_res = 1.0 / (size * np.sqrt(n_fit))
-    prior = PRIOR_WEIGHT / np.abs(K0).max()
+    K0_size = float(np.abs(K0).max())
+    prior = PRIOR_WEIGHT / K0_size
     W = double_integration_operator(t)
     drift = y[0] + (t - t[0])[:, None] * yd[0] - y  # the output's error with no acceleration at all
     K = K0.copy()
@@ -156,7 +157,8 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
         by_forcing = FT[:, :, : 2 * m].reshape(n_fit, -1, 2, m)
         by_forcing[:, :, 0] -= C_s
         design = np.empty((n_fit, FT.shape[1], m * m + 1))  # [da_ij ..., a0] per node and output component
-        design[:, :, :-1] = -np.einsum("nkci,ncj->nkij", by_forcing, forcing).reshape(n_fit, -1, m * m)
+        design[:, :, :-1] = -(by_forcing[:, :, :, :, None] * forcing[:, None, :, None, :]).sum(axis=2).reshape(
+            n_fit, -1, m * m)
         design[:, :, -1] = -FT[:, :, -1]
         # residual = J x + r0 over the nodes, prior (x − vec K⁰) for the pull; normal equations
         # from one Gram matrix of [J, r0] (m² + 1 columns)
@@ -168,7 +170,7 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
         if info != 0:
             raise PlanningError(f"the tied map's normal equations are not positive definite (LAPACK info {info})")
         K_new = x.reshape(m, m)
-        previous, change = change, float(np.abs(K_new - K).max() / np.abs(K0).max())
+        previous, change = change, float(np.abs(K_new - K).max()) / K0_size
         K = K_new
         if remaining_error(change, previous) < PASS_TOL:
             settled = True
