@@ -23,9 +23,12 @@ constant m×m maps fitted by Levenberg–Marquardt from ``K⁰`` to the cost (22
 
 So ``maps="tied"`` (the default) fits one map ``K = K_q = K_q̇ = K_q̈`` from K⁰ to the
 *position* error of eq. (18) integrated twice from the
-desired initial state, on a grid of :data:`FIT_STEP` seconds (the integrand is smooth on the
-scale of seconds, so the result does not depend on the output sample period), normalised
-by the motion's size so that tolerances are unit-free; the dynamics' coefficients come from
+desired initial state, on a grid of :data:`FIT_STEP` seconds (at least :data:`MIN_FIT_NODES`
+nodes; the integrand is smooth on the scale of seconds, so the result does not depend on the
+output sample period), its square summed by the trapezoid rule (equal weights, ends
+included, left an O(step) error that moved K with the grid: 4e-5 of the line's error between
+64 and 256 nodes, against 4e-8 between 41 and 257 now), normalised by the motion's size so
+that tolerances are unit-free; the dynamics' coefficients come from
 Pinocchio along the current plan and are refreshed until K is a fixed point (see
 :func:`_fit_tied`; with the coefficients held the problem is linear in K, so the minimiser
 Levenberg–Marquardt would reach is solved for directly). Its internal and physical errors
@@ -57,8 +60,9 @@ __all__ = ["PaperFit", "fit_paper_maps", "MAPS"]
 MAPS = ("tied", "free")
 _PANEL = 1.0  # quadrature panel [s]; the desired motions vary on the scale of seconds
 _NODES = 4
-#: Sample period [s] of the grid the tied map is fitted on.
+#: Sample period [s] of the grid the tied map is fitted on, and the fewest nodes of that grid.
 FIT_STEP = 0.25
+MIN_FIT_NODES = 33
 #: Largest number of coefficient re-evaluations, and the relative change of K that ends them.
 MAX_PASSES = 10
 PASS_TOL = 1e-9
@@ -128,11 +132,14 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
     """
     m = system.n_s
     K0 = lin.K0
-    n_fit = max(64, int(np.ceil(trajectory.duration / FIT_STEP)) + 1)
+    n_fit = max(MIN_FIT_NODES, int(np.ceil(trajectory.duration / FIT_STEP)) + 1)
     t = np.linspace(0.0, trajectory.duration, n_fit)
     y, yd, ydd, y3, y4 = trajectory.derivatives(t)
     size = max(float(np.abs(y - y[0]).max()), float(np.abs(ydd).max()), 1e-9)
-    scale_res = 1.0 / (size * np.sqrt(n_fit))
+    # the squared position error summed by the trapezoid rule over the fit grid (as a mean over it)
+    trapezoid = np.ones(n_fit)
+    trapezoid[[0, -1]] = 0.5
+    node_weights = np.sqrt(trapezoid / trapezoid.sum()) / size
     K0_size = float(np.abs(K0).max())
     prior = PRIOR_WEIGHT / K0_size
     W = double_integration_operator(t)
@@ -164,7 +171,7 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
         # from one Gram matrix of [J, r0] (m² + 1 columns)
         Jr = (W @ design.reshape(n_fit, -1)).reshape(design.shape)
         Jr[:, :, -1] += drift
-        Jr = scale_res * Jr.reshape(-1, m * m + 1)
+        Jr = (Jr * node_weights[:, None, None]).reshape(-1, m * m + 1)
         gram = Jr.T @ Jr
         _, x, info = dposv(gram[:-1, :-1] + prior**2 * eye, prior**2 * K0.ravel() - gram[:-1, -1])  # SPD: Cholesky
         if info != 0:

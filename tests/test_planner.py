@@ -376,6 +376,22 @@ def test_paper_tied_fit_does_not_depend_on_output_sample_period():
     assert coarse.rmse_m == pytest.approx(base.rmse_m, rel=1e-2)
 
 
+@pytest.mark.parametrize("motion", ["line", "circle"])
+def test_paper_tied_fit_does_not_depend_on_its_grid(motion, monkeypatch):
+    # The squared position error is summed by the trapezoid rule: the default grid (41 nodes on the
+    # line, 81 on the circle) and one of 257 nodes give the same plan. With equal weights, ends
+    # included, the line's error moved by 4e-5 of itself between 64 and 256 nodes.
+    import shapeplan.paper_method as paper_method
+
+    s = system("ballbot")
+    default = plan(s, paper_motion(motion), "paper")
+    monkeypatch.setattr(paper_method, "MIN_FIT_NODES", 257)
+    fine = plan(s, paper_motion(motion), "paper")
+    # measured 4e-8 (line) and 3e-8 (circle) relative; the maps 3e-7 and 1e-10
+    assert fine.rmse_m == pytest.approx(default.rmse_m, rel=1e-6)
+    assert _rel(fine.K[0], default.K[0]) < 3e-6
+
+
 @pytest.mark.parametrize("scale", [0.5, 2.0])
 def test_paper_tied_fit_is_units_invariant(scale):
     base = paper_line()
