@@ -376,6 +376,7 @@ def test_paper_tied_fit_does_not_depend_on_output_sample_period():
     assert coarse.rmse_m == pytest.approx(base.rmse_m, rel=1e-2)
 
 
+@pytest.mark.filterwarnings("ignore::shapeplan.planner.InitialStateWarning")  # the circle starts moving
 @pytest.mark.parametrize("motion", ["line", "circle"])
 def test_paper_tied_fit_does_not_depend_on_its_grid(motion, monkeypatch):
     # The squared position error is summed by the trapezoid rule: the default grid (41 nodes on the
