@@ -376,6 +376,13 @@ class System:
         # Eigen returns a vector when one dimension is 1: restore (nv, N) before transposing
         return np.asarray(tau).reshape(self.model.nv, N).T
 
+    def _inertia_columns(self, Qf: np.ndarray, columns: np.ndarray) -> np.ndarray:
+        """``Pᵀ M(q) c`` for each joint-space acceleration ``c`` of ``columns`` (nv, k) at every
+        configuration of ``Qf`` (N, nq): (N, n, k), from one weightless RNEA over the k N pairs."""
+        N, k = Qf.shape[0], columns.shape[1]
+        forces = self._inertia_times(np.tile(Qf.T, (1, k)), np.repeat(columns, N, axis=1))
+        return (self.P.T @ forces).reshape(self.n, k, N).transpose(2, 0, 1)
+
     def _inertia_times(self, Q: np.ndarray, A: np.ndarray) -> np.ndarray:
         """``M(q) a`` for joint-major arrays (nq, N), (nv, N) -> (nv, N): batched RNEA of the model without gravity."""
         cached = getattr(self, "_weightless", None)
@@ -396,12 +403,10 @@ class System:
         """
         q = _as_batch(q, self.n, "q")
         Qf = self.to_configuration(q)
-        N = Qf.shape[0]
-        if N == 1:
+        if Qf.shape[0] == 1:
             out = (self.P.T @ pin.crba(self.model, self._data, Qf[0]) @ self.P)[None]
         else:
-            columns = self._inertia_times(np.tile(Qf.T, (1, self.n)), np.repeat(self.P, N, axis=1))
-            out = (self.P.T @ columns).reshape(self.n, self.n, N).transpose(2, 0, 1)
+            out = self._inertia_columns(Qf, self.P)
         return 0.5 * (out + out.transpose(0, 2, 1))
 
     def bias(self, q, dq) -> np.ndarray:
@@ -588,11 +593,8 @@ class System:
         Args:
             qs: Shape, (N, n_s) [rad].
         """
-        q = self._shape_full(qs)
-        N = q.shape[0]
-        Qf = self.to_configuration(q)
-        columns = self._inertia_times(np.tile(Qf.T, (1, self.n_x)), np.repeat(self.P[:, : self.n_x], N, axis=1))
-        return (self.P[:, self.n_x :].T @ columns).reshape(self.n_s, self.n_x, N).transpose(2, 0, 1)
+        Qf = self.to_configuration(self._shape_full(qs))
+        return self._inertia_columns(Qf, self.P[:, : self.n_x])[:, self.n_x :]
 
     def shape_coefficients(self, qs, dqs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The coefficients of the dynamic constraint, which are smooth functions of time.
@@ -616,10 +618,7 @@ class System:
         Qf = self._chart(qs @ Ps.T + self._u0)  # the external variables at 0: M and h do not depend on them
         h_s = self._rnea(Qf, dqs @ Ps.T, np.zeros((N, self.P.shape[0]))) @ Ps
         # M is symmetric: the shape rows of P^T M P are its shape columns, all from one weightless RNEA
-        # over the samples repeated once per shape variable
-        Q = np.tile(Qf.T, (1, self.n_s))
-        A = np.repeat(Ps, N, axis=1)
-        M_s = (self.P.T @ self._inertia_times(Q, A)).reshape(self.n, self.n_s, N).transpose(2, 1, 0)
+        M_s = self._inertia_columns(Qf, Ps).transpose(0, 2, 1)
         return M_s[:, :, : self.n_x], M_s[:, :, self.n_x :], h_s
 
     # ------------------------------------------------------------------ output
