@@ -24,7 +24,12 @@ the parsed tree:
 - a link of negligible mass (below :data:`NEGLIGIBLE_MASS_RATIO` of the total) whose inertia
   is not positive semi-definite (sensor links): massless;
 - a default XML namespace on ``<robot>`` (Drake's ``xmlns="http://drake.mit.edu"``): ignored;
-- an empty ``<robot name="">`` (pybullet): the file's stem.
+- an empty ``<robot name="">`` (pybullet): the file's stem;
+- an effort of float max (``3.4028235e+38``, several exporters' "no limit"): a motor without a
+  torque limit;
+- a ``<plane>`` collision (a floor written into the file): ignored;
+- an ``rpy`` angle within :data:`ROUNDED_ANGLE_TOL` of a non-zero multiple of pi/2 (``1.5708``,
+  ``3.1416``, as CAD exporters round them): that multiple, exactly.
 
 Unnamed visual ``<material>`` elements (Drake) are given a name in the text for Pinocchio,
 without a warning: urdfdom would drop those visuals, and colours change no dynamics.
@@ -358,6 +363,10 @@ def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
     if namespace is not None:
         r.warn("<robot>", root, f'default XML namespace xmlns="{namespace}" ignored (read as plain URDF)')
         r.edits.append(lambda: root.attrib.pop("xmlns"))
+    rounded = _snap_rounded_angles(root, r)
+    if rounded:  # what later readers of the declared tree (the ground model) see is the snapped text
+        xml = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+        r.edits.append(lambda: None)
     links, questionable = _read_links(root, r)
     joints = _read_joints(root, r, links)
     root_link = _check_tree(root, r, links, joints)
@@ -376,6 +385,47 @@ def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
     return Description(path=r.path, name=robot_name, links=links, joints=joints, root=root_link,
                        transmissions=transmissions, xml=normalized, source_xml=xml,
                        warnings=tuple(r.warnings))
+
+
+def _snap_rounded_angles(root: ET.Element, r: _Reader) -> int:
+    """Angles within :data:`ROUNDED_ANGLE_TOL` of a non-zero multiple of pi/2 are that multiple; returns how many.
+
+    CAD exporters and hand-written files write ``1.5708``, ``3.1416``, ``-1.5708`` (and ``1.57``,
+    ``3.14``) for pi/2 and pi. Taken literally, two wheels meant to share an axle are microradians
+    apart, a rail tilts and a wheel's inertia is turned off its spin axis: residues that change
+    the robot's structure (a ground coordinate the inertia depends on) while no real robot has
+    them. One warning names the origins corrected and the largest correction.
+    """
+    quarter = 0.5 * math.pi
+    owners, largest, count = [], 0.0, 0
+    places = [(f"joint '{el.get('name')}'", el.find("origin")) for el in root.findall("joint")]
+    for link in root.findall("link"):
+        for part in ("inertial", "visual", "collision"):
+            places.extend((f"link '{link.get('name')}' ({part})", item.find("origin")) for item in link.findall(part))
+    for owner, origin in places:
+        text = origin.get("rpy") if origin is not None else None
+        if text is None:
+            continue
+        try:
+            values = [float(v) for v in text.split()]
+        except ValueError:
+            continue  # the reader names the bad number
+        snapped = list(values)
+        for k, v in enumerate(values):
+            turns = round(v / quarter) if math.isfinite(v) else 0
+            if turns != 0 and 0.0 < abs(v - turns * quarter) <= ROUNDED_ANGLE_TOL:
+                snapped[k] = turns * quarter
+                largest = max(largest, abs(v - turns * quarter))
+                count += 1
+        if snapped != values:
+            origin.set("rpy", " ".join(repr(v) for v in snapped))
+            owners.append(owner)
+    if owners:
+        named = ", ".join(dict.fromkeys(owners[:6])) + (f" and {len(owners) - 6} more" if len(owners) > 6 else "")
+        r.warnings.append(f"{count} angle(s) within {ROUNDED_ANGLE_TOL:g} rad of a multiple of pi/2 (rounded as "
+                          f"exporters write them: 1.5708, 3.1416, -1.5708) read as exact, the largest correction "
+                          f"{largest:.2g} rad: {named}")
+    return count
 
 
 class _Questionable(Exception):
@@ -413,6 +463,9 @@ def _read_links(root: ET.Element, r: _Reader) -> tuple[dict[str, Link], dict[str
             except _Questionable as q:
                 questionable[name] = q
         links[name] = Link(name=name, inertial=inertial, line=r.lines.get(el))
+        for geometry in el.findall("collision/geometry/plane"):  # Gazebo's floor written into the URDF
+            r.warn(f"link '{name}'", geometry, "<plane> collision (a floor, not URDF geometry): ignored; the ground "
+                   "is the plane z = 0 of the world")
     if not links:
         raise r.error("<robot> defines no <link>", root)
     return links, questionable
@@ -538,6 +591,13 @@ def _read_joints(root: ET.Element, r: _Reader, links: dict[str, Link]) -> dict[s
     return joints
 
 
+#: An ``rpy`` angle this close to a non-zero multiple of pi/2 is that multiple [rad] (``3.14`` is 1.6e-3 off pi).
+ROUNDED_ANGLE_TOL = 2e-3
+
+#: An effort at least this large (float max, 3.4028235e+38, from several exporters) means "no limit".
+UNLIMITED_EFFORT = 1e30
+
+
 def _read_limit(el: ET.Element, r: _Reader, who: str, jtype: str) -> tuple[float | None, float | None, float | None]:
     """``(effort, lower, upper)``; a missing or incomplete <limit> is accepted with a warning."""
     limit = el.find("limit")
@@ -568,6 +628,10 @@ def _read_limit(el: ET.Element, r: _Reader, who: str, jtype: str) -> tuple[float
         for a in missing + negative:
             r.edits.append(lambda a=a, limit=limit: limit.set(a, "0"))
     effort = values["effort"] if "effort" not in negative else None
+    if effort is not None and effort >= UNLIMITED_EFFORT:
+        r.warn(who, limit, f"<limit effort=\"{limit.get('effort')}\"> (a float's largest value, several exporters' "
+               "\"no limit\"): a motor without a torque limit; name the motors with --actuated if it is not one")
+        effort = math.inf
     if bounded and lower is not None and lower > upper:
         raise r.error(f"<limit> has lower {lower:g} > upper {upper:g}", limit, who)
     if not bounded:

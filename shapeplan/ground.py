@@ -29,7 +29,8 @@ or a sphere turned by a continuous joint (Gazebo's point-contact wheels), is a w
 with mesh collisions and a ROS ``base_footprint`` frame fixed to the body (on the ground, REP
 120) take their radius from the axle's height above it. Otherwise the sidecar's ``[ground]`` table names the
 link, radius or kind; a radius alone (mesh collisions) stands the robot on the child of its
-body-ball spherical joint or on its lowest continuous-joint axle. A ball may also turn on two
+body-ball spherical joint or on its lowest wheel-joint axle (continuous, or revolute with no
+limits or a whole turn). A ball may also turn on two
 revolute joints with orthogonal axes through its centre (Gazebo's gimbal), under the body or
 carrying the body above a root ball, each joint a drive.
 Locked joints are welds past the reference pose: a wheel behind a locked gearbox joint turns
@@ -49,6 +50,8 @@ from typing import Iterable, Mapping
 import numpy as np
 import pinocchio as pin
 
+from .cad_offsets import fmt as _fmt, inertia_about_axis, isotropic_ball, links_fixed_below, mass_on_axis, \
+    snap_axes
 from .description import Description
 from .errors import ModelError, SpecError
 from .model_info import GroundContact
@@ -65,8 +68,10 @@ AXLE_TOL = 1e-4
 #: Another wheel is on the same axle when its centre is within AXLE_TOL + this * r of the axle line
 #: and its radius within this * r (CAD exports place wheels a millimetre apart).
 PARTNER_RTOL = 0.02
-#: A wheel's (ball's) COM closer than this * r to its axle (centre) is put on it (CAD offsets).
-COM_RTOL = 0.05
+#: A revolute joint whose range is at least 2 pi less this [rad] can be a wheel's (exporters write +-3.14).
+WHEEL_RANGE_TOL = 0.01
+#: A coaxial cylinder on its own wheel joint at least this much smaller than the wheel is a hub, not a wheel.
+WHEEL_RADIUS_SPREAD = 0.2
 #: A dummy link between a ball's revolute joints is light when its mass is at most this * the ball's.
 GIMBAL_MASS_RATIO = 0.05
 #: Limits written on the generated joints: ground translations [m], leans [rad], ball angles [rad].
@@ -84,6 +89,9 @@ class FreeRoot:
         removed_links: The ``world`` link(s) dropped from the tree.
         removed_joints: The ``floating`` joint dropped from the tree.
         why: How the free root was recognised (for messages).
+        slides: The prismatic joints from the world that the file moves a ball or wheel on, its
+            rolling hand-coded elsewhere (:func:`find_sliding_contact`); removed with the world.
+        driven_slides: Those of them with an effort limit (a force no balancing robot has).
     """
 
     link: str
@@ -91,6 +99,8 @@ class FreeRoot:
     removed_links: tuple[str, ...] = ()
     removed_joints: tuple[str, ...] = ()
     why: str = ""
+    slides: tuple[str, ...] = ()
+    driven_slides: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -199,6 +209,96 @@ def find_free_root(description: Description) -> FreeRoot | None:
                     removed_joints=(joint.name,), why=f"joint '{joint.name}' is floating")
 
 
+def _sphere_or_cylinder(description: Description, link: str) -> tuple[str, float, np.ndarray, np.ndarray] | None:
+    """``(kind, radius, centre, axis)`` of a link's first sphere or cylinder, in the link frame.
+
+    Collisions first; a link without any collision is read from its visuals (a ball drawn but not
+    collided, as MPC libraries write it).
+    """
+    el = next((e for e in _tree(description).findall("link") if e.get("name") == link), None)
+    if el is None:
+        return None
+    for tag in ("collision", "visual") if el.find("collision") is None else ("collision",):
+        for item in el.findall(tag):
+            shape = item.find("geometry/sphere")
+            if shape is None:
+                shape = item.find("geometry/cylinder")
+            if shape is None:
+                continue
+            who = f"link '{link}'"
+            origin = item.find("origin")
+            T = _transform(_numbers(origin, "xyz", 3, 0.0, who, description),
+                           _numbers(origin, "rpy", 3, 0.0, who, description))
+            radius = float(_numbers(shape, "radius", 1, 0.0, who, description)[0])
+            return shape.tag, radius, T[:3, 3], T[:3, 2]
+    return None
+
+
+def find_sliding_contact(description: Description, ground: GroundSpec | None) -> FreeRoot | None:
+    """A ball (or wheel) that the file only slides, its rolling hand-coded elsewhere; ``None`` when none.
+
+    MPC libraries write ballbots world-rooted: ``world -P(x)-> -P(y)-> ball`` (mass and inertia
+    given, a sphere that may be a visual only) ``-> yaw/pitch/roll revolutes -> body``, with
+    efforts on the prismatic joints: the ball translates but never turns. Read literally that is
+    a cart pushed at its centre. It is recognised when the sliding link's sphere (a horizontal
+    cylinder across the one prismatic axis, for a wheel) has its centre one radius above the
+    ground, or when ``[ground]`` says so; the prismatic joints and the world are then dropped
+    and the link stands on the ground as a free root (:func:`reroot`), rolling without slip.
+
+    Raises:
+        ModelError: The pattern is there but the centre is not one radius above the ground and
+            no ``[ground]`` says what it is.
+    """
+    root = description.root
+    cluster = _fixed_cluster(description, root)
+    if any(description.links[n].inertial is not None for n in cluster):
+        return None
+    slides, links, pose, T = [], list(cluster), None, np.eye(4)
+    current = cluster
+    while len(slides) < 2:
+        out = [j for j in description.joints.values() if j.parent in current and j.type != "fixed"]
+        if len(out) != 1 or out[0].type != "prismatic":
+            break
+        joint = out[0]
+        T = T @ _transform(joint.xyz, joint.rpy)
+        axis = T[:3, :3] @ np.asarray(joint.axis, dtype=float)
+        if abs(axis[2]) > HORIZONTAL_TOL or any(abs(float(axis @ a)) > HORIZONTAL_TOL for _, a in slides):
+            break
+        slides.append((joint, axis))
+        current = _fixed_cluster(description, joint.child)
+        if any(description.links[n].inertial is not None for n in current):
+            pose = T
+            break
+        links.extend(current)
+    if pose is None or not slides:
+        return None
+    link = slides[-1][0].child
+    found = _sphere_or_cylinder(description, link)
+    given = ground is not None and (ground.link == link or (ground.link is None and ground.radius is not None))
+    if found is None and not given:
+        return None
+    kind, radius, centre, shape_axis = found if found is not None else (ground.kind or "ball", ground.radius, np.zeros(3), np.zeros(3))
+    kind = {"sphere": "ball", "cylinder": "wheel"}.get(kind, kind)
+    if ground is not None and ground.radius is not None:
+        radius = ground.radius
+    world_axis = pose[:3, :3] @ shape_axis
+    if kind == "ball" and len(slides) != 2 or kind == "wheel" and (
+            len(slides) != 1 or abs(world_axis[2]) > HORIZONTAL_TOL or abs(float(world_axis @ slides[0][1])) > HORIZONTAL_TOL):
+        return None
+    height = float((pose[:3, :3] @ centre + pose[:3, 3])[2])
+    names = ", ".join(f"'{j.name}'" for j, _ in slides)
+    if not given and abs(height - radius) > max(AXLE_TOL, PARTNER_RTOL * radius):
+        raise ModelError(f"link '{link}' ({kind}, radius {radius:.4g} m) slides on prismatic joint(s) {names} from "
+                         f"the world, as files whose rolling is hand-coded elsewhere write a {kind}, but its centre is "
+                         f"{height:.4g} m above the ground, not one radius: to roll it on the ground, add [ground] "
+                         f"link = \"{link}\" to {_sidecar_name(description)}; to keep it a cart pushed along the "
+                         f"ground, give it a box collision", path=description.path, element=f"link '{link}'")
+    why = f"link '{link}' slides on prismatic joint(s) {names} from the world, its rolling not in the file"
+    return FreeRoot(link=link, pose=pose, removed_links=tuple(links), removed_joints=tuple(j.name for j, _ in slides),
+                    why=why, slides=tuple(j.name for j, _ in slides),
+                    driven_slides=tuple(j.name for j, _ in slides if (j.effort or 0.0) > 0.0))
+
+
 # --------------------------------------------------------------------------------------
 # Reference pose and collision geometry
 # --------------------------------------------------------------------------------------
@@ -259,6 +359,7 @@ class _Shape:
     radius: float | None
     lowest: float | None  # world z of its lowest point [m]; None for a mesh
     on_joint: str | None = None  # a sphere turned by this continuous/revolute joint: a wheel (Gazebo's point contact)
+    visual: bool = False  # read from a visual (a sliding ball drawn but not collided)
 
     @property
     def horizontal(self) -> bool:
@@ -481,13 +582,20 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
             return _Contact("ball", (balls[0].child,), centre, ground.radius, np.zeros(3),
                             f"child of spherical joint '{balls[0].name}'; sidecar [ground] radius")
         axle = _axle_contact(description, placements, ground.radius,
-                             "lowest continuous-joint axle; sidecar [ground] radius") if kind != "ball" else None
+                             "lowest wheel-joint axle; sidecar [ground] radius") if kind != "ball" else None
         if axle is not None:
             return axle
     if not known:
         hint = _add_ground_hint(description)
         have = sorted({s.link for s in shapes})
         with_mesh = f" (links with mesh-only collisions: {', '.join(have)})" if have else " (the file has no <collision>)"
+        if ground is not None and ground.radius is not None:
+            given = ", ".join(f"{k} = {getattr(ground, k)!r}" for k in ("radius", "kind") if getattr(ground, k) is not None)
+            raise SpecError(f"the robot stands on the ground ({free.why}) and [ground] {given} was read, but no "
+                            f"collision sphere or horizontal cylinder is in the file{with_mesh}, no spherical joint "
+                            "carries a ball and no wheel joint (continuous, or revolute with no limits or a whole "
+                            "turn) has a horizontal axis; name the contact link: add link = \"...\" to [ground]",
+                            path=spec_path, element="[ground]")
         raise ModelError(f"the robot stands on the ground ({free.why}), but no collision sphere or horizontal "
                          f"cylinder found to stand on{with_mesh}; {hint}{_bolted_hint(free)}", path=description.path)
     if ground is not None and ground.kind is not None:  # [ground] kind alone: the lowest of that kind
@@ -566,7 +674,7 @@ def _on_axle(description: Description, shape: _Shape, placements) -> np.ndarray:
 
 def _contact_from(description, lowest: _Shape, shapes, placements, ground: GroundSpec | None) -> _Contact:
     radius = ground.radius if ground is not None and ground.radius is not None else lowest.radius
-    source = f"collision {lowest.geometry} of link '{lowest.link}'"
+    source = f"{'visual' if lowest.visual else 'collision'} {lowest.geometry} of link '{lowest.link}'"
     if ground is not None and (ground.link or ground.radius or ground.kind):
         given = ", ".join(k for k in ("link", "radius", "kind") if getattr(ground, k) is not None)
         source += f"; sidecar [ground] {given}"
@@ -584,21 +692,28 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
     # coaxial partners: wheels on the same axle line, even a little higher (CAD exports differ by a mm)
     reach = AXLE_TOL + PARTNER_RTOL * lowest.radius
     links, centres = [lowest.link], [_on_axle(description, lowest, placements)]
+    hubs = []  # coaxial cylinders that do not reach the ground: hubs, gearbox housings, stators
     for s in shapes:
         if s.link in links or not s.horizontal or np.linalg.norm(np.cross(s.axis, axis)) >= HORIZONTAL_TOL:
+            continue
+        if np.linalg.norm(np.cross(s.centre - lowest.centre, axis)) >= reach:
+            continue
+        if s.lowest > lowest.lowest + reach and not _other_wheel(description, s, lowest):
+            hubs.append(s)  # only what reaches the ground is a wheel
             continue
         # radii that differ: one radius for both only when [ground] gives it
         same_radius = abs(s.radius - lowest.radius) <= PARTNER_RTOL * lowest.radius or \
             (ground is not None and ground.radius is not None)
-        if np.linalg.norm(np.cross(s.centre - lowest.centre, axis)) < reach and same_radius:
+        if same_radius:
             links.append(s.link)
             centres.append(_on_axle(description, s, placements))
-    # a wheel parallel to the axle within a radius of the ground: one of a pair put off the axle (legs
-    # locked unalike, say); standing on one of them would fall sideways, which the model cannot say
+    # a wheel's twin parallel to the axle within a radius of the ground: one of a pair put off the axle
+    # (legs locked unalike, say); standing on one of them would fall sideways, which the model cannot say
     near = [s for s in shapes if s.link not in links and s.horizontal and s.lowest < lowest.lowest + lowest.radius
-            and np.linalg.norm(np.cross(s.axis, axis)) < HORIZONTAL_TOL]
+            and np.linalg.norm(np.cross(s.axis, axis)) < HORIZONTAL_TOL and s not in hubs
+            and _other_wheel(description, s, lowest)]
     for s in touching + near:
-        if s.link in links or (ground is not None and ground.link is not None):
+        if s.link in links or s in hubs or (ground is not None and ground.link is not None):
             continue  # with [ground] link the user chose the axle; other contacts are theirs to judge
         off_axle = np.linalg.norm(np.cross(s.centre - lowest.centre, axis))
         if off_axle < reach and s.radius is not None:
@@ -614,14 +729,53 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
     if len(links) > 1:
         source = source.replace(f"collision cylinder of link '{lowest.link}'",
                                 "collision cylinders of links " + ", ".join(f"'{n}'" for n in links))
+    hubs = [s for s in hubs if s.link not in links]
+    if hubs:
+        source += "; coaxial cylinders of links " + ", ".join(dict.fromkeys(f"'{s.link}'" for s in hubs)) + \
+            " do not reach the ground (hubs, housings): mass, not contact"
     return _Contact("wheel", tuple(links), np.mean(centres, axis=0), radius, axis, source)
 
 
+def wheel_like(joint) -> bool:
+    """Can ``joint`` be a wheel's: continuous, or revolute with limits rolling would not respect.
+
+    Exporters write wheels as ``revolute`` with no limits, an empty ``[0, 0]`` range, +-2 pi or
+    +-62832 rad; a leg joint's range is well inside one turn.
+    """
+    if joint.type == "continuous":
+        return True
+    if joint.type != "revolute":
+        return False
+    if joint.lower is None or joint.upper is None or joint.lower == joint.upper == 0.0:
+        return True
+    return joint.upper - joint.lower >= 2.0 * math.pi - WHEEL_RANGE_TOL
+
+
+def _other_wheel(description: Description, shape: _Shape, wheel: _Shape) -> bool:
+    """Is coaxial ``shape``, above the ground, a second wheel (of another radius) rather than a hub?
+
+    A hub, gearbox housing or stator is fixed to the leg or turns with the wheel; a second wheel
+    turns on a wheel joint of its own and is about as large (at least ``1 - WHEEL_RADIUS_SPREAD``
+    of the wheel's radius).
+    """
+    joint = _turning_joint(description, shape.link)
+    if joint is None or not wheel_like(joint) or joint is _turning_joint(description, wheel.link):
+        return False
+    return shape.radius >= (1.0 - WHEEL_RADIUS_SPREAD) * wheel.radius
+
+
 def _lowest_axle(description: Description, placements) -> tuple[tuple, list[tuple]] | None:
-    """The lowest horizontal continuous-joint axle and every such wheel: ``(lowest, all)`` of ``(link, centre, axis)``."""
+    """The lowest horizontal wheel-joint axle and every such wheel: ``(lowest, all)`` of ``(link, centre, axis)``.
+
+    Wheel joints are those :func:`wheel_like` says; without any, the revolute joints with no
+    movable joint below them (the last joint of each leg).
+    """
+    joints = [j for j in description.joints.values() if wheel_like(j)] or \
+        [j for j in description.joints.values() if j.type == "revolute"
+         and not any(k.parent in _fixed_cluster(description, j.child) and k.movable for k in description.joints.values())]
     wheels = []
-    for j in description.joints.values():
-        if j.type == "continuous" and j.child in placements:
+    for j in joints:
+        if j.child in placements:
             a = placements[j.child][:3, :3] @ np.asarray(j.axis, dtype=float)
             if abs(a[2]) < HORIZONTAL_TOL:
                 wheels.append((j.child, placements[j.child][:3, 3], a))
@@ -631,7 +785,7 @@ def _lowest_axle(description: Description, placements) -> tuple[tuple, list[tupl
 
 
 def _axle_contact(description: Description, placements, radius: float, source: str) -> _Contact | None:
-    """Wheels with no usable collision (meshes): the lowest continuous-joint axle, ``radius`` [m] given."""
+    """Wheels with no usable collision (meshes): the lowest wheel-joint axle, ``radius`` [m] given."""
     found = _lowest_axle(description, placements)
     if found is None:
         return None
@@ -646,7 +800,7 @@ def _footprint_contact(description: Description, free: FreeRoot, placements) -> 
     """Wheels with no usable collision, and a ROS ``base_footprint`` frame fixed to the body.
 
     ROS puts a massless ``base_footprint`` frame on the ground (REP 120), as the root or fixed
-    below the body, so the height of the lowest horizontal continuous-joint axle above it is
+    below the body, so the height of the lowest horizontal wheel-joint axle above it is
     the wheel radius.
     """
     prints = [n for n in _fixed_cluster(description, free.link)
@@ -694,10 +848,6 @@ def _contact_from_link(description, ground: GroundSpec, placements, free: FreeRo
 # --------------------------------------------------------------------------------------
 # Re-rooting
 # --------------------------------------------------------------------------------------
-
-
-def _fmt(values) -> str:
-    return " ".join(repr(float(v)) for v in np.atleast_1d(values))
 
 
 def _path(description: Description, top: str, link: str):
@@ -804,16 +954,24 @@ def reroot(description: Description, ground: GroundSpec | None = None, *,
         raise ModelError("the root is fixed to the world; there is no ground contact to re-root at",
                          path=description.path)
     tree = _tree(description)
+    if free.slides:  # the world and its prismatic joints go: the sliding link is the free root
+        description = replace(description, joints={n: j for n, j in description.joints.items()
+                                                   if n not in free.removed_joints})
     placements = _placements(description, free, locked)
     # past the reference pose a locked joint is a weld: a wheel behind a locked gearbox joint turns
     # with the motor joint above it
     description = _locked_as_fixed(description, locked)
-    contact = _find_contact(description, _shapes(description, tree, placements), placements, ground, free)
+    shapes = _shapes(description, tree, placements)
+    if free.slides and not any(shape.link == free.link for shape in shapes):
+        shapes.append(_slid_shape(description, free, ground))
+    contact = _find_contact(description, shapes, placements, ground, free)
     r = float(contact.radius)
     _remove(tree, "link", free.removed_links)
     _remove(tree, "joint", free.removed_joints)
-    w = _Writer(tree)
     warnings: list[str] = []
+    if free.slides:
+        _drop_slide_transmissions(tree, free, warnings)
+    w = _Writer(tree)
     if contact.kind == "ball":
         result = _reroot_ball(description, tree, w, free, contact, placements, locked, warnings)
     else:
@@ -825,6 +983,36 @@ def reroot(description: Description, ground: GroundSpec | None = None, *,
     result["removed_joints"] = free.removed_joints + tuple(result.get("removed_joints", ()))
     generated = tuple(el.get("name") for el in w.created if el.tag == "joint" and el.get("type") != "fixed")
     return Rerooted(xml=xml, contact=info, warnings=tuple(warnings), generated_joints=generated, **result)
+
+
+def _slid_shape(description: Description, free: FreeRoot, ground: GroundSpec | None) -> _Shape:
+    """The sliding link's sphere or cylinder from its visuals (no collision), or ``[ground] radius`` at its frame."""
+    found = _sphere_or_cylinder(description, free.link)
+    if found is None:
+        kind, radius, centre, axis = "sphere", ground.radius, np.zeros(3), np.array([0.0, 0.0, 1.0])
+    else:
+        kind, radius, centre, axis = found
+    if ground is not None and ground.radius is not None:
+        radius = ground.radius
+    centre = free.pose[:3, :3] @ centre + free.pose[:3, 3]
+    axis = free.pose[:3, :3] @ axis
+    lowest = centre[2] - radius if kind == "sphere" else centre[2] - radius * math.sqrt(max(0.0, 1.0 - axis[2] ** 2))
+    return _Shape(link=free.link, geometry=kind, centre=centre, axis=axis, radius=radius, lowest=lowest,
+                  visual=found is not None)
+
+
+def _drop_slide_transmissions(tree: ET.Element, free: FreeRoot, warnings: list[str]) -> None:
+    """Drop the sliding joints' transmissions and say that their efforts (a force at the contact's centre) go."""
+    driven = list(free.driven_slides)
+    for tr in [el for el in tree if el.tag == "transmission"]:
+        named = {(jel.get("name") or (jel.text or "").strip()) for jel in tr.findall("joint")}
+        if named & set(free.slides):
+            tree.remove(tr)
+            driven.extend(j for j in free.slides if j in named and j not in driven)
+    if driven:
+        warnings.append(f"the effort(s) of prismatic joint(s) {', '.join(repr(j) for j in driven)} (a force at the "
+                        f"centre of '{free.link}', which no balancing robot has) are ignored: the rolling contact "
+                        "is driven between it and the body")
 
 
 def _locked_as_fixed(description: Description, locked: Mapping[str, float]) -> Description:
@@ -855,6 +1043,11 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
         above = [j for j in description.joints.values() if j.parent in cluster and j.type == "spherical"
                  and j.name not in locked]
         below = [] if above else _gimbal_above_root(description, cluster, placements, c, r)
+        if free.slides and not (above or below):
+            raise ModelError(f"link '{ball}' slides like a ballbot's ball ({free.why}), but no spherical joint and "
+                             "no two revolute joints with orthogonal axes through its centre carry the body above "
+                             "it; a ballbot's body turns about the ball's centre", path=description.path,
+                             element=f"link '{ball}'")
         if above or below:
             drives = [above[0]] if above else below
             sph = drives[0]
@@ -894,8 +1087,10 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
     rx = w.joint(f"{ball}_rx", "revolute", ry_link, rx_link, (0, 0, 0), (0, 0, 0), (1, 0, 0), _BALL_LIMIT)
     # a rotation w about +y moves the centre by w y x (0, 0, r) = (w r, 0, 0); about +x by (0, -w r, 0)
     couplings = [Coupling(joint=ry, follows={gx: 1.0 / r}), Coupling(joint=rx, follows={gy: -1.0 / r})]
-    _check_ball_inertia(description, ball, warnings)
-    _mass_on_axle(tree, description, ball, placements, c, None, r, warnings)
+    for link in links_fixed_below(description.joints.values(), ball):
+        inertial = description.links[link].inertial
+        isotropic_ball(tree, inertial, link, placements[link], warnings)
+        mass_on_axis(tree, inertial, link, placements[link], c, None, r, warnings, what="ball")
     if sph is None:  # the ball is the root (a pendulum-driven sphere): what hangs inside turns with it
         w.hang(rx_link, free.link, free.pose, c)
         warnings.append(f"ball '{ball}' is the root link: it rolls without slip and does not spin about the "
@@ -926,12 +1121,20 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
                "<transmission>): one input about y, one about x"
     else:
         # a joint's torque acts + on its child: the ball below a body-rooted gimbal, the body above a root ball
+        # the torque acts + on the joint's child: the ball below a body-rooted gimbal, the body above a root
+        # ball; a sliding ball's joints only orient the body, so its input is the torque on the ball (robots/ballbot)
+        sign = -1.0 if ball == free.link and not free.slides else 1.0
         drive = _gimbal_drive(description, tree, w, drives, placements, lean_x_link, c, (ry, rx, lean_y, lean_x),
-                              warnings, sign=-1.0 if ball == free.link else 1.0)
+                              warnings, sign=sign)
+        if free.slides:
+            transmitted = [j.name for j in drives if drive[j.name]]
         limits = {j.name: j.effort for j in drives if j.effort is not None and j.effort > 0.0 and drive[j.name]}
         said = f"its revolute joints {', '.join(repr(j.name) for j in drives)} (a gimbal) are its drive, each " \
                "a motor when it has an effort limit, a <transmission> or is named in --actuated, acting " \
                "between ball and body about its axis"
+    if free.slides:
+        said = (f"the file only slides it ({free.why}), so its rolling is modelled here, driven by torques on "
+                f"the ball against the body about the axes of {', '.join(repr(j) for j in transmitted)}")
     warnings.append(f"ball '{ball}' rolls without slip and does not spin about the vertical; {said}")
     names = tuple(j.name for j in drives)
     return {"couplings": tuple(couplings), "output_link": centre, "drive_joints": names, "ball_drive": drive,
@@ -951,8 +1154,8 @@ def _gimbal_drive(description, tree, w: _Writer, gimbal, placements, body_frame:
     for j in gimbal:
         a = placements[j.child][:3, :3] @ np.asarray(j.axis, dtype=float)
         if abs(a[2]) > 1.0 - HORIZONTAL_TOL:
-            warnings.append(f"joint '{j.name}' turns the ball about the vertical, which the model does not "
-                            "(no spin): it is held still")
+            warnings.append(f"joint '{j.name}' turns about the vertical (a spin of ball or body, which the model "
+                            "does not have): it is held still")
             drive[j.name] = ()
             continue
         if abs(a[2]) > HORIZONTAL_TOL:
@@ -971,48 +1174,6 @@ def _gimbal_drive(description, tree, w: _Writer, gimbal, placements, body_frame:
                         f"({f'{mass:.3g} kg' if mass > 0.0 else 'massless'}) between ball "
                         "and body ride with the body")
     return drive
-
-
-def _check_ball_inertia(description, ball: str, warnings) -> None:
-    inertial = description.links[ball].inertial
-    if inertial is None:
-        return
-    eig = np.linalg.eigvalsh(inertial.inertia)
-    if eig[-1] - eig[0] > 1e-6 * max(eig[-1], 1e-300):
-        warnings.append(f"ball '{ball}' is not isotropic (principal inertias {', '.join(f'{e:.4g}' for e in eig)} "
-                        "kg m^2): its orientation is modelled by two angles, exact only for an isotropic ball")
-
-
-def _mass_on_axle(tree: ET.Element, description, link: str, placements, centre: np.ndarray, axis: np.ndarray | None,
-                  radius: float, warnings: list[str]) -> None:
-    """Put a CAD export's slightly offset COM of a wheel (ball) back on its axle (centre), saying so.
-
-    A COM off the axle makes gravity turn the wheel, which rolling couples to the ground position:
-    physically true and, for the 0.1-2 mm of CAD exports, negligible; left in, it breaks the
-    symmetry the planner relies on. Larger offsets are kept, with a warning.
-    """
-    inertial = description.links[link].inertial
-    if inertial is None:
-        return
-    R, t = placements[link][:3, :3], placements[link][:3, 3]
-    com = R @ inertial.com + t
-    off = com - centre if axis is None else (com - centre) - axis * float(axis @ (com - centre))
-    size = float(np.linalg.norm(off))
-    what, where = ("wheel", "axle") if axis is not None else ("ball", "centre")
-    if size <= 1e-12:
-        return
-    if size > COM_RTOL * radius:
-        warnings.append(f"{what} '{link}': its COM is {size * 1e3:.3g} mm off its {where}, so gravity turns it "
-                        "as it rolls (kept as written)")
-        return
-    el = next(e for e in tree.findall("link") if e.get("name") == link).find("inertial")
-    origin = el.find("origin")
-    if origin is None:
-        origin = ET.SubElement(el, "origin")
-    origin.set("xyz", _fmt(R.T @ (com - off - t)))
-    warnings.append(f"wheel '{link}'" if axis is not None else f"ball '{link}'")
-    warnings[-1] += (f": its COM, {size * 1e3:.3g} mm off its {where} (a CAD export's offset), is taken on the "
-                     f"{where}, so that gravity does not turn the {what}")
 
 
 def _drop_wheel_mimics(tree: ET.Element, description, signs: Mapping[str, float], warnings: list[str]) -> None:
@@ -1038,6 +1199,31 @@ def _drop_wheel_mimics(tree: ET.Element, description, signs: Mapping[str, float]
         el.remove(el.find("mimic"))
         warnings.append(f"{who}: its <mimic> of wheel joint '{mimic.joint}' agrees with the rolling, which couples "
                         "both wheels already: dropped")
+
+
+def _wheels_continuous(tree: ET.Element, description, wheels: Iterable[str], warnings: list[str]) -> None:
+    """Write revolute wheel joints as continuous: rolling turns a wheel past any limit, saying so once.
+
+    Exporters write wheels as ``revolute`` (with no limits, +-2 pi or +-62832 rad); on the ground
+    the wheel angle follows the rolling (36 rad on a 3 m line with a 0.08 m wheel), so its limits
+    say nothing about the robot. The effort and velocity limits stay.
+    """
+    dropped = []
+    for name in wheels:
+        joint = description.joints[name]
+        if joint.type != "revolute":
+            continue
+        el = next(e for e in tree.findall("joint") if e.get("name") == name)
+        el.set("type", "continuous")
+        limit = el.find("limit")
+        if limit is not None:
+            for attr in ("lower", "upper"):
+                limit.attrib.pop(attr, None)
+        rng = "none" if joint.lower is None else f"[{joint.lower:g}, {joint.upper:g}] rad"
+        dropped.append(f"'{name}' ({rng})")
+    if dropped:
+        warnings.append(f"revolute wheel joint(s) {', '.join(dropped)}: rolling turns a wheel past any limit, so "
+                        "they are taken as continuous and their position limits dropped")
 
 
 def _joints_on_axle(tree: ET.Element, description, contact: _Contact, placements, c: np.ndarray, a: np.ndarray,
@@ -1075,6 +1261,27 @@ def _joints_on_axle(tree: ET.Element, description, contact: _Contact, placements
     return moved
 
 
+def _wheel_mass_on_axle(tree: ET.Element, description, contact: _Contact, placements, c: np.ndarray,
+                        a: np.ndarray, r: float, warnings: list[str]) -> None:
+    """Each wheel's joint axis onto the axle ``a``, its COM onto that axis and its inertia symmetric about it.
+
+    See :mod:`shapeplan.cad_offsets`: what an exporter's rounding leaves would otherwise make the
+    inertia change with the wheel angle, so with the ground position.
+    """
+    wheels = {}
+    for link in contact.links:
+        joint_name = _wheel_axis(description, link, placements, a)[1]
+        if joint_name is not None:
+            wheels[joint_name] = description.joints[joint_name]
+    snap_axes(tree, wheels, placements, a, warnings)
+    spinning = {j.child: placements[j.child][:3, 3] for j in wheels.values()} or {contact.links[0]: c}
+    for top, point in spinning.items():
+        for link in links_fixed_below(description.joints.values(), top):
+            inertial = description.links[link].inertial
+            mass_on_axis(tree, inertial, link, placements[link], point, a, r, warnings)
+            inertia_about_axis(tree, inertial, link, placements[link], a, warnings)
+
+
 def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Contact, placements, locked, warnings):
     r = contact.radius
     c = contact.centre
@@ -1088,8 +1295,7 @@ def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Cont
     gx_link_name = w.link("axle_center")
     gx = w.joint("ground_x", "prismatic", world, gx_link_name, (0, 0, r), (0, 0, 0), h, _GROUND_LIMIT)
     placements = _joints_on_axle(tree, description, contact, placements, c, a, warnings)
-    for link in contact.links:
-        _mass_on_axle(tree, description, link, placements, c, a, r, warnings)
+    _wheel_mass_on_axle(tree, description, contact, placements, c, a, r, warnings)
     if free.link in contact.links or _wheel_axis(description, contact.links[0], placements, a)[1] is None:
         # the wheel is the root (a unicycle): it rolls, x = r * angle, carrying what hangs from it
         roll_link = w.link("roll_link")
@@ -1114,6 +1320,7 @@ def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Cont
         # the wheel's angle about a is lean + s theta = x / r (rolling): theta = s (x / r - lean)
         couplings.append(Coupling(joint=joint_name, follows={gx: s / r, lean: -s}))
     _drop_wheel_mimics(tree, description, signs, warnings)
+    _wheels_continuous(tree, description, signs, warnings)
     if len(contact.links) > 1:
         warnings.append("wheels " + ", ".join(f"'{n}'" for n in contact.links) + " on one axle act as one: "
                         "the model is planar along the heading and yaw (turning) is not modelled")

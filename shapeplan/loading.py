@@ -28,7 +28,7 @@ import pinocchio as pin
 
 from .description import Description, parse_urdf, read_description
 from .errors import ActuationError, ModelError, SpecError
-from .ground import Rerooted, find_free_root, reroot
+from .ground import Rerooted, find_free_root, find_sliding_contact, reroot
 from .locking import drop_locked_actuation, lock_model, reduce_couplings, resolve_locks
 from .model_info import ModelInfo
 from .robots import ERD_PREFIX, bundled_robots, bundled_urdf, erd_urdf
@@ -194,8 +194,9 @@ def _actuation(
                 continue
             unit(joint.name, "the URDF")
         if ground is not None:  # wheel joints follow the rolling, yet a wheel with an effort limit is a motor
-            drives.extend(j for j in ground.drive_joints
-                          if j in description.joints and (description.joints[j].effort or 0.0) > 0.0)
+            # the ground model removes a ball's drive joints from the tree: their efforts are in drive_limits
+            drives.extend(j for j in ground.drive_joints if ((description.joints[j].effort or 0.0)
+                          if j in description.joints else ground.drive_limits.get(j, 0.0)) > 0.0)
     for act in ground.drive_actuators(drives) if ground is not None else ():
         col = np.zeros(model.nv)
         for joint_name, coefficient in act.joints.items():
@@ -210,11 +211,12 @@ def _actuation(
 def _stand_on_ground(description: Description, sidecar: Spec,
                      locked: dict) -> tuple[Description, Spec, Rerooted | None]:
     """A free root re-rooted at its ground contact (:mod:`shapeplan.ground`); a world-rooted file as it is."""
-    free = find_free_root(description)
+    free = find_free_root(description) or find_sliding_contact(description, sidecar.ground)
     if free is None:
         if sidecar.ground is not None:
-            raise SpecError(f"[ground] is for a URDF whose root is a free body, but the root link "
-                            f"'{description.root}' is fixed to the world; remove [ground]",
+            raise SpecError(f"[ground] is for a URDF whose root is a free body, or whose ball or wheel slides on "
+                            f"prismatic joints from the world, but the root link '{description.root}' is fixed to "
+                            "the world and nothing slides on it like a ball or wheel; remove [ground]",
                             path=sidecar.path, element="[ground]")
         return description, sidecar, None
     rerooted = reroot(description, sidecar.ground, locked=locked, free=free)

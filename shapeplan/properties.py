@@ -712,10 +712,20 @@ def property_report(system: System) -> PropertyReport:
 
 
 def _lock_hint(shape_names, extra: int, generated: tuple[str, ...] = ()) -> str:
-    """For (ii): with more shape than external variables, the file's joints that could be locked."""
+    """For (ii): with more shape than external variables, the file's joints that could be locked.
+
+    When every surplus shape variable is one the ground model made (a ground coordinate the
+    inertia depends on), locking cannot help: say what does.
+    """
     if extra <= 0:
         return ""
     joints = [j for j in dict.fromkeys(name.split("[")[0] for name in shape_names) if j not in generated]
+    ground = [j for j in dict.fromkeys(name.split("[")[0] for name in shape_names)
+              if j in generated and j.startswith("ground_")]
+    if not joints and ground:
+        return (f"; the inertia depends on the ground model's own coordinate(s) {', '.join(ground)}, which no lock "
+                "changes: the contact body's mass is not symmetric about its axle or centre (see the warnings "
+                "for what was read from the file)")
     return (f"; {plural(extra, 'shape variable')} too many: lock the joints that are not part of the balancing "
             f"problem (--lock PATTERN[=VALUE] or the sidecar's [lock]); joints that could be locked: "
             f"{', '.join(joints)}")

@@ -140,7 +140,7 @@ def test_gimbal_joint_about_the_vertical_is_held_still(tmp_path):
         '  <link name="ball_link">')
     system = shapeplan.load(_write(tmp_path, "b.urdf", text))
     assert system.coordinates.actuators == ("ball_joint_x", "ball_joint_y")
-    assert "joint 'ball_joint_z' turns the ball about the vertical, which the model does not (no spin): it is " \
+    assert "joint 'ball_joint_z' turns about the vertical (a spin of ball or body, which the model does not have): it is " \
            "held still" in system.model_info.warnings
 
 
@@ -180,7 +180,7 @@ def test_mesh_wheels_take_the_lowest_axle_from_a_ground_radius_alone(tmp_path):
     mesh = shapeplan.load(WILD / "wheel_legged_mesh.urdf")
     ground = mesh.model_info.ground
     assert (ground.kind, ground.links, ground.radius_m) == ("wheel", ("l_wheel_link", "r_wheel_link"), 0.065)
-    assert ground.source == "lowest continuous-joint axle; sidecar [ground] radius"
+    assert ground.source == "lowest wheel-joint axle; sidecar [ground] radius"
     # the same robot with cylinder collisions on its wheels needs no radius
     text = (WILD / "wheel_legged_mesh.urdf").read_text()
     for side in ("l", "r"):
