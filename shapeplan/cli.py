@@ -47,29 +47,6 @@ def _q(value: float, unit: str = "") -> str:
     return quantity(value, unit)
 
 
-def _translational(model, coordinate: str) -> bool:
-    """Whether an independent coordinate (``"joint"`` or ``"joint[k]"``) is a length, from its joint type."""
-    joint, _, index = coordinate.partition("[")
-    if not model.existJointName(joint):
-        return False
-    kind = model.joints[model.getJointId(joint)].shortname()
-    k = int(index.rstrip("]") or 0)
-    if kind.startswith("JointModelP") and kind != "JointModelPlanar":
-        return True  # PX, PY, PZ, PrismaticUnaligned
-    return (kind == "JointModelPlanar" and k < 2) or (kind == "JointModelFreeFlyer" and k < 3)
-
-
-def _input_units(system) -> list[str]:
-    """Unit of each input: "N" when it drives prismatic coordinates only, else "N·m"."""
-    B = system.coordinates.T.T @ system.F  # the inputs' generalized forces on the independent coordinates
-    units = []
-    for column in B.T:
-        driven = np.flatnonzero(np.abs(column) > 1e-9 * np.abs(column).max(initial=0.0))
-        names = [system.coordinates.independent[i] for i in driven]
-        units.append("N" if names and all(_translational(system.model, n) for n in names) else "N·m")
-    return units
-
-
 def _torque_unit(units: list[str]) -> str:
     return units[0] if len(set(units)) == 1 else "N·m or N"
 
@@ -373,7 +350,7 @@ def _cmd_plan(args) -> int:
     for w in caught:
         print(f"shapeplan: warning: {w.message}", file=sys.stderr)
     _write_outputs(args, system, result, "plot_plan")
-    units = _input_units(system)
+    units = system.input_units
     s = {**result.summary(), "torque_units": units}
     if args.json:
         print(json.dumps(s))
@@ -442,7 +419,7 @@ def _cmd_simulate(args) -> int:
     except (PropertyError, PlanningError, np.linalg.LinAlgError) as exc:  # LinAlgError: the plant's state broke
         return _failure(args, system, exc, "balanced")
     _write_outputs(args, system, rollout, "plot_rollout")
-    units = _input_units(system)
+    units = system.input_units
     s = {**rollout.summary(), "torque_units": units}
     if args.json:
         print(json.dumps(s))

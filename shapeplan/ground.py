@@ -539,13 +539,80 @@ def _add_ground_hint(description: Description) -> str:
 
 
 def _plugin_hint(description: Description) -> str:
-    """What a Gazebo plugin says about the wheels (its labels are sometimes wrong: a "diameter" that is a radius)."""
-    said = []
+    """What a Gazebo plugin says about the wheels, each reading checked against the wheels' inertia.
+
+    Plugin labels are sometimes wrong (a "diameter" that is a radius), so both readings of each
+    number are weighed: a wheel of mass m and spin inertia I has a radius of at least sqrt(I / m)
+    (all its mass on the rim), sqrt(2 I / m) for a uniform disc.
+    """
+    said, values = [], []
     for el in _tree(description).iter():
         tag = el.tag.lower().replace("_", "") if isinstance(el.tag, str) else ""
         if tag in ("wheelradius", "wheeldiameter") and (el.text or "").strip():
             said.append(f"{el.tag} {el.text.strip()}")
-    return f" (the file's <gazebo> plugin says {', '.join(dict.fromkeys(said))} [m])" if said else ""
+            try:
+                values.append((float(el.text), tag == "wheeldiameter"))
+            except ValueError:
+                pass
+    if not said:
+        return ""
+    hint = f" (the file's <gazebo> plugin says {', '.join(dict.fromkeys(said))} [m]"
+    bound = _wheel_radius_bounds(description)
+    if bound is None or not values:
+        return hint + "; no wheel inertia to check it against)"
+    least, disc = bound
+    readings = []
+    for value, diameter in dict.fromkeys(values):
+        for radius, how in ((value / 2, "as a diameter") if diameter else (value, "as a radius"),
+                            (value, "as a radius, mislabelled") if diameter else (value / 2, "as a diameter, mislabelled")):
+            verdict = "fits" if radius >= least * (1 - 1e-9) else "is too small"
+            readings.append(f"{how}: radius {radius:.4g} m {verdict}")
+    return (hint + f"; the wheels' spin inertia needs a radius of at least {least:.4g} m, a uniform disc's would be "
+            f"{disc:.4g} m: {'; '.join(readings)})")
+
+
+def _wheel_radius_bounds(description: Description) -> tuple[float, float] | None:
+    """``(sqrt(I/m), sqrt(2 I/m))`` [m] of the heaviest wheel-joint child about its joint's axis, or ``None``."""
+    best = None
+    for j in description.joints.values():
+        link = description.links.get(j.child)
+        if not wheel_like(j) or link is None or link.inertial is None:
+            continue
+        inertial = link.inertial
+        R = pin.rpy.rpyToMatrix(*map(float, inertial.rpy))
+        axis = np.asarray(j.axis, dtype=float)
+        spin = float(axis @ R @ inertial.inertia @ R.T @ axis)
+        if best is None or inertial.mass > best[0]:
+            best = (inertial.mass, spin)
+    if best is None or not best[1] > 0.0:
+        return None
+    mass, spin = best
+    return math.sqrt(spin / mass), math.sqrt(2.0 * spin / mass)
+
+
+def _check_radius(description: Description, contact: _Contact, placements, warnings: list[str]) -> None:
+    """Warn when the contact's radius is smaller than its inertia allows (I <= m r^2 for a wheel, 2/3 m r^2 for a ball).
+
+    A radius from a plugin parameter, a footprint height or a sidecar is a number nobody
+    measured on the wheel; its own inertia is the check that catches a diameter read as a radius.
+    """
+    r = contact.radius
+    for link in contact.links:
+        inertial = description.links[link].inertial
+        if inertial is None:
+            continue
+        world = placements[link][:3, :3] @ pin.rpy.rpyToMatrix(*map(float, inertial.rpy))
+        I = world @ inertial.inertia @ world.T
+        if contact.kind == "wheel":
+            spin, most, shape = float(contact.axis @ I @ contact.axis), inertial.mass * r * r, "wheel (its mass on the rim)"
+        else:
+            spin, most, shape = float(np.linalg.eigvalsh(I).max()), 2.0 / 3.0 * inertial.mass * r * r, "ball (a thin shell)"
+        if spin > most * (1.0 + 1e-6):
+            need = math.sqrt(spin / inertial.mass) if contact.kind == "wheel" else math.sqrt(1.5 * spin / inertial.mass)
+            warnings.append(f"{contact.kind} '{link}': its spin inertia {spin:.4g} kg m^2 is more than any {shape} of "
+                            f"mass {inertial.mass:.4g} kg and radius {r:.4g} m can have ({most:.4g} kg m^2); the radius "
+                            f"({contact.source}) is too small (at least {need:.4g} m: a diameter read as a radius?) "
+                            "or the inertia is wrong")
 
 
 def _bolted_hint(free: FreeRoot) -> str:
@@ -966,9 +1033,10 @@ def reroot(description: Description, ground: GroundSpec | None = None, *,
         shapes.append(_slid_shape(description, free, ground))
     contact = _find_contact(description, shapes, placements, ground, free)
     r = float(contact.radius)
+    warnings: list[str] = []
+    _check_radius(description, contact, placements, warnings)
     _remove(tree, "link", free.removed_links)
     _remove(tree, "joint", free.removed_joints)
-    warnings: list[str] = []
     if free.slides:
         _drop_slide_transmissions(tree, free, warnings)
     w = _Writer(tree)
@@ -1023,13 +1091,39 @@ def _locked_as_fixed(description: Description, locked: Mapping[str, float]) -> D
     return replace(description, joints=joints)
 
 
-def _refuse_free_joints(description, path, contact_link: str, allowed: Iterable[str], locked) -> None:
-    for j in path:
-        if j.type != "fixed" and j.name not in locked and j.name not in allowed:
-            raise ModelError(f"joint '{j.name}' ({j.type}) lies between the body and the ground contact "
-                             f"'{contact_link}': on the ground the robot closes a loop through it; lock it "
-                             f"(--lock '{j.name}=VALUE' or [lock] in {_sidecar_name(description)})",
-                             path=description.path, element=f"joint '{j.name}'", line=j.line)
+def _free_joints(path, allowed: Iterable[str], locked) -> list:
+    """The movable joints of ``path`` that are neither locked nor ``allowed``."""
+    allowed = set(allowed)
+    return [j for j in path if j.type != "fixed" and j.name not in locked and j.name not in allowed]
+
+
+def _refuse_free_joints(description, joints: list, contact_links: Iterable[str], lock: list | None = None) -> None:
+    """Every joint between the body and its contact must be locked: one error naming them all, with a ready ``--lock``.
+
+    ``lock``: the joints to lock instead, when a wheel turns on a short-range joint (a gearbox's
+    backlash) behind a continuous motor joint among ``joints``: locking that one lets the wheel
+    turn on its motor.
+    """
+    joints = list({j.name: j for j in joints}.values())
+    if not joints:
+        return
+    names = ", ".join(f"'{j.name}' ({j.type})" for j in joints)
+    contact = ", ".join(f"'{n}'" for n in dict.fromkeys(contact_links))
+    it = "it" if len(joints) == 1 else "them"
+    lie = f"joint{'s' if len(joints) > 1 else ''} {names} lie{'s' if len(joints) == 1 else ''}"
+    if lock:
+        lock = list({j.name: j for j in lock}.values())
+        held = ", ".join(f"'{j.name}'" for j in lock)
+        raise ModelError(f"{lie} between the body and the ground contact {contact}: the wheel turns on {it}, behind "
+                         f"the short-range joint(s) {held} (a gearbox's backlash, say); lock those "
+                         f"(--lock '{','.join(j.name for j in lock)}', or [lock] in {_sidecar_name(description)}) so "
+                         f"that the wheel turns on its motor joint", path=description.path,
+                         element=f"joint '{joints[0].name}'", line=joints[0].line)
+    pattern = ",".join(j.name for j in joints)
+    raise ModelError(f"{lie} between the body and the ground contact {contact}: on the ground the robot closes a loop "
+                     f"through {it}; lock {it} (--lock '{pattern}' holds {it} at 0; give a pose with "
+                     f"--lock '{joints[0].name}=VALUE', or [lock] in {_sidecar_name(description)})",
+                     path=description.path, element=f"joint '{joints[0].name}'", line=joints[0].line)
 
 
 def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contact, placements, locked, warnings):
@@ -1065,7 +1159,7 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
                              "(Gazebo's)", path=description.path, element=f"link '{ball}'")
         sph = turning[-1] if turning else gimbal[0]
         drives = [sph] if turning else gimbal
-        _refuse_free_joints(description, path, ball, [j.name for j in drives], locked)
+        _refuse_free_joints(description, _free_joints(path, [j.name for j in drives], locked), [ball])
         _remove(tree, "joint", [j.name for j in drives])
         ball_side, ball_pose = drives[-1].child, placements[drives[-1].child]
     transmitted = []  # a <transmission> on a removed ball joint: the ball drive is a motor
@@ -1307,14 +1401,21 @@ def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Cont
     lean_link = w.link("lean_link")
     lean = w.joint("lean", "revolute", gx_link_name, lean_link, (0, 0, 0), (0, 0, 0), a, _LEAN_LIMIT)
     w.hang(lean_link, free.link, free.pose, c)
+    free_joints, backlash = [], []
+    for link in contact.links:
+        joint_name = _wheel_axis(description, link, placements, None)[1]
+        path = _path(description, free.link, description.joints[joint_name].child)
+        loose = _free_joints(path, [joint_name], locked)
+        free_joints.extend(loose)
+        if not wheel_like(description.joints[joint_name]) and any(wheel_like(j) for j in loose):
+            backlash.append(description.joints[joint_name])  # the wheel's own joint cannot roll: lock it instead
+    _refuse_free_joints(description, free_joints, contact.links,
+                        backlash if free_joints and len(backlash) == len(contact.links) else None)
     couplings, signs = [], {}
     for link in contact.links:
         axis, joint_name = _wheel_axis(description, link, placements, None)
         if joint_name in signs:  # two collision links on one wheel joint (a hub and its tyre)
             continue
-        joint = description.joints[joint_name]
-        path = _path(description, free.link, joint.child)
-        _refuse_free_joints(description, path, link, [joint_name], locked)
         s = 1.0 if axis @ a > 0 else -1.0
         signs[joint_name] = s
         # the wheel's angle about a is lean + s theta = x / r (rolling): theta = s (x / r - lean)

@@ -113,8 +113,8 @@ def _independent_coordinates(model: pin.Model, couplings: dict) -> tuple[list[st
 def _actuation(
     description: Description, model: pin.Model, spec: Spec, couplings: dict, actuated: Sequence[str] | None,
     ground: Rerooted | None = None,
-) -> tuple[np.ndarray, list[str]]:
-    """Input matrix over full joint velocities, shape (nv, m), and input names.
+) -> tuple[np.ndarray, list[str], list[str]]:
+    """Input matrix over full joint velocities, shape (nv, m), input names and where each came from.
 
     On a re-rooted free root, the joints that drive the contact (a body-ball joint, the wheel
     joints) become the ground model's inputs (:meth:`shapeplan.ground.Rerooted.drive_actuators`).
@@ -158,16 +158,20 @@ def _actuation(
 
     columns: list[np.ndarray] = []
     names: list[str] = []
+    sources: list[str] = []
     drives: list[str] = list(ground.transmitted) if ground is not None and actuated is None else []
+    drive_source: dict[str, str] = {j: "a <transmission>" for j in drives}
 
     def unit(joint_name: str, origin: str) -> None:
         if ground is not None and joint_name in ground.drive_joints:
             drives.append(joint_name)
+            drive_source.setdefault(joint_name, origin)
             return
         col = np.zeros(model.nv)
         col[idx_v(joint_name, origin)] = 1.0
         columns.append(col)
         names.append(joint_name)
+        sources.append(origin)
 
     if actuated is not None:
         if len(actuated) == 0:
@@ -181,6 +185,7 @@ def _actuation(
                 col[idx_v(joint_name, f"actuator '{act.name}'")] += coefficient
             columns.append(col)
             names.append(act.name)
+            sources.append("an [[actuator]] of the sidecar")
         for joint_name in description.transmissions:
             if description.joints[joint_name].movable:  # real files keep transmissions of fixed casters
                 unit(joint_name, "a <transmission>")
@@ -192,20 +197,27 @@ def _actuation(
                 continue
             if joint.effort is None or joint.effort == 0.0:  # no <limit effort>: no motor
                 continue
-            unit(joint.name, "the URDF")
+            unit(joint.name, f'<limit effort="{joint.effort:g}">')
         if ground is not None:  # wheel joints follow the rolling, yet a wheel with an effort limit is a motor
             # the ground model removes a ball's drive joints from the tree: their efforts are in drive_limits
-            drives.extend(j for j in ground.drive_joints if ((description.joints[j].effort or 0.0)
-                          if j in description.joints else ground.drive_limits.get(j, 0.0)) > 0.0)
+            for j in ground.drive_joints:
+                effort = (description.joints[j].effort or 0.0) if j in description.joints \
+                    else ground.drive_limits.get(j, 0.0)
+                if effort > 0.0:
+                    drives.append(j)
+                    drive_source.setdefault(j, f'<limit effort="{effort:g}">')
     for act in ground.drive_actuators(drives) if ground is not None else ():
         col = np.zeros(model.nv)
         for joint_name, coefficient in act.joints.items():
             col[idx_v(joint_name, f"the ground drive '{act.name}'")] += coefficient
         columns.append(col)
         names.append(act.name)
+        said = [drive_source.get(j) for j in act.name.split("+") if j in drive_source] or \
+            [drive_source.get(j) for j in drive_source if act.name.startswith(j)]
+        sources.append("the ground drive, from " + (", ".join(dict.fromkeys(s for s in said if s)) or "the file"))
     if not columns:  # a valid model with no motor: the checker says which properties that breaks
-        return np.zeros((model.nv, 0)), names
-    return np.stack(columns, axis=1), names
+        return np.zeros((model.nv, 0)), names, sources
+    return np.stack(columns, axis=1), names, sources
 
 
 def _stand_on_ground(description: Description, sidecar: Spec,
@@ -301,7 +313,7 @@ def load(
     couplings = reduce_couplings(couplings, locked)
     description, sidecar, lock_warnings = drop_locked_actuation(description, sidecar, locked)
     names, Gc, offset = _independent_coordinates(model, couplings)
-    B_full, input_names = _actuation(description, model, sidecar, couplings, actuated, rerooted)
+    B_full, input_names, input_sources = _actuation(description, model, sidecar, couplings, actuated, rerooted)
     lock_warnings = tuple(lock_warnings) + (() if sidecar.actuators else _idle_drive_warning(rerooted, input_names))
     B_r = Gc.T @ B_full
 
@@ -374,7 +386,8 @@ def load(
                              ground=None if rerooted is None else rerooted.contact, locked=locked,
                              warnings=description.warnings + lock_warnings
                              + (() if rerooted is None else rerooted.warnings),
-                             ground_joints=() if rerooted is None else rerooted.generated_joints),
+                             ground_joints=() if rerooted is None else rerooted.generated_joints,
+                             input_sources=tuple(input_sources)),
     )
     #: Each input's rating [N m or N], shape (m,), inf when the URDF gives none (see _effort_limits).
     system.effort_limits = _effort_limits(description, model, B_full)

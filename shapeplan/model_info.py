@@ -49,6 +49,8 @@ class ModelInfo:
         warnings: One line for each assumption made about the file.
         ground_joints: Movable joints the ground model adds to a free-root file (ground
             translation, lean, ball rotation); empty for a world-rooted file.
+        input_sources: Where each input came from, in the System's input order (e.g.
+            ``"a <transmission>"``, ``"<limit effort=\"20\">"``, ``"the actuated list"``).
     """
 
     root: str = "world"
@@ -56,6 +58,7 @@ class ModelInfo:
     locked: dict[str, float] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     ground_joints: tuple[str, ...] = ()
+    input_sources: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
         """The ``"model"`` object of ``shapeplan check --json``."""

@@ -93,6 +93,7 @@ class PropertyReport:
         external, shape: Joint names of the external and shape variables.
         properties: One :class:`PropertyResult` per id of :data:`PROPERTY_IDS`, in that order.
         origin: The upright equilibrium used as origin, by joint name [rad or m].
+        origin_found: False when no upright equilibrium was found (``origin`` is then the zero pose).
     """
 
     robot: str
@@ -100,6 +101,7 @@ class PropertyReport:
     shape: list[str]
     properties: tuple[PropertyResult, ...]
     origin: dict[str, float] = field(default_factory=dict)
+    origin_found: bool = True
 
     @property
     def holds(self) -> bool:
@@ -121,8 +123,12 @@ class PropertyReport:
     def table(self) -> str:
         """A readable table for people."""
         lines = [f"robot {self.robot}: external {', '.join(self.external) or '-'}; shape {', '.join(self.shape) or '-'}"]
-        if self.origin:
-            lines.append("origin (upright equilibrium): " + ", ".join(f"{k} = {v:.6g}" for k, v in self.origin.items()))
+        pose = ", ".join(f"{k} = {v:.6g}" for k, v in self.origin.items())
+        if self.origin and self.origin_found:
+            lines.append(f"origin (upright equilibrium): {pose}")
+        elif self.origin:
+            lines.append(f"origin: no upright equilibrium found in the joints' ranges (no shape pose where the "
+                         f"inputs hold gravity); the properties are evaluated at the zero pose {pose}")
         width = max(len(PROPERTY_TITLES[i]) for i in PROPERTY_IDS)
         for p in self.properties:
             mark = "holds" if p.holds else "FAILS"
@@ -138,11 +144,12 @@ def _headline(p: PropertyResult) -> str:
     if key is None:
         return ""
     value = p.evidence.get(key)
+    note = f" {p.evidence['note']}" if p.evidence.get("note") else ""
     if isinstance(value, float):
-        return f"{key} = {quantity(value)} (tol {p.tolerance:.1g})"
+        return f"{key} = {quantity(value)} (tol {p.tolerance:.1g}){note}"
     if isinstance(value, list) and all(isinstance(v, float) for v in value):
-        return f"{key} = [" + ", ".join(quantity(v, digits=4) for v in value) + "]"
-    return f"{key} = {value}"
+        return f"{key} = [" + ", ".join(quantity(v, digits=4) for v in value) + f"]{note}"
+    return f"{key} = {value}{note}"
 
 
 def _jsonable(a):
@@ -369,8 +376,24 @@ def _counts(nb: Neighbourhood) -> PropertyResult:
         0.0,
         f"{plural(n, 'coordinate')} with {plural(m, 'input')}: the class needs n = 2m, as many shape variables "
         f"({ns}: {', '.join(nb.shape_names) or 'none'}) and external variables ({nx}: {', '.join(nb.ext_names) or 'none'}) "
-        f"as inputs ({m})" + _lock_hint(nb.shape_names, ns - nx, nb.system.model_info.ground_joints),
+        f"as inputs ({m})" + _lock_hint(nb.shape_names, ns - nx, nb.system.model_info.ground_joints)
+        + _actuated_hint(nb),
     )
+
+
+def _actuated_hint(nb: Neighbourhood) -> str:
+    """For (ii): with more inputs than external variables, where each input came from and which to name."""
+    c, info = nb.system.coordinates, nb.system.model_info
+    if nb.m <= nb.nx or not c.actuators or nb.ns > nb.nx:  # surplus shape joints: locking them drops their motors
+        return ""
+    sources = info.input_sources if len(info.input_sources) == len(c.actuators) else ("",) * len(c.actuators)
+    said = ", ".join(f"'{name}' ({source})" if source else f"'{name}'" for name, source in zip(c.actuators, sources))
+    shape_joints = {n.split("[")[0] for n in nb.shape_names}
+    keep = [name for name in c.actuators if not set(name.split("+")) & shape_joints]
+    suggest = f": --actuated {','.join(j for name in keep for j in name.split('+'))}" if 0 < len(keep) <= nb.nx else ""
+    return (f"; {plural(nb.m - nb.nx, 'input')} too many: the inputs are {said}; a balancing robot's shape "
+            "joints are passive, so if the file declares a motor the robot does not have (a dummy transmission, "
+            f"an effort on a passive joint), name the real motors{suggest}")
 
 
 @register("iii", "gravity independent of the external variables", _BOTH)
@@ -514,7 +537,8 @@ def _static_gain(nb: Neighbourhood) -> PropertyResult:
     if viii.holds:
         K = -np.array(viii.evidence["jacobian"])
         viii = PropertyResult("viii", True, {**viii.evidence, "K_qs_to_qddx": _jsonable(K),
-                                             "K0": _jsonable(np.linalg.inv(K))}, viii.tolerance)
+                                             "K0": _jsonable(np.linalg.inv(K)), "K0_units": _gain_units(nb)},
+                              viii.tolerance)
     return viii
 
 
@@ -536,7 +560,10 @@ def _zero_dynamics_stiffness(nb: Neighbourhood) -> PropertyResult:
     if x.holds:
         lam = np.linalg.eigvals(-np.array(x.evidence["jacobian"]))
         x = PropertyResult("x", True, {**x.evidence, "zero_dynamics_eigenvalues":
-                                       _jsonable(np.concatenate([np.sqrt(lam + 0j), -np.sqrt(lam + 0j)]))},
+                                       _jsonable(np.concatenate([np.sqrt(lam + 0j), -np.sqrt(lam + 0j)])),
+                                       "held": "q_x, the decoupled external coordinates (work-conjugate to the "
+                                               "inputs), without acceleration",
+                                       "note": "(zero dynamics with q_x held, not the output)"},
                            x.tolerance)
     return x
 
@@ -605,7 +632,8 @@ def _hyperbolic(nb: Neighbourhood) -> PropertyResult:
     real = bool(np.all(np.abs(mu.imag) <= 1e-9 * scale))
     holds = real and bool(np.all(mu.real > 1e-9 * scale))
     evidence = {"headline": "rates", "rates": lin.rates, "rates_per_s": lin.rates, "eigenvalues": mu,
-                "com_height_m": height}
+                "com_height_m": height, "held": f"the output (link '{system.output_link}') (no acceleration)",
+                "note": f"per s (zero dynamics with the output, link '{system.output_link}', held)"}
     stable = mu.real < 0
     if np.isfinite(height) and height < 0:
         where = (f"the body hangs below the output link '{system.output_link}' (its centre of mass is "
@@ -624,6 +652,23 @@ def _hyperbolic(nb: Neighbourhood) -> PropertyResult:
                   + ", ".join(f"{complex(v):.3g}" for v in mu) + "): the exact planner (stable inversion) needs "
                   "real unstable rates lambda > 0")
     return _result("hyperbolic", holds, evidence, 0.0, reason)
+
+
+def _gain_units(nb: Neighbourhood) -> list[str]:
+    """The unit of each row of K⁰ (shape per external acceleration), (n_s,) strings.
+
+    Entry (i, j) is shape variable i [rad or m] per unit acceleration of external coordinate j, the
+    coordinate work-conjugate to input j: an angle (a motor's) for an input in N·m, a length for
+    one in N (see :attr:`System.input_units`).
+    """
+    system = nb.system
+    ext = [f"{'m' if u == 'N' else 'rad'}/s^2 of q_x[{j}] (conjugate to input '{name}')"
+           for j, (name, u) in enumerate(zip(system.coordinates.actuators, system.input_units))]
+    rows = []
+    for name in nb.shape_names:
+        unit = "m" if system.is_length(name) else "rad"
+        rows.append(f"{name} [{unit}] per " + ", ".join(ext))
+    return rows
 
 
 PROPERTY_IDS = tuple(REGISTRY)
@@ -676,7 +721,8 @@ def _report(nb: Neighbourhood) -> PropertyReport:
     eq = system.equilibrium
     origin_names = {c.independent[k]: float(eq.r[k]) for k in c.shape} if eq is not None else {}
     verdicts = tuple(nb.results[pid] for pid in PROPERTY_IDS)
-    return PropertyReport(system.name, nb.ext_names, nb.shape_names, verdicts, origin_names)
+    return PropertyReport(system.name, nb.ext_names, nb.shape_names, verdicts, origin_names,
+                          eq is None or bool(eq.found))
 
 
 #: Reports already computed with the default arguments, per System.

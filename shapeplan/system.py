@@ -357,6 +357,31 @@ class System:
         return self.F
 
     # ------------------------------------------------------------------ Pinocchio side
+    def is_length(self, coordinate: str) -> bool:
+        """Whether an independent coordinate (``"joint"`` or ``"joint[k]"``) is a length [m], from its joint type."""
+        joint, _, index = coordinate.partition("[")
+        if not self.model.existJointName(joint):
+            return False
+        kind = self.model.joints[self.model.getJointId(joint)].shortname()
+        k = int(index.rstrip("]") or 0)
+        if kind.startswith("JointModelP") and kind != "JointModelPlanar":
+            return True  # PX, PY, PZ, PrismaticUnaligned
+        return (kind == "JointModelPlanar" and k < 2) or (kind == "JointModelFreeFlyer" and k < 3)
+
+    @property
+    def input_units(self) -> list[str]:
+        """Unit of each input, (m,): "N" when it drives prismatic coordinates only, else "N·m".
+
+        The external coordinate work-conjugate to an input is then a length [m] or an angle [rad].
+        """
+        B = self.coordinates.T.T @ self.F  # the inputs' generalized forces on the independent coordinates
+        units = []
+        for column in B.T:
+            driven = np.flatnonzero(np.abs(column) > 1e-9 * np.abs(column).max(initial=0.0))
+            names = [self.coordinates.independent[i] for i in driven]
+            units.append("N" if names and all(self.is_length(n) for n in names) else "N·m")
+        return units
+
     def to_configuration(self, q) -> np.ndarray:
         """Pinocchio joint configuration for display, shape (N, nq)."""
         q = _as_batch(q, self.n, "q")

@@ -250,7 +250,8 @@ def test_free_root_without_collision_names_the_ground_table(tmp_path, capsys):
 def test_mesh_wheels_without_ground_table_exit_2(tmp_path, capsys):
     _check_fails(capsys, _mesh_wheels(tmp_path), "the lowest collision geometry is a collision box of link "
                  "'base_link'", "links with mesh collisions, whose shape is not read: left_wheel, right_wheel",
-                 "[ground]", "(the file's <gazebo> plugin says wheel_diameter 0.16 [m])")
+                 "[ground]", "(the file's <gazebo> plugin says wheel_diameter 0.16 [m]; the wheels' spin inertia needs a "
+                 "radius of at least 0.05657 m, a uniform disc's would be 0.08 m: as a diameter: radius 0.08 m fits")
 
 
 @pytest.mark.parametrize("table, needles", [
@@ -440,7 +441,12 @@ BIPED = _robot("wheeled_biped", _link("base_link", 8.0, (0.1, 0.1, 0.05), com="0
 def test_wheeled_biped_stands_on_its_axle_with_its_legs_locked(tmp_path, capsys):
     path = tmp_path / "wheeled_biped.urdf"
     path.write_text(BIPED)
-    _check_fails(capsys, path, "joint 'hip_l' (revolute) lies between the body and the ground contact", "--lock")
+    # every joint between body and wheels in one message, with a --lock that works as it stands
+    _check_fails(capsys, path, "joints 'hip_l' (revolute), 'knee_l' (revolute), 'hip_r' (revolute), 'knee_r' "
+                 "(revolute) lie between the body and the ground contact 'wheel_l', 'wheel_r'",
+                 "--lock 'hip_l,knee_l,hip_r,knee_r' holds them at 0")
+    assert main(["check", str(path), "--lock", "hip_l,knee_l,hip_r,knee_r"]) == 0
+    capsys.readouterr()
     # crouched: hips forward, knees back; the COM is off the axle, so the upright leans
     system = shapeplan.load(path, lock={"hip_*": 0.6, "knee_*": -1.2})
     assert system.coordinates.independent == ("ground_x", "lean")

@@ -171,8 +171,10 @@ def test_wheel_behind_a_locked_gearbox_joint_turns_with_its_motor(tmp_path):
 
 
 def test_gearbox_joint_left_free_is_named():
-    with pytest.raises(ModelError, match=r"joint 'left_motor_joint' \(continuous\) lies between the body and the "
-                                         r"ground contact 'left_wheel'"):
+    # the wheels turn on short-range backlash joints behind their motors: locking those is the fix
+    with pytest.raises(ModelError, match=r"joints 'left_motor_joint' \(continuous\), 'right_motor_joint' "
+                                         r"\(continuous\) lie between the body and the ground contact 'left_wheel', "
+                                         r"'right_wheel'.*lock those \(--lock 'left_backlash_joint,right_backlash_joint'"):
         shapeplan.load(WILD / "segway_gearbox_caster.urdf")
 
 
