@@ -118,7 +118,8 @@ class Rerooted:
         transmitted: Drive joints whose ``<transmission>`` was removed with the joint (a
             body-ball joint): they are motors unless ``--actuated`` says otherwise.
         ball_drive: Drive joint -> the inputs it makes: the two of a body-ball spherical joint
-            (about y, then x), or one for each revolute joint of a ball's gimbal.
+            (about y, then x), one for each revolute joint of a ball's gimbal, or the one of the
+            joint between a sliding wheel and its body.
         removed_joints: Joints of the file the ground model replaces (floating, body-ball).
         wheel_signs: Wheel joint -> +-1, its axis along or against the axle axis.
         drive_limits: Input name -> its rating [N m] where the removed drive joint's ``<limit effort>``
@@ -774,13 +775,14 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
         if same_radius:
             links.append(s.link)
             centres.append(_on_axle(description, s, placements))
+    hub_ids = {id(s) for s in hubs}
     # a wheel's twin parallel to the axle within a radius of the ground: one of a pair put off the axle
     # (legs locked unalike, say); standing on one of them would fall sideways, which the model cannot say
     near = [s for s in shapes if s.link not in links and s.horizontal and s.lowest < lowest.lowest + lowest.radius
-            and np.linalg.norm(np.cross(s.axis, axis)) < HORIZONTAL_TOL and s not in hubs
+            and np.linalg.norm(np.cross(s.axis, axis)) < HORIZONTAL_TOL and id(s) not in hub_ids
             and _other_wheel(description, s, lowest)]
     for s in touching + near:
-        if s.link in links or s in hubs or (ground is not None and ground.link is not None):
+        if s.link in links or id(s) in hub_ids or (ground is not None and ground.link is not None):
             continue  # with [ground] link the user chose the axle; other contacts are theirs to judge
         off_axle = np.linalg.norm(np.cross(s.centre - lowest.centre, axis))
         if off_axle < reach and s.radius is not None:
@@ -1376,6 +1378,51 @@ def _wheel_mass_on_axle(tree: ET.Element, description, contact: _Contact, placem
             inertia_about_axis(tree, inertial, link, placements[link], a, warnings)
 
 
+def _reroot_sliding_wheel(description, tree, w: _Writer, free: FreeRoot, contact: _Contact, axle: str, gx: str,
+                          a: np.ndarray, locked, warnings) -> dict:
+    """A wheel the file only slides (:func:`find_sliding_contact`): it rolls, the body keeps the file's pitch joint.
+
+    The file's joint between wheel and body pitched the body over a wheel that never turned, so
+    it is the body's lean: it moves to the axle frame, the wheel turns below it on a generated
+    joint rolling with the ground (``roll = x / r``), and the motor acts between wheel and body,
+    ``roll - lean`` (robots/wheeled_pendulum).
+    """
+    r, c = contact.radius, contact.centre
+    body = [j for j in description.joints.values() if j.parent in _fixed_cluster(description, free.link)
+            and j.type != "fixed" and j.name not in locked]
+    if len(body) != 1 or body[0].type not in ("revolute", "continuous"):
+        raise ModelError(f"wheel '{free.link}' slides like a wheeled pendulum's wheel ({free.why}), but not one "
+                         "revolute joint carries the body above it; a wheeled pendulum's body pitches about the "
+                         "wheel's axle", path=description.path, element=f"link '{free.link}'")
+    joint = body[0]
+    T = np.eye(4)
+    T[:3, 3] = -c
+    T = T @ free.pose @ _transform(joint.xyz, joint.rpy)
+    el = next(e for e in tree.findall("joint") if e.get("name") == joint.name)
+    el.find("parent").set("link", axle)
+    origin = el.find("origin")
+    if origin is None:
+        origin = ET.SubElement(el, "origin")
+    origin.set("xyz", _fmt(T[:3, 3]))
+    origin.set("rpy", _fmt(pin.rpy.matrixToRpy(T[:3, :3])))
+    roll_link = w.link(f"{free.link}_roll_link")
+    roll = w.joint(f"{free.link}_roll", "revolute", axle, roll_link, (0, 0, 0), (0, 0, 0), a, _BALL_LIMIT)
+    w.hang(roll_link, free.link, free.pose, c)
+    lean_axis = free.pose[:3, :3] @ _transform(joint.xyz, joint.rpy)[:3, :3] @ np.asarray(joint.axis, dtype=float)
+    s = 1.0 if float(lean_axis @ a) > 0 else -1.0
+    if np.linalg.norm(np.cross(lean_axis, a)) > HORIZONTAL_TOL:
+        raise ModelError(f"joint '{joint.name}' pitches the body about {np.round(lean_axis, 6).tolist()}, not about the "
+                         f"axle of wheel '{free.link}'", path=description.path, element=f"joint '{joint.name}'",
+                         line=joint.line)
+    motor = joint.name
+    warnings.append(f"wheel '{free.link}' rolls without slip in the plane of its heading; the file only slides it "
+                    f"({free.why}), so its rolling is modelled here, driven by the torque on the wheel against the "
+                    f"body about the axle (joint '{motor}' is the body's lean); yaw is not modelled")
+    return {"couplings": (Coupling(joint=roll, follows={gx: 1.0 / r}),), "output_link": axle,
+            "drive_joints": (motor,), "transmitted": (motor,), "removed_joints": (),
+            "ball_drive": {motor: (Actuator(name=f"{free.link}_motor", joints={roll: 1.0, motor: -s}),)}}
+
+
 def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Contact, placements, locked, warnings):
     r = contact.radius
     c = contact.centre
@@ -1390,6 +1437,8 @@ def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Cont
     gx = w.joint("ground_x", "prismatic", world, gx_link_name, (0, 0, r), (0, 0, 0), h, _GROUND_LIMIT)
     placements = _joints_on_axle(tree, description, contact, placements, c, a, warnings)
     _wheel_mass_on_axle(tree, description, contact, placements, c, a, r, warnings)
+    if free.slides:
+        return _reroot_sliding_wheel(description, tree, w, free, contact, gx_link_name, gx, a, locked, warnings)
     if free.link in contact.links or _wheel_axis(description, contact.links[0], placements, a)[1] is None:
         # the wheel is the root (a unicycle): it rolls, x = r * angle, carrying what hangs from it
         roll_link = w.link("roll_link")

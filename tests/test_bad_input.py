@@ -10,7 +10,6 @@ from __future__ import annotations
 import importlib.util
 import re
 import subprocess
-import sysconfig
 import time
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import pytest
 from shapeplan.description import Description, parse_urdf, read_description
 from shapeplan.errors import ModelError, SpecError
 from shapeplan.spec import Coupling, Spec, find_spec, load_spec, resolve_couplings
+from conftest import ERD_ROBOTS, ERD_URDFS
 
 CARTPOLE = """\
 <?xml version="1.0"?>
@@ -92,8 +92,6 @@ name = "motor"
 joints = { slider = 1.0 }
 """
 
-ERD_ROBOTS = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data/robots"
-ERD_URDFS = sorted(ERD_ROBOTS.rglob("*.urdf")) if ERD_ROBOTS.is_dir() else []
 
 
 def variant(*replacements: tuple[str, str], base: str = CARTPOLE) -> str:
@@ -919,7 +917,6 @@ def test_fuzz_odd_inputs():
 _NV = {"revolute": 1, "continuous": 1, "prismatic": 1, "floating": 6, "planar": 3, "fixed": 0}
 
 
-@pytest.mark.skipif(not ERD_URDFS, reason="example-robot-data is not installed")
 @pytest.mark.parametrize("path", ERD_URDFS, ids=lambda p: p.relative_to(ERD_ROBOTS).as_posix())
 def test_erd_urdf_parses_or_raises_model_error(path):
     try:
@@ -934,7 +931,6 @@ def test_erd_urdf_parses_or_raises_model_error(path):
     assert model.nv == sum(_NV[j.type] for j in d.joints.values())
 
 
-@pytest.mark.skipif(not ERD_URDFS, reason="example-robot-data is not installed")
 @pytest.mark.parametrize(
     "relpath, reason",
     [
@@ -944,8 +940,7 @@ def test_erd_urdf_parses_or_raises_model_error(path):
 )
 def test_erd_known_rejections(relpath, reason):
     path = ERD_ROBOTS / relpath
-    if not path.is_file():
-        pytest.skip(f"{relpath} is not in this example-robot-data")
+    assert path.is_file(), f"{relpath} is not in this example-robot-data"
     with pytest.raises(ModelError, match=re.escape(path.name) + r":\d+: " + reason):
         parse_urdf(path)
 

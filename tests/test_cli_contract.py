@@ -167,10 +167,7 @@ def test_push_with_two_components_on_a_planar_robot_is_refused():
 
 # --------------------------------------------------------------------------- example-robot-data by name
 
-needs_erd = pytest.mark.skipif(not erd_robots(), reason="example-robot-data is not installed")
 
-
-@needs_erd
 def test_robots_erd_lists_names_and_paths(capsys):
     code, out, _ = run(capsys, "robots", "--erd")
     assert code == 0
@@ -182,7 +179,6 @@ def test_robots_erd_lists_names_and_paths(capsys):
     assert "anymal" not in names and "anymal_c_simple_description/anymal" in names
 
 
-@needs_erd
 def test_check_erd_name_gives_a_verdict(capsys):
     code, out, err = run(capsys, "check", "erd:double_pendulum", "--json")
     assert code in (0, 1, 2), err
@@ -190,7 +186,6 @@ def test_check_erd_name_gives_a_verdict(capsys):
     assert "double_pendulum.urdf" in (out + err)
 
 
-@needs_erd
 def test_unknown_erd_name_lists_close_matches(capsys):
     code, _, err = run(capsys, "check", "erd:solo13")
     assert code == 2

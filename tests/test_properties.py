@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,10 +11,8 @@ import pytest
 import shapeplan
 from shapeplan.errors import ModelError
 from shapeplan.properties import PROPERTY_IDS
-from conftest import REPO
+from conftest import ERD_ROBOTS, ERD_URDFS, REPO
 
-ERD = Path(sys.prefix) / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages" / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
-ERD_URDFS = sorted(ERD.rglob("*.urdf")) if ERD.is_dir() else []
 
 CARTPOLE = """<?xml version="1.0"?>
 <robot name="testcart">
@@ -154,9 +151,8 @@ def test_actuated_pole_fails_i(tmp_path):
 
 
 def _erd(relpath: str) -> Path:
-    path = ERD / relpath
-    if not path.is_file():
-        pytest.skip(f"{relpath} not in this example-robot-data")
+    path = ERD_ROBOTS / relpath
+    assert path.is_file(), f"{relpath} is not in this example-robot-data"
     return path
 
 
@@ -183,8 +179,8 @@ def test_erd_fixed_base_arm_fails_with_reasons():
     assert all(p.reason for p in report.failing())
 
 
-@pytest.mark.skipif(not ERD_URDFS, reason="example-robot-data not installed")
 def test_every_erd_urdf_gets_a_verdict():
+    assert ERD_URDFS, "example-robot-data's robots were not found"
     verdicts = {}
     for path in ERD_URDFS:
         try:

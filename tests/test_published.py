@@ -24,6 +24,7 @@ from shapeplan.dynamic_constraint import linearize
 from shapeplan.errors import ModelError, SpecError
 from shapeplan.planner import plan
 from shapeplan.trajectories import paper_motion
+from conftest import variant_file
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures" / "published"
 BALLBOT = FIXTURES / "ballbot_pybullet.urdf"
@@ -147,17 +148,7 @@ def test_rerooted_text_keeps_every_link_and_is_what_the_system_holds():
 # --------------------------------------------------------------------------------------
 
 
-def _variant(tmp_path: Path, source: Path, *edits: tuple[str, str], name: str | None = None,
-             sidecar: str | None = None) -> Path:
-    text = source.read_text()
-    for old, new in edits:
-        assert old in text, old
-        text = text.replace(old, new, 1)
-    path = tmp_path / (name or source.name)
-    path.write_text(text)
-    if sidecar is not None:
-        path.with_name(path.name[: -len(".urdf")] + ".shapeplan.toml").write_text(sidecar)
-    return path
+_variant = variant_file
 
 
 def _same_mass_matrix(bundled: str, system) -> None:
