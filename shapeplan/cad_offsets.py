@@ -13,8 +13,9 @@ wheel has. The ground model therefore puts what is *meant* back before deciding 
   common axle onto it, with one warning naming the joints and the largest angle;
 * :func:`mass_on_axis` takes a wheel's COM within ``COM_RTOL * r`` of its **own** joint's axis
   onto that axis (a ball's onto its centre);
-* :func:`inertia_about_axis` makes a wheel's inertia symmetric about its spin axis when it is
-  within :data:`INERTIA_RTOL` of being so, and :func:`isotropic_ball` a ball's isotropic.
+* :func:`inertia_about_axis` makes a wheel's spin axis a principal axis of its inertia when it
+  is within :data:`INERTIA_RTOL` of being one, and :func:`isotropic_ball` a ball's inertia
+  isotropic.
 
 Larger departures are physical (a wheel mounted askew, an unbalanced wheel) and are kept as
 written, with a warning that says what they do to the model. Every function edits the
@@ -31,14 +32,14 @@ import numpy as np
 import pinocchio as pin
 
 __all__ = ["AXIS_TOL", "COM_RTOL", "INERTIA_RTOL", "snap_axes", "mass_on_axis", "inertia_about_axis",
-           "isotropic_ball", "fmt"]
+           "isotropic_ball", "links_fixed_below", "fmt"]
 
 #: Wheel joint axes within this angle of the common axle are on it [rad] (``1.57`` for pi/2 is 8e-4 off).
 AXIS_TOL = 1e-3
 #: A wheel's (ball's) COM closer than this * r to its axle (centre) is put on it (CAD offsets).
 COM_RTOL = 0.05
-#: A wheel's inertia within this fraction of its trace of symmetric about its spin axis is made so;
-#: a ball's within this of isotropic is made isotropic.
+#: A wheel's inertia products with its spin axis below this fraction of its trace are removed;
+#: a ball's inertia within this of isotropic is made isotropic.
 INERTIA_RTOL = 1e-3
 
 
@@ -153,32 +154,32 @@ def _write_inertia(tree: ET.Element, name: str, placement: np.ndarray, world: np
 
 def inertia_about_axis(tree: ET.Element, inertial, name: str, placement: np.ndarray, axis: np.ndarray,
                        warnings: list[str]) -> None:
-    """Make a wheel's inertia symmetric about its spin axis ``axis`` (world, unit, (3,)) when nearly so.
+    """Make the spin axis ``axis`` (world, unit, (3,)) a principal axis of a wheel's inertia when nearly so.
 
-    A wheel's inertia is symmetric about its spin axis: the inertia of the robot then does not
-    change as it turns. An inertia written in a frame a rounded angle off that axis is not; within
-    :data:`INERTIA_RTOL` of its trace it is replaced by ``I_a a aᵀ + I_p (1 - a aᵀ)``, the spin
-    moment ``I_a`` kept and the mean of the other two as ``I_p`` (trace unchanged). Further off,
-    it is kept as written, with a warning.
+    As a wheel turns about ``a`` its inertia turns with it; the inertia the robot feels stays
+    the same when ``a`` is a principal axis (``I a = I_a a``): the moments across it may differ,
+    they are carried round the axis without changing what the axle feels. An inertia written in a
+    frame a rounded angle off the axle has products ``p = I a - I_a a`` that make the robot's
+    inertia change with the wheel angle; within :data:`INERTIA_RTOL` of the trace they are
+    removed, ``I - (p aᵀ + a pᵀ)`` (moments about and across the axle kept). Further off, the
+    inertia is kept as written, with a warning.
     """
     if inertial is None:
         return
     world = _world_inertia(inertial, placement)
-    spin = float(axis @ world @ axis)
-    across = 0.5 * (float(np.trace(world)) - spin)
-    outer = np.outer(axis, axis)
-    symmetric = spin * outer + across * (np.eye(3) - outer)
-    off = float(np.abs(world - symmetric).max())
+    products = world @ axis - float(axis @ world @ axis) * axis
+    off = float(np.linalg.norm(products))
     trace = float(np.trace(world))
     if off <= 1e-15 * trace:
         return
     if off > INERTIA_RTOL * trace:
-        warnings.append(f"wheel '{name}': its inertia is not symmetric about its spin axis ({off / trace:.2g} of "
-                        "its trace), so the robot's inertia changes as the wheel turns (kept as written)")
+        warnings.append(f"wheel '{name}': its spin axis is not a principal axis of its inertia (products "
+                        f"{off / trace:.2g} of its trace), so the robot's inertia changes as the wheel turns "
+                        "(kept as written)")
         return
-    _write_inertia(tree, name, placement, symmetric)
-    warnings.append(f"wheel '{name}': its inertia, {off / trace:.2g} of its trace off symmetric about its spin "
-                    "axis (a rotated frame rounded by the exporter), is made symmetric about it")
+    _write_inertia(tree, name, placement, world - np.outer(products, axis) - np.outer(axis, products))
+    warnings.append(f"wheel '{name}': its inertia, written in a frame a little off its spin axis (products "
+                    f"{off / trace:.2g} of its trace, a rotated frame rounded by the exporter), is turned onto it")
 
 
 def isotropic_ball(tree: ET.Element, inertial, name: str, placement: np.ndarray, warnings: list[str]) -> None:

@@ -57,7 +57,7 @@ from .errors import ModelError, SpecError
 from .model_info import GroundContact
 from .spec import SPEC_SUFFIX, Actuator, Coupling, GroundSpec
 
-__all__ = ["FreeRoot", "Rerooted", "find_free_root", "reroot"]
+__all__ = ["FreeRoot", "Rerooted", "find_free_root", "find_sliding_contact", "reroot", "wheel_like"]
 
 #: A cylinder is a wheel when its axis is within this of horizontal (|a_z|; 1.5708 for pi/2 gives 4e-6).
 HORIZONTAL_TOL = 1e-3
@@ -163,14 +163,7 @@ class Rerooted:
 
 def _fixed_cluster(description: Description, link: str) -> list[str]:
     """``link`` and every link welded to it by fixed joints below it."""
-    out, stack = [link], [link]
-    while stack:
-        parent = stack.pop()
-        for j in description.joints.values():
-            if j.parent == parent and j.type == "fixed":
-                out.append(j.child)
-                stack.append(j.child)
-    return out
+    return links_fixed_below(description.joints.values(), link)
 
 
 def find_free_root(description: Description) -> FreeRoot | None:
