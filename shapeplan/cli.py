@@ -31,7 +31,8 @@ _FLAGS = {"dt": "--dt", "duration": "--duration", "control_period": "--control-p
           "mismatch": "--mismatch", "pushes": "--push", "torque_limit": "--torque-limit", "seed": "--seed",
           "method": "--method", "start": "--start", "trials": "--trials", "motion": "--motion",
           "push_max": "--push-max", "workers": "--workers", "scheduler": "--scheduler",
-          "trial_timeout": "--trial-timeout", "resume": "--resume", "out": "--out"}
+          "trial_timeout": "--trial-timeout", "resume": "--resume", "out": "--out", "plan": "--plan",
+          "actuated": "--actuated", "spec": "--spec", "lock": "--lock", "robot": "ROBOT", "system": "ROBOT"}
 
 
 def _version() -> str:
@@ -51,17 +52,17 @@ def _torque_unit(units: list[str]) -> str:
     return units[0] if len(set(units)) == 1 else "N·m or N"
 
 
-def _failure(args, system, exc, key: str) -> int:
+def _failure(args, system, exc, key: str, motion=None) -> int:
     """A refused robot (PropertyError), a failed plan or a broken simulation: one line on stderr, or one JSON
-    object; exit 1."""
+    object; exit 1. ``motion``: what the JSON names as the motion (default ``args.motion``)."""
     from .errors import PropertyError
 
     refused = isinstance(exc, PropertyError)
     what = "simulation stopped" if isinstance(exc, np.linalg.LinAlgError) else "planning failed"
     reason = f"{system.name} refused: {exc}" if refused else f"{what}: {exc}"
     if args.json:
-        record = {"robot": system.name, "motion": args.motion, "method": args.method, key: False,
-                  "refused": refused, "message": reason}
+        record = {"robot": system.name, "motion": args.motion if motion is None else motion, "method": args.method,
+                  key: False, "refused": refused, "message": reason}
         if refused:
             record["property"] = exc.property_id
         print(json.dumps(record))
@@ -81,22 +82,42 @@ def _csv(text: str) -> list[str]:
     return items
 
 
-def _add_lock_option(parser: argparse.ArgumentParser) -> None:
+#: The options that say which robot a command works on and how it is loaded: every command that
+#: takes a ROBOT takes all of them (tests/test_cli_contract.py walks the subcommands).
+ROBOT_OPTIONS = ("--actuated", "--spec", "--lock", "--package-dir")
+
+
+def _add_robot_options(parser: argparse.ArgumentParser, metavar: str = "ROBOT") -> None:
+    """The ROBOT argument and :data:`ROBOT_OPTIONS`: one definition for every command."""
+    parser.add_argument("target", metavar=metavar,
+                        help="a bundled robot name, erd:NAME (an example-robot-data robot, see robots --erd) or a "
+                             "URDF path")
+    parser.add_argument("--actuated", type=_csv, metavar="J,...",
+                        help="actuated joints (overrides transmissions and sidecar)")
+    parser.add_argument("--spec", metavar="FILE", help="sidecar file (default: <stem>.shapeplan.toml beside the URDF)")
     parser.add_argument("--lock", action="append", default=[], metavar="PATTERN[=VALUE]",
                         help="hold the joints matching PATTERN (fnmatch, comma-separated) at VALUE [rad or m, "
                              "default 0], e.g. --lock 'JRA*,JLA*' --lock turret_pan=0.3 (repeatable; overrides "
                              "the sidecar's [lock] for the same pattern)")
+    parser.add_argument("--package-dir", type=_package_dir, action="append", default=[], metavar="NAME=DIR",
+                        help="folder of package NAME for package://NAME/... paths (meshes in --html/--view; "
+                             "repeatable; ROS_PACKAGE_PATH is searched too)")
 
 
-def _load(args):
+def _load(args, *, say_warnings: bool = True):
     """The System for ``args.target`` (with --actuated, --spec, --lock); its model warnings go to stderr."""
     from .loading import load
     from .locking import parse_lock_options
 
     system = load(args.target, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock))
+    if say_warnings:
+        _say_warnings(system)
+    return system
+
+
+def _say_warnings(system) -> None:
     for line in system.model_info.warnings:
         print(f"shapeplan: warning: {line}", file=sys.stderr)
-    return system
 
 
 def _package_dir(text: str) -> tuple[str, str]:
@@ -110,20 +131,25 @@ def _package_dir(text: str) -> tuple[str, str]:
     return name, folder
 
 
-def _add_motion_options(parser: argparse.ArgumentParser, record: str) -> None:
-    """Options shared by ``plan`` and ``simulate``; ``record`` names what --out/--html save."""
-    parser.add_argument("target", metavar="ROBOT", help="a bundled robot name, erd:NAME or a URDF path")
-    parser.add_argument("motion", metavar="MOTION", help="line, circle, figure8, join-circle-leave or waypoints")
+def _add_motion_options(parser: argparse.ArgumentParser, record: str, *, saved_plan: bool = False) -> None:
+    """Options shared by ``plan`` and ``simulate``; ``record`` names what --out/--html save.
+
+    ``saved_plan``: MOTION may be left out when ``--plan FILE`` gives a saved plan instead.
+    """
+    _add_robot_options(parser)
+    parser.add_argument("motion", metavar="MOTION", nargs="?" if saved_plan else None,
+                        help="line, circle, figure8, join-circle-leave or waypoints"
+                             + (" (not with --plan)" if saved_plan else ""))
+    if saved_plan:
+        parser.add_argument("--plan", metavar="FILE", dest="plan_file",
+                            help="simulate this saved plan (a `plan --out` file, checked against ROBOT) instead of "
+                                 "planning MOTION")
     parser.add_argument("--method", choices=("exact", "paper"), default="exact", help="planner (default: exact)")
     parser.add_argument("--points", metavar="X,Y;X,Y;...", help="waypoints for MOTION=waypoints [m]")
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                         help="override a motion parameter, e.g. radius=1.5, duration=30, goal=3,1 (repeatable)")
     parser.add_argument("--dt", type=float, default=0.01,
                         help=f"plan sample period [s] (default 0.01; at most {MAX_PLAN_SAMPLES:,} samples of the motion)")
-    parser.add_argument("--actuated", type=_csv, metavar="J,...",
-                        help="actuated joints (overrides transmissions and sidecar)")
-    parser.add_argument("--spec", metavar="FILE", help="sidecar file (default: <stem>.shapeplan.toml beside the URDF)")
-    _add_lock_option(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
     parser.add_argument("--out", metavar="FILE", help=f"save the {record} (.npz)")
     parser.add_argument("--plot", metavar="FILE", help=f"save a figure of the {record} (PNG; needs matplotlib)")
@@ -131,9 +157,6 @@ def _add_motion_options(parser: argparse.ArgumentParser, record: str) -> None:
     parser.add_argument("--view", action="store_true",
                         help=f"play the {record} in a local meshcat viewer after the summary (until Ctrl-C)")
     parser.add_argument("--force", action="store_true", help="overwrite existing --out/--plot/--html files")
-    parser.add_argument("--package-dir", type=_package_dir, action="append", default=[], metavar="NAME=DIR",
-                        help="folder of package NAME for package://NAME/... meshes in --html/--view (repeatable; "
-                             "ROS_PACKAGE_PATH is searched too)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -152,11 +175,7 @@ def _parser() -> argparse.ArgumentParser:
                            description="Check kinetic symmetry and properties (i)-(xi) for a robot (explained in "
                                        "docs/concepts.md). Exit 0 when all hold, 1 when one fails, 2 when the input "
                                        "is unusable.")
-    check.add_argument("target", metavar="TARGET",
-                       help="a bundled robot name, erd:NAME (an example-robot-data robot, see robots --erd) or a URDF path")
-    check.add_argument("--actuated", type=_csv, metavar="J,...", help="actuated joints (overrides transmissions and sidecar)")
-    check.add_argument("--spec", metavar="FILE", help="sidecar file (default: <stem>.shapeplan.toml beside the URDF)")
-    _add_lock_option(check)
+    _add_robot_options(check, "TARGET")
     check.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
 
     plan = sub.add_parser("plan", help="plan a shape trajectory for a motion",
@@ -169,7 +188,7 @@ def _parser() -> argparse.ArgumentParser:
                          description="Plan a motion, then simulate the robot tracking it with the balancing and "
                                      "tracking controllers on the full dynamics. Exit 0 when it stays balanced, 1 when "
                                      "it falls or planning fails, 2 on bad input.")
-    _add_motion_options(sim, "rollout")
+    _add_motion_options(sim, "rollout", saved_plan=True)
     sim.add_argument("--start", choices=("planned", "rest"), default="planned",
                      help="start in the plan's initial state, or at rest at the motion's initial position")
     sim.add_argument("--mismatch", type=float, default=0.0, metavar="F",
@@ -202,10 +221,14 @@ def _add_robustness_parser(sub) -> None:
                     f"robot stays balanced and its largest error over the judged window is below {SUCCESS_ERROR_M:g} m "
                     "(definitions in shapeplan/robustness.py). Exit 0 when every trial succeeded, 1 when one did not "
                     "(fell, missed, or has no result) or planning failed, 2 on bad input.")
-    study.add_argument("target", metavar="ROBOT", help="a bundled robot name, erd:NAME or a URDF path")
+    _add_robot_options(study)
     study.add_argument("--motion", action="append", metavar="M",
                        help=f"paper motion to run, repeatable: {', '.join(MOTIONS)} (default all; trial i runs motion "
                             "i mod their number)")
+    study.add_argument("--method", choices=("exact", "paper"), default="exact", help="planner (default: exact)")
+    study.add_argument("--plan", metavar="FILE", dest="plan_file",
+                       help="run every trial on this saved plan (a `plan --out` file, checked against ROBOT) instead "
+                            "of planning the motions")
     study.add_argument("--trials", type=int, required=True, metavar="N", help="number of trials")
     study.add_argument("--seed", type=int, default=0, metavar="S",
                        help="seed of the study; trial i draws from SeedSequence(S).spawn's i-th child (default 0)")
@@ -403,16 +426,24 @@ def _cmd_simulate(args) -> int:
     # the numbers that need no plan are refused before any loading or planning
     validate_simulation_inputs(duration=args.duration, control_period=args.control_period, noise=args.noise,
                                mismatch=args.mismatch, torque_limit=args.torque_limit, seed=args.seed)
-    trajectory = paper_motion(args.motion, **_motion_params(args))
-    validate_plan_inputs(trajectory, args.dt)
+    saved = _saved_plan(args)
+    if saved is None:
+        trajectory = paper_motion(args.motion, **_motion_params(args))
+        validate_plan_inputs(trajectory, args.dt)
     pushes = _pushes(args.push)
     system = _load(args)
     validate_pushes(pushes, (-np.inf, np.inf), system.output_axes)  # finite, one component per axis; the window
     # is checked by simulate(), once the plan says where it starts
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", InitialStateWarning)  # the start option decides the initial state
-            planned = plan(system, trajectory, args.method, dt=args.dt, motion=args.motion)
+        if saved is not None:
+            from .planner import check_saved_plan
+
+            planned = check_saved_plan(system, saved, args.plan_file)
+            args.motion, args.method = planned.motion, planned.method
+        else:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", InitialStateWarning)  # the start option decides the initial state
+                planned = plan(system, trajectory, args.method, dt=args.dt, motion=args.motion)
         rollout = simulate(system, planned, start=args.start, duration=args.duration, mismatch=args.mismatch,
                            noise=args.noise, pushes=pushes, control_period=args.control_period,
                            torque_limit=float("inf") if args.no_torque_limits else args.torque_limit, seed=args.seed)
@@ -447,17 +478,39 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK if rollout.balanced else EXIT_FAILED
 
 
+def _saved_plan(args):
+    """The ShapePlan of ``--plan FILE`` (MOTION must then be left out), or None to plan MOTION."""
+    from .errors import InputError
+
+    if args.plan_file is None:
+        if args.motion is None:
+            raise InputError("give a MOTION to plan, or --plan FILE (a saved plan) to simulate", option="MOTION")
+        return None
+    if args.motion is not None:
+        raise InputError(f"--plan {args.plan_file} gives the motion; drop MOTION ({args.motion})", option="--plan")
+    from .robustness import saved_motion
+    from .shape_plan import ShapePlan
+
+    saved_motion(args.plan_file)  # a clear error for a file that is not a saved plan
+    return ShapePlan.load(args.plan_file)
+
+
 def _cmd_robustness(args) -> int:
     import contextlib
     import signal
     import time
 
     from .errors import PlanningError, PropertyError
-    from .robustness import MOTIONS, ProgressBar, Study, plot_study, run_study, summarize, summary_lines
+    from .locking import parse_lock_options
+    from .robustness import MOTIONS, ProgressBar, Study, loaded, plot_study, run_study, summarize, summary_lines
 
     study = Study(args.target, trials=args.trials, seed=args.seed, motions=tuple(args.motion or MOTIONS),
-                  mismatch=args.mismatch, noise=args.noise, push_max=args.push_max, duration=args.duration)
+                  mismatch=args.mismatch, noise=args.noise, push_max=args.push_max, duration=args.duration,
+                  method=args.method, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock),
+                  plan=args.plan_file)
     _refuse_overwrite([args.plot], args.force)
+    system = loaded(study.source)  # the study's own System: loaded once, its warnings said once
+    _say_warnings(system)
     started = time.perf_counter()
     bar = ProgressBar() if sys.stderr.isatty() else None
     stop = signal.getsignal(signal.SIGTERM)
@@ -470,14 +523,8 @@ def _cmd_robustness(args) -> int:
         print(f"\nshapeplan: interrupted; the finished trials are in {args.out}: continue with --resume",
               file=sys.stderr)
         return 130
-    except (PropertyError, PlanningError) as exc:  # on the nominal model, before any trial
-        reason = f"{args.target} refused: {exc}" if isinstance(exc, PropertyError) else f"planning failed: {exc}"
-        if args.json:
-            print(json.dumps({"robot": args.target, "success": False, "refused": isinstance(exc, PropertyError),
-                              "message": reason}))
-        else:
-            print(f"shapeplan: {reason}", file=sys.stderr)
-        return EXIT_FAILED
+    except (PropertyError, PlanningError) as exc:  # on the nominal model, before any worker starts
+        return _failure(args, system, exc, "success", motion=list(study.motions))
     finally:
         with contextlib.suppress(ValueError):
             signal.signal(signal.SIGTERM, stop)

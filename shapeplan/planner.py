@@ -41,7 +41,8 @@ from .system import System
 from .trajectories import Trajectory
 from .validation import validate_plan_inputs
 
-__all__ = ["plan", "evaluate_output", "METHODS", "SOLVERS", "PlannerResult", "PlanStatus", "InitialStateWarning"]
+__all__ = ["plan", "evaluate_output", "require_properties", "check_saved_plan", "plan_fingerprint", "METHODS",
+           "SOLVERS", "PlannerResult", "PlanStatus", "InitialStateWarning"]
 
 METHODS = ("exact", "paper")
 
@@ -138,7 +139,52 @@ def _through_dynamics(system: System, shape, M_sx, d) -> tuple[np.ndarray, np.nd
     return d[2] + delta @ system.C_x.T, f[:, :m] + delta @ system.M_xx.T
 
 
-def _require_properties(system: System, method: str) -> None:
+def plan_fingerprint(system: System) -> dict:
+    """What a saved plan records of the robot it was planned for (see :func:`check_saved_plan`).
+
+    Its coordinates and inputs by name, and the inertia matrix and gravity at the System's
+    origin (``q = 0``), which differ for any other robot or loading (other masses, locks, motors).
+    """
+    zero = np.zeros((1, system.n))
+    return {"robot": system.name, "independent": list(system.coordinates.independent),
+            "external": list(system.coordinates.external_names), "shape": list(system.coordinates.shape_names),
+            "actuators": list(system.coordinates.actuators), "M0": system.mass_matrix(zero)[0].tolist(),
+            "G0": system.gravity(zero)[0].tolist()}
+
+
+def check_saved_plan(system: System, saved, path=None):
+    """``saved`` (a :class:`~shapeplan.shape_plan.ShapePlan`) if it was planned for ``system``; else InputError.
+
+    The plan must name the same coordinates and inputs, and the robot's inertia matrix and
+    gravity at the origin must match the ones it was planned on to 1e-9 (relative).
+
+    Raises:
+        InputError: The plan is for another robot, or another loading of it (``option="plan"``).
+    """
+    from .errors import InputError
+
+    where = f"{path}: " if path is not None else ""
+    stored = (saved.extra or {}).get("system")
+    if stored is None:
+        raise InputError(f"{where}this plan was saved without the robot it was planned for; plan it again with "
+                         "`shapeplan plan ... --out FILE`", option="plan")
+    mine = plan_fingerprint(system)
+    for key in ("independent", "external", "shape", "actuators"):
+        if stored.get(key) != mine[key]:
+            raise InputError(f"{where}planned for {stored.get('robot')!r} with {key} {stored.get(key)}, but "
+                             f"{system.name!r} as loaded has {key} {mine[key]}: give the robot and the loading "
+                             "options (--actuated, --lock, --spec) it was planned with", option="plan")
+    for key in ("M0", "G0"):
+        a, b = np.asarray(stored[key], dtype=float), np.asarray(mine[key], dtype=float)
+        if a.shape != b.shape or np.abs(a - b).max(initial=0.0) > 1e-9 * max(1.0, np.abs(b).max(initial=0.0)):
+            raise InputError(f"{where}planned for {stored.get('robot')!r}, whose "
+                             f"{'inertia' if key == 'M0' else 'gravity'} differs from {system.name!r} as loaded "
+                             "(other masses, inertias or locks): plan it again for this robot", option="plan")
+    return saved
+
+
+def require_properties(system: System, method: str) -> None:
+    """Raise PropertyError naming the first property the ``method`` planner needs that ``system`` lacks."""
     verdicts = property_verdicts(system, required_properties(method))
     for pid, p in verdicts.items():
         if not p.holds:
@@ -299,7 +345,8 @@ def _judge(system: System, trajectory: Trajectory, result: PlannerResult, *, met
         max_shape_rad=float(np.abs(qs).max()), max_torque=float(np.abs(tau).max()),
         success=result.status is PlanStatus.CONVERGED, message=result.message, status=int(result.code),
         iterations=int(result.iterations), plan_time_s=float(elapsed), duration=float(trajectory.duration),
-        periodic=bool(result.periodic), extra={"maps": maps if method == "paper" else None, "output_axes": list(system.output_axes)}, outcome=result.status,
+        periodic=bool(result.periodic), extra={"maps": maps if method == "paper" else None, "output_axes": list(system.output_axes),
+               "system": plan_fingerprint(system)}, outcome=result.status,
     )
 
 
@@ -335,7 +382,7 @@ def plan(
     """
     # validate
     dt = validate_plan_inputs(trajectory, dt, method=method, methods=METHODS, maps=maps, map_choices=MAPS)
-    _require_properties(system, method)
+    require_properties(system, method)
     check_output(system)
     trajectory = _fit_trajectory(system, trajectory)
     # dispatch

@@ -77,7 +77,11 @@ __all__ = [
     "Study",
     "TrialInputs",
     "Nominal",
+    "RobotSource",
+    "loaded",
     "nominal",
+    "study_plan",
+    "saved_motion",
     "nominal_plan",
     "prepare",
     "error_record",
@@ -176,20 +180,39 @@ class Study:
     noise: float = NOISE_MAX
     push_max: float = PUSH_MAX
     duration: float | None = None
+    method: str = "exact"
+    actuated: tuple[str, ...] | None = None
+    spec: str | None = None
+    lock: tuple[tuple[str, float], ...] = ()
+    plan: str | None = None
 
     def __post_init__(self):
         if not isinstance(self.robot, (str, os.PathLike)) or not str(self.robot):
             raise InputError(f"robot must be a robot name or URDF path, got {self.robot!r}", option="robot")
         _integer(self.trials, "trials", 1, MAX_TRIALS, ": split the study into several seeds")
         _integer(self.seed, "seed", 0)
+        if self.method not in ("exact", "paper"):
+            raise InputError(f"method must be 'exact' or 'paper', got {self.method!r}", option="method")
+        source = RobotSource.of(self.robot, actuated=self.actuated, spec=self.spec, lock=self.lock)
+        object.__setattr__(self, "robot", source.target)
+        object.__setattr__(self, "actuated", source.actuated)
+        object.__setattr__(self, "spec", source.spec)
+        object.__setattr__(self, "lock", source.lock)
         motions = (self.motions,) if isinstance(self.motions, str) else tuple(self.motions)
-        if not motions:
+        if self.plan is not None:
+            if not isinstance(self.plan, (str, os.PathLike)) or not Path(self.plan).is_file():
+                raise InputError(f"plan must be a saved plan file (`shapeplan plan ... --out FILE`), got "
+                                 f"{self.plan!r}", option="plan")
+            if motions != MOTIONS and motions != (saved_motion(self.plan),):
+                raise InputError("a saved plan gives the study its motion; drop --motion", option="motion")
+            object.__setattr__(self, "plan", str(self.plan))
+            motions = (saved_motion(self.plan),)
+        elif not motions:
             raise InputError(f"give at least one motion, from {', '.join(MOTIONS)}", option="motion")
-        for motion in motions:
+        for motion in motions if self.plan is None else ():
             if motion not in MOTIONS:
                 raise InputError(f"unknown motion {motion!r}; a study runs paper motions: {', '.join(MOTIONS)}",
                                  option="motion")
-        object.__setattr__(self, "robot", str(self.robot))
         object.__setattr__(self, "motions", motions)
         object.__setattr__(self, "mismatch", _fraction(self.mismatch, "mismatch", 0.9, "a relative error"))
         object.__setattr__(self, "noise", _fraction(self.noise, "noise", 0.1, "a standard deviation [rad or m]"))
@@ -202,6 +225,55 @@ class Study:
     def motion(self, index: int) -> str:
         """The motion trial ``index`` runs."""
         return self.motions[index % len(self.motions)]
+
+    @property
+    def source(self) -> "RobotSource":
+        """The robot and how it is loaded."""
+        return RobotSource(self.robot, self.actuated, self.spec, self.lock)
+
+
+@dataclass(frozen=True)
+class RobotSource:
+    """A robot and how it is loaded: the CLI's ROBOT with ``--actuated``, ``--spec`` and ``--lock``.
+
+    Attributes:
+        target: A bundled robot name, ``erd:NAME`` or a URDF path.
+        actuated: Joints to actuate, or None for the file's own motors.
+        spec: Sidecar file, or None for ``<stem>.shapeplan.toml`` beside the URDF.
+        lock: ``(pattern, value)`` pairs [rad or m], sorted.
+    """
+
+    target: str
+    actuated: tuple[str, ...] | None = None
+    spec: str | None = None
+    lock: tuple[tuple[str, float], ...] = ()
+
+    @classmethod
+    def of(cls, target, *, actuated=None, spec=None, lock=()) -> "RobotSource":
+        """A source from :func:`shapeplan.load`'s arguments (a lock mapping, a name or a list of names)."""
+        if isinstance(actuated, str):
+            actuated = (actuated,)
+        items = lock.items() if isinstance(lock, Mapping) else (lock or ())
+        return cls(str(target), None if actuated is None else tuple(actuated), None if spec is None else str(spec),
+                   tuple(sorted((str(k), float(v)) for k, v in items)))
+
+    def load(self):
+        """The System (:func:`shapeplan.load`)."""
+        from .loading import load
+
+        return load(self.target, actuated=self.actuated, spec=self.spec, lock=dict(self.lock))
+
+
+def saved_motion(path) -> str:
+    """The motion name stored in a saved plan file (without loading its arrays)."""
+    import json as _json
+
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return str(_json.loads(str(data["meta"]))["motion"])
+    except (OSError, ValueError, KeyError) as exc:
+        raise InputError(f"{path} is not a saved plan ({type(exc).__name__}: {exc}); save one with `shapeplan plan "
+                         "... --out FILE.npz`", option="plan") from None
 
 
 @dataclass(frozen=True)
@@ -254,30 +326,66 @@ class Nominal:
     mass: float
 
 
-@lru_cache(maxsize=None)
-def nominal(robot: str) -> Nominal:
-    """The nominal ``robot`` (a name or path as :func:`shapeplan.load` takes), loaded once per process."""
-    from .control import design_controllers
-    from .loading import load
+def _source(robot) -> RobotSource:
+    return robot if isinstance(robot, RobotSource) else RobotSource.of(robot)
 
-    system = load(robot)
+
+def loaded(robot: "str | RobotSource"):
+    """The nominal robot's System, loaded once per process (what :func:`nominal` and the plans use)."""
+    return _system(_source(robot))
+
+
+@lru_cache(maxsize=None)
+def _system(source: RobotSource):
+    return source.load()
+
+
+def nominal(robot: "str | RobotSource") -> Nominal:
+    """The nominal robot (a name or path as :func:`shapeplan.load` takes, or a :class:`RobotSource`),
+    loaded once per process, with its controllers."""
+    return _nominal(_source(robot))
+
+
+@lru_cache(maxsize=None)
+def _nominal(source: RobotSource) -> Nominal:
+    from .control import design_controllers
+    from .planner import require_properties
+
+    system = _system(source)
+    require_properties(system, "exact")  # the controllers need (i)-(xi) as the planner does: refuse first
     model = system.model
     mass = sum(model.inertias[j].mass for j in range(1, model.njoints))
     return Nominal(system, design_controllers(system), float(mass))
 
 
+def nominal_plan(robot: "str | RobotSource", motion: str, method: str = "exact", saved: str | None = None):
+    """The plan of paper motion ``motion`` on the nominal robot, made once per process.
+
+    ``saved``: the path of a saved plan to use instead (checked against the robot).
+    """
+    return _nominal_plan(_source(robot), motion, method, saved)
+
+
 @lru_cache(maxsize=None)
-def nominal_plan(robot: str, motion: str):
-    """The exact plan of paper motion ``motion`` on the nominal ``robot``, made once per process."""
+def _nominal_plan(source: RobotSource, motion: str, method: str, saved: str | None):
     import warnings
 
-    from .planner import InitialStateWarning, plan
+    from .planner import InitialStateWarning, check_saved_plan, plan
+    from .shape_plan import ShapePlan
     from .trajectories import paper_motion
 
+    system = _system(source)
+    if saved is not None:
+        return check_saved_plan(system, ShapePlan.load(saved), saved)
     with warnings.catch_warnings():
         # circle and figure-8 start moving; the plan's initial state is what the run starts from
         warnings.simplefilter("ignore", InitialStateWarning)
-        return plan(nominal(robot).system, paper_motion(motion), motion=motion)
+        return plan(system, paper_motion(motion), method, motion=motion)
+
+
+def study_plan(study: Study, index: int):
+    """The plan trial ``index`` of ``study`` runs."""
+    return nominal_plan(study.source, study.motion(index), study.method, study.plan)
 
 
 def run_length(plan, duration: float | None = None) -> float:
@@ -317,8 +425,8 @@ def _impulse(inputs: TrialInputs, mass: float, axes: int) -> tuple[float, ...]:
 
 def _trial_setup(study: Study, index: int) -> tuple[TrialInputs, object, float, float | None, tuple[float, ...] | None]:
     """(inputs, plan, run length [s], push time [s] or None, impulse [N s] or None) of trial ``index``."""
-    robot = nominal(study.robot)
-    p = nominal_plan(study.robot, study.motion(index))
+    robot = nominal(study.source)
+    p = study_plan(study, index)
     inputs = draw(study, index)
     run = run_length(p, study.duration)
     if study.push_max == 0:
@@ -335,7 +443,7 @@ def _finite(x) -> float | None:
 def _record(study: Study, index: int, inputs: TrialInputs, push_time, impulse, **result) -> dict:
     """One JSON line: the trial's identity and what it drew, then ``result``."""
     return {
-        "id": index, "robot": study.robot, "motion": study.motion(index), "seed": study.seed,
+        "id": index, "robot": study.robot, "motion": study.motion(index), "method": study.method, "seed": study.seed,
         "inputs": {"mismatch": list(inputs.mismatch), "noise": inputs.noise, "noise_seed": inputs.noise_seed,
                    "push_per_kg": inputs.push_per_kg, "push_time_s": push_time,
                    "impulse": None if impulse is None else [float(v) for v in impulse]},
@@ -407,7 +515,7 @@ def run_trial(study: Study, index: int, inject: Mapping[int, str] | None = None)
 def _simulate_trial(study: Study, index: int, start: float) -> dict:
     from .simulation import Push, simulate
 
-    robot = nominal(study.robot)
+    robot = nominal(study.source)
     inputs, p, run, push_time, impulse = _trial_setup(study, index)
     pushes = [] if impulse is None else [Push(push_time, impulse)]
     try:
@@ -440,8 +548,9 @@ def prepare(study: Study) -> None:
     """
     from .validation import simulation_steps
 
-    for motion in study.motions:
-        simulation_steps(run_length(nominal_plan(study.robot, motion), study.duration), CONTROL_PERIOD_S)
+    for index in range(len(study.motions)):  # a refused robot or a failed plan stops here, before any controller
+        simulation_steps(run_length(study_plan(study, index), study.duration), CONTROL_PERIOD_S)
+    nominal(study.source)
 
 
 # --- engines: each yields one finished line per trial index, in the order they complete ---
@@ -696,6 +805,7 @@ def _check_same_study(study: Study, records: Iterable[dict], path) -> None:
         inputs = draw(study, index)
         stored = record["inputs"]
         same = (record.get("robot") == study.robot and record.get("seed") == study.seed
+                and record.get("method", "exact") == study.method
                 and record.get("motion") == study.motion(index) and stored.get("mismatch") == list(inputs.mismatch)
                 and stored.get("noise") == inputs.noise and (stored.get("impulse") is None) == (study.push_max == 0)
                 and (study.push_max == 0 or stored.get("push_per_kg") == inputs.push_per_kg))
