@@ -16,6 +16,7 @@ __all__ = [
     "TrajectoryError",
     "PlanningError",
     "InputError",
+    "InfrastructureError",
 ]
 
 
@@ -85,3 +86,10 @@ class InputError(ShapeplanError, ValueError):
     def __init__(self, message: str, *, option: str | None = None):
         self.option = option
         super().__init__(message)
+
+
+class InfrastructureError(ShapeplanError, RuntimeError):
+    """What runs the work is gone: a Dask cluster with no worker left, or a scheduler that stopped answering.
+
+    Not the robot's doing: a robustness study stops with what it finished kept in its file.
+    """

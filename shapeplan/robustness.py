@@ -56,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, ShapeplanError
+from .errors import InfrastructureError, InputError, ShapeplanError
 
 __all__ = [
     "MOTIONS",
@@ -74,6 +74,9 @@ __all__ = [
     "MAX_TRIAL_TIMEOUT_S",
     "FALL_CAUSES",
     "ERROR_KINDS",
+    "INFRASTRUCTURE_KINDS",
+    "NO_WORKER_S",
+    "is_infrastructure",
     "Study",
     "TrialInputs",
     "Nominal",
@@ -123,6 +126,15 @@ TRIAL_TIMEOUT_S = 600.0
 FALL_CAUSES = ("lean", "non-finite", "singular-inertia")
 #: Why a trial has no result: its worker died, it ran past the timeout, or it raised.
 ERROR_KINDS = ("worker-died", "timeout", "exception")
+#: Error kinds that are the infrastructure's, not the robot's: kept out of the success rate, and
+#: run again by ``resume``. An ``"exception"`` is the infrastructure's too when it did not come
+#: from the trial itself (a result that could not come back from its worker).
+INFRASTRUCTURE_KINDS = ("worker-died", "timeout")
+#: Seconds a Dask cluster may be without any worker (or its scheduler without an answer) before the
+#: study stops, keeping what it finished.
+NO_WORKER_S = 10.0
+#: Longest wait between two looks at a Dask cluster's workers [s].
+POLL_S = 1.0
 #: Most trials in one study (about 11 days of ballbot trials on 2 cores).
 MAX_TRIALS = 1_000_000
 #: Most worker processes on this machine.
@@ -455,11 +467,25 @@ _NO_RESULT = {"balanced": None, "success": False, "tail_max_error_m": None, "max
               "final_error_m": None, "max_shape_rad": None, "fall": None}
 
 
-def error_record(study: Study, index: int, kind: str, message: str, wall_s: float) -> dict:
-    """The line of a trial that produced no result: ``kind`` from :data:`ERROR_KINDS`."""
+def error_record(study: Study, index: int, kind: str, message: str, wall_s: float,
+                 infrastructure: bool | None = None) -> dict:
+    """The line of a trial that produced no result: ``kind`` from :data:`ERROR_KINDS`.
+
+    ``infrastructure``: whether the infrastructure, not the robot, lost the result (default: the
+    kind is one of :data:`INFRASTRUCTURE_KINDS`); such a line is kept out of the success rate and
+    run again by ``resume``.
+    """
     inputs, _, _, push_time, impulse = _trial_setup(study, index)
+    infrastructure = kind in INFRASTRUCTURE_KINDS if infrastructure is None else bool(infrastructure)
     return _record(study, index, inputs, push_time, impulse, **_NO_RESULT, message=message,
-                   error={"kind": kind, "message": message}, wall_s=wall_s)
+                   error={"kind": kind, "message": message}, infrastructure=infrastructure, wall_s=wall_s)
+
+
+def is_infrastructure(record: Mapping) -> bool:
+    """Whether a trial line has no result because of the infrastructure (lines of older files: by their kind)."""
+    if "infrastructure" in record:
+        return bool(record["infrastructure"])
+    return bool(record.get("error")) and record["error"].get("kind") in INFRASTRUCTURE_KINDS
 
 
 def _init_worker(pid=None) -> None:
@@ -525,7 +551,7 @@ def _simulate_trial(study: Study, index: int, start: float) -> dict:
         message = f"simulation stopped: {exc}"
         return _record(study, index, inputs, push_time, impulse, **{**_NO_RESULT, "balanced": False},
                        fall={"cause": "singular-inertia", "t_s": None}, message=message, error=None,
-                       wall_s=time.perf_counter() - start)
+                       infrastructure=False, wall_s=time.perf_counter() - start)
     fall = None
     if not r.balanced:
         finite = bool(np.all(np.isfinite(r.q[-1])) and np.all(np.isfinite(r.dq[-1])))
@@ -535,7 +561,7 @@ def _simulate_trial(study: Study, index: int, start: float) -> dict:
                    success=bool(r.balanced and tail is not None and tail < SUCCESS_ERROR_M),
                    tail_max_error_m=tail, max_error_m=_finite(r.max_error_m), rmse_m=_finite(r.rmse_m),
                    final_error_m=_finite(r.final_error_m), max_shape_rad=_finite(r.max_shape_rad), fall=fall,
-                   message=r.message, error=None, wall_s=time.perf_counter() - start)
+                   message=r.message, error=None, infrastructure=False, wall_s=time.perf_counter() - start)
 
 
 def prepare(study: Study) -> None:
@@ -617,7 +643,8 @@ class _Worker:
             return error_record(self._study, index, "worker-died", "the worker process running this trial exited",
                                 wall)
         except Exception as exc:  # the line could not come back (e.g. unpicklable): record it, go on
-            record = error_record(self._study, index, "exception", f"{type(exc).__name__}: {exc}", wall)
+            record = error_record(self._study, index, "exception", f"{type(exc).__name__}: {exc}", wall,
+                                  infrastructure=True)
         self.future = None
         return record
 
@@ -715,24 +742,53 @@ def _dask_trial(study: Study, index: int, inject) -> dict:
     return run_trial(study, index, inject)
 
 
+def _cluster_threads(client, address: str, since: list) -> int:
+    """The cluster's worker threads; InfrastructureError once it has had none for :data:`NO_WORKER_S`.
+
+    ``since``: a one-item list holding when the cluster was last seen with a worker [s, monotonic
+    clock], updated here. A scheduler that does not answer within :data:`POLL_S` counts as no worker.
+    """
+    try:
+        threads = sum(client.nthreads(callback_timeout=max(POLL_S, 1.0)).values())
+    except (OSError, TimeoutError, RuntimeError):  # the scheduler is gone or not answering
+        threads, why = 0, f"its scheduler does not answer; start it again (`dask scheduler`) and its workers"
+    else:
+        why = "it has no worker left; start workers"
+    now = time.monotonic()
+    if threads > 0:
+        since[0] = now
+    elif now - since[0] >= NO_WORKER_S:
+        raise InfrastructureError(f"the Dask cluster at {address} cannot run trials for {now - since[0]:.0f} s: "
+                                  f"{why} with `dask worker {address}`")
+    return threads
+
+
 def _dask(study: Study, indices: Sequence[int], client, timeout: float, inject) -> Iterator[dict]:
     distributed = _distributed()
+    address = client.scheduler.address
     running: dict = {}  # future -> (trial index, submitted at)
+    seen = [time.monotonic()]
     try:
         pending = deque(indices)
         while pending or running:
             # no more trials in flight than threads, so a trial starts when it is submitted and its timeout is fair
-            threads = max(1, sum(client.nthreads().values()))
+            threads = _cluster_threads(client, address, seen)
             while pending and len(running) < threads:
                 index = pending.popleft()
                 running[client.submit(_dask_trial, study, index, inject, pure=False)] = (index, time.monotonic())
+            if not running:
+                time.sleep(POLL_S)
+                continue
             deadline = min(started for _, started in running.values()) + timeout
             try:
                 with client.as_current():
-                    distributed.wait(list(running), timeout=max(0.01, deadline - time.monotonic()),
+                    distributed.wait(list(running), timeout=max(0.01, min(POLL_S, deadline - time.monotonic())),
                                      return_when="FIRST_COMPLETED")
             except TimeoutError:
                 pass
+            if threads == 0:  # a trial waiting for a worker is not running: its timeout clock holds still
+                now = time.monotonic()
+                running = {f: (i, t if f.done() else max(t, now - POLL_S)) for f, (i, t) in running.items()}
             for future in list(running):
                 index, started = running[future]
                 if future.done():
@@ -740,9 +796,10 @@ def _dask(study: Study, indices: Sequence[int], client, timeout: float, inject) 
                     yield _dask_result(distributed, study, future, index, time.monotonic() - started)
                 elif time.monotonic() >= started + timeout:
                     del running[future]
-                    _stop_dask_trial(client, future)
+                    restarted = _stop_dask_trial(client, future)
                     yield error_record(study, index, "timeout",
-                                       f"no result after {timeout:g} s; its Dask worker was restarted",
+                                       f"no result after {timeout:g} s; "
+                                       + ("its Dask worker was restarted" if restarted else "no Dask worker held it"),
                                        time.monotonic() - started)
     finally:
         if running:
@@ -750,21 +807,27 @@ def _dask(study: Study, indices: Sequence[int], client, timeout: float, inject) 
 
 
 def _dask_result(distributed, study: Study, future, index: int, wall: float) -> dict:
+    if future.status not in ("finished", "error"):  # cancelled or lost with its worker: result() would wait forever
+        return error_record(study, index, "worker-died", f"the Dask cluster lost this trial ({future.status})", wall)
     try:
-        return future.result()
+        return future.result(timeout=CONNECT_TIMEOUT_S)
     except distributed.KilledWorker:
         return error_record(study, index, "worker-died", "the Dask workers running this trial died", wall)
     except Exception as exc:  # e.g. a worker that cannot import shapeplan: recorded, the study goes on
-        return error_record(study, index, "exception", f"{type(exc).__name__}: {exc}", wall)
+        return error_record(study, index, "exception", f"{type(exc).__name__}: {exc}", wall, infrastructure=True)
 
 
-def _stop_dask_trial(client, future) -> None:
-    """Cancel a hung trial and restart the worker running it (its thread cannot be stopped otherwise)."""
+def _stop_dask_trial(client, future) -> bool:
+    """Cancel a hung trial and restart the worker running it (its thread cannot be stopped otherwise).
+
+    Returns whether a worker held it (and was restarted).
+    """
     key = future.key
     holders = [worker for worker, keys in client.processing().items() if key in keys]
     client.cancel(future)
     if holders:
         client.restart_workers(holders, timeout=RESTART_TIMEOUT_S, raise_for_error=False)
+    return bool(holders)
 
 
 # --- the study file ---
@@ -889,16 +952,22 @@ def run_study(
     try:
         records, fh = _open_out(path, study, resume, force)
         with fh:
-            done = {r["id"] for r in records}
+            done = {r["id"] for r in records if not is_infrastructure(r)}  # resume reruns what the infrastructure lost
             todo = [i for i in range(study.trials) if i not in done]
             engine = (_dask(study, todo, client, trial_timeout, inject) if client is not None
                       else _embedded(study, todo, workers, trial_timeout, inject))
-            for record in engine if todo else ():
-                fh.write(json.dumps(record, allow_nan=False) + "\n")
-                fh.flush()
-                records.append(record)
-                if progress is not None:
-                    progress(record, len(records), study.trials)
+            try:
+                for record in engine if todo else ():
+                    fh.write(json.dumps(record, allow_nan=False) + "\n")
+                    fh.flush()
+                    records.append(record)
+                    done.add(record["id"])
+                    if progress is not None:
+                        progress(record, len(done), study.trials)
+            except InfrastructureError as exc:
+                finished = len({r["id"] for r in records if r["id"] < study.trials and not is_infrastructure(r)})
+                raise InfrastructureError(f"{exc}; the {finished} of {study.trials} trials finished are in {path}: "
+                                          "continue with --resume") from None
     finally:
         if client is not None:
             client.close()
@@ -918,10 +987,12 @@ def _percentiles(values: Sequence[float]) -> dict:
 
 def _tally(records: Sequence[dict]) -> dict:
     succeeded = sum(bool(r["success"]) for r in records)
+    lost = sum(is_infrastructure(r) for r in records)
+    judged = len(records) - lost
     errors = [r["tail_max_error_m"] for r in records if r["balanced"] and r["tail_max_error_m"] is not None]
     return {
-        "trials": len(records), "succeeded": succeeded,
-        "success_rate": succeeded / len(records) if records else None,
+        "trials": len(records), "succeeded": succeeded, "infrastructure": lost,
+        "success_rate": succeeded / judged if judged else None,
         "tail_error_m": _percentiles(errors),
         "falls": dict(Counter(r["fall"]["cause"] for r in records if r["fall"])),
         "missed": sum(bool(r["balanced"]) and not r["success"] for r in records),
@@ -932,8 +1003,9 @@ def _tally(records: Sequence[dict]) -> dict:
 def summarize(records: Sequence[dict]) -> dict:
     """What the trials found, as one JSON-ready dict.
 
-    Keys: ``trials``, ``succeeded``, ``success_rate`` (over every trial, errors counted as not
-    succeeded), ``tail_error_m`` (``p50``, ``p90``, ``p99``, ``max`` of ``tail_max_error_m`` over
+    Keys: ``trials``, ``succeeded``, ``infrastructure`` (trials without a result because of the
+    infrastructure, :func:`is_infrastructure`: run them again with ``resume``), ``success_rate``
+    (over the other trials, a trial that raised counted as not succeeded), ``tail_error_m`` (``p50``, ``p90``, ``p99``, ``max`` of ``tail_max_error_m`` over
     the balanced trials [m]), ``falls`` (count per cause of :data:`FALL_CAUSES`), ``missed``
     (balanced, but ``tail_max_error_m`` >= :data:`SUCCESS_ERROR_M`), ``errors`` (count per kind of
     :data:`ERROR_KINDS`), ``success_error_m`` (the success threshold [m]), ``trial_wall_s``
@@ -941,7 +1013,8 @@ def summarize(records: Sequence[dict]) -> dict:
     counts per motion).
     """
     walls = [float(r["wall_s"]) for r in records]
-    motions = [m for m in MOTIONS if any(r["motion"] == m for r in records)]
+    named = dict.fromkeys(r["motion"] for r in records)
+    motions = [m for m in MOTIONS if m in named] + [m for m in named if m not in MOTIONS]
     return {
         **_tally(records),
         "success_error_m": SUCCESS_ERROR_M,
@@ -963,10 +1036,14 @@ def summary_lines(summary: dict, wall_s: float | None = None) -> list[str]:
     """The summary for people: success rate, error percentiles, falls by cause, then one line per motion."""
     rate = summary["success_rate"]
     e = summary["tail_error_m"]
+    lost = summary.get("infrastructure", 0)
+    judged = summary["trials"] - lost
     lines = [
-        f"{summary['succeeded']}/{summary['trials']} trials succeeded"
+        f"{summary['succeeded']}/{judged} trials succeeded"
         + ("" if rate is None else f" ({100 * rate:.1f} %)")
-        + f": balanced and largest error over the judged window < {summary['success_error_m']:g} m",
+        + f": balanced and largest error over the judged window < {summary['success_error_m']:g} m"
+        + (f"; {lost} more without a result because of the infrastructure (run them again with --resume)"
+           if lost else ""),
         f"  judged error [m] (balanced trials): median {_g(e['p50'])}, p90 {_g(e['p90'])}, p99 {_g(e['p99'])}, "
         f"max {_g(e['max'])}",
         f"  falls: {_counts(summary['falls'], FALL_CAUSES)}; balanced but off by >= {summary['success_error_m']:g} m: "

@@ -277,8 +277,8 @@ def test_summary_counts_and_percentiles():
     records = [line(0, tail=0.001), line(1, tail=0.003), line(2, "circle", tail=0.05), line(3, "circle", fall="lean"),
                line(4, error="timeout"), line(5, tail=0.002, mismatch=(0.0, -0.15, 0.0))]
     s = summarize(records)
-    assert (s["trials"], s["succeeded"], s["missed"]) == (6, 3, 1)
-    assert s["success_rate"] == pytest.approx(0.5, abs=1e-15)
+    assert (s["trials"], s["succeeded"], s["missed"], s["infrastructure"]) == (6, 3, 1, 1)
+    assert s["success_rate"] == pytest.approx(0.6, abs=1e-15)  # the timed-out trial is the infrastructure's
     assert s["falls"] == {"lean": 1} and s["errors"] == {"timeout": 1}
     # balanced trials' errors 0.001, 0.002, 0.003, 0.05: median 0.0025, max 0.05
     assert s["tail_error_m"]["p50"] == pytest.approx(0.0025, abs=1e-15)
@@ -286,7 +286,8 @@ def test_summary_counts_and_percentiles():
     assert s["by_motion"]["circle"]["trials"] == 2 and s["by_motion"]["circle"]["succeeded"] == 0
     assert s["trial_wall_s"]["total"] == pytest.approx(21.0, abs=1e-12)
     text = "\n".join(robustness.summary_lines(s))
-    assert "3/6 trials succeeded (50.0 %)" in text and "1 lean" in text and "1 timeout" in text
+    assert "3/5 trials succeeded (60.0 %)" in text and "1 lean" in text and "1 timeout" in text
+    assert "1 more without a result because of the infrastructure (run them again with --resume)" in text
 
 
 def test_figure_shows_success_rate_against_model_error(tmp_path):
@@ -315,3 +316,159 @@ def test_progress_bar_counts_trials():
     assert "#" * 22 + "." * 8 in stream.getvalue()
     bar({"success": False}, 4, 4)
     assert stream.getvalue().endswith("4/4 trials, 1 not succeeded, 0 s left \n")
+
+
+# --- infrastructure: lost workers are not robot failures ---
+
+
+def _children() -> list[int]:
+    """Process ids whose parent is this process (the embedded engine's workers)."""
+    import os
+    from pathlib import Path
+
+    me, out = os.getpid(), []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == me:
+            out.append(int(stat.parent.name))
+    return out
+
+
+@pytest.fixture
+def fresh_cluster():
+    """A Dask cluster of two single-threaded workers that a test may take apart."""
+    dask = pytest.importorskip("dask")
+    distributed = pytest.importorskip("distributed")
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                      dashboard_address=None) as local:
+            yield local
+
+
+LONG = Study("cartpole", trials=40, seed=3, motions=("line",), duration=0.3)
+
+
+def test_a_cluster_whose_workers_all_go_stops_in_bounded_time_keeping_its_trials(tmp_path, fresh_cluster, capsys):
+    import threading
+    import time
+
+    out = tmp_path / "gone.jsonl"
+    started = time.monotonic()
+    gone = lambda record, done, total: done == 3 and threading.Thread(target=fresh_cluster.scale, args=(0,)).start()
+    with pytest.raises(shapeplan.errors.InfrastructureError,
+                       match=r"cannot run trials for 1\d s: it has no worker left; start workers with `dask worker "
+                             r"tcp://127\.0\.0\.1:\d+`; the \d+ of 40 trials finished are in .*gone\.jsonl: continue "
+                             r"with --resume"):
+        run_study(LONG, out, scheduler=fresh_cluster.scheduler_address, progress=gone)
+    assert time.monotonic() - started < robustness.NO_WORKER_S + 30  # not the 140 s of silence it once was
+    kept = [r for r in read_records(out) if not robustness.is_infrastructure(r)]
+    assert len(kept) >= 3  # the finished trials stay, as they were computed
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SHAPEPLAN_THREADS", "1")
+        assert without_wall_time(kept[:3]) == without_wall_time([run_trial(LONG, r["id"]) for r in kept[:3]])
+    # workers back: --resume runs what is missing and what the lost workers took with them
+    fresh_cluster.scale(2)
+    fresh_cluster.wait_for_workers(2)
+    records = run_study(LONG, out, scheduler=fresh_cluster.scheduler_address, resume=True)
+    assert [r["id"] for r in records] == list(range(40))
+    assert not any(robustness.is_infrastructure(r) or r["error"] for r in records)
+
+
+def test_the_cli_says_the_cluster_is_gone_and_exits_2(tmp_path, fresh_cluster, capsys, monkeypatch):
+    import threading
+
+    original = robustness.run_study
+
+    def losing(*args, **kwargs):
+        kwargs["progress"] = lambda r, done, t: done == 1 and threading.Thread(target=fresh_cluster.scale,
+                                                                              args=(0,)).start()
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(robustness, "run_study", losing)
+    out = tmp_path / "cli.jsonl"
+    code = main(["robustness", "cartpole", "--motion", "line", "--trials", "40", "--seed", "3", "--duration", "0.3",
+                 "--out", str(out), "--scheduler", fresh_cluster.scheduler_address])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "it has no worker left" in err and "continue with --resume" in err
+    assert read_records(out)
+
+
+def test_a_lost_worker_is_the_infrastructure_s_and_resume_runs_its_trial_again(tmp_path, fresh_cluster, capsys):
+    import os
+    import signal
+    import threading
+    import time
+
+    import distributed
+
+    out = tmp_path / "one.jsonl"
+    study = Study("cartpole", trials=12, seed=3, motions=("line",), duration=0.3)
+    spy = distributed.Client(fresh_cluster.scheduler_address, set_as_default=False)
+    killed = []
+
+    def kill_the_stuck_worker():
+        # trial 3 hangs (injected); the worker that keeps the same task for a second is the one holding it
+        first = {w: set(k) for w, k in spy.processing().items()}
+        time.sleep(1.0)
+        stuck = [w for w, keys in spy.processing().items() if keys and set(keys) == first.get(w)]
+        pid = spy.run(os.getpid, workers=stuck[:1])[stuck[0]]
+        os.kill(pid, signal.SIGKILL)  # the worker process dies, as an out-of-memory kill would do it
+        killed.append(stuck[0])
+
+    def progress(record, done, total):
+        if done == 5 and not killed:
+            threading.Thread(target=kill_the_stuck_worker).start()
+
+    try:
+        records = run_study(study, out, scheduler=fresh_cluster.scheduler_address, progress=progress,
+                            inject={3: "hang"})
+    finally:
+        spy.close()
+    assert killed
+    lost = [r for r in records if robustness.is_infrastructure(r)]
+    assert [r["id"] for r in lost] == [3] and lost[0]["error"]["kind"] == "worker-died"
+    s = summarize(records)
+    judged = [r for r in records if not robustness.is_infrastructure(r)]
+    assert s["infrastructure"] == 1 and s["trials"] == 12
+    # what the infrastructure lost is not a robot failure: the rate is over the trials with a result
+    assert s["success_rate"] == pytest.approx(sum(r["success"] for r in judged) / 11, abs=1e-15)
+    again = run_study(study, out, scheduler=fresh_cluster.scheduler_address, resume=True)
+    assert not any(robustness.is_infrastructure(r) or r["error"] for r in again)
+    assert without_wall_time([r for r in again if r["id"] != 3]) == without_wall_time(judged)
+    assert len(out.read_text().splitlines()) == 13  # only trial 3 ran again
+
+
+def test_a_killed_local_worker_is_the_infrastructure_s_and_resume_reruns_only_that(tmp_path, reference):
+    import os
+    import signal
+
+    out = tmp_path / "killed.jsonl"
+    killed = []
+
+    def kill(record, done, total):
+        if done == 1 and not killed:
+            for pid in _children():
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                    killed.append(pid)
+                except ProcessLookupError:
+                    pass
+
+    study = Study("cartpole", trials=6, seed=3, motions=("line", "circle"), duration=0.3)
+    records = run_study(study, out, workers=2, progress=kill)
+    assert killed
+    lost = {r["id"] for r in records if robustness.is_infrastructure(r)}
+    assert lost and all(r["error"]["kind"] == "worker-died" and r["infrastructure"] for r in records if r["id"] in lost)
+    # a robot failure is never run again: mark one trial as fallen, then resume
+    lines = [json.loads(text) for text in out.read_text().splitlines()]
+    fallen = next(r for r in lines if r["id"] not in lost)
+    fallen.update(balanced=False, success=False, fall={"cause": "lean", "t_s": 0.1})
+    out.write_text("".join(json.dumps(r) + "\n" for r in lines))
+    again = run_study(study, out, workers=2, resume=True)
+    assert {r["id"] for r in again if robustness.is_infrastructure(r) or r["error"]} == set()
+    assert next(r for r in again if r["id"] == fallen["id"])["fall"] == {"cause": "lean", "t_s": 0.1}
+    assert len(again) == 6 and len(out.read_text().splitlines()) == 6 + len(lost)  # only the lost ones ran again
