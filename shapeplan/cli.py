@@ -32,7 +32,8 @@ _FLAGS = {"dt": "--dt", "duration": "--duration", "control_period": "--control-p
           "method": "--method", "start": "--start", "trials": "--trials", "motion": "--motion",
           "push_max": "--push-max", "workers": "--workers", "scheduler": "--scheduler",
           "trial_timeout": "--trial-timeout", "resume": "--resume", "out": "--out", "plan": "--plan",
-          "actuated": "--actuated", "spec": "--spec", "lock": "--lock", "robot": "ROBOT", "system": "ROBOT"}
+          "actuated": "--actuated", "spec": "--spec", "lock": "--lock", "robot": "ROBOT", "system": "ROBOT",
+          "tolerance": "--tolerance"}
 
 
 def _version() -> str:
@@ -46,6 +47,13 @@ def _q(value: float, unit: str = "") -> str:
     from .formatting import quantity
 
     return quantity(value, unit)
+
+
+def _qs(*values: float, unit: str = "m") -> list[str]:
+    """Related quantities for people, one noise floor for all (:func:`shapeplan.formatting.quantities`)."""
+    from .formatting import quantities
+
+    return quantities(values, unit)
 
 
 def _torque_unit(units: list[str]) -> str:
@@ -202,12 +210,22 @@ def _parser() -> argparse.ArgumentParser:
                      help=f"simulated time [s] (default: three laps of a periodic motion, else the whole plan; at most "
                           f"{MAX_ROLLOUT_STEPS:,} control periods)")
     sim.add_argument("--control-period", type=float, default=0.002, metavar="S", help="controller period [s]")
-    sim.add_argument("--torque-limit", type=float, metavar="TAU",
-                     help="saturation of every input [N·m, or N for a force] (default: the URDF's effort limits)")
-    sim.add_argument("--no-torque-limits", action="store_true", help="do not saturate the inputs at all")
+    limits = sim.add_mutually_exclusive_group()
+    limits.add_argument("--torque-limit", type=float, metavar="TAU",
+                        help="saturation of every input [N·m, or N for a force] (default: the URDF's effort limits)")
+    limits.add_argument("--no-torque-limits", action="store_true", help="do not saturate the inputs at all")
+    _add_tolerance_option(sim)
     sim.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     _add_robustness_parser(sub)
     return parser
+
+
+def _add_tolerance_option(parser: argparse.ArgumentParser) -> None:
+    from .rollout import TRACKING_TOLERANCE_M
+
+    parser.add_argument("--tolerance", type=float, default=TRACKING_TOLERANCE_M, metavar="M",
+                        help="the run tracked when it stayed balanced and its largest error over the judged window "
+                             f"(the last lap, or the last 20 %%) is at most M [m] (default {TRACKING_TOLERANCE_M:g})")
 
 
 def _add_robustness_parser(sub) -> None:
@@ -218,7 +236,7 @@ def _add_robustness_parser(sub) -> None:
         description="Run TRIALS closed-loop trials of a robot, each planned on the nominal model and simulated on a "
                     "plant with drawn mass, inertia and COM errors, sensor noise and one push, all from the trial's "
                     "own seed; one JSON line per trial is appended to --out as it finishes. A trial succeeds when the "
-                    f"robot stays balanced and its largest error over the judged window is below {SUCCESS_ERROR_M:g} m "
+                    f"robot stays balanced and its largest error over the judged window is at most --tolerance (default {SUCCESS_ERROR_M:g} m) "
                     "(definitions in shapeplan/robustness.py). Exit 0 when every trial succeeded, 1 when one did not "
                     "(fell, missed, or has no result) or planning failed, 2 on bad input.")
     _add_robot_options(study)
@@ -253,6 +271,7 @@ def _add_robustness_parser(sub) -> None:
     study.add_argument("--force", action="store_true", help="overwrite an existing --out or --plot")
     study.add_argument("--plot", metavar="FILE",
                        help="save a figure: success rate and error against model-error magnitude (PNG; needs matplotlib)")
+    _add_tolerance_option(study)
     study.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
 
@@ -380,8 +399,8 @@ def _cmd_plan(args) -> int:
     else:
         print(f"{s['robot']} {s['motion']} ({s['method']}, {_q(s['duration_s'], 's')}): "
               f"{'success' if s['success'] else 'FAILED'}: {s['message']}")
-        print(f"  physical error  RMSE {_q(s['rmse_m'], 'm')}, max {_q(s['max_error_m'], 'm')}")
-        print(f"  internal error  RMSE {_q(s['internal_rmse_m'], 'm')}, max {_q(s['internal_max_error_m'], 'm')}")
+        print("  physical error  RMSE {}, max {}".format(*_qs(s["rmse_m"], s["max_error_m"])))
+        print("  internal error  RMSE {}, max {}".format(*_qs(s["internal_rmse_m"], s["internal_max_error_m"])))
         print(f"  peak lean {_q(np.degrees(s['max_shape_rad']), 'deg')}, peak torque "
               f"{_q(s['max_torque'], _torque_unit(units))}, plan time {1e3 * s['plan_time_s']:.1f} ms, "
               f"{s['iterations']} iteration{'' if s['iterations'] == 1 else 's'}")
@@ -446,7 +465,8 @@ def _cmd_simulate(args) -> int:
                 planned = plan(system, trajectory, args.method, dt=args.dt, motion=args.motion)
         rollout = simulate(system, planned, start=args.start, duration=args.duration, mismatch=args.mismatch,
                            noise=args.noise, pushes=pushes, control_period=args.control_period,
-                           torque_limit=float("inf") if args.no_torque_limits else args.torque_limit, seed=args.seed)
+                           torque_limit=float("inf") if args.no_torque_limits else args.torque_limit, seed=args.seed,
+                           tolerance=args.tolerance)
     except (PropertyError, PlanningError, np.linalg.LinAlgError) as exc:  # LinAlgError: the plant's state broke
         return _failure(args, system, exc, "balanced")
     _write_outputs(args, system, rollout, "plot_rollout")
@@ -460,8 +480,8 @@ def _cmd_simulate(args) -> int:
         settle = ("not below 1 cm at the end" if s["settle_time_s"] is None
                   else f"below 1 cm after {_q(s['settle_time_s'], 's')}")
         t0, t1 = s["tail_window_s"]
-        print(f"  output error RMSE {_q(s['rmse_m'], 'm')}, max {_q(s['max_error_m'], 'm')}, "
-              f"final {_q(s['final_error_m'], 'm')}; {settle}")
+        print("  output error RMSE {}, max {}, final {}".format(*_qs(s["rmse_m"], s["max_error_m"], s["final_error_m"]))
+              + f"; {settle}")
         print(f"  largest error over the {s['tail_window']} (t = {t0:.4g} to {t1:.4g} s): "
               f"{_q(s['tail_max_error_m'], 'm')}")
         print(f"  peak lean {_q(np.degrees(s['max_shape_rad']), 'deg')}, peak torque "
@@ -475,7 +495,7 @@ def _cmd_simulate(args) -> int:
 
         sys.stdout.flush()
         _play(serve, args, system, rollout)
-    return EXIT_OK if rollout.balanced else EXIT_FAILED
+    return EXIT_OK if rollout.tracked else EXIT_FAILED
 
 
 def _saved_plan(args):
@@ -507,7 +527,7 @@ def _cmd_robustness(args) -> int:
     study = Study(args.target, trials=args.trials, seed=args.seed, motions=tuple(args.motion or MOTIONS),
                   mismatch=args.mismatch, noise=args.noise, push_max=args.push_max, duration=args.duration,
                   method=args.method, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock),
-                  plan=args.plan_file)
+                  plan=args.plan_file, tolerance=args.tolerance)
     _refuse_overwrite([args.plot], args.force)
     system = loaded(study.source)  # the study's own System: loaded once, its warnings said once
     _say_warnings(system)

@@ -33,6 +33,7 @@ from .dynamic_constraint import (
     solve_batched,
 )
 from .errors import PlanningError, PropertyError, TrajectoryError
+from .formatting import quantity
 from .inversion import solve_stable_inversion
 from .paper_method import MAPS, fit_paper_maps
 from .properties import property_verdicts, required_properties
@@ -215,7 +216,8 @@ def _warn_initial_state(t0: float, ydot0: np.ndarray, qs0: np.ndarray, dqs0: np.
     if speed > 1e-9 or lean > 1e-6 or float(np.abs(dqs0).max()) > 1e-6:
         warnings.warn(
             f"the {method} plan starts at t = {t0:.3g} s from a moving state (output speed {speed:.3g} m/s, "
-            f"lean {np.degrees(lean):.3g} deg): the errors reported assume the robot is already in that state. "
+            f"lean {quantity(np.degrees(lean), 'deg')}): the errors reported assume the robot is already in that "
+            "state. "
             f"A robot starting at rest there misses by about {speed:.3g} m per second of the motion until "
             "feedback corrects it.",
             InitialStateWarning,

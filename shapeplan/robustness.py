@@ -18,7 +18,8 @@ with three disturbances drawn at once from the trial's own seed:
 
 Periodic motions run :data:`LAPS` laps (``tail_max_error_m`` is then the last lap); the others run
 the whole plan with pre- and post-actuation. A trial succeeds when the robot stays balanced and
-``tail_max_error_m`` < :data:`SUCCESS_ERROR_M`. These are the definitions of
+``tail_max_error_m`` <= the study's tolerance (:data:`SUCCESS_ERROR_M` unless given): the verdict
+"tracked" of :func:`shapeplan.rollout.verdict`, as ``simulate`` gives it. These are the definitions of
 ``benchmarks/robustness.py``, so its numbers and a study's are comparable.
 
 Trial ``i`` of seed ``S`` draws from ``numpy.random.SeedSequence(S, spawn_key=(i,))`` (the ``i``-th
@@ -57,6 +58,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InfrastructureError, InputError, ShapeplanError
+from .rollout import TRACKING_TOLERANCE_M
 
 __all__ = [
     "MOTIONS",
@@ -116,8 +118,9 @@ PUSH_MIN_FRACTION = 0.4
 PUSH_RECOVERY_S = 5.0
 #: Laps simulated for periodic motions.
 LAPS = 2
-#: A trial succeeds when balanced and ``tail_max_error_m`` is below this [m].
-SUCCESS_ERROR_M = 0.02
+#: A trial succeeds when it tracked (:func:`shapeplan.rollout.verdict`): balanced, and ``tail_max_error_m``
+#: at most this [m] (the default tolerance; ``Study.tolerance``), the same number as ``simulate``'s.
+SUCCESS_ERROR_M = TRACKING_TOLERANCE_M
 #: Control period of every trial [s] (``simulate``'s default).
 CONTROL_PERIOD_S = 0.002
 #: Default per-trial timeout [s]: far beyond the longest default trial (ballbot figure-8, about 20 s).
@@ -197,6 +200,7 @@ class Study:
     spec: str | None = None
     lock: tuple[tuple[str, float], ...] = ()
     plan: str | None = None
+    tolerance: float = SUCCESS_ERROR_M
 
     def __post_init__(self):
         if not isinstance(self.robot, (str, os.PathLike)) or not str(self.robot):
@@ -229,8 +233,10 @@ class Study:
         object.__setattr__(self, "mismatch", _fraction(self.mismatch, "mismatch", 0.9, "a relative error"))
         object.__setattr__(self, "noise", _fraction(self.noise, "noise", 0.1, "a standard deviation [rad or m]"))
         object.__setattr__(self, "push_max", _fraction(self.push_max, "push_max", 10.0, "a speed [m/s]"))
+        from .validation import positive_number
+
+        object.__setattr__(self, "tolerance", positive_number(self.tolerance, "tolerance", "[m]"))
         if self.duration is not None:
-            from .validation import positive_number
 
             object.__setattr__(self, "duration", positive_number(self.duration, "duration", "[s]"))
 
@@ -456,6 +462,7 @@ def _record(study: Study, index: int, inputs: TrialInputs, push_time, impulse, *
     """One JSON line: the trial's identity and what it drew, then ``result``."""
     return {
         "id": index, "robot": study.robot, "motion": study.motion(index), "method": study.method, "seed": study.seed,
+        "tolerance_m": study.tolerance,
         "inputs": {"mismatch": list(inputs.mismatch), "noise": inputs.noise, "noise_seed": inputs.noise_seed,
                    "push_per_kg": inputs.push_per_kg, "push_time_s": push_time,
                    "impulse": None if impulse is None else [float(v) for v in impulse]},
@@ -546,7 +553,8 @@ def _simulate_trial(study: Study, index: int, start: float) -> dict:
     pushes = [] if impulse is None else [Push(push_time, impulse)]
     try:
         r = simulate(robot.system, p, duration=run, control_period=CONTROL_PERIOD_S, noise=inputs.noise,
-                     pushes=pushes, mismatch=inputs.mismatch, seed=inputs.noise_seed, controllers=robot.controllers)
+                     pushes=pushes, mismatch=inputs.mismatch, seed=inputs.noise_seed, controllers=robot.controllers,
+                     tolerance=study.tolerance)
     except np.linalg.LinAlgError as exc:  # the perturbed plant's own check: a fall, not a bug
         message = f"simulation stopped: {exc}"
         return _record(study, index, inputs, push_time, impulse, **{**_NO_RESULT, "balanced": False},
@@ -557,8 +565,8 @@ def _simulate_trial(study: Study, index: int, start: float) -> dict:
         finite = bool(np.all(np.isfinite(r.q[-1])) and np.all(np.isfinite(r.dq[-1])))
         fall = {"cause": "lean" if finite else "non-finite", "t_s": _finite(r.fell_at)}
     tail = _finite(r.tail_max_error_m)
-    return _record(study, index, inputs, push_time, impulse, balanced=bool(r.balanced),
-                   success=bool(r.balanced and tail is not None and tail < SUCCESS_ERROR_M),
+    return _record(study, index, inputs, push_time, impulse, balanced=bool(r.balanced), verdict=r.verdict,
+                   success=r.tracked,
                    tail_max_error_m=tail, max_error_m=_finite(r.max_error_m), rmse_m=_finite(r.rmse_m),
                    final_error_m=_finite(r.final_error_m), max_shape_rad=_finite(r.max_shape_rad), fall=fall,
                    message=r.message, error=None, infrastructure=False, wall_s=time.perf_counter() - start)
@@ -869,6 +877,7 @@ def _check_same_study(study: Study, records: Iterable[dict], path) -> None:
         stored = record["inputs"]
         same = (record.get("robot") == study.robot and record.get("seed") == study.seed
                 and record.get("method", "exact") == study.method
+                and record.get("tolerance_m", SUCCESS_ERROR_M) == study.tolerance
                 and record.get("motion") == study.motion(index) and stored.get("mismatch") == list(inputs.mismatch)
                 and stored.get("noise") == inputs.noise and (stored.get("impulse") is None) == (study.push_max == 0)
                 and (study.push_max == 0 or stored.get("push_per_kg") == inputs.push_per_kg))
@@ -1007,7 +1016,7 @@ def summarize(records: Sequence[dict]) -> dict:
     infrastructure, :func:`is_infrastructure`: run them again with ``resume``), ``success_rate``
     (over the other trials, a trial that raised counted as not succeeded), ``tail_error_m`` (``p50``, ``p90``, ``p99``, ``max`` of ``tail_max_error_m`` over
     the balanced trials [m]), ``falls`` (count per cause of :data:`FALL_CAUSES`), ``missed``
-    (balanced, but ``tail_max_error_m`` >= :data:`SUCCESS_ERROR_M`), ``errors`` (count per kind of
+    (balanced, but ``tail_max_error_m`` above the tolerance), ``errors`` (count per kind of
     :data:`ERROR_KINDS`), ``success_error_m`` (the success threshold [m]), ``trial_wall_s``
     (``median``, ``max`` and ``total`` wall time of one trial [s]) and ``by_motion`` (the same
     counts per motion).
@@ -1017,7 +1026,7 @@ def summarize(records: Sequence[dict]) -> dict:
     motions = [m for m in MOTIONS if m in named] + [m for m in named if m not in MOTIONS]
     return {
         **_tally(records),
-        "success_error_m": SUCCESS_ERROR_M,
+        "success_error_m": records[0].get("tolerance_m", SUCCESS_ERROR_M) if records else SUCCESS_ERROR_M,
         "trial_wall_s": {"median": float(np.median(walls)) if walls else None, "max": max(walls, default=None),
                          "total": float(sum(walls))},
         "by_motion": {m: _tally([r for r in records if r["motion"] == m]) for m in motions},
@@ -1041,12 +1050,12 @@ def summary_lines(summary: dict, wall_s: float | None = None) -> list[str]:
     lines = [
         f"{summary['succeeded']}/{judged} trials succeeded"
         + ("" if rate is None else f" ({100 * rate:.1f} %)")
-        + f": balanced and largest error over the judged window < {summary['success_error_m']:g} m"
+        + f": tracked (balanced, largest error over the judged window <= {summary['success_error_m']:g} m)"
         + (f"; {lost} more without a result because of the infrastructure (run them again with --resume)"
            if lost else ""),
         f"  judged error [m] (balanced trials): median {_g(e['p50'])}, p90 {_g(e['p90'])}, p99 {_g(e['p99'])}, "
         f"max {_g(e['max'])}",
-        f"  falls: {_counts(summary['falls'], FALL_CAUSES)}; balanced but off by >= {summary['success_error_m']:g} m: "
+        f"  falls: {_counts(summary['falls'], FALL_CAUSES)}; balanced but not tracking (off by > {summary['success_error_m']:g} m): "
         f"{summary['missed']}",
         f"  trials without a result: {_counts(summary['errors'], ERROR_KINDS)}",
     ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -10,7 +11,21 @@ import numpy as np
 
 from .record_file import load_record, save_record
 
-__all__ = ["Rollout"]
+__all__ = ["Rollout", "TRACKING_TOLERANCE_M", "VERDICTS", "verdict"]
+
+#: Default tolerance of the "tracked" verdict [m]: the largest error over the judged window (the
+#: robustness study's success threshold, the same number).
+TRACKING_TOLERANCE_M = 0.02
+#: What a closed-loop run did, in the order of how well.
+VERDICTS = ("tracked", "balanced but not tracking", "fell")
+
+
+def verdict(balanced: bool, tail_max_error_m: float | None, tolerance_m: float = TRACKING_TOLERANCE_M) -> str:
+    """One of :data:`VERDICTS`: fell; balanced with the judged error within ``tolerance_m`` [m]; or not."""
+    if not balanced:
+        return "fell"
+    ok = tail_max_error_m is not None and math.isfinite(tail_max_error_m) and tail_max_error_m <= tolerance_m
+    return "tracked" if ok else "balanced but not tracking"
 
 _ARRAYS = ("t", "q", "dq", "tau", "y", "y_desired", "error", "torque_limit", "saturated_s", "peak_demand")
 
@@ -45,6 +60,11 @@ class Rollout:
         saturated_s: Time each input spent at its limit [s], (m,).
         peak_demand: Largest ``|tau|`` each input's controllers asked for, before saturation
             [N·m or N], (m,).
+        tolerance_m: The judged error the ``tracked`` verdict allows [m].
+        tail_lean_amplitude_rad: Half the peak-to-peak swing of the largest shape variable over
+            the judged window [rad] (a limit cycle shows here).
+        tail_output_amplitude_m: Half the peak-to-peak swing of the output error over the judged
+            window [m], along its widest axis.
     """
 
     robot: str
@@ -77,16 +97,30 @@ class Rollout:
     saturated_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     peak_demand: np.ndarray = field(default_factory=lambda: np.zeros(0))
     extra: dict = field(default_factory=dict)
+    tolerance_m: float = TRACKING_TOLERANCE_M
+    tail_lean_amplitude_rad: float | None = None
+    tail_output_amplitude_m: float | None = None
+
+    @property
+    def verdict(self) -> str:
+        """``"tracked"``, ``"balanced but not tracking"`` or ``"fell"`` (:func:`verdict`)."""
+        return verdict(self.balanced, self.tail_max_error_m, self.tolerance_m)
+
+    @property
+    def tracked(self) -> bool:
+        """Balanced, with the largest error over the judged window within :attr:`tolerance_m`."""
+        return self.verdict == "tracked"
 
     def configurations(self, system) -> np.ndarray:
         """Pinocchio joint configurations for playback, (N, nq)."""
         return system.to_configuration(self.q)
 
     def summary(self) -> dict:
-        """The CLI's JSON record: what happened (``message``, ``fell_at_s``), the errors and the costs."""
+        """The CLI's JSON record: the verdict, what happened (``message``, ``fell_at_s``), the errors and the costs."""
         return {
             "robot": self.robot, "motion": self.motion, "method": self.method, "start": self.start,
-            "balanced": self.balanced, "message": self.message, "fell_at_s": self.fell_at,
+            "balanced": self.balanced, "tracked": self.tracked, "verdict": self.verdict,
+            "tolerance_m": self.tolerance_m, "message": self.message, "fell_at_s": self.fell_at,
             "duration_s": self.duration_s, "rmse_m": self.rmse_m, "max_error_m": self.max_error_m,
             "final_error_m": self.final_error_m, "tail_max_error_m": self.tail_max_error_m,
             "tail_window_s": self.tail_window_s, "tail_window": self.tail_window,
@@ -94,6 +128,8 @@ class Rollout:
             "sim_wall_s": self.sim_wall_s,
             "torque_limit": [float(x) if np.isfinite(x) else None for x in self.torque_limit],
             "saturated_s": [float(x) for x in self.saturated_s], "peak_demand": [float(x) for x in self.peak_demand],
+            "tail_lean_amplitude_rad": self.tail_lean_amplitude_rad,
+            "tail_output_amplitude_m": self.tail_output_amplitude_m,
         }
 
     def save(self, path: str | os.PathLike) -> Path:

@@ -33,10 +33,11 @@ from scipy.linalg.lapack import dposv
 
 from .control import BalancingController, TrackingController, design_controllers
 from .errors import InputError
-from .rollout import Rollout
+from .formatting import quantity
+from .rollout import TRACKING_TOLERANCE_M, Rollout, verdict
 from .shape_plan import ShapePlan
 from .system import System
-from .validation import simulation_steps, validate_pushes, validate_simulation_inputs
+from .validation import positive_number, simulation_steps, validate_pushes, validate_simulation_inputs
 
 __all__ = ["Push", "Plant", "simulate", "STARTS"]
 
@@ -573,6 +574,7 @@ def simulate(
     max_compensation: float = 0.15,
     seed: int = 0,
     controllers: tuple[BalancingController, TrackingController] | None = None,
+    tolerance: float = TRACKING_TOLERANCE_M,
 ) -> Rollout:
     """Simulate ``plan`` tracked by the balancing and tracking controllers.
 
@@ -597,6 +599,8 @@ def simulate(
         max_compensation: Limit on the tracking loop's lean compensation [rad].
         seed: Seed of the sensor noise.
         controllers: Pre-designed controllers (default: :func:`~shapeplan.control.design_controllers`).
+        tolerance: Largest error over the judged window [m] for the run to count as ``tracked``
+            (:attr:`Rollout.verdict`).
 
     Raises:
         InputError: A value is unusable, a push lies outside the simulated window or has a
@@ -606,6 +610,7 @@ def simulate(
     checked = validate_simulation_inputs(duration=duration, control_period=control_period, noise=noise,
                                          mismatch=mismatch, torque_limit=torque_limit, seed=seed, fall_lean=fall_lean,
                                          max_compensation=max_compensation, start=start, starts=STARTS, m=system.m)
+    tolerance = positive_number(tolerance, "tolerance", "[m]")
     if plan.robot != system.name:
         raise InputError(f"the plan is for robot {plan.robot!r}, not {system.name!r}", option="plan")
     balancing, tracking = controllers if controllers is not None else design_controllers(system)
@@ -617,9 +622,10 @@ def simulate(
     if limit is None:  # the motors' ratings; a System built without them has none
         limit = np.asarray(getattr(system, "effort_limits", np.full(m, np.inf)), float)
     t0 = float(plan.t[0])
+    given = duration is not None
     if duration is None:
         duration = 3 * plan.duration if plan.periodic else float(plan.t[-1] - plan.t[0])
-    steps = simulation_steps(duration, control_period)
+    steps = simulation_steps(duration, control_period, duration_given=given)
     ref = _reference(plan, t0 + control_period * np.arange(steps + 1))
     q = plan.q[0].copy()
     dq = plan.dq[0].copy()
@@ -653,21 +659,39 @@ def simulate(
         message = (f"fell at t = {fell_at:.3f} s: lean {np.degrees(lean):.1f} deg past the "
                    f"{np.degrees(fall_lean):.1f} deg limit")
     return _rollout(system, plan, start, duration, control_period, T, Q, DQ, TAU, YD, fell_at, message,
-                    limit, saturated, demand, sim_wall, errors, noise, pushes)
+                    limit, saturated, demand, sim_wall, errors, noise, pushes, tolerance)
 
 
 def _rollout(system: System, plan: ShapePlan, start: str, duration: float, control_period: float, T: np.ndarray,
              Q: np.ndarray, DQ: np.ndarray, TAU: np.ndarray, YD: np.ndarray, fell_at: float | None, message: str,
              limit: np.ndarray, saturated: np.ndarray, demand: np.ndarray, sim_wall: float, errors, noise: float,
-             pushes: Sequence[Push]) -> Rollout:
-    """The Rollout of a run: its records (one row per period) and what is computed from them."""
+             pushes: Sequence[Push], tolerance: float = TRACKING_TOLERANCE_M) -> Rollout:
+    """The Rollout of a run: its records (one row per period) and what is computed from them.
+
+    The judged window is the last lap of a periodic motion run for at least a lap, else the
+    last 20 % of the run; the verdict (:func:`shapeplan.rollout.verdict`) reads its largest error.
+    """
     nx = system.n_x
     Y = Q @ system.C.T + system.y0
     err = np.linalg.norm(Y - YD, axis=1)
     balanced = fell_at is None
     lap = plan.duration if plan.periodic else None
     t_end = T[-1]
-    tail = T >= (t_end - lap if lap is not None else T[0] + 0.8 * (t_end - T[0]))
+    a_lap = lap is not None and t_end - T[0] >= lap * (1 - 1e-9)  # a run shorter than a lap has no last lap
+    tail = T >= (t_end - lap if a_lap else T[0] + 0.8 * (t_end - T[0]))
+    swing = lambda a: float(0.5 * (a.max(axis=0) - a.min(axis=0)).max(initial=0.0))
+    lean_amplitude, output_amplitude = swing(Q[tail, nx:]), swing((Y - YD)[tail])
+    tail_error = float(err[tail].max())
+    if balanced:
+        window = f"the {'last lap' if a_lap else 'last 20 %'}"
+        if verdict(True, tail_error, tolerance) == "tracked":
+            message = (f"tracked: balanced throughout, largest error over {window} {quantity(tail_error, 'm')} "
+                       f"(tolerance {quantity(tolerance, 'm')})")
+        else:
+            message = (f"balanced but not tracking: the largest error over {window} is {quantity(tail_error, 'm')}, "
+                       f"more than the {quantity(tolerance, 'm')} tolerance; there the lean swings "
+                       f"±{quantity(np.degrees(lean_amplitude), 'deg')} and the output "
+                       f"±{quantity(output_amplitude, 'm')}")
     above = np.flatnonzero(err >= SETTLE_TOLERANCE)
     if not balanced or (above.size and above[-1] == err.size - 1):
         settle = None
@@ -679,11 +703,12 @@ def _rollout(system: System, plan: ShapePlan, start: str, duration: float, contr
         rmse_m=float(np.sqrt(np.mean(err**2))), max_error_m=float(err.max()),
         final_error_m=float(err[-1]), settle_time_s=settle,
         max_shape_rad=float(np.abs(Q[:, nx:]).max()), max_torque=float(np.abs(TAU).max()), lap=lap,
-        tail_max_error_m=float(err[tail].max()), tail_window_s=[float(T[tail][0]), float(t_end)],
-        tail_window="last lap" if lap is not None else "last 20 %", method=plan.method, duration_s=float(duration),
+        tail_max_error_m=tail_error, tail_window_s=[float(T[tail][0]), float(t_end)],
+        tail_window="last lap" if a_lap else "last 20 %", method=plan.method, duration_s=float(duration),
         sim_wall_s=float(sim_wall),
         torque_limit=limit.copy(), saturated_s=saturated * control_period, peak_demand=demand,
         extra={"mismatch": list(errors), "noise": noise, "control_period": control_period,
                "output_axes": list(system.output_axes),
                "pushes": [[p.time, list(np.atleast_1d(p.impulse))] for p in pushes]},
+        tolerance_m=float(tolerance), tail_lean_amplitude_rad=lean_amplitude, tail_output_amplitude_m=output_amplitude,
     )

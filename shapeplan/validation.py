@@ -132,13 +132,27 @@ def _refuse_large(what: str, count: float, limit: int, unit: str, seconds_each: 
                          f"the limit is {limit:,} {unit}: {advice}", option=option)
 
 
-def simulation_steps(duration: float, control_period: float) -> int:
-    """Control periods in ``duration`` [s]; refuses more than :data:`MAX_ROLLOUT_STEPS` (InputError)."""
+#: ``simulate``'s default control period [s].
+DEFAULT_CONTROL_PERIOD = 0.002
+
+
+def simulation_steps(duration: float, control_period: float, *, duration_given: bool = True) -> int:
+    """Control periods in ``duration`` [s]; refuses more than :data:`MAX_ROLLOUT_STEPS` (InputError).
+
+    The error names the value the caller gave wrongly: ``duration`` when it was given with the
+    default control period, ``control_period`` when it was given (or the duration was the
+    default one).
+    """
     steps = duration / control_period
+    period_given = control_period != DEFAULT_CONTROL_PERIOD
+    blame = "duration" if duration_given and not period_given else "control_period"
+    advice = "shorten the duration" if blame == "duration" else "lengthen the control period (a few milliseconds)"
     _refuse_large(f"duration {duration:g} s at control_period {control_period:g} s", steps, MAX_ROLLOUT_STEPS,
-                  "steps", ROLLOUT_SECONDS_PER_STEP, "simulation",
-                  "shorten the duration or lengthen the control period", "duration")
+                  "steps", ROLLOUT_SECONDS_PER_STEP, "simulation", advice, blame)
     if steps < 1:
+        if blame == "duration":
+            raise InputError(f"duration {duration:g} s is shorter than one control period ({control_period:g} s): "
+                             "simulate at least a few periods", option="duration")
         raise InputError(f"control_period {control_period:g} s is longer than the {duration:g} s simulated: "
                          "use a period of a few milliseconds", option="control_period")
     return int(round(steps))

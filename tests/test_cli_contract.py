@@ -78,7 +78,8 @@ def test_simulate_json_final_and_tail_errors(capsys):
                        "--duration", "2", "--start", "rest", "--json")
     data = json.loads(out)
     assert code == 0 and data["balanced"] is True
-    assert data["fell_at_s"] is None and data["message"] == "balanced throughout"
+    assert data["fell_at_s"] is None and data["tracked"] is True and data["verdict"] == "tracked"
+    assert data["message"].startswith("tracked: balanced throughout, largest error over the last 20 % ")
     assert data["method"] == "exact" and data["duration_s"] == 2.0
     # the rollout starts at the plan's first sample, 6.003 s before the motion (pre-actuation)
     t0, t1 = data["tail_window_s"]

@@ -322,7 +322,7 @@ def test_progress_bar_counts_trials():
 
 
 def _children() -> list[int]:
-    """Process ids whose parent is this process (the embedded engine's workers)."""
+    """Process ids of the embedded engine's workers: this process's spawned children (not the resource tracker)."""
     import os
     from pathlib import Path
 
@@ -330,9 +330,10 @@ def _children() -> list[int]:
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
             fields = stat.read_text().rsplit(")", 1)[1].split()
+            command = (stat.parent / "cmdline").read_bytes()
         except OSError:
             continue
-        if int(fields[1]) == me:
+        if int(fields[1]) == me and b"spawn_main" in command and b"resource_tracker" not in command:
             out.append(int(stat.parent.name))
     return out
 
