@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 from typing import Sequence
 
@@ -79,8 +80,24 @@ def _failure(args, system, exc, key: str, motion=None) -> int:
     return EXIT_FAILED
 
 
+class _UsageError(Exception):
+    """A command line argparse refused: its message and the option it names, if any."""
+
+    def __init__(self, message: str, usage: str, prog: str):
+        super().__init__(message)
+        self.usage, self.prog = usage, prog
+        named = re.match(r"argument (\S+?)(/\S+)?: ", message)
+        self.option = named.group(1) if named else None
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports usage errors with exit code 2 and no traceback (as argparse does)."""
+    """argparse that reports usage errors with exit code 2 and no traceback (as argparse does).
+
+    The error is raised as :class:`_UsageError` so that ``main`` can also print it as JSON.
+    """
+
+    def error(self, message):
+        raise _UsageError(message, self.format_usage(), self.prog)
 
 
 def _csv(text: str) -> list[str]:
@@ -563,17 +580,36 @@ def _cmd_robustness(args) -> int:
     return EXIT_OK if summary["succeeded"] == study.trials else EXIT_FAILED
 
 
+def _bad_input(message: str, as_json: bool, *, option: str | None = None, file: str | None = None,
+               prog: str = "shapeplan") -> int:
+    """Exit 2: the message on stderr, and with ``--json`` one object ``{"error": {"message", "option" | "file"}}``."""
+    print(f"{prog}: error: {message}", file=sys.stderr)
+    if as_json:
+        error = {"message": message}
+        if option:
+            error["option"] = option
+        if file:
+            error["file"] = file
+        print(json.dumps({"error": error}))
+    return EXIT_BAD_INPUT
+
+
 _COMMANDS = {"robots": _cmd_robots, "check": _cmd_check, "plan": _cmd_plan, "simulate": _cmd_simulate,
              "robustness": _cmd_robustness}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (argparse's own, 0 or 2, for --help, --version and usage errors)."""
+    words = list(sys.argv[1:] if argv is None else argv)
+    as_json = "--json" in words  # bad input is one JSON object too, for a script that parses the output
     try:
-        args = _parser().parse_args(argv)
+        args = _parser().parse_args(words)
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
-    from .errors import InputError, ShapeplanError
+    except _UsageError as exc:
+        print(exc.usage, end="", file=sys.stderr)
+        return _bad_input(f"{exc}", as_json, option=exc.option, prog=exc.prog)
+    from .errors import InputError, ModelError, ShapeplanError
 
     try:
         code = _COMMANDS[args.command](args)
@@ -586,11 +622,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ShapeplanError as exc:
         flag = _FLAGS.get(exc.option, exc.option) if isinstance(exc, InputError) and exc.option else None
         where = f"{flag}: " if flag and not str(exc).startswith(flag) else ""
-        print(f"shapeplan: error: {where}{exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        path = getattr(exc, "path", None) if isinstance(exc, ModelError) else None
+        return _bad_input(f"{where}{exc}", as_json, option=flag, file=None if path is None else str(path))
     except OSError as exc:
-        print(f"shapeplan: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _bad_input(f"{exc.filename or ''}: {exc.strerror or exc}", as_json,
+                          file=None if exc.filename is None else str(exc.filename))
     except KeyboardInterrupt:
         return 130
     except Exception as exc:  # a bug, not bad input: say so, keep the trace behind a switch

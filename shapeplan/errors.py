@@ -68,10 +68,6 @@ class PropertyError(ShapeplanError, ValueError):
         super().__init__(message)
 
 
-class TrajectoryError(ShapeplanError, ValueError):
-    """A desired trajectory is malformed or not smooth enough (names where and which derivative)."""
-
-
 class PlanningError(ShapeplanError, RuntimeError):
     """A planner could not produce a plan."""
 
@@ -86,6 +82,13 @@ class InputError(ShapeplanError, ValueError):
     def __init__(self, message: str, *, option: str | None = None):
         self.option = option
         super().__init__(message)
+
+
+class TrajectoryError(InputError):
+    """A desired trajectory is malformed or not smooth enough (names where and which derivative).
+
+    An :class:`InputError`: the trajectory is a value the caller gave.
+    """
 
 
 class InfrastructureError(ShapeplanError, RuntimeError):

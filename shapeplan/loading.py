@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from .description import Description, parse_urdf, read_description
-from .errors import ActuationError, ModelError, SpecError
+from .errors import ActuationError, InputError, ModelError, SpecError
 from .ground import Rerooted, find_free_root, find_sliding_contact, reroot
 from .locking import drop_locked_actuation, lock_model, reduce_couplings, resolve_locks
 from .model_info import ModelInfo
@@ -286,7 +286,7 @@ def load(
 
     Args:
         target: A bundled robot name (see ``shapeplan robots``) or a URDF path.
-        actuated: Joint names to actuate, overriding transmissions and the sidecar.
+        actuated: Joint names to actuate, overriding transmissions and the sidecar (a string is one name).
         spec: Sidecar file; by default ``<stem>.shapeplan.toml`` beside the URDF, if present.
         seed: Seed of the samples used to find the structure.
         lock: Joints to hold still, ``{pattern: value}`` (fnmatch patterns on joint names,
@@ -297,6 +297,21 @@ def load(
         ModelError: The file, a link, a joint, the sidecar or the actuation is unusable; the
             message names the culprit.
     """
+    if isinstance(actuated, str):  # one joint name, not its letters
+        actuated = [actuated]
+    if actuated is not None and (not isinstance(actuated, (list, tuple)) or
+                                 not all(isinstance(name, str) and name for name in actuated)):
+        raise InputError(f"actuated must be a joint name or a list of joint names, got {actuated!r}",
+                         option="actuated")
+    if spec is not None and not isinstance(spec, (str, os.PathLike)):
+        raise InputError(f"spec must be the path of a sidecar file (.shapeplan.toml), got {type(spec).__name__} "
+                         f"{spec!r}", option="spec")
+    if lock is not None and not isinstance(lock, Mapping):
+        raise InputError(f"lock must be a mapping {{pattern: value}} [rad or m], e.g. {{'arm_*': 0.0}}, got {lock!r}",
+                         option="lock")
+    if not isinstance(target, (str, os.PathLike)):
+        raise InputError(f"load() takes a robot name or a URDF path, got {type(target).__name__} {target!r}",
+                         option="target")
     path = resolve_target(target)
     description = read_description(path)
     spec_path = Path(spec) if spec is not None else find_spec(path)

@@ -32,7 +32,7 @@ from .dynamic_constraint import (
     output_linearization,
     solve_batched,
 )
-from .errors import PlanningError, PropertyError, TrajectoryError
+from .errors import InputError, PlanningError, PropertyError, TrajectoryError
 from .formatting import quantity
 from .inversion import solve_stable_inversion
 from .paper_method import MAPS, fit_paper_maps
@@ -40,7 +40,7 @@ from .properties import property_verdicts, required_properties
 from .shape_plan import PlanStatus, ShapePlan
 from .system import System
 from .trajectories import Trajectory
-from .validation import validate_plan_inputs
+from .validation import require_system, validate_plan_inputs
 
 __all__ = ["plan", "evaluate_output", "require_properties", "check_saved_plan", "plan_fingerprint", "METHODS",
            "SOLVERS", "PlannerResult", "PlanStatus", "InitialStateWarning"]
@@ -199,14 +199,15 @@ def require_properties(system: System, method: str) -> None:
 def _fit_trajectory(system: System, trajectory: Trajectory) -> Trajectory:
     p = system.C.shape[0]
     if not isinstance(trajectory, Trajectory):
-        raise TypeError(f"trajectory must be a shapeplan.trajectories.Trajectory, got {type(trajectory).__name__}")
+        raise InputError(f"trajectory must be a shapeplan.trajectories.Trajectory (e.g. paper_motion('line') or "
+                         f"NonicSpline(points)), got {type(trajectory).__name__}", option="trajectory")
     if trajectory.dim == p:
         return trajectory
-    if trajectory.dim > p:  # a planar system tracks the motion's component along its output axis
+    if trajectory.dim == 2 and p == 1:  # a planar system tracks the ground path's component along its output axis
         return trajectory.select(["xy".index(axis) for axis in system.output_axes])
     raise TrajectoryError(
-        f"{system.name} tracks a {p}-dimensional output ({', '.join(system.output_axes)}) but the trajectory has "
-        f"{trajectory.dim} component(s)"
+        f"{system.name} tracks a {p}-dimensional output ({', '.join(system.output_axes)}) on the ground, but the "
+        f"trajectory has {trajectory.dim} component(s): give {'x, y' if p == 2 else 'x (or x, y)'} waypoints [m]"
     )
 
 
@@ -383,6 +384,7 @@ def plan(
         PlanningError: The planner failed (diverged, or the output cannot be inverted).
     """
     # validate
+    require_system(system, "plan")
     dt = validate_plan_inputs(trajectory, dt, method=method, methods=METHODS, maps=maps, map_choices=MAPS)
     require_properties(system, method)
     check_output(system)

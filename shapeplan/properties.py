@@ -698,6 +698,9 @@ def check(system: System, *, samples: int = _SAMPLES, radius: float = _RADIUS, s
             [rad] or [m]; external variables are sampled over ±1.
         seed: Seed of the neighbourhood samples.
     """
+    from .validation import require_system
+
+    require_system(system, "check")
     return _report(_decide(Neighbourhood(system, samples, radius, seed), PROPERTY_IDS))
 
 

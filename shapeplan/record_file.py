@@ -17,8 +17,12 @@ __all__ = ["save_record", "load_record"]
 
 
 def save_record(record, path: str | os.PathLike, arrays: tuple[str, ...]) -> Path:
-    """Write the dataclass ``record`` to ``path``: the fields named in ``arrays`` as arrays."""
+    """Write the dataclass ``record`` to ``path``: the fields named in ``arrays`` as arrays.
+
+    The parent folder is created if missing, as for every output of shapeplan.
+    """
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     meta = {f.name: getattr(record, f.name) for f in fields(record) if f.name not in arrays}
     with open(path, "wb") as fh:
         np.savez(fh, meta=np.array(json.dumps(meta)), **{name: np.asarray(getattr(record, name)) for name in arrays})

@@ -37,7 +37,7 @@ from .formatting import quantity
 from .rollout import TRACKING_TOLERANCE_M, Rollout, verdict
 from .shape_plan import ShapePlan
 from .system import System
-from .validation import positive_number, simulation_steps, validate_pushes, validate_simulation_inputs
+from .validation import positive_number, require_plan, require_system, simulation_steps, validate_pushes, validate_simulation_inputs
 
 __all__ = ["Push", "Plant", "simulate", "STARTS"]
 
@@ -607,6 +607,8 @@ def simulate(
             number of components other than the output's, or the run would exceed
             :data:`~shapeplan.validation.MAX_ROLLOUT_STEPS` (:mod:`shapeplan.validation`).
     """
+    require_system(system, "simulate")
+    require_plan(plan, "simulate")
     checked = validate_simulation_inputs(duration=duration, control_period=control_period, noise=noise,
                                          mismatch=mismatch, torque_limit=torque_limit, seed=seed, fall_lean=fall_lean,
                                          max_compensation=max_compensation, start=start, starts=STARTS, m=system.m)

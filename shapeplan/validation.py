@@ -18,7 +18,7 @@ come from measurements on a 2-core machine (ballbot, the heaviest bundled robot)
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from numbers import Integral, Real
 
 import numpy as np
@@ -108,7 +108,8 @@ def validate_plan_inputs(trajectory, dt, *, method: str | None = None, methods: 
         _choice(maps, "maps", map_choices)
     dt = positive_number(dt, "dt", "[s]")
     if not hasattr(trajectory, "duration") or not hasattr(trajectory, "period"):
-        raise TypeError(f"trajectory must be a shapeplan.trajectories.Trajectory, got {type(trajectory).__name__}")
+        raise InputError(f"trajectory must be a shapeplan.trajectories.Trajectory (e.g. paper_motion('line') or "
+                         f"NonicSpline(points)), got {type(trajectory).__name__}", option="trajectory")
     duration = float(trajectory.duration)
     if dt > duration / MIN_SAMPLES_PER_MOTION:
         raise InputError(f"dt = {dt:g} s is too coarse for a {duration:g} s motion: use dt <= "
@@ -179,8 +180,8 @@ def _torque_limit(torque_limit, m: int | None):
     if np.isnan(limit).any() or (limit <= 0).any() or limit.ndim > 1 or (
             m is not None and limit.ndim == 1 and limit.size != m):
         size = "a number" if m in (None, 1) else f"a number or {m} numbers"
-        raise InputError(f"torque_limit must be {size}, each positive [N·m or N], or None for no limit; "
-                         f"got {torque_limit!r}", option="torque_limit")
+        raise InputError(f"torque_limit must be {size}, each positive [N·m or N] (inf: no limit), or None for the "
+                         f"URDF's effort limits; got {torque_limit!r}", option="torque_limit")
     return limit if m is None else np.broadcast_to(limit, (m,))
 
 
@@ -233,6 +234,25 @@ def validate_simulation_inputs(*, duration=None, control_period=0.002, noise=0.0
     }
 
 
+def require_system(system, function: str) -> None:
+    """InputError (``option="system"``) unless ``system`` is a :class:`~shapeplan.system.System`."""
+    from .system import System
+
+    if not isinstance(system, System):
+        hint = f"; load it first: {function}(shapeplan.load({system!r}), ...)" if isinstance(system, str) else ""
+        raise InputError(f"{function}() takes a System (shapeplan.load(...)) as its first argument, got "
+                         f"{type(system).__name__} {system!r}"[:300] + hint, option="system")
+
+
+def require_plan(plan, function: str) -> None:
+    """InputError (``option="plan"``) unless ``plan`` is a :class:`~shapeplan.shape_plan.ShapePlan`."""
+    from .shape_plan import ShapePlan
+
+    if not isinstance(plan, ShapePlan):
+        raise InputError(f"{function}() takes a ShapePlan (shapeplan.plan(system, trajectory), or ShapePlan.load(path)) "
+                         f"as its plan, got {type(plan).__name__}", option="plan")
+
+
 def validate_pushes(pushes, window: tuple[float, float], axes: Sequence[str]) -> list:
     """Check pushes against the simulated window and the robot's output axes; returns them sorted by time.
 
@@ -247,8 +267,13 @@ def validate_pushes(pushes, window: tuple[float, float], axes: Sequence[str]) ->
     """
     t0, t1 = window
     checked = []
+    if isinstance(pushes, (str, bytes)) or not isinstance(pushes, Iterable):
+        raise InputError(f"pushes must be a list of Push(time [s], impulse [N s]), got {pushes!r}", option="pushes")
     for k, push in enumerate(pushes):
-        time = _number(getattr(push, "time", None), "pushes", "a Push(time [s], impulse [N s])")
+        if not (hasattr(push, "time") and hasattr(push, "impulse")):
+            raise InputError(f"pushes[{k}] = {push!r} is not a Push: give shapeplan.simulation.Push(time [s], "
+                             "impulse [N s]), e.g. Push(3.0, (0.5,)) for a planar robot", option="pushes")
+        time = _number(push.time, "pushes", "a Push(time [s], impulse [N s])")
         try:
             impulse = np.atleast_1d(np.asarray(push.impulse, dtype=float))
         except (TypeError, ValueError):

@@ -821,6 +821,7 @@ def write_html(system: System, record: ShapePlan | Rollout, path: str | os.PathL
     """
     html = playback_html(system, record, fps=fps, package_dirs=package_dirs)
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)  # every output creates its folder (README, "Outputs")
     path.write_text(html, encoding="utf-8")
     return path
 
