@@ -57,6 +57,13 @@ def _qs(*values: float, unit: str = "m") -> list[str]:
     return quantities(values, unit)
 
 
+def _terminal_width() -> int:
+    """Columns to wrap tables to: the terminal's (``COLUMNS`` when set), 100 when not a terminal."""
+    import shutil
+
+    return max(60, min(shutil.get_terminal_size((100, 24)).columns, 200))
+
+
 def _torque_unit(units: list[str]) -> str:
     return units[0] if len(set(units)) == 1 else "N·m or N"
 
@@ -312,13 +319,14 @@ def _cmd_robots(args) -> int:
 def _cmd_check(args) -> int:
     from .properties import check
 
-    system = _load(args)
+    system = _load(args, say_warnings=args.json)  # the table says them itself: once
     report = check(system)
     if args.json:  # "model": what the loader did to the file (root, ground contact, locks, warnings)
         print(json.dumps({**report.to_dict(), "model": system.model_info.to_dict()}))
     else:
-        print(report.table())
-        print("\n".join(system.model_info.lines()))
+        width = _terminal_width()
+        print(report.table(width))
+        print("\n".join(system.model_info.lines(width)))
     return EXIT_OK if report.holds else EXIT_FAILED
 
 

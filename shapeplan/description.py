@@ -369,6 +369,8 @@ def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
         r.edits.append(lambda: None)
     links, questionable = _read_links(root, r)
     joints = _read_joints(root, r, links)
+    _say_joint_dynamics(root, r)
+    joints = _plugin_wheel_torques(root, r, joints)
     root_link = _check_tree(root, r, links, joints)
     _settle_questionable_inertials(root, r, links, joints, questionable, root_link)
     _check_mimics(r, joints)
@@ -426,6 +428,61 @@ def _snap_rounded_angles(root: ET.Element, r: _Reader) -> int:
                           f"exporters write them: 1.5708, 3.1416, -1.5708) read as exact, the largest correction "
                           f"{largest:.2g} rad: {named}")
     return count
+
+
+def _say_joint_dynamics(root: ET.Element, r: _Reader) -> None:
+    """One warning for the file's ``<dynamics damping friction>``: neither the planner nor the simulator models them."""
+    named = []
+    for el in root.findall("joint"):
+        dyn = el.find("dynamics")
+        if dyn is None:
+            continue
+        values = {}
+        for attr in ("damping", "friction"):
+            try:
+                values[attr] = float(dyn.get(attr, "0") or 0)
+            except ValueError:
+                values[attr] = math.nan
+        if any(v != 0 for v in values.values()):
+            named.append(f"'{el.get('name')}'")
+    if named:
+        from .formatting import listing
+
+        r.warnings.append(f"joint(s) {listing(named)}: <dynamics damping friction> ignored: neither the planner nor "
+                          "the simulator models joint damping or friction (a motor's friction shows as model error, "
+                          "which the integral action of the tracking loop absorbs)")
+
+
+#: Gazebo plugin parameters that give a wheel motor's torque [N m] (gazebo_ros_diff_drive, ROS 2 and ROS 1).
+_PLUGIN_TORQUE_TAGS = ("maxwheeltorque", "wheeltorque", "torque")
+#: Gazebo plugin parameters that name the wheel joints they drive.
+_PLUGIN_JOINT_TAGS = ("leftjoint", "rightjoint", "joint")
+
+
+def _plugin_wheel_torques(root: ET.Element, r: _Reader, joints: dict) -> dict:
+    """Wheel joints without ``<limit effort>`` take a Gazebo drive plugin's wheel torque as their effort limit, saying so."""
+    from dataclasses import replace
+
+    def tag(el) -> str:
+        return el.tag.lower().replace("_", "") if isinstance(el.tag, str) else ""
+
+    for plugin in root.iter("plugin"):
+        torque = next(((el.tag, (el.text or "").strip()) for el in plugin if tag(el) in _PLUGIN_TORQUE_TAGS), None)
+        if torque is None:
+            continue
+        try:
+            value = float(torque[1])
+        except ValueError:
+            continue
+        if not (math.isfinite(value) and value > 0):
+            continue
+        for el in plugin:
+            name = (el.text or "").strip()
+            if tag(el) in _PLUGIN_JOINT_TAGS and name in joints and joints[name].effort is None:
+                joints[name] = replace(joints[name], effort=value)
+                r.warn(f"joint '{name}'", el, f"no <limit effort>; the <gazebo> plugin '{plugin.get('name', '')}' "
+                       f"says <{torque[0]}>{torque[1]}</{torque[0]}>: taken as its effort limit [N m]")
+    return joints
 
 
 class _Questionable(Exception):

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-__all__ = ["NOISE_FLOOR", "quantity", "quantities", "plural"]
+__all__ = ["NOISE_FLOOR", "quantity", "quantities", "plural", "listing", "LISTING_MOST"]
+
+#: Names a message lists before it says how many more there are.
+LISTING_MOST = 8
 
 #: Magnitudes below this print as 0: numerical noise, not a quantity [m, rad, N·m or N].
 NOISE_FLOOR = 1e-12
@@ -28,3 +31,11 @@ def quantities(values, unit: str = "", digits: int = 3) -> list[str]:
 def plural(count: int, noun: str, plural_form: str | None = None) -> str:
     """``"1 external variable"``, ``"2 external variables"``."""
     return f"{count} {noun if count == 1 else (plural_form or noun + 's')}"
+
+
+def listing(names, most: int = LISTING_MOST) -> str:
+    """``"a, b, c"``, or the first ``most`` and ``"and 41 more"``: a message lists what a reader can read."""
+    names = list(names)
+    if len(names) <= most:
+        return ", ".join(names)
+    return ", ".join(names[:most]) + f" and {len(names) - most} more"

@@ -54,6 +54,7 @@ from .cad_offsets import fmt as _fmt, inertia_about_axis, isotropic_ball, links_
     snap_axes
 from .description import Description
 from .errors import ModelError, SpecError
+from .formatting import listing
 from .model_info import GroundContact
 from .spec import SPEC_SUFFIX, Actuator, Coupling, GroundSpec
 
@@ -489,7 +490,7 @@ def _shapes(description: Description, tree: ET.Element, placements: Mapping[str,
                 half = 0.5 * _numbers(shape, "size", 3, 0.0, who, description)
                 lowest = centre[2] - float(np.abs(R[2]) @ half)
             if radius is not None and not radius > 0.0:
-                raise ModelError(f"collision {kind} has radius {radius:g}; it must be positive",
+                raise ModelError(f"{who}: its collision {kind} has radius {radius:g}; it must be positive",
                                  path=description.path, element=who)
             on_joint = None
             joint = _turning_joint(description, name) if kind == "sphere" else None
@@ -520,11 +521,28 @@ class _Contact:
 
 
 def _sidecar_name(description: Description) -> str:
+    """Where the user puts a sidecar: beside their URDF, or their own file (--spec) for an installed one."""
     if description.path is None:
         return f"the sidecar ({SPEC_SUFFIX})"
     name = description.path.name
     stem = name[: -len(".urdf")] if name.lower().endswith(".urdf") else description.path.stem
+    if installed(description.path):
+        return (f"a sidecar file of your own (say {stem}{SPEC_SUFFIX}) given with --spec FILE (spec= in Python): the "
+                "URDF belongs to an installed package")
     return stem + SPEC_SUFFIX
+
+
+def installed(path) -> bool:
+    """Whether ``path`` lies in an installed package (site-packages, a cmeel prefix, the bundled robots) or a
+    folder this user cannot write."""
+    import os
+    from pathlib import Path
+
+    path = Path(path).resolve()
+    parts = set(path.parts)
+    if parts & {"site-packages", "dist-packages", "cmeel.prefix", "_robots"}:
+        return True
+    return not os.access(path.parent, os.W_OK)
 
 
 def _add_ground_hint(description: Description) -> str:
@@ -620,7 +638,7 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
     if ground is not None and ground.link is not None:
         if ground.link not in placements:
             raise SpecError(f"[ground] link '{ground.link}' is not a link of the free body '{free.link}'; "
-                            f"links: {', '.join(placements)}", path=spec_path, element="[ground] link")
+                            f"links: {listing(placements)}", path=spec_path, element="[ground] link")
         candidates = [s for s in shapes if s.link == ground.link]
     else:
         candidates = shapes
@@ -649,7 +667,7 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
     if not known:
         hint = _add_ground_hint(description)
         have = sorted({s.link for s in shapes})
-        with_mesh = f" (links with mesh-only collisions: {', '.join(have)})" if have else " (the file has no <collision>)"
+        with_mesh = f" (links with mesh-only collisions: {listing(have)})" if have else " (the file has no <collision>)"
         if ground is not None and ground.radius is not None:
             given = ", ".join(f"{k} = {getattr(ground, k)!r}" for k in ("radius", "kind") if getattr(ground, k) is not None)
             raise SpecError(f"the robot stands on the ground ({free.why}) and [ground] {given} was read, but no "
@@ -671,7 +689,7 @@ def _find_contact(description: Description, shapes: list[_Shape], placements, gr
         why = "not a wheel: a wheel's axis is horizontal" if lowest.geometry in ("cylinder", "sphere") else \
             "only a sphere (ball) or a horizontal cylinder (wheel) can roll on the ground"
         meshes = sorted({s.link for s in shapes if s.lowest is None})
-        also = f"; links with mesh collisions, whose shape is not read: {', '.join(meshes)}" if meshes else ""
+        also = f"; links with mesh collisions, whose shape is not read: {listing(meshes)}" if meshes else ""
         raise ModelError(f"the robot stands on the ground ({free.why}); the lowest collision geometry is "
                          f"{lowest.describe()} ({why}{also}); no collision sphere or horizontal cylinder "
                          f"found lowest; {_add_ground_hint(description)}{_bolted_hint(free)}", path=description.path,
@@ -783,7 +801,15 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
                              f"({lowest.radius:.4g} m and {s.radius:.4g} m, more than {PARTNER_RTOL:.0%}); give "
                              f"[ground] radius = ... in {_sidecar_name(description)} to roll both on one radius",
                              path=description.path, element=f"link '{s.link}'")
-        how = "touches it too" if s in touching else f"is {s.lowest - lowest.lowest:.4g} m above it"
+        parallel = s.horizontal and np.linalg.norm(np.cross(s.axis, axis)) < HORIZONTAL_TOL
+        if parallel and s.lowest <= lowest.lowest + reach and off_axle > max(lowest.radius, s.radius):
+            raise ModelError(f"wheels '{lowest.link}' and '{s.link}' both stand on the ground, on two axles "
+                             f"{off_axle:.4g} m apart: a vehicle on two axles stands by itself and does not balance, "
+                             "so it is not a robot shapeplan plans for (one ball, or one axle). To plan for a cart "
+                             "that carries a pendulum, model the cart as a cart-pole's: root the file at "
+                             '<link name="world"/> with a prismatic joint along its heading to the chassis, and '
+                             "drop the wheels' collisions", path=description.path, element=f"link '{s.link}'")
+        how = "touches it too" if any(s is t for t in touching) else f"is {s.lowest - lowest.lowest:.4g} m above it"
         raise ModelError(f"wheel '{lowest.link}' touches the ground and {s.describe()} {how}, but they are not "
                          f"coaxial ({off_axle:.4g} m off the axle of '{lowest.link}'); shapeplan models robots "
                          f"balancing on one axle (lock legs alike); {_add_ground_hint(description)}",

@@ -69,8 +69,8 @@ class ModelInfo:
             "warnings": list(self.warnings),
         }
 
-    def lines(self) -> list[str]:
-        """One line each for root, ground, locked joints and every warning (for tables)."""
+    def lines(self, width: int | None = None) -> list[str]:
+        """One line each for root, ground, locked joints and every warning (for tables), wrapped to ``width``."""
         if self.ground is None:
             ground = "none (the URDF's root is fixed to the world)" if self.root == "world" else "none"
         else:
@@ -79,4 +79,9 @@ class ModelInfo:
         locked = ", ".join(f"{k}={v:.6g}" for k, v in self.locked.items()) or "none"
         out = [f"root: {self.root}", f"ground: {ground}", f"locked: {locked}"]
         out += [f"warning: {w}" for w in self.warnings]
-        return out
+        if width is None:
+            return out
+        import textwrap
+
+        return [wrapped for line in out for wrapped in textwrap.wrap(line, width, subsequent_indent="  ",
+                                                                     break_on_hyphens=False)]

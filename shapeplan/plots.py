@@ -286,7 +286,7 @@ def plot_rollout(rollout, system=None):
     ax_shape.legend()
     ax_shape.grid(True, alpha=0.3)
     ax_shape.set_title(f"shape (peak {np.degrees(rollout.max_shape_rad):.3g} deg)")
-    ax_err.semilogy(rollout.t, np.maximum(rollout.error, 1e-12), color="C3")
+    ax_err.semilogy(rollout.t, np.maximum(rollout.error, 1e-12), color="C3", label="|y - y_d|")
     ax_err.axhline(0.01, color="0.5", linestyle=":", label="1 cm")
     for k, when in enumerate(push_times):
         ax_shape.axvline(when, color="C1", linestyle=":")
@@ -299,7 +299,7 @@ def plot_rollout(rollout, system=None):
     ax_err.legend()
     ax_err.grid(True, which="both", alpha=0.3)
     ax_err.set_title("output error")
-    state = "balanced" if rollout.balanced else "FELL"
+    state = getattr(rollout, "verdict", "balanced" if rollout.balanced else "fell")
     fig.suptitle(f"{rollout.robot}: {rollout.motion} from {rollout.start}, closed loop, {state}; "
                  f"final error {rollout.final_error_m:.2g} m")
     return fig

@@ -120,8 +120,10 @@ class PropertyReport:
         return {"robot": self.robot, "holds": self.holds, "external": self.external, "shape": self.shape,
                 "properties": [p.to_dict() for p in self.properties]}
 
-    def table(self) -> str:
-        """A readable table for people."""
+    def table(self, width: int = 100) -> str:
+        """A readable table for people, wrapped to ``width`` columns (a long headline goes on a line of its own)."""
+        import textwrap
+
         lines = [f"robot {self.robot}: external {', '.join(self.external) or '-'}; shape {', '.join(self.shape) or '-'}"]
         pose = ", ".join(f"{k} = {v:.6g}" for k, v in self.origin.items())
         if self.origin and self.origin_found:
@@ -129,12 +131,21 @@ class PropertyReport:
         elif self.origin:
             lines.append(f"origin: no upright equilibrium found in the joints' ranges (no shape pose where the "
                          f"inputs hold gravity); the properties are evaluated at the zero pose {pose}")
-        width = max(len(PROPERTY_TITLES[i]) for i in PROPERTY_IDS)
+        titles = max(len(PROPERTY_TITLES[i]) for i in PROPERTY_IDS)
+        indent = " " * 27
+        # one line per property when every one fits; else the evidence first, the title below it
+        one_line = all(29 + titles + len(_headline(p)) <= width for p in self.properties)
         for p in self.properties:
             mark = "holds" if p.holds else "FAILS"
-            lines.append(f"  {p.id:>16}  {mark:5}  {p.title:<{width}}  {_headline(p)}")
+            if one_line:
+                lines.append(f"  {p.id:>16}  {mark:5}  {p.title:<{titles}}  {_headline(p)}")
+            else:
+                lines.extend(textwrap.wrap(f"  {p.id:>16}  {mark:5}  {_headline(p)}", width,
+                                           subsequent_indent=indent + "  ", drop_whitespace=False))
+                lines.extend(textwrap.wrap(p.title, width, initial_indent=indent, subsequent_indent=indent))
             if p.reason:
-                lines.append(f"  {'':>16}         -> {p.reason}")
+                lines.extend(textwrap.wrap(p.reason, width, initial_indent=indent + "-> ",
+                                           subsequent_indent=indent + "   ", break_on_hyphens=False))
         lines.append("all properties hold" if self.holds else f"{len(self.failing())} propert{'y' if len(self.failing()) == 1 else 'ies'} fail")
         return "\n".join(lines)
 
@@ -619,8 +630,11 @@ def _hyperbolic(nb: Neighbourhood) -> PropertyResult:
     system = nb.system
     height = _com_height_above_output(system)
     if not (nb.nx == nb.ns == nb.m > 0 and nb.results["ix"].holds and nb.results["vii"].holds):
+        failing = [f"({pid})" for pid, ok in (("ii", nb.nx == nb.ns == nb.m > 0), ("vii", nb.results["vii"].holds),
+                                               ("ix", nb.results["ix"].holds)) if not ok]
+        see = failing[0] if len(failing) == 1 else ", ".join(failing[:-1]) + " and " + failing[-1]
         return _result("hyperbolic", False, {"headline": "formed", "formed": False, "com_height_m": height},
-                       0.0, "the zero dynamics cannot be formed (see (ii), (vii) and (ix))")
+                       0.0, f"the zero dynamics cannot be formed (see {see})")
     try:
         lin = output_linearization(system)  # the planners' own, computed once per System
         mu = np.linalg.eigvals(-np.linalg.solve(lin.A0, lin.G0))

@@ -21,10 +21,12 @@
 # ## Check
 
 # %%
+import warnings
+
 import numpy as np
 
 import shapeplan
-from shapeplan.planner import plan
+from shapeplan.planner import InitialStateWarning, plan
 from shapeplan.plots import plot_plan, plot_rollout
 from shapeplan.simulation import simulate
 from shapeplan.trajectories import paper_motion
@@ -55,8 +57,12 @@ print("F' =", system.F.tolist())
 
 # %%
 circle = paper_motion("circle")
-exact = plan(system, circle, motion="circle")
-paper = plan(system, circle, "paper", motion="circle")
+with warnings.catch_warnings(record=True) as said:  # printed below as the CLI prints them
+    warnings.simplefilter("always", InitialStateWarning)
+    exact = plan(system, circle, motion="circle")
+    paper = plan(system, circle, "paper", motion="circle")
+for w in dict.fromkeys(str(w.message) for w in said):
+    print("warning:", w)
 for p in (exact, paper):
     print(f"{p.method:5s}: physical RMSE {p.rmse_m:.2e} m (max {p.max_error_m:.2e} m), "
           f"peak lean {np.degrees(p.max_shape_rad):.2f} deg, "
