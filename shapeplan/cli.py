@@ -319,14 +319,14 @@ def _cmd_robots(args) -> int:
 def _cmd_check(args) -> int:
     from .properties import check
 
-    system = _load(args, say_warnings=args.json)  # the table says them itself: once
+    system = _load(args)  # the warnings go to stderr, once: the table counts them
     report = check(system)
     if args.json:  # "model": what the loader did to the file (root, ground contact, locks, warnings)
         print(json.dumps({**report.to_dict(), "model": system.model_info.to_dict()}))
     else:
         width = _terminal_width()
         print(report.table(width))
-        print("\n".join(system.model_info.lines(width)))
+        print("\n".join(system.model_info.lines(width, warnings=False)))
     return EXIT_OK if report.holds else EXIT_FAILED
 
 

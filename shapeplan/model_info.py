@@ -69,8 +69,11 @@ class ModelInfo:
             "warnings": list(self.warnings),
         }
 
-    def lines(self, width: int | None = None) -> list[str]:
-        """One line each for root, ground, locked joints and every warning (for tables), wrapped to ``width``."""
+    def lines(self, width: int | None = None, *, warnings: bool = True) -> list[str]:
+        """One line each for root, ground, locked joints and every warning (for tables), wrapped to ``width``.
+
+        ``warnings=False``: one line counting them instead (the CLI prints them on stderr).
+        """
         if self.ground is None:
             ground = "none (the URDF's root is fixed to the world)" if self.root == "world" else "none"
         else:
@@ -78,7 +81,10 @@ class ModelInfo:
             ground = f"{g.kind} '{g.link}', radius {g.radius_m:.6g} m ({g.source})"
         locked = ", ".join(f"{k}={v:.6g}" for k, v in self.locked.items()) or "none"
         out = [f"root: {self.root}", f"ground: {ground}", f"locked: {locked}"]
-        out += [f"warning: {w}" for w in self.warnings]
+        if warnings:
+            out += [f"warning: {w}" for w in self.warnings]
+        elif self.warnings:
+            out.append(f"warnings: {len(self.warnings)}, on stderr")
         if width is None:
             return out
         import textwrap

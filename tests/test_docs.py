@@ -66,6 +66,8 @@ def test_docs_tutorial_is_executed_with_figures_and_playback(site, robot):
     assert "all properties hold" in text  # the checker's own table, printed at build time
     assert "balanced throughout" in text  # the simulation ran
     assert "Traceback" not in text
+    # warnings are printed as the CLI prints them, never raw with the build machine's file and line
+    assert not re.search(r"\.py:\d+: \w+Warning", text)
     images = output_images(site, page, content)
     assert len(images) >= 2, "a plan figure and a rollout figure"
     assert all(p.is_file() and p.stat().st_size > 10_000 for p in images), images

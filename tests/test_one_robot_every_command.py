@@ -241,8 +241,7 @@ def test_a_cart_on_two_axles_is_told_what_it_is(tmp_path, capsys):
 def test_check_says_each_warning_once_and_fits_the_terminal(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("COLUMNS", "100")
     code, out, err = _run(capsys, "check", str(FIXTURES / "rounded" / "wheeled_pendulum_cad.urdf"))
-    assert code == 0 and "warning" not in err
-    assert out.count("multiple of pi/2") == 1
+    assert code == 0 and (out + err).count("multiple of pi/2") == 1 and "warnings: 4, on stderr" in out
     assert max(map(len, out.splitlines())) <= 100
     over = variant_file(tmp_path, FIXTURES / "published" / "cartpole_drake.urdf", (
         "</robot>", '<transmission name="t"><joint name="theta"/><actuator name="a"/></transmission></robot>'))

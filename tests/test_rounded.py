@@ -161,6 +161,6 @@ def test_wheel_com_far_off_the_axle_is_kept(tmp_path, capsys):
     c = system.coordinates
     assert "ground_x" in [c.independent[i] for i in c.shape]  # gravity turns the wheel, so the ground position
     assert main(["check", str(path)]) == 1
-    out = capsys.readouterr().out
-    assert f"warning: {kept}" in out
+    out, err = capsys.readouterr()
+    assert f"warning: {kept}" in err
     assert "all properties hold" not in out

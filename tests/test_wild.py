@@ -273,7 +273,10 @@ def test_mesh_ball_takes_the_spherical_joints_child_from_a_ground_radius_alone(t
 def test_wheels_with_pybullet_unlimited_effort_say_what_to_name(tmp_path):
     text = (WILD / "ros2_balancer_footprint.urdf").read_text().replace(
         '<limit effort="6.0" velocity="30.0"/>', '<limit effort="-1" velocity="-1"/>')
-    path = _write(tmp_path, "b.urdf", text)
+    # the drive plugin's wheel torque stands in for the missing effort limits: motors of 6 N m each
+    plugin = shapeplan.load(_write(tmp_path, "p.urdf", text))
+    assert plugin.m == 1 and plugin.effort_limits.tolist() == [12.0]
+    path = _write(tmp_path, "b.urdf", text.replace("<max_wheel_torque>6</max_wheel_torque>", ""))
     idle = shapeplan.load(path)
     assert idle.m == 0
     assert "no motor drives the wheel: joint(s) wheel_left_joint, wheel_right_joint have no <limit effort> > 0 and " \
