@@ -353,7 +353,7 @@ class _MeshSource:
         path, reason = self.resolve(filename)
         if path is None:
             return None, reason
-        import trimesh  # installed with yourdfpy; imported only when a URDF has meshes
+        import trimesh  # a declared dependency; imported only when a URDF has meshes
 
         data = path.read_bytes()  # the one read: no resolver, so no .mtl or texture is followed
         kind = path.suffix.lower()[1:]

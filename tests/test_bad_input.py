@@ -119,9 +119,71 @@ def with_joint(xml_joint: str, base: str = CARTPOLE) -> str:
 
 
 # ======================================================================================
-# URDF parser: the valid file
+# URDF parser: bad files, one raise-and-match each
 # ======================================================================================
 
+#: (what is wrong, the edit of the valid cart-pole (old, new), the message it must raise): one raise-and-match
+#: each, every message naming the file, line and element at fault.
+BAD_EDITS = [
+    ("overflowing_number_is_not_finite", ('<mass value="0.1"/>', '<mass value="1e400"/>'),
+     r"link 'pole': <mass value=\"1e400\"> is not finite"),
+    ("robot_without_name", ('<robot name="cartpole">', "<robot>"),
+     r"cartpole\.urdf:2: <robot> has no 'name'"),
+    ("link_without_name", ('<link name="rail"/>', "<link/>"),
+     r"cartpole\.urdf:3: a <link> has no 'name'"),
+    ("duplicate_link", ('<link name="tip"/>', '<link name="cart"/>'),
+     r"cartpole\.urdf:\d+: link 'cart': duplicate link name 'cart' \(first defined at line 4\)"),
+    ("duplicate_joint", ('<joint name="hinge"', '<joint name="wheel"'),
+     r"cartpole\.urdf:\d+: joint 'wheel': duplicate joint name 'wheel'"),
+    ("joint_without_name", ('<joint name="hinge" type="revolute">', '<joint type="revolute">'),
+     r"cartpole\.urdf:\d+: a <joint> has no 'name'"),
+    ("joint_without_type", ('<joint name="hinge" type="revolute">', '<joint name="hinge">'),
+     r"joint 'hinge': has no 'type' attribute; valid types are: revolute, continuous"),
+    ("unknown_joint_type", ('type="revolute"', 'type="hinged"'),
+     r"cartpole\.urdf:\d+: joint 'hinge': unknown joint type 'hinged'; valid types are: "
+        r"revolute, continuous, prismatic, fixed, floating, planar"),
+    ("parent_without_link_attribute", ('<parent link="cart"/>\n    <child link="pole"/>',
+                                       '<parent/>\n    <child link="pole"/>'),
+     r"joint 'hinge': <parent> has no 'link' attribute"),
+    ("missing_child_link", ('<child link="pole"/>', '<child link="foo"/>'),
+     r"cartpole\.urdf:\d+: joint 'hinge' names child link 'foo', which is not defined"),
+    ("missing_parent_link", ('<parent link="cart"/>\n    <child link="pole"/>',
+                                       '<parent link="kart"/>\n    <child link="pole"/>'),
+     r"joint 'hinge' names parent link 'kart', which is not defined"),
+    ("joint_with_same_parent_and_child", ('<child link="pole"/>', '<child link="cart"/>'),
+     r"joint 'hinge': link 'cart' is both its parent and its child"),
+    ("limit_lower_above_upper", ('lower="-3" upper="3"', 'lower="3" upper="-3"'),
+     r"joint 'hinge': <limit> has lower 3 > upper -3"),
+    ("zero_length_axis", ('<axis xyz="2 0 0"/>', '<axis xyz="0 0 0"/>'),
+     r"cartpole\.urdf:\d+: joint 'slider': <axis xyz=\"0 0 0\"> has zero length"),
+    ("zero_mass", ('<mass value="0.1"/>', '<mass value="0"/>'),
+     r"cartpole\.urdf:\d+: link 'pole': mass must be positive, got 0 \[kg\]"),
+    ("negative_mass", ('<mass value="0.1"/>', '<mass value="-0.1"/>'),
+     r"cartpole\.urdf:\d+: link 'pole': mass must be positive, got -0\.1 \[kg\]"),
+    ("missing_mass", ('<mass value="0.1"/>', ""),
+     r"link 'pole': <inertial> has no <mass> element"),
+    ("mass_without_value", ('<mass value="0.1"/>', "<mass/>"),
+     r"link 'pole': <mass> has no 'value' attribute"),
+    ("missing_inertia", ('<inertia ixx="0.0005" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.0005"/>', ""),
+     r"link 'wheel': <inertial> has no <inertia"),
+    ("inertia_attribute_missing", ('iyy="0.001" iyz="0"', 'iyy="0.001"'),
+     r"link 'wheel': <inertia> has no 'iyz' attribute"),
+    ("inertia_not_positive_definite", ('ixx="0.0083"', 'ixx="-0.0083"'),
+     r"cartpole\.urdf:\d+: link 'pole': inertia is not positive definite: eigenvalues \[-0\.0083, 0\.0001, 0\.0083\]"),
+    ("transmission_naming_missing_joint", ('<joint name="slider">\n      <hardware', '<joint name="slide">\n      <hardware'),
+     r"cartpole\.urdf:\d+: transmission 'slider_trans' names joint 'slide', which is not defined"),
+]
+
+
+@pytest.mark.parametrize("edit, message", [c[1:] for c in BAD_EDITS], ids=[c[0] for c in BAD_EDITS])
+def test_a_bad_file_raises_a_model_error_naming_what_is_wrong(tmp_path, edit, message):
+    with pytest.raises(ModelError, match=message):
+        parse_urdf(bad_urdf(tmp_path, edit))
+
+
+# ======================================================================================
+# URDF parser: the valid file
+# ======================================================================================
 
 def test_valid_cartpole_parses(tmp_path):
     path = write(tmp_path, CARTPOLE)
@@ -234,11 +296,6 @@ def test_path_with_nul_byte():
         parse_urdf("robot\x00.urdf")
 
 
-def test_overflowing_number_is_not_finite(tmp_path):
-    with pytest.raises(ModelError, match=r"link 'pole': <mass value=\"1e400\"> is not finite"):
-        parse_urdf(bad_urdf(tmp_path, ('<mass value="0.1"/>', '<mass value="1e400"/>')))
-
-
 def test_directory(tmp_path):
     with pytest.raises(ModelError, match="is a directory"):
         parse_urdf(tmp_path)
@@ -272,11 +329,6 @@ def test_root_not_robot(tmp_path):
         parse_urdf(write(tmp_path, '<sdf version="1.6"><model name="m"/></sdf>'))
 
 
-def test_robot_without_name(tmp_path):
-    with pytest.raises(ModelError, match=r"cartpole\.urdf:2: <robot> has no 'name'"):
-        parse_urdf(bad_urdf(tmp_path, ('<robot name="cartpole">', "<robot>")))
-
-
 def test_xacro_is_recognised(tmp_path):
     text = variant(('<link name="tip"/>', '<xacro:property name="r" value="0.1"/>\n  <link name="tip"/>'))
     with pytest.raises(ModelError, match=r"cartpole\.urdf:\d+: contains <xacro:property>: this is a xacro file"):
@@ -288,63 +340,12 @@ def test_xacro_is_recognised(tmp_path):
 # ======================================================================================
 
 
-def test_link_without_name(tmp_path):
-    with pytest.raises(ModelError, match=r"cartpole\.urdf:3: a <link> has no 'name'"):
-        parse_urdf(bad_urdf(tmp_path, ('<link name="rail"/>', "<link/>")))
-
-
-def test_duplicate_link(tmp_path):
-    with pytest.raises(ModelError, match=r"cartpole\.urdf:\d+: link 'cart': duplicate link name 'cart' \(first defined at line 4\)"):
-        parse_urdf(bad_urdf(tmp_path, ('<link name="tip"/>', '<link name="cart"/>')))
-
-
-def test_duplicate_joint(tmp_path):
-    with pytest.raises(ModelError, match=r"cartpole\.urdf:\d+: joint 'wheel': duplicate joint name 'wheel'"):
-        parse_urdf(bad_urdf(tmp_path, ('<joint name="hinge"', '<joint name="wheel"')))
-
-
-def test_joint_without_name(tmp_path):
-    with pytest.raises(ModelError, match=r"cartpole\.urdf:\d+: a <joint> has no 'name'"):
-        parse_urdf(bad_urdf(tmp_path, ('<joint name="hinge" type="revolute">', '<joint type="revolute">')))
-
-
-def test_joint_without_type(tmp_path):
-    with pytest.raises(ModelError, match=r"joint 'hinge': has no 'type' attribute; valid types are: revolute, continuous"):
-        parse_urdf(bad_urdf(tmp_path, ('<joint name="hinge" type="revolute">', '<joint name="hinge">')))
-
-
-def test_unknown_joint_type(tmp_path):
-    with pytest.raises(
-        ModelError,
-        match=r"cartpole\.urdf:\d+: joint 'hinge': unknown joint type 'hinged'; valid types are: "
-        r"revolute, continuous, prismatic, fixed, floating, planar",
-    ):
-        parse_urdf(bad_urdf(tmp_path, ('type="revolute"', 'type="hinged"')))
-
-
 @pytest.mark.parametrize("end", ["parent", "child"])
 def test_missing_parent_or_child_element(tmp_path, end):
     old = '<parent link="cart"/>\n    <child link="pole"/>'
     new = '<child link="pole"/>' if end == "parent" else '<parent link="cart"/>'
     with pytest.raises(ModelError, match=rf"cartpole\.urdf:\d+: joint 'hinge': has no <{end} link=\.\.\.> element"):
         parse_urdf(bad_urdf(tmp_path, (old, new)))
-
-
-def test_parent_without_link_attribute(tmp_path):
-    with pytest.raises(ModelError, match=r"joint 'hinge': <parent> has no 'link' attribute"):
-        parse_urdf(bad_urdf(tmp_path, ('<parent link="cart"/>\n    <child link="pole"/>',
-                                       '<parent/>\n    <child link="pole"/>')))
-
-
-def test_missing_child_link(tmp_path):
-    with pytest.raises(ModelError, match=r"cartpole\.urdf:\d+: joint 'hinge' names child link 'foo', which is not defined"):
-        parse_urdf(bad_urdf(tmp_path, ('<child link="pole"/>', '<child link="foo"/>')))
-
-
-def test_missing_parent_link(tmp_path):
-    with pytest.raises(ModelError, match=r"joint 'hinge' names parent link 'kart', which is not defined"):
-        parse_urdf(bad_urdf(tmp_path, ('<parent link="cart"/>\n    <child link="pole"/>',
-                                       '<parent link="kart"/>\n    <child link="pole"/>')))
 
 
 def test_link_child_of_two_joints(tmp_path):
@@ -373,11 +374,6 @@ def test_joint_cycle_beside_a_root(tmp_path):
         parse_urdf(write(tmp_path, text))
 
 
-def test_joint_with_same_parent_and_child(tmp_path):
-    with pytest.raises(ModelError, match=r"joint 'hinge': link 'cart' is both its parent and its child"):
-        parse_urdf(bad_urdf(tmp_path, ('<child link="pole"/>', '<child link="cart"/>')))
-
-
 def test_revolute_without_limit_is_unbounded_with_a_warning(tmp_path):
     # Drake writes revolute joints without <limit>: accepted, unbounded, no motor, one warning.
     d = parse_urdf(bad_urdf(tmp_path, ('<limit lower="-3" upper="3" effort="0" velocity="10"/>', "")))
@@ -398,16 +394,6 @@ def test_limit_without_effort_is_passive_with_a_warning(tmp_path):
     d = parse_urdf(bad_urdf(tmp_path, ('effort="0" velocity="10"', 'velocity="10"')))
     assert d.joints["hinge"].effort is None
     assert any("joint 'hinge'" in w and "<limit> with no 'effort'" in w for w in d.warnings)
-
-
-def test_limit_lower_above_upper(tmp_path):
-    with pytest.raises(ModelError, match=r"joint 'hinge': <limit> has lower 3 > upper -3"):
-        parse_urdf(bad_urdf(tmp_path, ('lower="-3" upper="3"', 'lower="3" upper="-3"')))
-
-
-def test_zero_length_axis(tmp_path):
-    with pytest.raises(ModelError, match=r"cartpole\.urdf:\d+: joint 'slider': <axis xyz=\"0 0 0\"> has zero length"):
-        parse_urdf(bad_urdf(tmp_path, ('<axis xyz="2 0 0"/>', '<axis xyz="0 0 0"/>')))
 
 
 @pytest.mark.parametrize(
@@ -436,44 +422,6 @@ def test_non_numeric_values(tmp_path, old, new, culprit):
 # ======================================================================================
 # URDF parser: inertia
 # ======================================================================================
-
-
-def test_zero_mass(tmp_path):
-    with pytest.raises(ModelError, match=r"cartpole\.urdf:\d+: link 'pole': mass must be positive, got 0 \[kg\]"):
-        parse_urdf(bad_urdf(tmp_path, ('<mass value="0.1"/>', '<mass value="0"/>')))
-
-
-def test_negative_mass(tmp_path):
-    with pytest.raises(ModelError, match=r"cartpole\.urdf:\d+: link 'pole': mass must be positive, got -0\.1 \[kg\]"):
-        parse_urdf(bad_urdf(tmp_path, ('<mass value="0.1"/>', '<mass value="-0.1"/>')))
-
-
-def test_missing_mass(tmp_path):
-    with pytest.raises(ModelError, match=r"link 'pole': <inertial> has no <mass> element"):
-        parse_urdf(bad_urdf(tmp_path, ('<mass value="0.1"/>', "")))
-
-
-def test_mass_without_value(tmp_path):
-    with pytest.raises(ModelError, match=r"link 'pole': <mass> has no 'value' attribute"):
-        parse_urdf(bad_urdf(tmp_path, ('<mass value="0.1"/>', "<mass/>")))
-
-
-def test_missing_inertia(tmp_path):
-    with pytest.raises(ModelError, match=r"link 'wheel': <inertial> has no <inertia"):
-        parse_urdf(bad_urdf(tmp_path, ('<inertia ixx="0.0005" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.0005"/>', "")))
-
-
-def test_inertia_attribute_missing(tmp_path):
-    with pytest.raises(ModelError, match=r"link 'wheel': <inertia> has no 'iyz' attribute"):
-        parse_urdf(bad_urdf(tmp_path, ('iyy="0.001" iyz="0"', 'iyy="0.001"')))
-
-
-def test_inertia_not_positive_definite(tmp_path):
-    with pytest.raises(
-        ModelError,
-        match=r"cartpole\.urdf:\d+: link 'pole': inertia is not positive definite: eigenvalues \[-0\.0083, 0\.0001, 0\.0083\]",
-    ):
-        parse_urdf(bad_urdf(tmp_path, ('ixx="0.0083"', 'ixx="-0.0083"')))
 
 
 def test_rank_deficient_and_point_mass_inertias_are_accepted(tmp_path):
@@ -570,14 +518,6 @@ def test_mimic_cycle(tmp_path):
     text = variant(('<limit lower="-3"', '<mimic joint="wheel"/>\n    <limit lower="-3"'), base=text)
     with pytest.raises(ModelError, match=r"<mimic> elements form a cycle: (wheel -> hinge -> wheel|hinge -> wheel -> hinge)"):
         parse_urdf(write(tmp_path, text))
-
-
-def test_transmission_naming_missing_joint(tmp_path):
-    with pytest.raises(
-        ModelError,
-        match=r"cartpole\.urdf:\d+: transmission 'slider_trans' names joint 'slide', which is not defined",
-    ):
-        parse_urdf(bad_urdf(tmp_path, ('<joint name="slider">\n      <hardware', '<joint name="slide">\n      <hardware')))
 
 
 def test_transmission_old_text_form_and_duplicates():

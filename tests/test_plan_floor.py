@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from shapeplan.dynamic_constraint import (
@@ -141,7 +142,11 @@ def test_shape_coefficients_are_the_mass_matrix_rows(bundled, name):
     dqs = rng.uniform(-1.0, 1.0, size=(7, system.n_s))
     M_sx, M_ss, h_s = system.shape_coefficients(qs, dqs)
     n_x = system.n_x
-    M = system.mass_matrix(np.hstack([np.zeros((7, n_x)), qs]))
+    # the reference is Pinocchio's crba on the full model, mapped to the System's coordinates by its
+    # velocity map v = P q̇ (P = Gc T^-1; these robots have no continuous joint: the chart is the identity)
+    q = np.hstack([np.zeros((7, n_x)), qs])
+    data = system.model.createData()
+    M = np.array([system.P.T @ pin.crba(system.model, data, qf) @ system.P for qf in system.to_configuration(q)])
     np.testing.assert_allclose(M_sx, M[:, n_x:, :n_x], rtol=0, atol=1e-12 * np.abs(M).max())
     np.testing.assert_allclose(M_ss, M[:, n_x:, n_x:], rtol=0, atol=1e-12 * np.abs(M).max())
     np.testing.assert_allclose(h_s, system.h_s(qs, dqs), rtol=0, atol=1e-12 * max(1.0, np.abs(h_s).max()))

@@ -37,6 +37,9 @@ ROBOTS = ("ballbot", "cartpole", "cartpole3d", "wheeled_pendulum")
 MOTIONS = ("line", "circle", "figure8", "join-circle-leave")
 #: The paper's RMSE [m] (METHOD.md §5) for the motions we compare against.
 PAPER_RMSE = {"line": 0.0147, "join-circle-leave": 0.0167}
+#: Regression values (not the paper's): the tied-map plan's physical RMSE on the default fit grid [m],
+#: as `benchmarks/paper_table.py` prints them; a change in the fit moves them.
+TIED_RMSE = {"line": 0.017218, "join-circle-leave": 0.018679}
 #: Ballbot ball radius [m] (robots/README.md).
 BALL_RADIUS = 0.1058
 #: Circle of the paper: radius [m] and rate [rad/s].
@@ -309,8 +312,11 @@ def test_exact_plan_of_a_motion_not_at_rest_is_exact_over_its_whole_window():
 def test_paper_tied_error_is_the_papers(motion):
     p = cached_plan("ballbot", motion, "paper")
     paper = PAPER_RMSE[motion]
-    # Within a factor 2 of the paper's table (measured 0.0172 m line, 0.0171 m join-circle-leave).
-    assert paper / 2 <= p.rmse_m <= 2 * paper
+    # The paper's method, on the paper's robot and motions, lands within 20 % above the paper's table
+    # (17 % on the line, 12 % on join-circle-leave): the same constant maps fitted to the same cost; the
+    # paper's MATLAB model and fit grid are not published, and this error is the physical one.
+    assert paper <= p.rmse_m <= 1.2 * paper
+    assert p.rmse_m == pytest.approx(TIED_RMSE[motion], rel=1e-4)  # regression value, see TIED_RMSE
     # Tied maps: one map, so the internal error is the physical one.
     np.testing.assert_array_equal(p.K[0], p.K[1])
     np.testing.assert_array_equal(p.K[0], p.K[2])

@@ -213,7 +213,8 @@ def test_effort_limit_of_a_motor_on_several_joints(tmp_path):
 
 
 def test_fig11_converges_under_the_motor_rating():
-    # The seed's Fig. 11 asks for 29.9 N·m at the start, against the ballbot's 20 N·m rating.
+    # The seed's Fig. 11 run asks for 29.9 N·m at the start, against the ballbot's 20 N·m rating
+    # (29.9 is a regression value of this controller design, measured by this test, not the paper's).
     r = simulate(system("ballbot"), planned("ballbot", "circle"), start="rest", duration=20.0,
                  controllers=controllers("ballbot"))
     assert r.balanced, r.message

@@ -49,9 +49,15 @@ def test_environment_fixes_the_threads(monkeypatch):
         assert info.value.option == "SHAPEPLAN_THREADS"
 
 
-def test_busy_fraction_is_a_fraction():
-    busy = system_module._CoreLoad().busy_fraction()
-    assert 0.0 <= busy <= 1.0
+def test_busy_fraction_is_the_busy_share_of_the_ticks_between_two_looks(monkeypatch):
+    # /proc/stat read twice: 500 of 1000 new ticks busy is half busy; the first look uses the load average
+    ticks = iter([(100.0, 1000.0), (600.0, 2000.0)])
+    load = system_module._CoreLoad()
+    monkeypatch.setattr(load, "_ticks", lambda: next(ticks))
+    monkeypatch.setattr(system_module.os, "getloadavg", lambda: (0.25 * system_module._CORES, 0.0, 0.0))
+    assert load.busy_fraction() == pytest.approx(0.25, abs=1e-15)
+    load._checked = -np.inf  # past the cache's lifetime
+    assert load.busy_fraction() == pytest.approx(0.5, abs=1e-15)
 
 
 def test_one_and_two_threads_give_the_same_dynamics(monkeypatch):
