@@ -11,9 +11,9 @@ All in one process, medians over ``--repeats`` runs after a warm-up, unless said
 2. the first plan in a fresh process (three subprocesses per row, each: load, then time the
    first ``plan()`` call and the next ones; medians). Target: first / warm <= 1.5 on the
    wall time;
-3. the light start: ``python -c "import pinocchio, numpy"``, ``python -c "import shapeplan"``
-   and ``shapeplan check ballbot``, each as a whole process, interleaved. Target: the check
-   <= 2x the import;
+3. the light start: ``python -c "import pinocchio, numpy"``, ``python -c "import shapeplan"``,
+   ``shapeplan check ballbot`` and ``shapeplan plan ballbot circle``, each as a whole process,
+   interleaved. Targets: the check <= 2x the import, the plan <= 1.5x the check;
 4. scaling when the horizon doubles: circle 20 s vs 40 s (one vs two revolutions), line
    10 s vs 20 s with twice the distance, figure-8 40 s vs 80 s. Target: wall time
    ratio time(2T) / time(T) <= 2.2 (linear in the horizon);
@@ -28,7 +28,7 @@ All in one process, medians over ``--repeats`` runs after a warm-up, unless said
 ``{"load_average": [start, end], "rows": [{"motion", "method", "samples", "plan_time_s",
 "wall_s", "batched_rnea_s", "plan_over_rnea", ...}], "first_plan": [{"motion", "method",
 "first_wall_s", "warm_wall_s", "first_over_warm", ...}], "start": [{"command", "median_s",
-"min_s", "over_import"}]}``.
+"min_s", "over_import", "over_check"}]}``.
 
 The library is measured as it is; a MISS is a finding, not a failure of this script.
 """
@@ -73,6 +73,8 @@ FIRST_WARM_RUNS = 5
 FIRST_PROCESSES = 3
 #: ``shapeplan check ballbot`` as a whole process may take at most this factor over importing Pinocchio and numpy.
 TARGET_START = 2.0
+#: ``shapeplan plan ballbot circle`` as a whole process may take at most this factor over the check.
+TARGET_PLAN_START = 1.5
 #: Runs of each start-up command (interleaved).
 START_RUNS = 11
 #: The start-up commands: what the light start is measured against, and what it measures.
@@ -80,6 +82,7 @@ START_COMMANDS = (
     ("python -c \"import pinocchio, numpy\"", [sys.executable, "-c", "import pinocchio, numpy"]),
     ("python -c \"import shapeplan\"", [sys.executable, "-c", "import shapeplan"]),
     ("shapeplan check ballbot", [sys.executable, "-m", "shapeplan", "check", "ballbot"]),
+    ("shapeplan plan ballbot circle", [sys.executable, "-m", "shapeplan", "plan", "ballbot", "circle"]),
 )
 #: The default threads may cost at most this factor over one thread (timing noise).
 TARGET_THREADS = 1.1
@@ -298,8 +301,10 @@ def main(argv=None) -> int:
     firsts = [first_plan_row(motion, method, args.dt) for motion in MOTIONS for method in METHODS]
     starts = start_times(START_RUNS)
     base = statistics.median(starts[START_COMMANDS[0][0]])
+    check = statistics.median(starts[START_COMMANDS[2][0]])
     start_rows = [{"command": label, "median_s": statistics.median(times), "min_s": min(times),
-                   "over_import": statistics.median(times) / base} for label, times in starts.items()]
+                   "over_import": statistics.median(times) / base, "over_check": statistics.median(times) / check}
+                  for label, times in starts.items()]
     if args.json:
         builtins.print(json.dumps({"robot": ROBOT, "dt": args.dt, "repeats": args.repeats, "cpus": os.cpu_count(),
                                    "load_average": [load_start, os.getloadavg()[0]], "rows": rows,
@@ -337,13 +342,16 @@ def main(argv=None) -> int:
               f"| {1e3 * r['warm_plan_time_s']:.1f} | {r['first_over_warm_plan_time']:.2f} |")
     print()
     print(f"Light start: each command as a whole process, {START_RUNS} runs interleaved, median (minimum in "
-          f"brackets); target: `shapeplan check ballbot` <= {TARGET_START:g}x importing Pinocchio and numpy.")
+          f"brackets); targets: `shapeplan check ballbot` <= {TARGET_START:g}x importing Pinocchio and numpy, "
+          f"`shapeplan plan ballbot circle` <= {TARGET_PLAN_START:g}x the check.")
     print()
-    print("| command | wall [s] | over the import | |")
-    print("|---|---|---|---|")
+    print("| command | wall [s] | over the import | over the check | |")
+    print("|---|---|---|---|---|")
     for r in start_rows:
-        mark = verdict(r["over_import"] <= TARGET_START) if r["command"] == START_COMMANDS[-1][0] else ""
-        print(f"| `{r['command']}` | {r['median_s']:.3f} ({r['min_s']:.3f}) | {r['over_import']:.2f} | {mark} |")
+        mark = (verdict(r["over_import"] <= TARGET_START) if r["command"] == START_COMMANDS[2][0] else
+                verdict(r["over_check"] <= TARGET_PLAN_START) if r["command"] == START_COMMANDS[3][0] else "")
+        print(f"| `{r['command']}` | {r['median_s']:.3f} ({r['min_s']:.3f}) | {r['over_import']:.2f} "
+              f"| {r['over_check']:.2f} | {mark} |")
     print()
     print("Horizon doubling: wall time ratio time(2T) / time(T), target <= "
           f"{TARGET_RATIO:g}; samples ratio for reference (exact adds fixed pre-/post-actuation).")

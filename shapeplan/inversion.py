@@ -33,7 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import fft as sfft
+from numpy import fft as sfft  # numpy's pocketfft: scipy.fft is the same transform at 0.3 s more import
 
 from .dynamic_constraint import Linearization, inverse_batched
 from .errors import PlanningError
@@ -47,6 +47,25 @@ EPSILON = 1e-10
 #: Largest part of the shape [rad] the coarse grid cannot represent that is added as a linear
 #: response; a larger one goes on with chord iterations on the fine grid.
 FINE_STEP_MAX = 1e-6
+
+
+def next_fast_len(n: int) -> int:
+    """The smallest 5-smooth integer (2^a 3^b 5^c) >= ``n``: a length the real FFT transforms fast.
+
+    scipy.fft.next_fast_len(n, real=True) gives the same numbers; it is not imported for this alone.
+    """
+    best = 2 * n
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            p = p35
+            while p < n:
+                p *= 2
+            best = min(best, p)
+            p35 *= 3
+        p5 *= 5
+    return best
 
 
 @dataclass(frozen=True)
@@ -242,7 +261,7 @@ def _grid(trajectory: Trajectory, lin: Linearization, dt: float, coarse_dt: floa
     pre = float(np.log(1.0 / EPSILON) / lam_min)
     taper = 0.0 if _at_rest(trajectory, 0.0, trajectory.duration) else pre
     span = trajectory.duration + 2 * (pre + taper)
-    Nc = sfft.next_fast_len(max(16, int(np.ceil(span / (target * dt)))), real=True)
+    Nc = next_fast_len(max(16, int(np.ceil(span / (target * dt)))))
     N = target * Nc
     length = N * dt
     # The window is rounded up to a fast FFT length; the extra time lies beyond the fade,

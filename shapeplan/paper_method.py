@@ -42,7 +42,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dposv
-from scipy.optimize import least_squares
 
 from .dynamic_constraint import (
     Linearization,
@@ -229,6 +228,8 @@ def fit_paper_maps(
         Kq, Kv, Ka = unpack(x)
         c = output_constraint(system, ydd @ Kq.T, y3 @ Kv.T, y4 @ Ka.T)
         return (sqrt_w * (c.output_acceleration() - ydd)).ravel()
+
+    from scipy.optimize import least_squares  # the free maps only (0.3 s to import)
 
     sol = least_squares(residual, x0, method="lm", xtol=tol, ftol=tol, gtol=tol, max_nfev=200 * x0.size)
     if not np.all(np.isfinite(sol.x)):

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.interpolate import make_interp_spline
 
 from .dynamic_constraint import (
     check_output,
@@ -76,6 +75,8 @@ def _coupling_along(system: System, t, qs, dqs, stride: int) -> np.ndarray:
     M_sx = system.shape_coefficients(qs[idx], dqs[idx])[0]
     if idx.size == t.size:
         return M_sx
+    from scipy.interpolate import make_interp_spline  # 0.65 s to import: only coarse strides pay it
+
     k = min(5, idx.size - 1)
     return make_interp_spline(t[idx], M_sx.reshape(idx.size, -1), k=k)(t).reshape(t.size, *M_sx.shape[1:])
 

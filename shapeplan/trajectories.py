@@ -40,8 +40,6 @@ from fractions import Fraction
 from numbers import Integral
 
 import numpy as np
-from scipy.interpolate import BPoly, make_interp_spline
-from scipy.optimize import minimize_scalar
 
 from .errors import TrajectoryError
 from .validation import MAX_MAGNITUDE
@@ -334,6 +332,8 @@ def _centre_derivatives(start: np.ndarray, goal: np.ndarray, T: float, centres: 
     middle = 0.5 * (start[0] + goal[0])
     offset = np.zeros_like(start)
     offset[0] = middle
+    from scipy.interpolate import BPoly  # 0.65 s to import: only the motions that blend pay it
+
     scale = T ** np.arange(MAX_ORDER + 1)[:, None]
     poly = BPoly.from_derivatives([0.0, 1.0], [(start - offset) * scale, (goal - offset) * scale])
     out = np.stack([poly(centres / T, nu=k) / T**k for k in range(_DEGREE + 1)], axis=1)
@@ -967,6 +967,8 @@ def _peak_norm(spline, times: np.ndarray, order: int, samples_per_segment: int =
     values = np.linalg.norm(spline(grid, nu=order), axis=1)
     i = int(np.argmax(values))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+    from scipy.optimize import minimize_scalar
+
     # The sampled peak underestimates the true one by O(h²); polish it locally.
     res = minimize_scalar(
         lambda s: -np.linalg.norm(spline(s, nu=order)),
@@ -978,6 +980,8 @@ def _peak_norm(spline, times: np.ndarray, order: int, samples_per_segment: int =
 
 
 def _make_spline(times: np.ndarray, points: np.ndarray):
+    from scipy.interpolate import make_interp_spline
+
     rest = [(k, np.zeros(points.shape[1])) for k in range(1, MAX_ORDER + 1)]
     return make_interp_spline(times, points, k=9, bc_type=(rest, rest))
 
