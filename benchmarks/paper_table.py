@@ -51,7 +51,8 @@ def run_plan(system, motion: str, method: str, maps: str, dt: float):
     # Circle and figure-8 start moving; the warning says so, and the table is about the open-loop plan.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", InitialStateWarning)
-        return plan(system, paper_motion(motion), method, dt=dt, maps=maps, motion=motion)
+        return plan(system, paper_motion(motion), method, dt=dt, motion=motion,
+                    **({"maps": maps} if method == "paper" else {}))
 
 
 def measure(system, motion: str, method: str, maps: str, dt: float, repeats: int):

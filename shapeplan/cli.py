@@ -176,7 +176,7 @@ def _add_motion_options(parser: argparse.ArgumentParser, record: str, *, saved_p
         parser.add_argument("--plan", metavar="FILE", dest="plan_file",
                             help="simulate this saved plan (a `plan --out` file, checked against ROBOT) instead of "
                                  "planning MOTION")
-    parser.add_argument("--method", choices=("exact", "paper"), default="exact", help="planner (default: exact)")
+    _add_method_option(parser)
     parser.add_argument("--points", metavar="X,Y;X,Y;...", help="waypoints for MOTION=waypoints [m]")
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                         help="override a motion parameter, e.g. radius=1.5, duration=30, goal=3,1 (repeatable)")
@@ -244,6 +244,15 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _add_method_option(parser: argparse.ArgumentParser) -> None:
+    """``--method``: every registered planner (:mod:`shapeplan.planners`)."""
+    from .planners import PLANNERS
+
+    parser.add_argument("--method", choices=tuple(PLANNERS), default="exact",
+                        help="planner (default: exact): " + "; ".join(f"{p.name}: {p.summary}" if p.summary else p.name
+                                                                      for p in PLANNERS.values()))
+
+
 def _add_tolerance_option(parser: argparse.ArgumentParser) -> None:
     from .rollout import TRACKING_TOLERANCE_M
 
@@ -267,7 +276,7 @@ def _add_robustness_parser(sub) -> None:
     study.add_argument("--motion", action="append", metavar="M",
                        help=f"paper motion to run, repeatable: {', '.join(MOTIONS)} (default all; trial i runs motion "
                             "i mod their number)")
-    study.add_argument("--method", choices=("exact", "paper"), default="exact", help="planner (default: exact)")
+    _add_method_option(study)
     study.add_argument("--plan", metavar="FILE", dest="plan_file",
                        help="run every trial on this saved plan (a `plan --out` file, checked against ROBOT) instead "
                             "of planning the motions")

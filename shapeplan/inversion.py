@@ -110,14 +110,6 @@ class InversionResult:
     remaining: float
 
 
-def _is_periodic(trajectory: Trajectory) -> bool:
-    period = trajectory.period
-    if period is None:
-        return False
-    cycles = trajectory.duration / period
-    return round(cycles) >= 1 and abs(cycles - round(cycles)) < 1e-9
-
-
 def _at_rest(trajectory: Trajectory, *t: float) -> bool:
     """Whether the output is at rest (every derivative zero) at each of the times ``t`` [s]."""
     d = trajectory.derivatives(np.array(t))[1:]
@@ -253,7 +245,7 @@ def _grid(trajectory: Trajectory, lin: Linearization, dt: float, coarse_dt: floa
     lam_min, lam_max = float(lin.rates.min()), float(lin.rates.max())
     coarse_dt = coarse_dt if coarse_dt is not None else min(0.2, 0.6 / lam_max)
     target = max(1, int(coarse_dt / dt))
-    if _is_periodic(trajectory):
+    if trajectory.periodic:
         length = float(trajectory.period)
         N = max(16, int(round(length / dt)))
         stride = max(c for c in range(1, target + 1) if N % c == 0)
@@ -335,5 +327,5 @@ def solve_stable_inversion(
     q, dq, ddq = fine.from_spectrum(qh)
     # M_sx depends on the shape alone, smoothly: from the coarse solution, interpolated
     M_sx = system.coupling(q) if stride == 1 else _resample(system.coupling(sfft.irfft(qh_c, n=Nc, axis=0)), N)
-    return InversionResult(t, q, dq, ddq, desired, M_sx, _is_periodic(trajectory), iterations, converged, update,
+    return InversionResult(t, q, dq, ddq, desired, M_sx, trajectory.periodic, iterations, converged, update,
                            pre, post, length / N * stride, fine_step, remaining)

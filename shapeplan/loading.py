@@ -410,9 +410,10 @@ def load(
         system.effort_limits[k] = min(system.effort_limits[k], rerooted.drive_limits.get(name, np.inf))
     # The verdicts the planners need are the model's: decided (and cached) with it, so that no
     # plan pays for them; shapeplan.check reports them with the rest.
+    from .planners import planner_names
     from .properties import property_verdicts, required_properties
 
-    property_verdicts(system, tuple(dict.fromkeys(required_properties("exact") + required_properties("paper"))))
+    property_verdicts(system, tuple(dict.fromkeys(pid for name in planner_names() for pid in required_properties(name))))
     return system
 
 

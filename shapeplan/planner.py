@@ -34,17 +34,16 @@ from .dynamic_constraint import (
 from .errors import InputError, PlanningError, PropertyError, TrajectoryError
 from .formatting import quantity
 from .inversion import solve_stable_inversion
-from .paper_method import MAPS, fit_paper_maps
+from .paper_method import fit_paper_maps
+from .planners import get_planner, solver_of
 from .properties import property_verdicts, required_properties
 from .shape_plan import PlanStatus, ShapePlan
 from .system import System
 from .trajectories import Trajectory
 from .validation import require_system, validate_plan_inputs
 
-__all__ = ["plan", "evaluate_output", "require_properties", "check_saved_plan", "plan_fingerprint", "METHODS",
-           "SOLVERS", "PlannerResult", "PlanStatus", "InitialStateWarning"]
-
-METHODS = ("exact", "paper")
+__all__ = ["plan", "evaluate_output", "require_properties", "check_saved_plan", "plan_fingerprint", "solve_exact",
+           "solve_paper", "PlannerResult", "PlanStatus", "InitialStateWarning"]
 
 prepare_integration()
 
@@ -263,8 +262,9 @@ class PlannerResult:
     raw: object
 
 
-def _solve_exact(system: System, trajectory: Trajectory, lin, dt: float, maps: str) -> PlannerResult:
-    """Stable inversion on one window, cut to the plan (or one period repeated over the motion's cycles)."""
+def solve_exact(system: System, trajectory: Trajectory, lin, dt: float) -> PlannerResult:
+    """The planner ``"exact"`` (:mod:`shapeplan.planners`): stable inversion on one window, cut to the plan
+    (or one period repeated over the motion's cycles)."""
     res = solve_stable_inversion(system, trajectory, lin, dt)
     if res.periodic:  # one period solved, repeated over the motion's cycles
         cycles = int(round(trajectory.duration / trajectory.period))
@@ -296,8 +296,8 @@ def _paper_status(fit) -> PlanStatus:
     return PlanStatus.FAILED if fit.status < 0 else PlanStatus.ITERATION_LIMIT
 
 
-def _solve_paper(system: System, trajectory: Trajectory, lin, dt: float, maps: str) -> PlannerResult:
-    """The paper's constant maps, evaluated on the output grid."""
+def solve_paper(system: System, trajectory: Trajectory, lin, dt: float, maps: str = "tied") -> PlannerResult:
+    """The planner ``"paper"`` (:mod:`shapeplan.planners`): the paper's constant maps, evaluated on the output grid."""
     fit = fit_paper_maps(system, trajectory, lin, maps=maps)
     t = np.linspace(0.0, trajectory.duration, int(round(trajectory.duration / dt)) + 1)
     d = trajectory.derivatives(t)
@@ -319,12 +319,8 @@ def _solve_paper(system: System, trajectory: Trajectory, lin, dt: float, maps: s
     )
 
 
-#: The planning methods, by name: each returns a :class:`PlannerResult`.
-SOLVERS = {"exact": _solve_exact, "paper": _solve_paper}
-
-
-def _judge(system: System, trajectory: Trajectory, result: PlannerResult, *, method: str, maps: str, motion: str,
-           start: float) -> ShapePlan:
+def _judge(system: System, trajectory: Trajectory, result: PlannerResult, *, method: str, options: dict,
+           motion: str, start: float) -> ShapePlan:
     """Put the planned shape through the dynamics and measure what it does (module docstring)."""
     qs, dqs, ddqs, d, t = result.qs, result.dqs, result.ddqs, result.desired, result.t
     y_des, ydot_des = d[0], d[1]
@@ -349,8 +345,9 @@ def _judge(system: System, trajectory: Trajectory, result: PlannerResult, *, met
         max_shape_rad=float(np.abs(qs).max()), max_torque=float(np.abs(tau).max()),
         success=result.status is PlanStatus.CONVERGED, message=result.message, status=int(result.code),
         iterations=int(result.iterations), plan_time_s=float(elapsed), duration=float(trajectory.duration),
-        periodic=bool(result.periodic), extra={"maps": maps if method == "paper" else None, "output_axes": list(system.output_axes),
-               "system": plan_fingerprint(system)}, outcome=result.status,
+        periodic=bool(result.periodic), extra={**options, "options": dict(options),
+                                               "output_axes": list(system.output_axes),
+                                               "system": plan_fingerprint(system)}, outcome=result.status,
     )
 
 
@@ -360,40 +357,60 @@ def plan(
     method: str = "exact",
     *,
     dt: float = 0.01,
-    maps: str = "tied",
     motion: str | None = None,
+    **options,
 ) -> ShapePlan:
     """Plan the shape trajectory that makes ``system``'s output follow ``trajectory``.
 
     Three steps: validate (inputs, the properties the method needs, the output), dispatch
-    (the method of :data:`SOLVERS`), judge (the planned shape through the dynamics).
+    (the registered planner's solver, :mod:`shapeplan.planners`), judge (the planned shape
+    through the dynamics, alike for every planner).
 
     Args:
         system: A system that passes the properties the method needs (see :func:`shapeplan.check`
             and :func:`shapeplan.properties.required_properties`).
         trajectory: Desired ground-plane output; a planar system uses its component along its
             output axis (``system.output_axes``).
-        method: ``"exact"`` (stable inversion) or ``"paper"`` (constant maps, METHOD.md §4).
+        method: A registered planner: ``"exact"`` (stable inversion) or ``"paper"`` (constant
+            maps, METHOD.md §4), or one added with :func:`shapeplan.planners.register_planner`.
         dt: Output sample period [s].
-        maps: For ``"paper"``: ``"tied"`` (K_q = K_q̇ = K_q̈, physical) or ``"free"`` (as written).
         motion: Name recorded in the plan (defaults to the trajectory's class name).
+        **options: The planner's own options (:attr:`shapeplan.planners.Planner.options`), e.g.
+            ``maps="tied"`` (K_q = K_q̇ = K_q̈, physical) or ``"free"`` (as written) for ``"paper"``.
 
     Raises:
-        InputError: ``dt``, ``method`` or ``maps`` is unusable, or the plan would be too large
+        InputError: ``dt``, ``method`` or an option is unusable, or the plan would be too large
             (:func:`shapeplan.validation.validate_plan_inputs`).
         PropertyError: The system lacks a property the planner needs (names it and why).
         PlanningError: The planner failed (diverged, or the output cannot be inverted).
     """
     # validate
     require_system(system, "plan")
-    dt = validate_plan_inputs(trajectory, dt, method=method, methods=METHODS, maps=maps, map_choices=MAPS)
+    planner = get_planner(method)
+    dt = validate_plan_inputs(trajectory, dt)
+    options = _planner_options(planner, options)
     require_properties(system, method)
     check_output(system)
     trajectory = _fit_trajectory(system, trajectory)
     # dispatch
     start = time.perf_counter()
-    result = SOLVERS[method](system, trajectory, output_linearization(system), dt, maps)
+    result = solver_of(planner)(system, trajectory, output_linearization(system), dt, **options)
     # judge
-    return _judge(system, trajectory, result, method=method, maps=maps, motion=motion or type(trajectory).__name__,
-                  start=start)
+    return _judge(system, trajectory, result, method=method, options=options,
+                  motion=motion or type(trajectory).__name__, start=start)
 
+
+def _planner_options(planner, given: dict) -> dict:
+    """The planner's options, its defaults filled in; InputError naming an option it does not take or a bad value."""
+    unknown = [name for name in given if name not in planner.options]
+    if unknown:
+        takes = ", ".join(planner.options) or "none"
+        raise InputError(f"the {planner.name} planner takes no option {unknown[0]!r} (its options: {takes})",
+                         option=unknown[0])
+    out = {}
+    for name, (default, choices) in planner.options.items():
+        value = given.get(name, default)
+        if choices is not None and value not in choices:
+            raise InputError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}", option=name)
+        out[name] = value
+    return out

@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from .dynamic_constraint import output_linearization
+from .planners import BASE_PROPERTIES, get_planner, needed_by
 from .formatting import plural, quantity
 from .system import System
 
@@ -81,7 +82,7 @@ class PropertyResult:
 
     def to_dict(self) -> dict[str, Any]:
         return {"id": self.id, "holds": self.holds, "evidence": {**self.evidence, "tolerance": self.tolerance},
-                "reason": self.reason}
+                "reason": self.reason, "needed_by": list(needed_by(self.id))}
 
 
 @dataclass(frozen=True)
@@ -305,23 +306,26 @@ class Property:
         id: ``"kinetic_symmetry"``, ``"i"`` … ``"xi"`` or ``"hyperbolic"``.
         title: What it says, in one line.
         decide: ``Neighbourhood -> PropertyResult``; its docstring says what is computed.
-        needed_by: The planner methods that rely on it (``"exact"``, ``"paper"``).
+        needed_by: The planners that rely on it (from :mod:`shapeplan.planners`: each planner
+            names the properties it needs).
         uses: The properties whose verdicts it reads (``Neighbourhood.results``), registered before it.
     """
 
     id: str
     title: str
     decide: Callable[[Neighbourhood], PropertyResult]
-    needed_by: tuple[str, ...] = ()
     uses: tuple[str, ...] = ()
+
+    @property
+    def needed_by(self) -> tuple[str, ...]:
+        return needed_by(self.id)
 
 
 #: Every property, in the order they are checked and reported.
 REGISTRY: dict[str, Property] = {}
-_BOTH = ("exact", "paper")
 
 
-def register(pid: str, title: str, needed_by: tuple[str, ...] = (), uses: tuple[str, ...] = ()):
+def register(pid: str, title: str, uses: tuple[str, ...] = ()):
     """Decorator: add a property function to :data:`REGISTRY` under ``pid`` (``uses``: see :class:`Property`)."""
 
     def add(fun: Callable[[Neighbourhood], PropertyResult]):
@@ -330,13 +334,13 @@ def register(pid: str, title: str, needed_by: tuple[str, ...] = (), uses: tuple[
         unknown = [u for u in uses if u not in REGISTRY]
         if unknown:
             raise ValueError(f"property '{pid}' uses {', '.join(unknown)}, not registered before it")
-        REGISTRY[pid] = Property(pid, title, fun, needed_by, uses)
+        REGISTRY[pid] = Property(pid, title, fun, uses)
         return fun
 
     return add
 
 
-@register("kinetic_symmetry", "inertia matrix independent of the external variables", _BOTH)
+@register("kinetic_symmetry", "inertia matrix independent of the external variables")
 def _kinetic_symmetry(nb: Neighbourhood) -> PropertyResult:
     """At least one coordinate leaves M unchanged (the loader's split, with its max |∂M/∂r_k|)."""
     c = nb.system.coordinates
@@ -352,7 +356,7 @@ def _kinetic_symmetry(nb: Neighbourhood) -> PropertyResult:
     )
 
 
-@register("i", "shape variables unactuated, no input coupling (after a change of coordinates)", _BOTH)
+@register("i", "shape variables unactuated, no input coupling (after a change of coordinates)")
 def _no_input_coupling(nb: Neighbourhood) -> PropertyResult:
     """The actuation in the decoupled coordinates is ``[I; 0]`` (residual of F against it)."""
     c, n, m, nx = nb.system.coordinates, nb.n, nb.m, nb.nx
@@ -376,7 +380,7 @@ def _no_input_coupling(nb: Neighbourhood) -> PropertyResult:
     )
 
 
-@register("ii", "as many external as shape variables as inputs (n = 2m)", _BOTH)
+@register("ii", "as many external as shape variables as inputs (n = 2m)")
 def _counts(nb: Neighbourhood) -> PropertyResult:
     """Counts of coordinates, inputs, external and shape variables."""
     n, m, nx, ns = nb.n, nb.m, nb.nx, nb.ns
@@ -407,7 +411,7 @@ def _actuated_hint(nb: Neighbourhood) -> str:
             f"an effort on a passive joint), name the real motors{suggest}")
 
 
-@register("iii", "gravity independent of the external variables", _BOTH)
+@register("iii", "gravity independent of the external variables")
 def _gravity_symmetry(nb: Neighbourhood) -> PropertyResult:
     """``G_x`` and ``∂G/∂q_x`` (Pinocchio's gravity derivatives) vanish at 6 samples: V is independent of q_x."""
     nx = nb.nx
@@ -432,7 +436,7 @@ def _gravity_symmetry(nb: Neighbourhood) -> PropertyResult:
     )
 
 
-@register("iv", "M_xx constant", _BOTH)
+@register("iv", "M_xx constant")
 def _mxx_constant(nb: Neighbourhood) -> PropertyResult:
     """``∂M_xx/∂q_s`` (analytic: ``Neighbourhood.inertia_derivatives``) vanishes at 8 samples."""
     nx, ns = nb.nx, nb.ns
@@ -446,7 +450,7 @@ def _mxx_constant(nb: Neighbourhood) -> PropertyResult:
     )
 
 
-@register("v", "rows of M_xs differentially symmetric", _BOTH)
+@register("v", "rows of M_xs differentially symmetric")
 def _mxs_symmetric(nb: Neighbourhood) -> PropertyResult:
     """Each row i of M_xs has a symmetric Jacobian ``∂M_xs[i, a]/∂q_s[k]`` at 8 samples."""
     nx, ns = nb.nx, nb.ns
@@ -523,20 +527,20 @@ def _inverse_times_gravity_jacobian(nb: Neighbourhood, rows: slice) -> np.ndarra
     return np.linalg.solve(block, rhs)
 
 
-@register("vi", "M_sx full rank near the origin (strong inertial coupling)", _BOTH)
+@register("vi", "M_sx full rank near the origin (strong inertial coupling)")
 def _msx_rank(nb: Neighbourhood) -> PropertyResult:
     """Singular values of M_sx at the origin and at every sample."""
     return _rank_property(nb, "vi", nb.inertia[:, nb.nx :, : nb.nx], "M_sx")
 
 
-@register("vii", "dG_s/dq_s invertible at the origin", _BOTH)
+@register("vii", "dG_s/dq_s invertible at the origin")
 def _gravity_stiffness(nb: Neighbourhood) -> PropertyResult:
     """``∂G_s/∂q_s`` at the origin (Pinocchio's gravity derivatives): square and invertible."""
     nx = nb.nx
     return _jacobian_property(nb, "vii", lambda: nb.origin_derivatives[2][nx:, nx:], "dG_s/dq_s", nb.scale_G)
 
 
-@register("viii", "d(M_sx^-1 G_s)/dq_s invertible at the origin", _BOTH, uses=("vi",))
+@register("viii", "d(M_sx^-1 G_s)/dq_s invertible at the origin", uses=("vi",))
 def _static_gain(nb: Neighbourhood) -> PropertyResult:
     """``∂(M_sx⁻¹ G_s)/∂q_s`` at the origin; its negative is K (shape to external acceleration), K⁰ = K⁻¹."""
     nx, ns = nb.nx, nb.ns
@@ -617,8 +621,7 @@ def _com_height_above_output(system: System) -> float:
     return float(-gravity @ (com - output)) / max(float(np.sqrt(gravity @ gravity)), 1e-300)
 
 
-@register("hyperbolic", "zero dynamics hyperbolic, with an unstable rate lambda > 0", ("exact",),
-          uses=("ix", "vii"))
+@register("hyperbolic", "zero dynamics hyperbolic, with an unstable rate lambda > 0", uses=("ix", "vii"))
 def _hyperbolic(nb: Neighbourhood) -> PropertyResult:
     """Zero-dynamics rates λ of the output-form constraint at the origin (the stable inversion's).
 
@@ -688,12 +691,17 @@ def _gain_units(nb: Neighbourhood) -> list[str]:
 PROPERTY_IDS = tuple(REGISTRY)
 PROPERTY_TITLES = {pid: p.title for pid, p in REGISTRY.items()}
 #: The properties both planners rely on (METHOD.md §3–§4).
-PLANNER_PROPERTIES = tuple(pid for pid, p in REGISTRY.items() if "paper" in p.needed_by)
+PLANNER_PROPERTIES = tuple(pid for pid in REGISTRY if pid in BASE_PROPERTIES)
 
 
 def required_properties(method: str) -> tuple[str, ...]:
-    """The properties the planner ``method`` (``"exact"`` or ``"paper"``) needs, in registry order."""
-    return tuple(pid for pid, p in REGISTRY.items() if method in p.needed_by)
+    """The properties the planner ``method`` needs (:mod:`shapeplan.planners`), in registry order."""
+    needs = get_planner(method).needs
+    unknown = [pid for pid in needs if pid not in REGISTRY]
+    if unknown:
+        raise KeyError(f"planner {method!r} needs unknown propert{'y' if len(unknown) == 1 else 'ies'} "
+                       f"{', '.join(map(repr, unknown))}; registered: {', '.join(REGISTRY)}")
+    return tuple(pid for pid in REGISTRY if pid in needs)
 
 
 #: :func:`check`'s default neighbourhood: samples, half-width [rad] or [m], seed.

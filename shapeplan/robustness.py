@@ -59,6 +59,7 @@ import numpy as np
 
 from .errors import InfrastructureError, InputError, ShapeplanError
 from .rollout import TRACKING_TOLERANCE_M
+from .trajectories import DEFAULT_MOTIONS
 
 __all__ = [
     "MOTIONS",
@@ -105,7 +106,7 @@ __all__ = [
 ]
 
 #: The paper motions a study may run (the default: all of them, in turn).
-MOTIONS = ("line", "circle", "figure8", "join-circle-leave")
+MOTIONS = DEFAULT_MOTIONS
 #: Default relative model error: each of (mass, inertia, COM) uniform in [-MISMATCH, MISMATCH].
 MISMATCH = 0.2
 #: Default largest sensor-noise standard deviation [rad or m].
@@ -207,8 +208,9 @@ class Study:
             raise InputError(f"robot must be a robot name or URDF path, got {self.robot!r}", option="robot")
         _integer(self.trials, "trials", 1, MAX_TRIALS, ": split the study into several seeds")
         _integer(self.seed, "seed", 0)
-        if self.method not in ("exact", "paper"):
-            raise InputError(f"method must be 'exact' or 'paper', got {self.method!r}", option="method")
+        from .planners import get_planner
+
+        get_planner(self.method)  # a registered planner, or InputError naming them
         source = RobotSource.of(self.robot, actuated=self.actuated, spec=self.spec, lock=self.lock)
         object.__setattr__(self, "robot", source.target)
         object.__setattr__(self, "actuated", source.actuated)

@@ -56,6 +56,7 @@ __all__ = [
     "join_circle_leave",
     "paper_motion",
     "PAPER_MOTIONS",
+    "DEFAULT_MOTIONS",
     "MAX_ORDER",
     "DERIVATIVE_NAMES",
     "JOIN_RTOL",
@@ -1140,6 +1141,7 @@ class _Motion:
     name: str
     build: Callable[..., Trajectory]
     summary: str
+    needs: tuple[str, ...] = ()  # parameters without a default (waypoints' points)
 
 
 _MOTIONS = {
@@ -1149,12 +1151,14 @@ _MOTIONS = {
         _Motion("circle", _circle, "x = R sin ωt, y = R (1 - cos ωt), R = 2 m, ω = π/10 rad/s, 20 s"),
         _Motion("figure8", _figure8, "x = 4 sin(πt/20), y = 4 sin(πt/10), 40 s"),
         _Motion("join-circle-leave", join_circle_leave, "rest, tangent blend onto a circle, 1.5 revolutions, tangent blend off, rest; 46 s"),
-        _Motion("waypoints", _waypoints, "nonic spline through waypoints, at rest at both ends"),
+        _Motion("waypoints", _waypoints, "nonic spline through waypoints, at rest at both ends", ("points",)),
     )
 }
 
 #: Names accepted by :func:`paper_motion`.
 PAPER_MOTIONS = tuple(_MOTIONS)
+#: The paper's four motions: those :func:`paper_motion` makes from its defaults alone (not waypoints).
+DEFAULT_MOTIONS = tuple(name for name, m in _MOTIONS.items() if not m.needs)
 
 
 def paper_motion(name: str, /, **params) -> Trajectory:

@@ -87,25 +87,20 @@ def _seconds(estimate: float) -> str:
         f"{estimate / 3600:.3g} h"
 
 
-def validate_plan_inputs(trajectory, dt, *, method: str | None = None, methods: Sequence[str] = (),
-                         maps: str | None = None, map_choices: Sequence[str] = ()) -> float:
-    """Check the arguments of :func:`shapeplan.plan` before any work; returns ``dt`` as a float.
+def validate_plan_inputs(trajectory, dt) -> float:
+    """Check the trajectory and sample period of :func:`shapeplan.plan` before any work; returns ``dt`` as a float.
+
+    (The method and its options are the planner registry's to check: :mod:`shapeplan.planners`.)
 
     Args:
         trajectory: The desired motion (a :class:`~shapeplan.trajectories.Trajectory`).
         dt: Output sample period [s].
-        method, methods: The planner asked for, and the valid ones (None: not checked).
-        maps, map_choices: The paper planner's map option, and the valid ones (None: not checked).
 
     Raises:
         InputError: ``dt`` is not a positive number, resolves the motion (or one period of
             it) with fewer than :data:`MIN_SAMPLES_PER_MOTION` samples, or asks for more
-            than :data:`MAX_PLAN_SAMPLES` samples; or ``method``/``maps`` is unknown.
+            than :data:`MAX_PLAN_SAMPLES` samples.
     """
-    if method is not None:
-        _choice(method, "method", methods)
-    if maps is not None:
-        _choice(maps, "maps", map_choices)
     dt = positive_number(dt, "dt", "[s]")
     if not hasattr(trajectory, "duration") or not hasattr(trajectory, "period"):
         raise InputError(f"trajectory must be a shapeplan.trajectories.Trajectory (e.g. paper_motion('line') or "

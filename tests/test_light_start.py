@@ -73,3 +73,9 @@ def test_bounded_least_squares_stops_at_the_box_when_the_zero_is_outside():
     z, f = _bounded_least_squares(lambda z: z - 5.0, lambda z: np.eye(1), np.array([0.2]), np.zeros(1), np.ones(1))
     assert z[0] == pytest.approx(1.0, abs=1e-15)
     assert f[0] == pytest.approx(-4.0, abs=1e-15)
+
+
+def test_the_planner_imports_neither_scipy_interpolate_nor_optimize():
+    # 0.65 s and 0.3 s of a plan command's start: only the motions and methods that use them pay them
+    heavy = set(imported_after("import shapeplan.planner, shapeplan.trajectories")["heavy"])
+    assert not heavy & {"scipy.interpolate", "scipy.optimize"}, heavy

@@ -11,7 +11,8 @@ import pytest
 from shapeplan import planner
 from shapeplan.inversion import InversionResult, solve_stable_inversion
 from shapeplan.paper_method import PaperFit
-from shapeplan.planner import SOLVERS, PlannerResult, plan
+from shapeplan.planner import PlannerResult, plan
+from shapeplan.planners import PLANNERS, solver_of
 from shapeplan.shape_plan import PlanStatus, ShapePlan
 from shapeplan.trajectories import paper_motion
 
@@ -19,10 +20,10 @@ from shapeplan.trajectories import paper_motion
 @pytest.mark.parametrize(("method", "raw_type"), [("exact", InversionResult), ("paper", PaperFit)])
 def test_both_methods_return_one_result_type(bundled, method, raw_type):
     system = bundled("cartpole")
-    assert set(SOLVERS) == set(planner.METHODS)
+    assert {"exact", "paper"} <= set(PLANNERS)
     from shapeplan.dynamic_constraint import output_linearization
 
-    result = SOLVERS[method](system, paper_motion("line").select([0]), output_linearization(system), 0.01, "tied")
+    result = solver_of(PLANNERS[method])(system, paper_motion("line").select([0]), output_linearization(system), 0.01)
     assert isinstance(result, PlannerResult)
     assert isinstance(result.raw, raw_type)
     assert result.status is PlanStatus.CONVERGED

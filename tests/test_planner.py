@@ -54,7 +54,8 @@ def cached_plan(robot: str, motion: str, method: str = "exact", maps: str = "tie
     with warnings.catch_warnings():
         # Periodic motions start moving; the warning has its own test below.
         warnings.simplefilter("ignore", InitialStateWarning)
-        return plan(system(robot), paper_motion(motion), method, dt=dt, maps=maps, motion=motion)
+        return plan(system(robot), paper_motion(motion), method, dt=dt, motion=motion,
+                    **({"maps": maps} if method == "paper" else {}))
 
 
 @functools.lru_cache(maxsize=None)

@@ -208,7 +208,7 @@ def test_cli_check_ballbot_json():
     assert data["holds"] is True and data["external"] == ["ball_x", "ball_y"]
     assert [p["id"] for p in data["properties"]] == list(PROPERTY_IDS)
     for p in data["properties"]:
-        assert set(p) == {"id", "holds", "evidence", "reason"} and "tolerance" in p["evidence"]
+        assert set(p) == {"id", "holds", "evidence", "reason", "needed_by"} and "tolerance" in p["evidence"]
 
 
 def test_cli_check_exit_1_for_valid_model_of_another_class():
