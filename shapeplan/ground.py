@@ -38,13 +38,22 @@ on the motor joint above it. Every link, visual and collision of the file is kep
 only the joints between world, body and contact change: the generated joints end in massless
 frames at the contact centre, and the file's links hang from them by fixed joints. The
 re-rooted text then goes through the ordinary loading pipeline.
+
+What real files contain around the contact: coaxial cylinders that do not reach the ground
+(hubs, gearbox housings, stators) are mass, not contact; wheels on ``revolute`` joints (no
+limits, a whole turn) roll, their limits dropped; what a CAD export's rounding leaves on a wheel
+or ball is put back on its axis (:mod:`shapeplan.cad_offsets`); and a world-rooted file whose
+ball (or wheel) only slides on prismatic joints, its rolling hand-coded elsewhere
+(:func:`find_sliding_contact`), stands on the ground like a free root.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Iterable, Mapping
 
 import numpy as np
@@ -535,9 +544,6 @@ def _sidecar_name(description: Description) -> str:
 def installed(path) -> bool:
     """Whether ``path`` lies in an installed package (site-packages, a cmeel prefix, the bundled robots) or a
     folder this user cannot write."""
-    import os
-    from pathlib import Path
-
     path = Path(path).resolve()
     parts = set(path.parts)
     if parts & {"site-packages", "dist-packages", "cmeel.prefix", "_robots"}:
