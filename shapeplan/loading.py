@@ -384,6 +384,9 @@ def load(
     output_link = sidecar.output_link or _default_output_link(description, model, shape_joints, external_joints)
     if not model.existFrame(output_link, pin.BODY):
         raise ModelError(f"output link '{output_link}' is not a link of the model", path=description.path)
+    effort_limits = _effort_limits(description, model, B_full)
+    for k, name in enumerate(input_names if rerooted is not None else ()):  # drive joints the ground model removed
+        effort_limits[k] = min(effort_limits[k], rerooted.drive_limits.get(name, np.inf))
     system = System(
         name=description.name,
         path=path,
@@ -403,11 +406,8 @@ def load(
                              + (() if rerooted is None else rerooted.warnings),
                              ground_joints=() if rerooted is None else rerooted.generated_joints,
                              input_sources=tuple(input_sources)),
+        effort_limits=effort_limits,
     )
-    #: Each input's rating [N m or N], shape (m,), inf when the URDF gives none (see _effort_limits).
-    system.effort_limits = _effort_limits(description, model, B_full)
-    for k, name in enumerate(input_names if rerooted is not None else ()):  # drive joints the ground model removed
-        system.effort_limits[k] = min(system.effort_limits[k], rerooted.drive_limits.get(name, np.inf))
     # The verdicts the planners need are the model's: decided (and cached) with it, so that no
     # plan pays for them; shapeplan.check reports them with the rest.
     from .planners import planner_names

@@ -621,8 +621,8 @@ def simulate(
     plant = Plant(plant_system)
     n, m, nx = system.n, system.m, system.n_x
     limit = checked["torque_limit"]
-    if limit is None:  # the motors' ratings; a System built without them has none
-        limit = np.asarray(getattr(system, "effort_limits", np.full(m, np.inf)), float)
+    if limit is None:  # the motors' ratings (inf where the URDF gives none)
+        limit = np.asarray(system.effort_limits, float)
     t0 = float(plan.t[0])
     given = duration is not None
     if duration is None:

@@ -11,7 +11,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "shapeplan"
 MODULES = sorted(p.stem for p in PACKAGE.glob("*.py") if p.stem not in ("__init__", "__main__"))
 #: What system.py may import from the package: modules that import nothing of it themselves.
-SYSTEM_MAY_IMPORT = {"errors", "model_info"}
+SYSTEM_MAY_IMPORT = {"errors", "model_info", "threads"}
 
 
 def package_imports(module: str) -> set[str]:
@@ -60,7 +60,7 @@ def test_import_graph_is_acyclic():
 
 def test_system_imports_no_module_above_it():
     assert GRAPH["system"] <= SYSTEM_MAY_IMPORT, GRAPH["system"]
-    assert GRAPH["model_info"] | GRAPH["errors"] <= {"errors"}
+    assert GRAPH["model_info"] | GRAPH["errors"] | GRAPH["threads"] <= {"errors"}
 
 
 def test_the_graph_sees_lazy_imports():

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import shapeplan
-from shapeplan import system as system_module
-from shapeplan.system import rnea_threads
+from shapeplan import threads as threads_module
+from shapeplan.threads import rnea_threads
 
 
 @pytest.fixture
@@ -16,23 +16,23 @@ def load(monkeypatch):
     monkeypatch.delenv("SHAPEPLAN_THREADS", raising=False)
 
     def set_busy(fraction: float) -> None:
-        monkeypatch.setattr(system_module._LOAD, "busy_fraction", lambda: fraction)
+        monkeypatch.setattr(threads_module._LOAD, "busy_fraction", lambda: fraction)
 
     return set_busy
 
 
 def test_small_batches_run_on_one_thread(load):
     load(0.0)
-    assert rnea_threads(system_module._PARALLEL_MIN - 1) == 1
+    assert rnea_threads(threads_module._PARALLEL_MIN - 1) == 1
 
 
 def test_large_batches_use_two_threads_only_on_idle_cores(load, monkeypatch):
-    monkeypatch.setattr(system_module, "_CORES", 2)
+    monkeypatch.setattr(threads_module, "_CORES", 2)
     load(0.0)
-    assert rnea_threads(system_module._PARALLEL_MIN) == 2
-    load(system_module._BUSY_MAX + 0.01)
+    assert rnea_threads(threads_module._PARALLEL_MIN) == 2
+    load(threads_module._BUSY_MAX + 0.01)
     assert rnea_threads(10**6) == 1
-    monkeypatch.setattr(system_module, "_CORES", 1)
+    monkeypatch.setattr(threads_module, "_CORES", 1)
     load(0.0)
     assert rnea_threads(10**6) == 1
 
@@ -52,9 +52,9 @@ def test_environment_fixes_the_threads(monkeypatch):
 def test_busy_fraction_is_the_busy_share_of_the_ticks_between_two_looks(monkeypatch):
     # /proc/stat read twice: 500 of 1000 new ticks busy is half busy; the first look uses the load average
     ticks = iter([(100.0, 1000.0), (600.0, 2000.0)])
-    load = system_module._CoreLoad()
+    load = threads_module._CoreLoad()
     monkeypatch.setattr(load, "_ticks", lambda: next(ticks))
-    monkeypatch.setattr(system_module.os, "getloadavg", lambda: (0.25 * system_module._CORES, 0.0, 0.0))
+    monkeypatch.setattr(threads_module.os, "getloadavg", lambda: (0.25 * threads_module._CORES, 0.0, 0.0))
     assert load.busy_fraction() == pytest.approx(0.25, abs=1e-15)
     load._checked = -np.inf  # past the cache's lifetime
     assert load.busy_fraction() == pytest.approx(0.5, abs=1e-15)
@@ -63,7 +63,7 @@ def test_busy_fraction_is_the_busy_share_of_the_ticks_between_two_looks(monkeypa
 def test_one_and_two_threads_give_the_same_dynamics(monkeypatch):
     system = shapeplan.load("cartpole")
     rng = np.random.default_rng(0)
-    N = system_module._PARALLEL_MIN + 3
+    N = threads_module._PARALLEL_MIN + 3
     q, dq, ddq = (rng.uniform(-0.5, 0.5, (N, system.n)) for _ in range(3))
     out = {}
     for threads in ("1", "2"):
