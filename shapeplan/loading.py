@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -29,12 +29,13 @@ import pinocchio as pin
 from .description import Description, parse_urdf, read_description
 from .errors import ActuationError, InputError, ModelError, SpecError
 from .ground import Rerooted, find_free_root, find_sliding_contact, reroot
+from .joint_space import JointSpaceDynamics
 from .locking import drop_locked_actuation, lock_model, reduce_couplings, resolve_locks
 from .model_info import ModelInfo
 from .robots import ERD_PREFIX, bundled_robots, bundled_urdf, erd_urdf
 from .spec import Spec, find_spec, load_spec, resolve_couplings
 from .structure import decoupling_transform, find_equilibrium, split_external_shape
-from .system import Chart, Coordinates, System, mass_derivatives_at
+from .system import Coordinates, System
 
 __all__ = ["load", "resolve_target"]
 
@@ -274,6 +275,20 @@ def _default_output_link(description: Description, model: pin.Model, shape_joint
     return description.root
 
 
+@dataclass(frozen=True)
+class _Prepared:
+    """A description ready to build: read, sidecar applied, locks resolved, stood on the ground."""
+
+    path: Path
+    description: Description
+    sidecar: Spec
+    couplings: dict
+    locked: dict
+    rerooted: Rerooted | None
+    model: pin.Model
+    lock_warnings: tuple[str, ...]
+
+
 def load(
     target: str | os.PathLike,
     *,
@@ -283,6 +298,9 @@ def load(
     lock: Mapping[str, float] | None = None,
 ) -> System:
     """Load a robot as a :class:`~shapeplan.system.System`.
+
+    Two steps: prepare the description (read, sidecar, locks, the ground model) and build the
+    System from it (actuation, structure, coordinates).
 
     Args:
         target: A bundled robot name (see ``shapeplan robots``) or a URDF path.
@@ -312,6 +330,18 @@ def load(
     if not isinstance(target, (str, os.PathLike)):
         raise InputError(f"load() takes a robot name or a URDF path, got {type(target).__name__} {target!r}",
                          option="target")
+    system = _build_system(_prepare(target, spec, lock), actuated, seed)
+    # The verdicts the planners need are the model's: decided (and cached) with it, so that no
+    # plan pays for them; shapeplan.check reports them with the rest.
+    from .planners import planner_names
+    from .properties import property_verdicts, required_properties
+
+    property_verdicts(system, tuple(dict.fromkeys(pid for name in planner_names() for pid in required_properties(name))))
+    return system
+
+
+def _prepare(target, spec, lock) -> _Prepared:
+    """Read the description and its sidecar, resolve the locks, stand a free root on the ground, build the model."""
     path = resolve_target(target)
     description = read_description(path)
     spec_path = Path(spec) if spec is not None else find_spec(path)
@@ -327,94 +357,59 @@ def load(
     model = lock_model(_build_model(description), locked)
     couplings = reduce_couplings(couplings, locked)
     description, sidecar, lock_warnings = drop_locked_actuation(description, sidecar, locked)
-    names, Gc, offset = _independent_coordinates(model, couplings)
-    B_full, input_names, input_sources = _actuation(description, model, sidecar, couplings, actuated, rerooted)
-    lock_warnings = tuple(lock_warnings) + (() if sidecar.actuators else _idle_drive_warning(rerooted, input_names))
-    B_r = Gc.T @ B_full
+    return _Prepared(path, description, sidecar, couplings, locked, rerooted, model, tuple(lock_warnings))
 
-    chart = Chart(model)
-    data = model.createData()
 
-    def mass(r):
-        M = pin.crba(model, data, chart((Gc @ r + offset)[None])[0])
-        M = Gc.T @ M @ Gc
-        return 0.5 * (M + M.T)
-
-    def gravity(r):
-        return Gc.T @ pin.computeGeneralizedGravity(model, data, chart((Gc @ r + offset)[None])[0])
-
-    def gravity_jacobian(r):
-        u = Gc @ r + offset
-        dG = pin.computeGeneralizedGravityDerivatives(model, data, chart.single(u))
-        return Gc.T @ np.array(dG).reshape(model.nv, model.nv) @ chart.tangent_map(u, Gc)
-
-    def mass_derivatives(r):
-        u = Gc @ r + offset
-        return mass_derivatives_at(model, data, chart.single(u), chart.tangent_map(u, Gc), Gc)
-
-    def potential(r):
-        return float(pin.computePotentialEnergy(model, data, chart((Gc @ r + offset)[None])[0]))
-
-    rng = np.random.default_rng(seed)
-    samples = rng.uniform(-0.5, 0.5, size=(4 if len(names) > 12 else 6, len(names)))
-    external, shape, max_dM, scale = split_external_shape(mass, mass_derivatives, samples)
-    if np.linalg.matrix_rank(mass(np.zeros(len(names)))) < len(names):
-        massless = _massless_coordinates(mass, names)
-        raise ModelError(
-            "the inertia matrix is singular: coordinate(s) " + ", ".join(massless)
-            + " move no mass; give the links they move an <inertial> or make those joints fixed",
-            path=description.path,
-        )
-    bounds = _search_bounds(description, model, names)
-    equilibrium = find_equilibrium(gravity, potential, B_r, shape, bounds, gravity_jacobian=gravity_jacobian,
-                                   starts=16 if len(shape) <= 6 else 4, seed=seed)
-    T, decoupled, _ = decoupling_transform(B_r, external, shape)
-    coordinates = Coordinates(
-        independent=tuple(names),
-        external=tuple(external),
-        shape=tuple(shape),
-        actuators=tuple(input_names),
-        decoupled=decoupled,
-        T=T,
-        r_eq=equilibrium.r,
-        max_dM=max_dM,
-    )
-    shape_joints = [names[k].split("[")[0] for k in shape]
-    external_joints = [names[k].split("[")[0] for k in external]
+def _build_system(prepared: _Prepared, actuated, seed: int) -> System:
+    """The System of a prepared description: actuation, structure (split, upright, decoupling), output."""
+    description, sidecar, rerooted, model = prepared.description, prepared.sidecar, prepared.rerooted, prepared.model
+    names, Gc, offset = _independent_coordinates(model, prepared.couplings)
+    B_full, input_names, input_sources = _actuation(description, model, sidecar, prepared.couplings, actuated,
+                                                    rerooted)
+    lock_warnings = prepared.lock_warnings + (() if sidecar.actuators else _idle_drive_warning(rerooted, input_names))
+    coordinates, equilibrium, scale = _structure(description, model, JointSpaceDynamics(model, Gc, offset), names,
+                                                 Gc.T @ B_full, input_names, seed)
+    shape_joints = [names[k].split("[")[0] for k in coordinates.shape]
+    external_joints = [names[k].split("[")[0] for k in coordinates.external]
     output_link = sidecar.output_link or _default_output_link(description, model, shape_joints, external_joints)
     if not model.existFrame(output_link, pin.BODY):
         raise ModelError(f"output link '{output_link}' is not a link of the model", path=description.path)
     effort_limits = _effort_limits(description, model, B_full)
     for k, name in enumerate(input_names if rerooted is not None else ()):  # drive joints the ground model removed
         effort_limits[k] = min(effort_limits[k], rerooted.drive_limits.get(name, np.inf))
-    system = System(
-        name=description.name,
-        path=path,
-        model=model,
-        Gc=Gc,
-        offset=offset,
-        B_full=B_full,
-        coordinates=coordinates,
-        output_link=output_link,
-        output_frame=model.getFrameId(output_link, pin.BODY),
-        equilibrium=equilibrium,
-        inertia_scale=scale,
-        urdf_xml=description.xml,
-        model_info=ModelInfo(root="world" if rerooted is None else "floating",
-                             ground=None if rerooted is None else rerooted.contact, locked=locked,
-                             warnings=description.warnings + lock_warnings
-                             + (() if rerooted is None else rerooted.warnings),
-                             ground_joints=() if rerooted is None else rerooted.generated_joints,
-                             input_sources=tuple(input_sources)),
-        effort_limits=effort_limits,
-    )
-    # The verdicts the planners need are the model's: decided (and cached) with it, so that no
-    # plan pays for them; shapeplan.check reports them with the rest.
-    from .planners import planner_names
-    from .properties import property_verdicts, required_properties
+    info = ModelInfo(root="world" if rerooted is None else "floating",
+                     ground=None if rerooted is None else rerooted.contact, locked=prepared.locked,
+                     warnings=description.warnings + lock_warnings + (() if rerooted is None else rerooted.warnings),
+                     ground_joints=() if rerooted is None else rerooted.generated_joints,
+                     input_sources=tuple(input_sources))
+    return System(name=description.name, path=prepared.path, model=model, Gc=Gc, offset=offset, B_full=B_full,
+                  coordinates=coordinates, output_link=output_link,
+                  output_frame=model.getFrameId(output_link, pin.BODY), equilibrium=equilibrium, inertia_scale=scale,
+                  urdf_xml=description.xml, model_info=info, effort_limits=effort_limits)
 
-    property_verdicts(system, tuple(dict.fromkeys(pid for name in planner_names() for pid in required_properties(name))))
-    return system
+
+def _structure(description: Description, model: pin.Model, dynamics: JointSpaceDynamics, names: list[str],
+               B_r: np.ndarray, input_names: list[str], seed: int):
+    """``(coordinates, equilibrium, inertia scale)``: the external/shape split, the upright, the decoupling."""
+    rng = np.random.default_rng(seed)
+    samples = rng.uniform(-0.5, 0.5, size=(4 if len(names) > 12 else 6, len(names)))
+    external, shape, max_dM, scale = split_external_shape(dynamics.mass, dynamics.mass_derivatives, samples)
+    if np.linalg.matrix_rank(dynamics.mass(np.zeros(len(names)))) < len(names):
+        massless = _massless_coordinates(dynamics.mass, names)
+        raise ModelError(
+            "the inertia matrix is singular: coordinate(s) " + ", ".join(massless)
+            + " move no mass; give the links they move an <inertial> or make those joints fixed",
+            path=description.path,
+        )
+    bounds = _search_bounds(description, model, names)
+    equilibrium = find_equilibrium(dynamics.gravity, dynamics.potential, B_r, shape, bounds,
+                                   gravity_jacobian=dynamics.gravity_jacobian, starts=16 if len(shape) <= 6 else 4,
+                                   seed=seed)
+    T, decoupled, _ = decoupling_transform(B_r, external, shape)
+    coordinates = Coordinates(independent=tuple(names), external=tuple(external), shape=tuple(shape),
+                              actuators=tuple(input_names), decoupled=decoupled, T=T, r_eq=equilibrium.r,
+                              max_dM=max_dM)
+    return coordinates, equilibrium, scale
 
 
 def _idle_drive_warning(rerooted: Rerooted | None, input_names) -> tuple[str, ...]:
