@@ -28,7 +28,8 @@ import pinocchio as pin
 
 from .description import Description, parse_urdf, read_description
 from .errors import ActuationError, InputError, ModelError, SpecError
-from .ground import Rerooted, find_free_root, find_sliding_contact, reroot
+from .contact import find_free_root, find_sliding_contact
+from .ground import Rerooted, reroot
 from .joint_space import JointSpaceDynamics
 from .locking import drop_locked_actuation, lock_model, reduce_couplings, resolve_locks
 from .model_info import ModelInfo
