@@ -112,6 +112,47 @@ def _independent_coordinates(model: pin.Model, couplings: dict) -> tuple[list[st
     return names, Gc, offset
 
 
+def _velocity_index(description: Description, model: pin.Model, joint_name: str, origin: str) -> int:
+    """The velocity index of the 1-DoF joint an input names; ActuationError saying why it cannot be actuated.
+
+    ``origin`` says who named it ("the actuated list", "a <transmission>", ...), for the message.
+    """
+    whole = description.joints.get(joint_name.rpartition("_")[0])
+    if joint_name not in description.joints and whole is not None and whole.type == "spherical" \
+            and model.existJointName(joint_name):
+        return model.joints[model.getJointId(joint_name)].idx_v  # one axis of a spherical joint
+    if joint_name in description.joints and description.joints[joint_name].type == "spherical":
+        raise ActuationError(f"{origin} names spherical joint '{joint_name}', which is modelled as "
+                             f"{joint_name}_x, {joint_name}_y, {joint_name}_z (3 DoF); actuate those axes",
+                             path=description.path, element=f"joint '{joint_name}'")
+    if joint_name not in description.joints:
+        movable = ", ".join(j.name for j in description.movable_joints())
+        raise ActuationError(
+            f"{origin} names joint '{joint_name}', which is not in the model; movable joints: {movable}",
+            path=description.path,
+            element=f"joint '{joint_name}'",
+        )
+    joint = description.joints[joint_name]
+    if joint.movable and not model.existJointName(joint_name) and joint.type != "spherical":
+        raise ActuationError(f"{origin} names joint '{joint_name}', which is locked; unlock it or "
+                             "actuate another joint", path=description.path, element=f"joint '{joint_name}'")
+    if not joint.movable:
+        raise ActuationError(
+            f"{origin} names joint '{joint_name}', which is {joint.type} and cannot be actuated",
+            path=description.path,
+            element=f"joint '{joint_name}'",
+        )
+    pj = model.joints[model.getJointId(joint_name)]
+    if pj.nv != 1:
+        raise ActuationError(
+            f"{origin} names joint '{joint_name}' of type {joint.type} with {pj.nv} degrees of freedom; "
+            "only 1-DoF joints can be actuated",
+            path=description.path,
+            element=f"joint '{joint_name}'",
+        )
+    return pj.idx_v
+
+
 def _actuation(
     description: Description, model: pin.Model, spec: Spec, couplings: dict, actuated: Sequence[str] | None,
     ground: Rerooted | None = None,
@@ -123,40 +164,7 @@ def _actuation(
     """
 
     def idx_v(joint_name: str, origin: str) -> int:
-        whole = description.joints.get(joint_name.rpartition("_")[0])
-        if joint_name not in description.joints and whole is not None and whole.type == "spherical" \
-                and model.existJointName(joint_name):
-            return model.joints[model.getJointId(joint_name)].idx_v  # one axis of a spherical joint
-        if joint_name in description.joints and description.joints[joint_name].type == "spherical":
-            raise ActuationError(f"{origin} names spherical joint '{joint_name}', which is modelled as "
-                                 f"{joint_name}_x, {joint_name}_y, {joint_name}_z (3 DoF); actuate those axes",
-                                 path=description.path, element=f"joint '{joint_name}'")
-        if joint_name not in description.joints:
-            movable = ", ".join(j.name for j in description.movable_joints())
-            raise ActuationError(
-                f"{origin} names joint '{joint_name}', which is not in the model; movable joints: {movable}",
-                path=description.path,
-                element=f"joint '{joint_name}'",
-            )
-        joint = description.joints[joint_name]
-        if joint.movable and not model.existJointName(joint_name) and joint.type != "spherical":
-            raise ActuationError(f"{origin} names joint '{joint_name}', which is locked; unlock it or "
-                                 "actuate another joint", path=description.path, element=f"joint '{joint_name}'")
-        if not joint.movable:
-            raise ActuationError(
-                f"{origin} names joint '{joint_name}', which is {joint.type} and cannot be actuated",
-                path=description.path,
-                element=f"joint '{joint_name}'",
-            )
-        pj = model.joints[model.getJointId(joint_name)]
-        if pj.nv != 1:
-            raise ActuationError(
-                f"{origin} names joint '{joint_name}' of type {joint.type} with {pj.nv} degrees of freedom; "
-                "only 1-DoF joints can be actuated",
-                path=description.path,
-                element=f"joint '{joint_name}'",
-            )
-        return pj.idx_v
+        return _velocity_index(description, model, joint_name, origin)
 
     columns: list[np.ndarray] = []
     names: list[str] = []
