@@ -304,11 +304,16 @@ def _refuse_free_joints(description, joints: list, contact_links: Iterable[str],
                      path=description.path, element=f"joint '{joints[0].name}'", line=joints[0].line)
 
 
-def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contact, placements, locked, warnings):
-    ball = contact.links[0]
-    r = contact.radius
-    c = contact.centre
-    sph, drives = None, []
+def _ball_joints(description, tree, free: FreeRoot, ball: str, placements, c: np.ndarray, r: float, locked):
+    """The joints that turn the ball against the body, removed from ``tree``, and who hangs where after.
+
+    A spherical joint (pybullet's way) or a gimbal of revolute joints through the centre (Gazebo's),
+    below the body or carrying the body above a root ball. Returns ``(drives, body, body_pose,
+    ball_side, ball_pose)``: the drive joints (empty for a root ball with nothing above it), the
+    link that rides on the lean joints and its reference pose, and the link the ball's rotation
+    joints carry and its pose (None: the root ball itself).
+    """
+    drives = []
     body, body_pose, ball_side, ball_pose = free.link, free.pose, None, None
     if ball == free.link:  # the ball is the root; a body on a spherical joint above it, if any
         cluster = _fixed_cluster(description, ball)
@@ -322,7 +327,6 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
                              element=f"link '{ball}'")
         if above or below:
             drives = [above[0]] if above else below
-            sph = drives[0]
             _remove(tree, "joint", [j.name for j in drives])
             body, body_pose, ball_side, ball_pose = drives[-1].child, placements[drives[-1].child], ball, free.pose
     else:
@@ -335,11 +339,20 @@ def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contac
                              f"between them: {joints}); a ballbot's ball turns under the body on a spherical joint "
                              "(pybullet's way) or on two revolute joints with orthogonal axes through its centre "
                              "(Gazebo's)", path=description.path, element=f"link '{ball}'")
-        sph = turning[-1] if turning else gimbal[0]
-        drives = [sph] if turning else gimbal
+        drives = [turning[-1]] if turning else gimbal
         _refuse_free_joints(description, _free_joints(path, [j.name for j in drives], locked), [ball])
         _remove(tree, "joint", [j.name for j in drives])
         ball_side, ball_pose = drives[-1].child, placements[drives[-1].child]
+    return drives, body, body_pose, ball_side, ball_pose
+
+
+def _reroot_ball(description, tree, w: _Writer, free: FreeRoot, contact: _Contact, placements, locked, warnings):
+    ball = contact.links[0]
+    r = contact.radius
+    c = contact.centre
+    drives, body, body_pose, ball_side, ball_pose = _ball_joints(description, tree, free, ball, placements, c, r,
+                                                                 locked)
+    sph = drives[0] if drives else None
     transmitted = []  # a <transmission> on a removed ball joint: the ball drive is a motor
     for tr in [el for el in tree if el.tag == "transmission" and sph is not None]:
         named = {(jel.get("name") or (jel.text or "").strip()) for jel in tr.findall("joint")}
