@@ -9,8 +9,9 @@ ties the wheel angle to the ground position: read literally, the ground coordina
 shape variable and the robot leaves the class the planner works on, over a residue no real
 wheel has. The ground model therefore puts what is *meant* back before deciding structure:
 
-* :func:`snap_axes` turns each wheel joint whose axis is within :data:`AXIS_TOL` [rad] of the
-  common axle onto it, with one warning naming the joints and the largest angle;
+* :func:`snap_axes` turns each wheel joint the contact finding took as a partner on the axle
+  (its axis within 1e-3 rad of it, :data:`shapeplan.contact.HORIZONTAL_TOL`) onto the common
+  axle, with one warning naming the joints and the largest angle;
 * :func:`mass_on_axis` takes a wheel's COM within ``COM_RTOL * r`` of its **own** joint's axis
   onto that axis (a ball's onto its centre);
 * :func:`inertia_about_axis` makes a wheel's spin axis a principal axis of its inertia when it
@@ -31,11 +32,9 @@ from typing import Iterable, Mapping
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["AXIS_TOL", "COM_RTOL", "INERTIA_RTOL", "snap_axes", "mass_on_axis", "inertia_about_axis",
+__all__ = ["COM_RTOL", "INERTIA_RTOL", "snap_axes", "mass_on_axis", "inertia_about_axis",
            "isotropic_ball", "links_fixed_below", "fmt"]
 
-#: Wheel joint axes within this angle of the common axle are on it [rad] (``1.57`` for pi/2 is 8e-4 off).
-AXIS_TOL = 1e-3
 #: A wheel's (ball's) COM closer than this * r to its axle (centre) is put on it (CAD offsets).
 COM_RTOL = 0.05
 #: A wheel's inertia products with its spin axis below this fraction of its trace are removed;

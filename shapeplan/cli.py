@@ -473,12 +473,13 @@ def _cmd_simulate(args) -> int:
     from .planner import InitialStateWarning, plan
     from .simulation import simulate
     from .trajectories import paper_motion
-    from .validation import validate_plan_inputs, validate_pushes, validate_simulation_inputs
+    from .validation import positive_number, validate_plan_inputs, validate_pushes, validate_simulation_inputs
 
     _refuse_overwrite([args.out, args.plot, args.html], args.force)
     # the numbers that need no plan are refused before any loading or planning
     validate_simulation_inputs(duration=args.duration, control_period=args.control_period, noise=args.noise,
                                mismatch=args.mismatch, torque_limit=args.torque_limit, seed=args.seed)
+    positive_number(args.tolerance, "tolerance", "[m]")
     saved = _saved_plan(args)
     if saved is None:
         trajectory = paper_motion(args.motion, **_motion_params(args))
@@ -542,8 +543,7 @@ def _saved_plan(args):
         return None
     if args.motion is not None:
         raise InputError(f"--plan {args.plan_file} gives the motion; drop MOTION ({args.motion})", option="--plan")
-    from .robustness import saved_motion
-    from .shape_plan import ShapePlan
+    from .shape_plan import ShapePlan, saved_motion
 
     saved_motion(args.plan_file)  # a clear error for a file that is not a saved plan
     return ShapePlan.load(args.plan_file)

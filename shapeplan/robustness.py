@@ -58,6 +58,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InfrastructureError, InputError, ShapeplanError
+from .shape_plan import saved_motion
 from .rollout import TRACKING_TOLERANCE_M
 from .trajectories import DEFAULT_MOTIONS
 
@@ -87,7 +88,6 @@ __all__ = [
     "loaded",
     "nominal",
     "study_plan",
-    "saved_motion",
     "nominal_plan",
     "prepare",
     "error_record",
@@ -282,18 +282,6 @@ class RobotSource:
         from .loading import load
 
         return load(self.target, actuated=self.actuated, spec=self.spec, lock=dict(self.lock))
-
-
-def saved_motion(path) -> str:
-    """The motion name stored in a saved plan file (without loading its arrays)."""
-    import json as _json
-
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            return str(_json.loads(str(data["meta"]))["motion"])
-    except (OSError, ValueError, KeyError) as exc:
-        raise InputError(f"{path} is not a saved plan ({type(exc).__name__}: {exc}); save one with `shapeplan plan "
-                         "... --out FILE.npz`", option="plan") from None
 
 
 @dataclass(frozen=True)

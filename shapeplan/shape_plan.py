@@ -11,7 +11,7 @@ import numpy as np
 
 from .record_file import load_record, save_record
 
-__all__ = ["ShapePlan", "PlanStatus"]
+__all__ = ["ShapePlan", "PlanStatus", "saved_motion"]
 
 _ARRAYS = ("t", "q_s", "dq_s", "ddq_s", "q_x", "dq_x", "ddq_x", "y_desired", "dy_desired", "y_planned", "y_internal", "tau", "K")
 
@@ -144,3 +144,21 @@ class ShapePlan:
     def load(cls, path: str | os.PathLike) -> "ShapePlan":
         """Read a plan written by :meth:`save`."""
         return load_record(cls, path, _ARRAYS)
+
+
+def saved_motion(path) -> str:
+    """The motion name stored in a saved plan file (:meth:`ShapePlan.save`), without loading its arrays.
+
+    Raises:
+        InputError: ``path`` is not a saved plan (``option="plan"``).
+    """
+    import json
+
+    from .errors import InputError
+
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return str(json.loads(str(data["meta"]))["motion"])
+    except (OSError, ValueError, KeyError) as exc:
+        raise InputError(f"{path} is not a saved plan ({type(exc).__name__}: {exc}); save one with `shapeplan plan "
+                         "... --out FILE.npz`", option="plan") from None

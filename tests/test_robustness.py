@@ -45,8 +45,7 @@ def reference():
         return [run_trial(STUDY, i) for i in range(STUDY.trials)]
 
 
-@pytest.fixture(scope="module")
-def cluster():
+def _local_cluster():
     """Two single-threaded Dask workers on the loopback; a task that kills a worker fails at once."""
     dask = pytest.importorskip("dask")
     distributed = pytest.importorskip("distributed")
@@ -54,6 +53,12 @@ def cluster():
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                       dashboard_address=None) as local:
             yield local
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """One cluster for the tests that leave it whole."""
+    yield from _local_cluster()
 
 
 # --- draws ---
@@ -340,13 +345,8 @@ def _children() -> list[int]:
 
 @pytest.fixture
 def fresh_cluster():
-    """A Dask cluster of two single-threaded workers that a test may take apart."""
-    dask = pytest.importorskip("dask")
-    distributed = pytest.importorskip("distributed")
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
-        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                      dashboard_address=None) as local:
-            yield local
+    """A cluster of its own for a test that takes it apart."""
+    yield from _local_cluster()
 
 
 LONG = Study("cartpole", trials=40, seed=3, motions=("line",), duration=0.3)
