@@ -16,7 +16,7 @@ Prints, for every run: balanced, the time after which the output error stays bel
 peak lean, the torque limit, peak demand (before saturation) and time spent saturated of
 the first input (motor_x, which drives the start along +x). Writes DIR/ballbot_circle_from_rest.png and
 DIR/ballbot_circle_from_rest_mismatch.png (default DIR: docs/figures) with
-``shapeplan.plots.plot_rollout`` for the first two runs. Exit code 0 when every run stays
+``shapeplan.view.plots.plot_rollout`` for the first two runs. Exit code 0 when every run stays
 balanced, 1 otherwise.
 """
 
@@ -34,10 +34,10 @@ from pathlib import Path
 import numpy as np
 
 import shapeplan
-from shapeplan.control import design_controllers
-from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.simulation import simulate
-from shapeplan.trajectories import paper_motion
+from shapeplan.loop.control import design_controllers
+from shapeplan.planning.planner import InitialStateWarning, plan
+from shapeplan.loop.simulation import simulate
+from shapeplan.planning.trajectories import paper_motion
 from machine import emit, machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 ROBOT = "ballbot"
@@ -106,7 +106,7 @@ def main(argv=None) -> int:
         matplotlib.use("Agg")  # this script only writes files; respect a backend the user chose
     import matplotlib.pyplot as plt
 
-    from shapeplan.plots import plot_rollout, save_figure
+    from shapeplan.view.plots import plot_rollout, save_figure
 
     names = ("ballbot_circle_from_rest.png", "ballbot_circle_from_rest_mismatch.png")
     for (label, (r, _)), name in zip(list(runs.items())[:2], names):

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 import shapeplan
-from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.planner import InitialStateWarning, plan
+from shapeplan.planning.trajectories import paper_motion
 from machine import emit, machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 ROBOT = "ballbot"
@@ -138,7 +138,7 @@ def write_figures(system, results, folder: Path) -> None:
         matplotlib.use("Agg")  # this script only writes files; respect a backend the user chose
     import matplotlib.pyplot as plt
 
-    from shapeplan.plots import plot_plan, save_figure
+    from shapeplan.view.plots import plot_plan, save_figure
 
     for motion in MOTIONS:
         for method in ("exact", "paper"):

@@ -65,8 +65,8 @@ os.environ.setdefault("SHAPEPLAN_THREADS", "1")
 THREADS = int(os.environ["SHAPEPLAN_THREADS"])
 
 import shapeplan  # noqa: E402 - reads SHAPEPLAN_THREADS when imported
-from shapeplan.planner import InitialStateWarning, evaluate_output, plan  # noqa: E402
-from shapeplan.trajectories import paper_motion  # noqa: E402
+from shapeplan.planning.planner import InitialStateWarning, evaluate_output, plan  # noqa: E402
+from shapeplan.planning.trajectories import paper_motion  # noqa: E402
 from machine import machine_facts  # noqa: E402  # benchmarks/machine.py (the script's folder is on sys.path)
 
 ROBOTS = ("cartpole3d", "ballbot")

@@ -52,9 +52,9 @@ import numpy as np
 import pinocchio as pin
 
 import shapeplan
-import shapeplan.system as system_module
-from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.trajectories import Circle, FigureEight, Nonic, paper_motion
+import shapeplan.model.system as system_module
+from shapeplan.planning.planner import InitialStateWarning, plan
+from shapeplan.planning.trajectories import Circle, FigureEight, Nonic, paper_motion
 from machine import machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 ROBOT = "ballbot"
@@ -155,7 +155,7 @@ def floor_row(system, motion: str, method: str, dt: float, repeats: int) -> dict
 FIRST_PLAN = textwrap.dedent("""
     import json, statistics, sys, time, warnings
     import shapeplan
-    from shapeplan.trajectories import paper_motion
+    from shapeplan.planning.trajectories import paper_motion
     warnings.simplefilter("ignore")
     motion, method, dt, runs = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
     system = shapeplan.load("{robot}")

@@ -1,6 +1,6 @@
 """Monte Carlo robustness of the closed loop: every bundled robot on every paper motion.
 
-A thin caller of :mod:`shapeplan.robustness` (``shapeplan robustness`` on the command line),
+A thin caller of :mod:`shapeplan.loop.robustness` (``shapeplan robustness`` on the command line),
 which defines the trials: each plans the motion on the nominal model (exact method), then
 simulates it on a plant that differs from what the controllers believe, with model error
 (independent relative errors uniform in [-0.2, 0.2] on masses, rotational inertias and COM
@@ -17,7 +17,7 @@ well inside what a healthy controller rejects".
 
 ``--trials`` counts trials per robot and motion: each robot's study has N x (number of motions)
 trials, trial i running motion i mod the number of motions, drawn from its own seed
-(``shapeplan.robustness.draw``), so results do not depend on ``--workers`` and the first trials
+(``shapeplan.loop.robustness.draw``), so results do not depend on ``--workers`` and the first trials
 are the same for any larger N. ``--lines DIR`` keeps each robot's JSON lines in
 ``DIR/<robot>.jsonl`` (``--resume`` continues them). Exit code 0 when the target is met, 1 when
 it is missed. The library is measured as it is.
@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 import shapeplan
-from shapeplan.robustness import (
+from shapeplan.loop.robustness import (
     LAPS,
     MISMATCH,
     MOTIONS,
@@ -54,7 +54,7 @@ from shapeplan.robustness import (
     run_study,
     usable_cores,
 )
-from shapeplan.simulation import SETTLE_TOLERANCE, Push, simulate
+from shapeplan.loop.simulation import SETTLE_TOLERANCE, Push, simulate
 from machine import emit, machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 #: Fraction of all trials that must succeed.
@@ -232,7 +232,7 @@ def main(argv=None) -> int:
         f"Wall time {wall:.0f} s ({cpu_s:.0f} s of trials summed over workers). The same study for one robot: "
         f"`shapeplan robustness ROBOT --trials {args.trials * len(motions)} --seed {args.seed} --out FILE.jsonl`.",
         "",
-        "Every trial (`shapeplan.robustness`): the exact plan of the nominal model, tracked by the controllers "
+        "Every trial (`shapeplan.loop.robustness`): the exact plan of the nominal model, tracked by the controllers "
         "designed from the nominal model (`design_controllers`), on a perturbed plant (`simulate`, RK4 at 2 ms), "
         "with",
         "",

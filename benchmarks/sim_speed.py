@@ -2,7 +2,7 @@
 
 For every bundled robot, the paper circle planned on the nominal model (exact method) and
 simulated for ``--duration`` seconds (default 60 s: three laps) by
-:func:`shapeplan.simulation.simulate` with its defaults (RK4 at 2 ms, zero-order hold, both
+:func:`shapeplan.loop.simulation.simulate` with its defaults (RK4 at 2 ms, zero-order hold, both
 controllers and the disturbance estimate, the URDF's torque limits). Its ``sim_wall_s`` (the
 simulation loop alone) is compared with the floor measured in the same run: a plain Python
 loop of classical RK4 steps on the robot's Pinocchio model, four ``pin.aba`` calls per step
@@ -11,7 +11,7 @@ simulated state and inputs of that period (so the floor sees the same states, an
 controller, no coupling and no recording). On the ballbot and the wheeled pendulum, whose
 ball or wheel turns with its carriage, the floor runs ABA on all of Pinocchio's joints and
 ignores the coupling; the simulator runs ABA on the model with that body locked into
-armature (``shapeplan.simulation._geared_model``), one joint per coordinate.
+armature (``shapeplan.loop.simulation._geared_model``), one joint per coordinate.
 
     python benchmarks/sim_speed.py [--repeats N] [--duration S] [--output FILE]
 
@@ -36,10 +36,10 @@ import numpy as np
 import pinocchio as pin
 
 import shapeplan
-from shapeplan.control import design_controllers
-from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.simulation import simulate
-from shapeplan.trajectories import paper_motion
+from shapeplan.loop.control import design_controllers
+from shapeplan.planning.planner import InitialStateWarning, plan
+from shapeplan.loop.simulation import simulate
+from shapeplan.planning.trajectories import paper_motion
 from machine import emit, machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 MOTION = "circle"

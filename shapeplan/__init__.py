@@ -8,15 +8,25 @@ tracking by stable inversion, on models loaded with Pinocchio.
     >>> report = shapeplan.check(system)
     >>> report.holds
     True
-    >>> from shapeplan.trajectories import paper_motion
-    >>> p = shapeplan.plan(system, paper_motion("line"))
+    >>> p = shapeplan.plan(system, shapeplan.paper_motion("line"))
     >>> p.rmse_m < 1e-5
     True
+
+The package is laid out as the walk a robot takes, one folder per floor, each importing only
+the floors below it:
+
+* :mod:`shapeplan.model`: the URDF read, stood on the ground, as a System;
+* :mod:`shapeplan.properties`: the checker, properties (i)–(xi) with evidence;
+* :mod:`shapeplan.planning`: trajectories, the planners and their :class:`ShapePlan`;
+* :mod:`shapeplan.loop`: controllers, the simulated plant, rollouts and robustness studies;
+* :mod:`shapeplan.view`: meshcat playback and plots.
+
+Shared by every floor: :mod:`shapeplan.errors`, :mod:`shapeplan.formatting` (text),
+:mod:`shapeplan.validation` (the caller's numbers) and :mod:`shapeplan.planners` (the planner
+registry, read by the checker and the planner alike). On top: :mod:`shapeplan.cli` and this module.
 """
 
-from __future__ import annotations
-
-from typing import TYPE_CHECKING
+import importlib as _importlib
 
 from .errors import (
     ActuationError,
@@ -29,70 +39,73 @@ from .errors import (
     TrajectoryError,
 )
 
-if TYPE_CHECKING:  # for static tools; at run time these load on first use (``__getattr__`` below)
-    from .loading import load
-    from .planner import plan
-    from .properties import PropertyReport, PropertyResult, check
-    from .robots import bundled_robots
-    from .rollout import Rollout
-    from .shape_plan import ShapePlan
-    from .simulation import Push, simulate
-    from .system import System
-
-#: Public names defined in submodules, imported on first use: ``import shapeplan`` stays as
+#: Public names defined in the floors, imported on first use: ``import shapeplan`` stays as
 #: light as Pinocchio itself, and scipy's optimiser, matplotlib, meshcat and yourdfpy load only
 #: with the module that needs them.
 _LAZY = {
-    "load": "loading",
-    "plan": "planner",
+    "System": "model.system",
+    "bundled_robots": "model.robots",
     "PropertyReport": "properties",
     "PropertyResult": "properties",
     "check": "properties",
-    "bundled_robots": "robots",
-    "Rollout": "rollout",
-    "ShapePlan": "shape_plan",
-    "Push": "simulation",
-    "simulate": "simulation",
-    "System": "system",
+    "plan": "planning.planner",
+    "ShapePlan": "planning.shape_plan",
+    "paper_motion": "planning.trajectories",
+    "NonicSpline": "planning.trajectories",
+    "register_planner": "planners",
+    "Planner": "planners",
+    "simulate": "loop.simulation",
+    "Push": "loop.simulation",
+    "Rollout": "loop.rollout",
+    "write_html": "view.visualize",
+    "plot_plan": "view.plots",
+    "plot_rollout": "view.plots",
 }
+
+
+def load(target, *, actuated=None, spec=None, seed: int = 0, lock=None):
+    """Load a robot as a :class:`~shapeplan.model.system.System`, ready to check and plan.
+
+    :func:`shapeplan.model.loading.load` (the arguments are its), and then the verdicts the
+    planners need decided and cached on the System, so that no plan pays for them;
+    :func:`shapeplan.check` reports them with the rest.
+
+    Args:
+        target: A bundled robot name (see ``shapeplan robots``) or a URDF path.
+        actuated: Joint names to actuate, overriding transmissions and the sidecar.
+        spec: Sidecar file; by default ``<stem>.shapeplan.toml`` beside the URDF, if present.
+        seed: Seed of the samples used to find the structure.
+        lock: Joints to hold still, ``{pattern: value}`` [rad or m].
+
+    Raises:
+        ModelError: The file, a link, a joint, the sidecar or the actuation is unusable.
+    """
+    from .model.loading import load as load_system
+    from .planners import planner_names
+    from .properties import property_verdicts, required_properties
+
+    system = load_system(target, actuated=actuated, spec=spec, seed=seed, lock=lock)
+    needed = dict.fromkeys(pid for name in planner_names() for pid in required_properties(name))
+    property_verdicts(system, tuple(needed))
+    return system
 
 
 def __getattr__(name: str):
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'shapeplan' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    value = getattr(_importlib.import_module(f".{module}", __name__), name)
     globals()[name] = value  # later look-ups skip this function
     return value
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(__all__)
 
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "ActuationError",
-    "InputError",
-    "ModelError",
-    "PlanningError",
-    "PropertyError",
-    "PropertyReport",
-    "PropertyResult",
-    "Push",
-    "Rollout",
-    "ShapePlan",
-    "ShapeplanError",
-    "SpecError",
-    "System",
-    "TrajectoryError",
-    "__version__",
-    "bundled_robots",
-    "check",
-    "load",
-    "plan",
-    "simulate",
-]
+__all__ = sorted([
+    "ActuationError", "InputError", "ModelError", "PlanningError", "PropertyError", "ShapeplanError",
+    "SpecError", "TrajectoryError", "__version__", "load", *_LAZY,
+])

@@ -138,8 +138,8 @@ def _add_robot_options(parser: argparse.ArgumentParser, metavar: str = "ROBOT") 
 
 def _load(args, *, say_warnings: bool = True):
     """The System for ``args.target`` (with --actuated, --spec, --lock); its model warnings go to stderr."""
-    from .loading import load
-    from .locking import parse_lock_options
+    from . import load
+    from .model.locking import parse_lock_options
 
     system = load(args.target, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock))
     if say_warnings:
@@ -254,7 +254,7 @@ def _add_method_option(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_tolerance_option(parser: argparse.ArgumentParser) -> None:
-    from .rollout import TRACKING_TOLERANCE_M
+    from .loop.rollout import TRACKING_TOLERANCE_M
 
     parser.add_argument("--tolerance", type=float, default=TRACKING_TOLERANCE_M, metavar="M",
                         help="the run tracked when it stayed balanced and its largest error over the judged window "
@@ -262,7 +262,7 @@ def _add_tolerance_option(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_robustness_parser(sub) -> None:
-    from .robustness import MISMATCH, MOTIONS, NOISE_MAX, PUSH_MAX, PUSH_MIN_FRACTION, SUCCESS_ERROR_M, TRIAL_TIMEOUT_S
+    from .loop.robustness import MISMATCH, MOTIONS, NOISE_MAX, PUSH_MAX, PUSH_MIN_FRACTION, SUCCESS_ERROR_M, TRIAL_TIMEOUT_S
 
     study = sub.add_parser(
         "robustness", help="Monte Carlo study of the closed loop under model error, noise and pushes",
@@ -309,7 +309,7 @@ def _add_robustness_parser(sub) -> None:
 
 
 def _cmd_robots(args) -> int:
-    from .robots import bundled_robots, erd_robots
+    from .model.robots import bundled_robots, erd_robots
 
     if args.erd:
         robots = erd_robots()
@@ -383,7 +383,7 @@ def _play(call, args, system, record, *extra) -> None:
     """``write_html`` or ``serve`` with ``--package-dir``; warnings (unread meshes) go to stderr as they come."""
     import warnings
 
-    from .visualize import MeshWarning
+    from .view.visualize import MeshWarning
 
     with warnings.catch_warnings():
         warnings.simplefilter("always", MeshWarning)
@@ -392,15 +392,15 @@ def _play(call, args, system, record, *extra) -> None:
 
 
 def _write_outputs(args, system, record, figure: str) -> None:
-    """``--out`` (the record), ``--plot`` (``shapeplan.plots.<figure>``) and ``--html`` (playback)."""
+    """``--out`` (the record), ``--plot`` (``shapeplan.view.plots.<figure>``) and ``--html`` (playback)."""
     if args.out:
         record.save(args.out)
     if args.plot:
-        from . import plots
+        from .view import plots
 
         plots.save_figure(getattr(plots, figure)(record, system), args.plot)
     if args.html:
-        from .visualize import write_html
+        from .view.visualize import write_html
 
         _play(write_html, args, system, record, args.html)
 
@@ -409,8 +409,8 @@ def _cmd_plan(args) -> int:
     import warnings
 
     from .errors import PlanningError, PropertyError
-    from .planner import InitialStateWarning, plan
-    from .trajectories import paper_motion
+    from .planning.planner import InitialStateWarning, plan
+    from .planning.trajectories import paper_motion
     from .validation import validate_plan_inputs
 
     _refuse_overwrite([args.out, args.plot, args.html], args.force)
@@ -442,7 +442,7 @@ def _cmd_plan(args) -> int:
             if path:
                 print(f"  {what} written to {path}")
     if args.view:
-        from .visualize import serve
+        from .view.visualize import serve
 
         sys.stdout.flush()
         _play(serve, args, system, result)
@@ -451,7 +451,7 @@ def _cmd_plan(args) -> int:
 
 def _pushes(items):
     from .errors import InputError
-    from .simulation import Push
+    from .loop.simulation import Push
 
     pushes = []
     for item in items:
@@ -470,9 +470,9 @@ def _cmd_simulate(args) -> int:
     import warnings
 
     from .errors import PlanningError, PropertyError
-    from .planner import InitialStateWarning, plan
-    from .simulation import simulate
-    from .trajectories import paper_motion
+    from .planning.planner import InitialStateWarning, plan
+    from .loop.simulation import simulate
+    from .planning.trajectories import paper_motion
     from .validation import positive_number, validate_plan_inputs, validate_pushes, validate_simulation_inputs
 
     _refuse_overwrite([args.out, args.plot, args.html], args.force)
@@ -490,7 +490,7 @@ def _cmd_simulate(args) -> int:
     # is checked by simulate(), once the plan says where it starts
     try:
         if saved is not None:
-            from .planner import check_saved_plan
+            from .planning.planner import check_saved_plan
 
             planned = check_saved_plan(system, saved, args.plan_file)
             args.motion, args.method = planned.motion, planned.method
@@ -526,7 +526,7 @@ def _cmd_simulate(args) -> int:
             rating = "no limit" if limit is None else f"limit {_q(limit, unit)}, saturated {_q(busy, 's')}"
             print(f"  input {name}: {rating}, peak demand {_q(peak, unit)}")
     if args.view:
-        from .visualize import serve
+        from .view.visualize import serve
 
         sys.stdout.flush()
         _play(serve, args, system, rollout)
@@ -543,7 +543,7 @@ def _saved_plan(args):
         return None
     if args.motion is not None:
         raise InputError(f"--plan {args.plan_file} gives the motion; drop MOTION ({args.motion})", option="--plan")
-    from .shape_plan import ShapePlan, saved_motion
+    from .planning.shape_plan import ShapePlan, saved_motion
 
     saved_motion(args.plan_file)  # a clear error for a file that is not a saved plan
     return ShapePlan.load(args.plan_file)
@@ -555,8 +555,8 @@ def _cmd_robustness(args) -> int:
     import time
 
     from .errors import PlanningError, PropertyError
-    from .locking import parse_lock_options
-    from .robustness import MOTIONS, ProgressBar, Study, loaded, plot_study, run_study, summarize, summary_lines
+    from .model.locking import parse_lock_options
+    from .loop.robustness import MOTIONS, ProgressBar, Study, loaded, plot_study, run_study, summarize, summary_lines
 
     study = Study(args.target, trials=args.trials, seed=args.seed, motions=tuple(args.motion or MOTIONS),
                   mismatch=args.mismatch, noise=args.noise, push_max=args.push_max, duration=args.duration,
@@ -584,7 +584,7 @@ def _cmd_robustness(args) -> int:
             signal.signal(signal.SIGTERM, stop)
     summary = summarize(records)
     if args.plot:
-        from .plots import save_figure
+        from .view.plots import save_figure
 
         save_figure(plot_study(records), args.plot)
     if args.json:

@@ -2,7 +2,7 @@
 
 A :class:`Planner` says what it is called, which properties (:mod:`shapeplan.properties`) it
 needs, which options it takes, and where its solver is; :func:`shapeplan.plan` validates, calls
-the solver and judges what it returns (a :class:`~shapeplan.planner.PlannerResult`) the same way
+the solver and judges what it returns (a :class:`~shapeplan.planning.planner.PlannerResult`) the same way
 for every planner. The checker reports each property's ``needed_by`` from here, and the CLI's
 ``--method`` offers every registered name. Adding a planner is one :func:`register_planner` call
 in the module that defines its solver, nothing else::
@@ -95,8 +95,8 @@ def solver_of(planner: Planner) -> Callable:
 
 
 register_planner(Planner(
-    "exact", BASE_PROPERTIES + ("hyperbolic",), "shapeplan.planner:solve_exact",
+    "exact", BASE_PROPERTIES + ("hyperbolic",), "shapeplan.planning.planner:solve_exact",
     summary="stable inversion of the output-form constraint: exact tracking, pre- and post-actuation"))
 register_planner(Planner(
-    "paper", BASE_PROPERTIES, "shapeplan.planner:solve_paper", options={"maps": ("tied", ("tied", "free"))},
+    "paper", BASE_PROPERTIES, "shapeplan.planning.planner:solve_paper", options={"maps": ("tied", ("tied", "free"))},
     summary="the seed paper's constant maps q_s = K ÿ_d (METHOD.md §4); maps 'tied' (physical) or 'free' (as written)"))

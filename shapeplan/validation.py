@@ -93,7 +93,7 @@ def validate_plan_inputs(trajectory, dt) -> float:
     (The method and its options are the planner registry's to check: :mod:`shapeplan.planners`.)
 
     Args:
-        trajectory: The desired motion (a :class:`~shapeplan.trajectories.Trajectory`).
+        trajectory: The desired motion (a :class:`~shapeplan.planning.trajectories.Trajectory`).
         dt: Output sample period [s].
 
     Raises:
@@ -103,7 +103,7 @@ def validate_plan_inputs(trajectory, dt) -> float:
     """
     dt = positive_number(dt, "dt", "[s]")
     if not hasattr(trajectory, "duration") or not hasattr(trajectory, "period"):
-        raise InputError(f"trajectory must be a shapeplan.trajectories.Trajectory (e.g. paper_motion('line') or "
+        raise InputError(f"trajectory must be a shapeplan.planning.trajectories.Trajectory (e.g. paper_motion('line') or "
                          f"NonicSpline(points)), got {type(trajectory).__name__}", option="trajectory")
     duration = float(trajectory.duration)
     if dt > duration / MIN_SAMPLES_PER_MOTION:
@@ -229,30 +229,11 @@ def validate_simulation_inputs(*, duration=None, control_period=0.002, noise=0.0
     }
 
 
-def require_system(system, function: str) -> None:
-    """InputError (``option="system"``) unless ``system`` is a :class:`~shapeplan.system.System`."""
-    from .system import System
-
-    if not isinstance(system, System):
-        hint = f"; load it first: {function}(shapeplan.load({system!r}), ...)" if isinstance(system, str) else ""
-        raise InputError(f"{function}() takes a System (shapeplan.load(...)) as its first argument, got "
-                         f"{type(system).__name__} {system!r}"[:300] + hint, option="system")
-
-
-def require_plan(plan, function: str) -> None:
-    """InputError (``option="plan"``) unless ``plan`` is a :class:`~shapeplan.shape_plan.ShapePlan`."""
-    from .shape_plan import ShapePlan
-
-    if not isinstance(plan, ShapePlan):
-        raise InputError(f"{function}() takes a ShapePlan (shapeplan.plan(system, trajectory), or ShapePlan.load(path)) "
-                         f"as its plan, got {type(plan).__name__}", option="plan")
-
-
 def validate_pushes(pushes, window: tuple[float, float], axes: Sequence[str]) -> list:
     """Check pushes against the simulated window and the robot's output axes; returns them sorted by time.
 
     Args:
-        pushes: :class:`~shapeplan.simulation.Push` values (``time`` [s], ``impulse`` [N s]).
+        pushes: :class:`~shapeplan.loop.simulation.Push` values (``time`` [s], ``impulse`` [N s]).
         window: First and last simulated time [s] on the plan's clock.
         axes: The output axes the impulse components act along, e.g. ``("x", "y")`` or ``("y",)``.
 
@@ -266,7 +247,7 @@ def validate_pushes(pushes, window: tuple[float, float], axes: Sequence[str]) ->
         raise InputError(f"pushes must be a list of Push(time [s], impulse [N s]), got {pushes!r}", option="pushes")
     for k, push in enumerate(pushes):
         if not (hasattr(push, "time") and hasattr(push, "impulse")):
-            raise InputError(f"pushes[{k}] = {push!r} is not a Push: give shapeplan.simulation.Push(time [s], "
+            raise InputError(f"pushes[{k}] = {push!r} is not a Push: give shapeplan.loop.simulation.Push(time [s], "
                              "impulse [N s]), e.g. Push(3.0, (0.5,)) for a planar robot", option="pushes")
         time = _number(push.time, "pushes", "a Push(time [s], impulse [N s])")
         try:

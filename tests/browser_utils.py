@@ -1,7 +1,7 @@
 """Open a meshcat page in headless Chromium and report what it rendered (for the browser tests).
 
 :func:`check_page` works on any page that holds a meshcat viewer, at top level (the playback
-HTML of :mod:`shapeplan.visualize`) or in an iframe (a built tutorial page), so the docs tests
+HTML of :mod:`shapeplan.view.visualize`) or in an iframe (a built tutorial page), so the docs tests
 can check their pages the same way. It needs Debian's ``chromium`` at :data:`CHROMIUM` and
 Playwright from PyPI (never ``playwright install``: that downloads a browser).
 """

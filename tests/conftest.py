@@ -9,7 +9,7 @@
 * :func:`run_cli`: ``shapeplan ARGS`` in-process (``shapeplan.cli.main``), its exit code and
   output as a finished process's (a subprocess costs a second of imports per call).
 * ``ERD_ROBOTS``, ``ERD_URDFS``: example-robot-data's robots folder and every URDF in it, found
-  through the package itself (:func:`shapeplan.robots.erd_robots_dir`); it is a required
+  through the package itself (:func:`shapeplan.model.robots.erd_robots_dir`); it is a required
   dependency, so ``tests/test_erd_data.py`` fails when it is missing instead of skipping.
 * ``docs_site``: the documentation built once per session (executing every tutorial), the
   README's command with another output folder: ``python -m sphinx -W --keep-going -b html docs <out>``.
@@ -27,7 +27,7 @@ import pytest
 
 import shapeplan
 
-from shapeplan.robots import erd_robots_dir
+from shapeplan.model.robots import erd_robots_dir
 
 REPO = Path(__file__).resolve().parents[1]
 ERD_ROBOTS = erd_robots_dir()

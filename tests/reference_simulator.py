@@ -1,11 +1,11 @@
 """Today's closed loop, kept verbatim as the reference the fast simulator is tested against.
 
-This is ``shapeplan.simulation.simulate`` as it was before the simulator was rewritten for
+This is ``shapeplan.loop.simulation.simulate`` as it was before the simulator was rewritten for
 speed: a Python loop over control periods, the plant's acceleration from ``Pᵀ M P`` and
 ``Pᵀ h`` with a Cholesky solve at every Runge–Kutta stage in the System's coordinates, the
 observer's residual from ``M`` and ``h`` at the midpoint.
 The controller formulas are written out here (not called) so that this file stays what it
-was whatever happens to ``shapeplan.control``. Do not optimise it: it is slow on purpose.
+was whatever happens to ``shapeplan.loop.control``. Do not optimise it: it is slow on purpose.
 """
 
 from __future__ import annotations
@@ -15,12 +15,12 @@ from typing import Sequence
 
 import numpy as np
 
-from shapeplan.control import BalancingController, DisturbanceObserver, TrackingController, design_controllers
+from shapeplan.loop.control import BalancingController, DisturbanceObserver, TrackingController, design_controllers
 from shapeplan.errors import InputError
-from shapeplan.rollout import Rollout
-from shapeplan.shape_plan import ShapePlan
-from shapeplan.simulation import STARTS, Plant, Push, _reference, _rollout
-from shapeplan.system import System
+from shapeplan.loop.rollout import Rollout
+from shapeplan.planning.shape_plan import ShapePlan
+from shapeplan.loop.simulation import STARTS, Plant, Push, _reference, _rollout
+from shapeplan.model.system import System
 from shapeplan.validation import simulation_steps, validate_pushes, validate_simulation_inputs
 
 
@@ -70,7 +70,7 @@ def reference_simulate(
     seed: int = 0,
     controllers: tuple[BalancingController, TrackingController] | None = None,
 ) -> Rollout:
-    """Today's :func:`shapeplan.simulation.simulate`, kept as it was (same arguments, same Rollout)."""
+    """Today's :func:`shapeplan.loop.simulation.simulate`, kept as it was (same arguments, same Rollout)."""
     checked = validate_simulation_inputs(duration=duration, control_period=control_period, noise=noise,
                                          mismatch=mismatch, torque_limit=torque_limit, seed=seed, fall_lean=fall_lean,
                                          max_compensation=max_compensation, start=start, starts=STARTS, m=system.m)

@@ -17,8 +17,8 @@ import pytest
 
 import shapeplan
 from shapeplan.errors import InputError, ShapeplanError
-from shapeplan.simulation import Push, simulate
-from shapeplan.trajectories import NonicSpline, paper_motion
+from shapeplan.loop.simulation import Push, simulate
+from shapeplan.planning.trajectories import NonicSpline, paper_motion
 
 #: The bad values drawn from.
 BAD = (None, "x", "", -1, 0, -0.0, math.nan, math.inf, -math.inf, 1e300, 1e-300, True, [], {}, (3,), [[1.0]],

@@ -1,4 +1,4 @@
-"""The package's imports flow one way: no cycle, and the System depends on nothing above it."""
+"""The package's imports flow one way: floor by floor, no cycle, and the System depends on nothing above it."""
 
 from __future__ import annotations
 
@@ -9,34 +9,103 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "shapeplan"
-MODULES = sorted(p.stem for p in PACKAGE.glob("*.py") if p.stem not in ("__init__", "__main__"))
-#: What system.py may import from the package: modules that import nothing of it themselves.
-SYSTEM_MAY_IMPORT = {"errors", "model_info", "threads"}
+#: The floors of the walk, bottom first; a module may import its own floor and the ones below.
+#: ``shared`` are the top-level modules every floor uses; ``top`` is the command line and the API.
+FLOORS = ("shared", "model", "properties", "planning", "loop", "view", "top")
+SHARED = {"errors", "formatting", "validation", "planners"}
+TOP = {"cli", "__init__", "__main__"}
+
+
+def module_name(path: Path) -> str:
+    """Dotted name under ``shapeplan`` ("model.system", "properties", "cli")."""
+    parts = path.relative_to(PACKAGE).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" and len(parts) > 1 else parts)
+
+
+PATHS = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+MODULES = sorted(m for m in PATHS if m not in ("__init__", "__main__"))
+
+
+def floor_of(module: str) -> str:
+    head = module.split(".")[0]
+    if head in SHARED:
+        return "shared"
+    if head in TOP:
+        return "top"
+    return head
+
+
+def _resolve(importer: str, level: int, module: str | None) -> str:
+    """The dotted name (under shapeplan) a relative import in ``importer`` refers to."""
+    is_package = PATHS[importer].name == "__init__.py"
+    base = importer.split(".") if is_package else importer.split(".")[:-1]
+    if importer == "__init__":
+        base = []
+    base = base[: len(base) - (level - 1)] if level > 1 else base
+    return ".".join([*base, *(module.split(".") if module else [])])
+
+
+def _known(name: str) -> str | None:
+    """``name`` or its longest prefix that is a module of the package."""
+    parts = name.split(".")
+    for k in range(len(parts), 0, -1):
+        if ".".join(parts[:k]) in PATHS:
+            return ".".join(parts[:k])
+    return None
 
 
 def package_imports(module: str) -> set[str]:
     """Modules of shapeplan that ``module`` imports anywhere in its source (lazy imports included)."""
-    tree = ast.parse((PACKAGE / f"{module}.py").read_text(encoding="utf-8"))
+    tree = ast.parse(PATHS[module].read_text(encoding="utf-8"))
     found = set()
     for node in ast.walk(tree):
+        names = []
         if isinstance(node, ast.ImportFrom):
-            if node.level == 1 and node.module:
-                found.add(node.module.split(".")[0])
-            elif node.level == 1:  # from . import plots
-                found.update(alias.name for alias in node.names)
-            elif node.module and node.module.split(".")[0] == "shapeplan" and "." in node.module:
-                found.add(node.module.split(".")[1])
+            if node.level:
+                target = _resolve(module, node.level, node.module)
+            elif node.module and node.module.split(".")[0] == "shapeplan":
+                target = node.module.partition(".")[2]
+            else:
+                continue
+            names = [f"{target}.{a.name}".lstrip(".") for a in node.names] + [target]
         elif isinstance(node, ast.Import):
-            found.update(a.name.split(".")[1] for a in node.names if a.name.startswith("shapeplan."))
-    return found & set(MODULES)
+            names = [a.name.partition(".")[2] for a in node.names if a.name.startswith("shapeplan.")]
+        elif (isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "import_module"
+              and node.args and isinstance(node.args[0], ast.Constant)):
+            names = [node.args[0].value.lstrip(".")]
+        for name in names:
+            known = _known(name) if name else None
+            if known is not None and known != module:
+                found.add(known)
+    return found
 
 
-GRAPH = {m: package_imports(m) for m in MODULES}
+GRAPH = {m: package_imports(m) for m in PATHS}
 
 
 @pytest.mark.parametrize("module", MODULES)
 def test_every_module_imports(module):
     assert importlib.import_module(f"shapeplan.{module}").__name__ == f"shapeplan.{module}"
+
+
+def test_every_floor_is_a_documented_folder():
+    for floor in FLOORS:
+        if floor in ("shared", "top"):
+            continue
+        init = PACKAGE / floor / "__init__.py"
+        doc = ast.get_docstring(ast.parse(init.read_text(encoding="utf-8")))
+        assert doc and "May import" in doc, f"{floor}/__init__.py must say what the floor owns and may import"
+    assert {floor_of(m) for m in MODULES} <= set(FLOORS)
+
+
+def test_no_module_imports_a_floor_above_its_own():
+    offending = [f"{m} ({floor_of(m)}) imports {d} ({floor_of(d)})" for m in PATHS for d in GRAPH[m]
+                 if FLOORS.index(floor_of(d)) > FLOORS.index(floor_of(m))]
+    assert not offending, offending
+
+
+def test_shared_modules_import_only_shared_ones():
+    assert all(GRAPH[m] <= SHARED for m in SHARED), {m: GRAPH[m] for m in SHARED}
 
 
 def test_import_graph_is_acyclic():
@@ -46,26 +115,40 @@ def test_import_graph_is_acyclic():
         state[module] = 1
         for dep in sorted(GRAPH[module]):
             if state.get(dep) == 1:
-                pytest.fail("import cycle: " + " -> ".join(path[path.index(dep):] + [module, dep]
+                pytest.fail("import cycle: " + " -> ".join([*path[path.index(dep):], module, dep]
                                                            if dep in path else [module, dep]))
             if dep not in state:
-                visit(dep, path + [module])
+                visit(dep, [*path, module])
         state[module] = 2
 
-    for module in MODULES:
+    for module in PATHS:
         if module not in state:
             visit(module, [])
-    assert set(state) == set(MODULES)
+    assert set(state) == set(PATHS)
 
 
 def test_system_imports_no_module_above_it():
-    assert GRAPH["system"] <= SYSTEM_MAY_IMPORT, GRAPH["system"]
-    assert GRAPH["model_info"] | GRAPH["errors"] | GRAPH["threads"] <= {"errors"}
+    assert GRAPH["model.system"] <= {"errors", "model.model_info", "model.threads"}, GRAPH["model.system"]
+    assert GRAPH["model.model_info"] | GRAPH["errors"] | GRAPH["model.threads"] <= {"errors"}
 
 
 def test_the_graph_sees_lazy_imports():
-    # cli imports most of the package inside its command functions
-    assert {"planner", "properties", "plots", "visualize"} <= GRAPH["cli"]
+    # cli imports most of the package inside its command functions; the API imports its names lazily
+    assert {"planning.planner", "properties", "view.plots", "view.visualize"} <= GRAPH["cli"]
+    assert {"model.loading", "planners", "properties"} <= GRAPH["__init__"]
+    assert _resolve("model.ground", 2, "errors") == "errors"
+    assert _resolve("properties", 1, "check") == "properties.check"
+
+
+def test_import_shapeplan_exports_the_readme_names_and_nothing_by_accident():
+    import shapeplan
+
+    assert {"load", "check", "plan", "simulate", "paper_motion", "NonicSpline", "write_html"} <= set(shapeplan.__all__)
+    assert set(dir(shapeplan)) == set(shapeplan.__all__)
+    for leak in ("TYPE_CHECKING", "annotations", "importlib"):
+        assert not hasattr(shapeplan, leak), leak
+    for name in shapeplan.__all__:
+        assert getattr(shapeplan, name) is not None
 
 
 #: Names under which modules hold a System.
@@ -86,7 +169,7 @@ def private_system_reads(source: str) -> list[str]:
 
 def test_no_module_reads_a_systems_private_fields():
     # Plant, controllers, checker and planners use the System's public methods only
-    offending = {m: found for m in MODULES if m != "system"
-                 and (found := private_system_reads((PACKAGE / f"{m}.py").read_text(encoding="utf-8")))}
+    offending = {m: found for m in MODULES if m != "model.system"
+                 and (found := private_system_reads(PATHS[m].read_text(encoding="utf-8")))}
     assert not offending, offending
     assert private_system_reads("u = self.system._u0\nq = system._chart.single(u)") == ["1: system._u0", "2: system._chart"]

@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shapeplan.description import Description, parse_urdf, read_description
+from shapeplan.model.description import Description, parse_urdf, read_description
 from shapeplan.errors import ModelError, SpecError
-from shapeplan.spec import Coupling, Spec, find_spec, load_spec, resolve_couplings
+from shapeplan.model.spec import Coupling, Spec, find_spec, load_spec, resolve_couplings
 from conftest import ERD_ROBOTS, ERD_URDFS
 
 CARTPOLE = """\
@@ -988,14 +988,14 @@ def _input_error(call, option: str, pattern: str):
     (1e-5, r"1,000,000 samples \(about 40 s of planning\); the limit is 100,000 samples: use dt >= 0.0001 s"),
 ])
 def test_plan_time_grid_is_validated(dt, pattern):
-    from shapeplan.trajectories import paper_motion
+    from shapeplan.planning.trajectories import paper_motion
     from shapeplan.validation import validate_plan_inputs
 
     _input_error(lambda: validate_plan_inputs(paper_motion("line"), dt), "dt", pattern)
 
 
 def test_plan_grid_must_resolve_a_period():
-    from shapeplan.trajectories import Circle
+    from shapeplan.planning.trajectories import Circle
     from shapeplan.validation import validate_plan_inputs
 
     # ω = 100 rad/s: a 0.0628 s period, under 8 samples of 0.01 s
@@ -1040,14 +1040,14 @@ def test_valid_simulation_values_are_normalised():
     ((1.0, (float("inf"),)), ("x",), r"time and impulse must be finite"),
 ])
 def test_pushes_are_validated(push, axes, pattern):
-    from shapeplan.simulation import Push
+    from shapeplan.loop.simulation import Push
     from shapeplan.validation import validate_pushes
 
     _input_error(lambda: validate_pushes([Push(*push)], (-6.0, 10.0), axes), "pushes", pattern)
 
 
 def test_pushes_come_back_sorted_by_time():
-    from shapeplan.simulation import Push
+    from shapeplan.loop.simulation import Push
     from shapeplan.validation import validate_pushes
 
     late, early = Push(2.0, (0.1,)), Push(-1.0, (0.2,))
@@ -1055,10 +1055,10 @@ def test_pushes_come_back_sorted_by_time():
 
 
 @pytest.mark.parametrize("build, pattern", [
-    (lambda: __import__("shapeplan.trajectories").trajectories.Circle(radius=1e300), r"at most 1e\+12 in magnitude"),
-    (lambda: __import__("shapeplan.trajectories").trajectories.paper_motion("waypoints", max_speed=1e-300),
+    (lambda: __import__("shapeplan.planning.trajectories").planning.trajectories.Circle(radius=1e300), r"at most 1e\+12 in magnitude"),
+    (lambda: __import__("shapeplan.planning.trajectories").planning.trajectories.paper_motion("waypoints", max_speed=1e-300),
      r"max_speed must be at least 1e-12"),
-    (lambda: __import__("shapeplan.trajectories").trajectories.paper_motion("waypoints", points=[[0, 0], [1e300, 1]]),
+    (lambda: __import__("shapeplan.planning.trajectories").planning.trajectories.paper_motion("waypoints", points=[[0, 0], [1e300, 1]]),
      r"at most 1e\+12 in magnitude"),
 ])
 def test_motion_parameters_beyond_any_ground_motion_are_refused(build, pattern):

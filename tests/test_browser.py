@@ -19,10 +19,10 @@ _MISSING = browser_missing()
 pytestmark = pytest.mark.skipif(_MISSING is not None, reason=f"browser test skipped: {_MISSING}")
 
 import shapeplan  # noqa: E402  (after the skip: nothing to do without a browser)
-from shapeplan.planner import plan  # noqa: E402
-from shapeplan.simulation import simulate  # noqa: E402
-from shapeplan.trajectories import paper_motion  # noqa: E402
-from shapeplan.visualize import write_html  # noqa: E402
+from shapeplan.planning.planner import plan  # noqa: E402
+from shapeplan.loop.simulation import simulate  # noqa: E402
+from shapeplan.planning.trajectories import paper_motion  # noqa: E402
+from shapeplan.view.visualize import write_html  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 FIGURE = REPO / "docs" / "figures" / "playback.png"

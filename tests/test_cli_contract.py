@@ -17,10 +17,10 @@ import pytest
 
 import shapeplan
 from shapeplan.cli import _q, main
-from shapeplan.planner import InitialStateWarning
-from shapeplan.robots import erd_robots
-from shapeplan.simulation import Push
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.planner import InitialStateWarning
+from shapeplan.model.robots import erd_robots
+from shapeplan.loop.simulation import Push
+from shapeplan.planning.trajectories import paper_motion
 
 REPO = Path(__file__).resolve().parents[1]
 CARTPOLE = (REPO / "robots/cartpole/cartpole.urdf").read_text()
@@ -131,7 +131,7 @@ def test_a_planar_robot_along_y_tracks_the_y_component(cartpole_y):
 
 def test_plots_say_y_and_mark_pushes(cartpole_y):
     pytest.importorskip("matplotlib")
-    from shapeplan import plots
+    from shapeplan.view import plots
 
     s = shapeplan.load(cartpole_y)
     p = shapeplan.plan(s, paper_motion("line", goal=(0.5, 2.0), duration=2.0), dt=0.05)

@@ -18,7 +18,7 @@ import pinocchio as pin
 import pytest
 
 import shapeplan
-from shapeplan.description import parse_urdf, read_description
+from shapeplan.model.description import parse_urdf, read_description
 from shapeplan.errors import ModelError
 
 REPO = Path(__file__).resolve().parents[1]

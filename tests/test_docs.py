@@ -114,9 +114,10 @@ def test_docs_paper_table_is_included_with_its_figures(site):
 
 
 def test_docs_api_reference_documents_the_modules(site):
-    for module, name in [("planner", "plan"), ("properties", "check"), ("simulation", "simulate"),
-                         ("shape_plan", "ShapePlan"), ("visualize", "write_html"), ("control", "design_controllers")]:
-        content = article(site / "api" / f"{module}.html")
+    for page, module, name in [("planner", "planning.planner", "plan"), ("properties", "properties.check", "check"),
+                               ("simulation", "loop.simulation", "simulate"), ("shape_plan", "planning.shape_plan", "ShapePlan"),
+                               ("visualize", "view.visualize", "write_html"), ("control", "loop.control", "design_controllers")]:
+        content = article(site / "api" / f"{page}.html")
         assert f'id="shapeplan.{module}.{name}"' in content, f"shapeplan.{module}.{name} is not documented"
 
 

@@ -1,14 +1,14 @@
 """example-robot-data is a required dependency: its robots are found through the package, never skipped.
 
 The suite's example-robot-data tests (every shipped URDF gets a verdict, named rejections, the
-``erd:NAME`` targets) read the folder :func:`shapeplan.robots.erd_robots_dir` finds through the
+``erd:NAME`` targets) read the folder :func:`shapeplan.model.robots.erd_robots_dir` finds through the
 installed distribution's own metadata, wherever pip put it. When it is missing, this test fails
 and says so, instead of the others quietly collecting nothing.
 """
 
 from __future__ import annotations
 
-from shapeplan.robots import erd_robots, erd_urdf
+from shapeplan.model.robots import erd_robots, erd_urdf
 from conftest import ERD_ROBOTS, ERD_URDFS
 
 

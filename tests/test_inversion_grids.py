@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import shapeplan
-import shapeplan.inversion as inversion
-from shapeplan.dynamic_constraint import external_from_output, output_linearization
-from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.trajectories import Nonic, paper_motion
+import shapeplan.planning.inversion as inversion
+from shapeplan.model.output_form import external_from_output, output_linearization
+from shapeplan.planning.planner import InitialStateWarning, plan
+from shapeplan.planning.trajectories import Nonic, paper_motion
 
 ROBOTS = ("ballbot", "cartpole3d", "wheeled_pendulum", "cartpole")
 

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from shapeplan.structure import _bounded_least_squares
+from shapeplan.model.structure import _bounded_least_squares
 
 #: Modules that cost a large part of a second to import and that neither the import nor the check uses.
 HEAVY = ("scipy.optimize", "scipy.interpolate", "scipy.linalg", "matplotlib", "meshcat", "yourdfpy", "trimesh")
@@ -31,11 +31,12 @@ def test_import_shapeplan_loads_no_heavy_dependency():
     assert found["heavy"] == []
     # and every public name is still there, from the module that defines it
     owners = found["owners"]
-    assert owners["plan"] == "shapeplan.planner"
-    assert owners["load"] == "shapeplan.loading"
-    assert owners["check"] == "shapeplan.properties"
-    assert owners["simulate"] == "shapeplan.simulation"
-    assert owners["System"] == "shapeplan.system"
+    assert owners["plan"] == "shapeplan.planning.planner"
+    assert owners["load"] == "shapeplan"
+    assert owners["check"] == "shapeplan.properties.check"
+    assert owners["paper_motion"] == "shapeplan.planning.trajectories"
+    assert owners["simulate"] == "shapeplan.loop.simulation"
+    assert owners["System"] == "shapeplan.model.system"
     assert owners["ShapeplanError"] == "shapeplan.errors"
 
 
@@ -77,5 +78,5 @@ def test_bounded_least_squares_stops_at_the_box_when_the_zero_is_outside():
 
 def test_the_planner_imports_neither_scipy_interpolate_nor_optimize():
     # 0.65 s and 0.3 s of a plan command's start: only the motions and methods that use them pay them
-    heavy = set(imported_after("import shapeplan.planner, shapeplan.trajectories")["heavy"])
+    heavy = set(imported_after("import shapeplan.planning.planner, shapeplan.planning.trajectories")["heavy"])
     assert not heavy & {"scipy.interpolate", "scipy.optimize"}, heavy

@@ -15,10 +15,10 @@ from pathlib import Path
 import pytest
 
 import shapeplan
-from shapeplan.description import read_description
+from shapeplan.model.description import read_description
 from shapeplan.errors import InputError, SpecError
-from shapeplan.locking import parse_lock_options, reduce_couplings, resolve_locks
-from shapeplan.spec import Coupling, Spec, resolve_couplings
+from shapeplan.model.locking import parse_lock_options, reduce_couplings, resolve_locks
+from shapeplan.model.spec import Coupling, Spec, resolve_couplings
 from test_conventions import run_cli
 from test_conventions import same_dynamics as max_dynamics_difference
 
@@ -311,7 +311,7 @@ def test_continuous_joint_locked_at_an_angle_moves_the_centre_of_mass():
     import numpy as np
     import pinocchio as pin
 
-    from shapeplan.locking import lock_model
+    from shapeplan.model.locking import lock_model
 
     d = read_description(FIXTURES / "pybullet_cartpole.urdf")
     model = lock_model(pin.buildModelFromXML(d.xml), resolve_locks(d, {"cart_to_pole": 0.3}))

@@ -20,7 +20,7 @@ import pytest
 import shapeplan
 from shapeplan import cli
 from shapeplan.cli import ROBOT_OPTIONS, main
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.trajectories import paper_motion
 from conftest import variant_file
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -138,7 +138,7 @@ def test_a_limit_cycle_is_balanced_but_not_tracking_and_exits_1(capsys):
 
 
 def test_the_robustness_verdict_is_simulate_s():
-    from shapeplan.robustness import Study, run_trial
+    from shapeplan.loop.robustness import Study, run_trial
 
     study = Study("cartpole", trials=1, motions=("line",), duration=2.0, push_max=0.0, mismatch=0.0, noise=0.0)
     record = run_trial(study, 0)
@@ -189,7 +189,7 @@ def test_every_output_creates_its_folder(tmp_path):
     system = shapeplan.load("cartpole")
     p = shapeplan.plan(system, paper_motion("line", duration=2.0), dt=0.05)
     assert p.save(tmp_path / "a" / "b" / "plan.npz").is_file()
-    from shapeplan.visualize import write_html
+    from shapeplan.view.visualize import write_html
 
     assert Path(write_html(system, p, tmp_path / "c" / "play.html")).is_file()
 
@@ -258,12 +258,12 @@ def test_related_numbers_share_one_noise_floor():
 
 
 def test_the_initial_state_warning_has_no_noise_for_a_lean():
-    with pytest.warns(shapeplan.planner.InitialStateWarning, match=r"lean 0 deg\)"):
+    with pytest.warns(shapeplan.planning.planner.InitialStateWarning, match=r"lean 0 deg\)"):
         shapeplan.plan(shapeplan.load("cartpole"), paper_motion("circle"))
 
 
 def test_a_run_shorter_than_a_lap_is_not_judged_on_a_last_lap():
-    from shapeplan.simulation import simulate
+    from shapeplan.loop.simulation import simulate
 
     system = shapeplan.load("cartpole")
     circle = shapeplan.plan(system, paper_motion("circle"))
@@ -294,8 +294,8 @@ def test_long_lists_end_and_installed_files_are_told_to_use_spec(capsys):
 
 def test_the_rollout_figure_labels_its_error_curve():
     pytest.importorskip("matplotlib")
-    from shapeplan.plots import plot_rollout
-    from shapeplan.simulation import simulate
+    from shapeplan.view.plots import plot_rollout
+    from shapeplan.loop.simulation import simulate
 
     system = shapeplan.load("cartpole")
     rollout = simulate(system, shapeplan.plan(system, paper_motion("line", duration=2.0), dt=0.05), duration=1.0)

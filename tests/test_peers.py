@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import shapeplan
-from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.planner import InitialStateWarning, plan
+from shapeplan.planning.trajectories import paper_motion
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 

@@ -10,7 +10,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from shapeplan.dynamic_constraint import (
+from shapeplan.model.output_form import inverse_batched, solve_batched
+from shapeplan.planning.integration import (
     _REFERENCE_SAMPLES,
     _BandedDesign,
     _designs,
@@ -19,8 +20,6 @@ from shapeplan.dynamic_constraint import (
     _stretched_factors,
     double_integration_operator,
     integrate_twice,
-    inverse_batched,
-    solve_batched,
 )
 
 
@@ -113,7 +112,7 @@ def test_double_integration_operator_is_scipys_spline(n):
 def test_the_factored_integration_builds_no_scipy_spline_or_sparse_matrix():
     # the first integration on a uniform grid in a fresh process: numpy and LAPACK's banded LU only
     probe = ("import sys, json, numpy as np\n"
-             "from shapeplan.dynamic_constraint import integrate_twice\n"
+             "from shapeplan.planning.integration import integrate_twice\n"
              "t = np.linspace(0.0, 40.0, 4001)\n"
              "pos, vel = integrate_twice(t, np.ones((t.size, 1)), np.zeros(1), np.zeros(1))\n"
              "print(json.dumps({'loaded': [m for m in ('scipy.sparse', 'scipy.interpolate') if m in sys.modules],\n"

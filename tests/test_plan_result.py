@@ -8,20 +8,20 @@ import warnings
 import numpy as np
 import pytest
 
-from shapeplan import planner
-from shapeplan.inversion import InversionResult, solve_stable_inversion
-from shapeplan.paper_method import PaperFit
-from shapeplan.planner import PlannerResult, plan
+from shapeplan.planning import planner
+from shapeplan.planning.inversion import InversionResult, solve_stable_inversion
+from shapeplan.planning.paper_method import PaperFit
+from shapeplan.planning.planner import PlannerResult, plan
 from shapeplan.planners import PLANNERS, solver_of
-from shapeplan.shape_plan import PlanStatus, ShapePlan
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.shape_plan import PlanStatus, ShapePlan
+from shapeplan.planning.trajectories import paper_motion
 
 
 @pytest.mark.parametrize(("method", "raw_type"), [("exact", InversionResult), ("paper", PaperFit)])
 def test_both_methods_return_one_result_type(bundled, method, raw_type):
     system = bundled("cartpole")
     assert {"exact", "paper"} <= set(PLANNERS)
-    from shapeplan.dynamic_constraint import output_linearization
+    from shapeplan.model.output_form import output_linearization
 
     result = solver_of(PLANNERS[method])(system, paper_motion("line").select([0]), output_linearization(system), 0.01)
     assert isinstance(result, PlannerResult)

@@ -27,10 +27,10 @@ from scipy.optimize import brentq, root
 
 import shapeplan
 from shapeplan import PropertyError, ShapeplanError
-from shapeplan.dynamic_constraint import linearize, output_constraint
-from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.shape_plan import ShapePlan
-from shapeplan.trajectories import Circle, Nonic, Trajectory, paper_motion
+from shapeplan.model.output_form import linearize, output_constraint
+from shapeplan.planning.planner import InitialStateWarning, plan
+from shapeplan.planning.shape_plan import ShapePlan
+from shapeplan.planning.trajectories import Circle, Nonic, Trajectory, paper_motion
 from conftest import bundled_system
 
 ROBOTS = ("ballbot", "cartpole", "cartpole3d", "wheeled_pendulum")
@@ -383,13 +383,13 @@ def test_paper_tied_fit_does_not_depend_on_output_sample_period():
     assert coarse.rmse_m == pytest.approx(base.rmse_m, rel=1e-2)
 
 
-@pytest.mark.filterwarnings("ignore::shapeplan.planner.InitialStateWarning")  # the circle starts moving
+@pytest.mark.filterwarnings("ignore::shapeplan.planning.planner.InitialStateWarning")  # the circle starts moving
 @pytest.mark.parametrize("motion", ["line", "circle"])
 def test_paper_tied_fit_does_not_depend_on_its_grid(motion, monkeypatch):
     # The squared position error is summed by the trapezoid rule: the default grid (41 nodes on the
     # line, 81 on the circle) and one of 257 nodes give the same plan. With equal weights, ends
     # included, the line's error moved by 4e-5 of itself between 64 and 256 nodes.
-    import shapeplan.paper_method as paper_method
+    import shapeplan.planning.paper_method as paper_method
 
     s = system("ballbot")
     default = plan(s, paper_motion(motion), "paper")
@@ -513,8 +513,8 @@ def test_rest_to_rest_line_does_not_warn(method):
 def test_paper_fit_integration_operator_matches_the_judging_integrator():
     # The fit's cached unit-interval operator, scaled by T², must be the same linear map as
     # integrate_twice, which judges every plan (quintic spline; agreement to rounding).
-    from shapeplan.dynamic_constraint import double_integration_operator as _double_integration_operator
-    from shapeplan.dynamic_constraint import integrate_twice
+    from shapeplan.planning.integration import double_integration_operator as _double_integration_operator
+    from shapeplan.planning.integration import integrate_twice
 
     rng = np.random.default_rng(3)
     for duration, n in ((10.0, 64), (37.3, 150)):

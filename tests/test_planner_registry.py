@@ -14,10 +14,10 @@ import pytest
 
 import shapeplan
 from shapeplan.cli import main
-from shapeplan.planner import PlannerResult
+from shapeplan.planning.planner import PlannerResult
 from shapeplan.planners import PLANNERS, Planner, needed_by, register_planner, unregister_planner
-from shapeplan.shape_plan import PlanStatus
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.shape_plan import PlanStatus
+from shapeplan.planning.trajectories import paper_motion
 
 
 def solve_upright(system, trajectory, lin, dt, stiffness=1.0):

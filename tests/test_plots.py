@@ -1,4 +1,4 @@
-"""shapeplan.plots: figures of a real (small) plan, and matplotlib stays lazy.
+"""shapeplan.view.plots: figures of a real (small) plan, and matplotlib stays lazy.
 
 The plan is the cart-pole line at dt = 0.02 s (exact, with pre- and post-actuation), plus
 the same line with the paper's free maps, whose internal output differs from the physical
@@ -18,8 +18,8 @@ import pytest
 pytest.importorskip("matplotlib")
 
 import shapeplan
-from shapeplan.planner import plan
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.planner import plan
+from shapeplan.planning.trajectories import paper_motion
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -74,7 +74,7 @@ def test_fixture_plans_have_the_branches_the_tests_need(exact_plan, free_plan):
 def test_plot_xy_planar_is_x_against_time(mpl, exact_plan):
     from matplotlib.figure import Figure
 
-    from shapeplan.plots import plot_xy
+    from shapeplan.view.plots import plot_xy
 
     fig = plot_xy(exact_plan)
     assert isinstance(fig, Figure)
@@ -88,7 +88,7 @@ def test_plot_xy_planar_is_x_against_time(mpl, exact_plan):
 
 
 def test_plot_xy_draws_internal_output_when_it_differs(mpl, free_plan):
-    from shapeplan.plots import plot_xy
+    from shapeplan.view.plots import plot_xy
 
     (ax,) = plot_xy(free_plan).axes
     assert len(ax.lines) == 3
@@ -102,7 +102,7 @@ def test_plot_xy_into_given_axes_of_ballbot_shaped_plan(mpl, exact_plan):
 
     import matplotlib.pyplot as plt
 
-    from shapeplan.plots import plot_xy
+    from shapeplan.view.plots import plot_xy
 
     # An XY version of the cart-pole plan (y = x / 2): exercises the path branch without a ballbot plan.
     lift = lambda y: np.hstack([y, 0.5 * y])  # noqa: E731
@@ -117,7 +117,7 @@ def test_plot_xy_into_given_axes_of_ballbot_shaped_plan(mpl, exact_plan):
 
 
 def test_plot_shape_in_degrees_with_joint_names(mpl, exact_plan, cartpole):
-    from shapeplan.plots import plot_shape
+    from shapeplan.view.plots import plot_shape
 
     (ax,) = plot_shape(exact_plan, cartpole).axes
     assert labelled(ax)
@@ -129,7 +129,7 @@ def test_plot_shape_in_degrees_with_joint_names(mpl, exact_plan, cartpole):
 
 
 def test_plot_error_physical_and_internal(mpl, exact_plan, free_plan):
-    from shapeplan.plots import plot_error
+    from shapeplan.view.plots import plot_error
 
     (ax,) = plot_error(exact_plan).axes
     assert labelled(ax)
@@ -142,7 +142,7 @@ def test_plot_error_physical_and_internal(mpl, exact_plan, free_plan):
 
 
 def test_plot_plan_has_three_labelled_panels_and_saves_png(mpl, exact_plan, cartpole, tmp_path):
-    from shapeplan.plots import plot_plan, save_figure
+    from shapeplan.view.plots import plot_plan, save_figure
 
     fig = plot_plan(exact_plan, cartpole)
     assert len(fig.axes) == 3
@@ -153,24 +153,24 @@ def test_plot_plan_has_three_labelled_panels_and_saves_png(mpl, exact_plan, cart
 
 
 def test_plot_rejects_what_is_not_a_plan(mpl):
-    from shapeplan.plots import plot_xy
+    from shapeplan.view.plots import plot_xy
 
     with pytest.raises(TypeError, match="ShapePlan"):
         plot_xy({"t": [0.0]})
 
 
 def test_plot_shape_rejects_a_system_of_another_size(mpl, exact_plan):
-    from shapeplan.plots import plot_shape
+    from shapeplan.view.plots import plot_shape
 
     with pytest.raises(ValueError, match="shape joint"):
         plot_shape(exact_plan, shapeplan.load("ballbot"))
 
 
 def test_importing_plots_does_not_import_matplotlib():
-    code = "import sys, shapeplan.plots; sys.exit(any(m.split('.')[0] == 'matplotlib' for m in sys.modules))"
+    code = "import sys, shapeplan.view.plots; sys.exit(any(m.split('.')[0] == 'matplotlib' for m in sys.modules))"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
     result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr or "matplotlib was imported by `import shapeplan.plots`"
+    assert result.returncode == 0, result.stderr or "matplotlib was imported by `import shapeplan.view.plots`"
 
 
 def test_missing_matplotlib_names_the_extra(exact_plan, tmp_path):
@@ -178,8 +178,8 @@ def test_missing_matplotlib_names_the_extra(exact_plan, tmp_path):
     path = exact_plan.save(tmp_path / "plan.npz")
     code = (
         "import sys; sys.modules['matplotlib'] = None; sys.modules['matplotlib.pyplot'] = None\n"
-        "from shapeplan.plots import plot_xy\n"
-        "from shapeplan.shape_plan import ShapePlan\n"
+        "from shapeplan.view.plots import plot_xy\n"
+        "from shapeplan.planning.shape_plan import ShapePlan\n"
         f"p = ShapePlan.load({str(path)!r})\n"
         "try:\n    plot_xy(p)\nexcept ImportError as e:\n    print(e)\n"
     )
@@ -189,7 +189,7 @@ def test_missing_matplotlib_names_the_extra(exact_plan, tmp_path):
 
 
 def test_plot_rollout_has_labelled_output_shape_and_error_panels(mpl, cartpole, exact_plan):
-    from shapeplan.plots import plot_rollout
+    from shapeplan.view.plots import plot_rollout
 
     r = shapeplan.simulate(cartpole, exact_plan, duration=3.0)
     fig = plot_rollout(r, cartpole)

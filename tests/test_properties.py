@@ -51,7 +51,7 @@ def test_every_bundled_robot_passes_every_property(name):
 def test_inertia_derivatives_from_christoffel_symbols_are_pinocchios(name):
     # the checker's dM/dq (one batched RNEA over velocities e_j, e_j + e_k) against Pinocchio's RNEA derivatives,
     # and its gravity against the System's
-    from shapeplan.properties import Neighbourhood
+    from shapeplan.properties.check import Neighbourhood
 
     system = shapeplan.load(name)
     nb = Neighbourhood(system, samples=24, radius=0.1, seed=0)
@@ -78,7 +78,7 @@ def test_properties_use_only_verdicts_registered_before_them():
 def test_verdicts_decide_what_is_asked_and_what_it_uses_once():
     # loading decides the planners' verdicts, and what they use; the whole report later adds the
     # rest: the same verdicts as check(), each decided once
-    from shapeplan.properties import _NEIGHBOURHOODS, property_report, property_verdicts, required_properties
+    from shapeplan.properties.check import _NEIGHBOURHOODS, property_report, property_verdicts, required_properties
 
     system = shapeplan.load("ballbot")
     decided = _NEIGHBOURHOODS[system].results

@@ -11,9 +11,9 @@ import pytest
 
 import shapeplan
 from shapeplan.cli import main
-from shapeplan.dynamic_constraint import linearize
+from shapeplan.model.output_form import linearize
 from shapeplan.properties import PLANNER_PROPERTIES, PROPERTY_IDS, REGISTRY, check, required_properties
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.trajectories import paper_motion
 from conftest import FIXTURES
 from test_properties import cartpole
 

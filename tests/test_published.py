@@ -20,10 +20,10 @@ import pytest
 
 import shapeplan
 from shapeplan.cli import main
-from shapeplan.dynamic_constraint import linearize
+from shapeplan.model.output_form import linearize
 from shapeplan.errors import ModelError, SpecError
-from shapeplan.planner import plan
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.planner import plan
+from shapeplan.planning.trajectories import paper_motion
 from conftest import variant_file
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures" / "published"
@@ -135,8 +135,8 @@ def test_check_json_and_table_carry_the_model(capsys):
 
 def test_rerooted_text_keeps_every_link_and_is_what_the_system_holds():
     system = shapeplan.load(TWO_WHEELER)
-    rerooted = shapeplan.description.parse_urdf(system.urdf_xml)
-    original = shapeplan.description.parse_urdf(TWO_WHEELER)
+    rerooted = shapeplan.model.description.parse_urdf(system.urdf_xml)
+    original = shapeplan.model.description.parse_urdf(TWO_WHEELER)
     assert set(original.links) <= set(rerooted.links) and rerooted.root == "world"
     assert set(original.joints) <= set(rerooted.joints)
     assert rerooted.joints["left_wheel_joint"].parent == "base_link"  # wheels stay under the body
@@ -392,8 +392,8 @@ def test_file_warnings_keep_their_lines_and_the_replaced_joint_has_none(tmp_path
 
 def test_reference_pose_agrees_with_pinocchio_kinematics(tmp_path):
     # the placements that find the contact, against Pinocchio's forward kinematics of the file's tree
-    from shapeplan.description import parse_urdf
-    from shapeplan.contact import _placements, find_free_root
+    from shapeplan.model.description import parse_urdf
+    from shapeplan.model.contact import _placements, find_free_root
 
     for path, locked in [(BALLBOT, {}), (_variant(tmp_path, TWO_WHEELER, KNEE, name="knee.urdf"), {"knee": 0.3})]:
         description = parse_urdf(path)

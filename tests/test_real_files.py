@@ -17,11 +17,11 @@ import pytest
 
 import shapeplan
 from shapeplan.cli import main
-from shapeplan.description import parse_urdf
-from shapeplan.dynamic_constraint import linearize
+from shapeplan.model.description import parse_urdf
+from shapeplan.model.output_form import linearize
 from shapeplan.errors import ModelError, SpecError
-from shapeplan.planner import plan
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.planner import plan
+from shapeplan.planning.trajectories import paper_motion
 from conftest import variant_file
 from test_conventions import same_dynamics
 
@@ -202,7 +202,7 @@ def test_a_radius_below_what_the_wheel_inertia_allows_is_said(tmp_path):
 
 # 4. A ball (or wheel) that only slides -----------------------------------------------------------
 
-@pytest.mark.filterwarnings("ignore::shapeplan.planner.InitialStateWarning")  # the circle starts moving
+@pytest.mark.filterwarnings("ignore::shapeplan.planning.planner.InitialStateWarning")  # the circle starts moving
 @pytest.mark.parametrize("bundled, file", [("ballbot", "ballbot_mpc_sliding.urdf"),
                                            ("wheeled_pendulum", "wheeled_pendulum_mpc_sliding.urdf")])
 def test_a_contact_that_only_slides_rolls_like_the_bundled_robot(bundled, file):

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 import shapeplan
-from shapeplan import robustness
+from shapeplan.loop import robustness
 from shapeplan.cli import main
-from shapeplan.trajectories import paper_motion
-from shapeplan.robustness import (
+from shapeplan.planning.trajectories import paper_motion
+from shapeplan.loop.robustness import (
     PUSH_MIN_FRACTION,
     SUCCESS_ERROR_M,
     ProgressBar,
@@ -160,7 +160,7 @@ def test_two_workers_write_the_lines_of_one_process(tmp_path, reference, capsys)
 
 def test_the_embedded_engine_does_not_import_dask(tmp_path):
     probe = ("import sys\n"
-             "from shapeplan.robustness import Study, run_study\n"
+             "from shapeplan.loop.robustness import Study, run_study\n"
              "if __name__ == '__main__':\n"
              f"    lines = run_study(Study('cartpole', trials=1, motions=('circle',), duration=0.05), {str(tmp_path / 's.jsonl')!r})\n"
              "    print(len(lines), 'distributed' in sys.modules, 'dask' in sys.modules)\n")
@@ -307,7 +307,7 @@ def test_figure_shows_success_rate_against_model_error(tmp_path):
     fig = robustness.plot_study(records, bins=2)
     heights = [bar.get_height() for bar in fig.axes[0].patches]
     assert heights == pytest.approx([100 * 2 / 3, 0.0], abs=1e-9)
-    from shapeplan.plots import save_figure
+    from shapeplan.view.plots import save_figure
 
     path = save_figure(fig, tmp_path / "study.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

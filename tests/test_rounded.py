@@ -28,9 +28,9 @@ import pytest
 
 import shapeplan
 from shapeplan.cli import main
-from shapeplan.dynamic_constraint import linearize
-from shapeplan.planner import plan
-from shapeplan.trajectories import paper_motion
+from shapeplan.model.output_form import linearize
+from shapeplan.planning.planner import plan
+from shapeplan.planning.trajectories import paper_motion
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 PUBLISHED = FIXTURES / "published"

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 import shapeplan
-from shapeplan.control import _closed_loop, design_controllers, linear_model
-from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.rollout import Rollout
-from shapeplan.simulation import Plant, Push, simulate
-from shapeplan.trajectories import paper_motion
+from shapeplan.loop.control import _closed_loop, design_controllers, linear_model
+from shapeplan.planning.planner import InitialStateWarning, plan
+from shapeplan.loop.rollout import Rollout
+from shapeplan.loop.simulation import Plant, Push, simulate
+from shapeplan.planning.trajectories import paper_motion
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOTS = shapeplan.bundled_robots()
@@ -243,7 +243,7 @@ def test_torque_limits_opt_out_and_override():
 def test_observer_loop_is_stable_nominal_and_with_model_error():
     # Every eigenvalue of the linearised loop (robot, both controllers, both filters), recomputed here:
     # nominal at half/twice the outer gains and the bandwidths, every ±20 % corner at half/twice the bandwidths.
-    from shapeplan.control import OBSERVER_CHECK_MISMATCH, _observer_loop
+    from shapeplan.loop.control import OBSERVER_CHECK_MISMATCH, _observer_loop
 
     for name in ROBOTS:
         s = system(name)
@@ -303,7 +303,7 @@ def test_rollout_figure_shades_the_saturated_periods():
     import matplotlib
 
     matplotlib.use("Agg")
-    from shapeplan.plots import _saturated_spans, plot_rollout
+    from shapeplan.view.plots import _saturated_spans, plot_rollout
 
     r = simulate(system("ballbot"), planned("ballbot", "circle"), start="rest", duration=1.0, torque_limit=8.0,
                  controllers=controllers("ballbot"))

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import shapeplan
-from shapeplan import threads as threads_module
-from shapeplan.threads import rnea_threads
+from shapeplan.model import threads as threads_module
+from shapeplan.model.threads import rnea_threads
 
 
 @pytest.fixture

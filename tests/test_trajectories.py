@@ -1,4 +1,4 @@
-"""Tests of shapeplan.trajectories against closed forms, finite differences and boundary conditions."""
+"""Tests of shapeplan.planning.trajectories against closed forms, finite differences and boundary conditions."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from shapeplan.errors import TrajectoryError
-from shapeplan.trajectories import (
+from shapeplan.planning.trajectories import (
     PAPER_MOTIONS,
     Circle,
     FigureEight,
@@ -21,7 +21,7 @@ from shapeplan.trajectories import (
     join_circle_leave,
     paper_motion,
 )
-from shapeplan import trajectories as trajectories_module
+from shapeplan.planning import trajectories as trajectories_module
 
 OMEGA = math.pi / 10
 

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import BPoly
 
-from shapeplan.trajectories import (
+from shapeplan.planning.trajectories import (
     MAX_ORDER,
     Circle,
     FigureEight,

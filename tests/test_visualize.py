@@ -1,4 +1,4 @@
-"""shapeplan.visualize: the playback HTML holds the robot, its paths and a real-time animation
+"""shapeplan.view.visualize: the playback HTML holds the robot, its paths and a real-time animation
 that follows the record; the viewer's server never outlives the call; the CLI options.
 
 No browser here (tests/test_browser.py renders the page). The HTML is read back by decoding
@@ -31,13 +31,13 @@ import numpy as np
 import pytest
 
 import shapeplan
-from shapeplan import visualize
+from shapeplan.view import visualize
 from shapeplan.cli import main
-from shapeplan.planner import plan
-from shapeplan.shape_plan import ShapePlan
-from shapeplan.simulation import simulate
-from shapeplan.trajectories import paper_motion
-from shapeplan.visualize import DESIRED_Z, TRACE_Z, MeshWarning, playback_html, serve, write_html
+from shapeplan.planning.planner import plan
+from shapeplan.planning.shape_plan import ShapePlan
+from shapeplan.loop.simulation import simulate
+from shapeplan.planning.trajectories import paper_motion
+from shapeplan.view.visualize import DESIRED_Z, TRACE_Z, MeshWarning, playback_html, serve, write_html
 
 umsgpack = pytest.importorskip("umsgpack")  # meshcat's own msgpack, installed with it
 
@@ -806,9 +806,9 @@ def test_building_a_page_leaves_no_server_behind(cartpole, cartpole_rollout):
 
 _SERVE = """
 import shapeplan
-from shapeplan.planner import plan
-from shapeplan.trajectories import paper_motion
-from shapeplan.visualize import serve
+from shapeplan.planning.planner import plan
+from shapeplan.planning.trajectories import paper_motion
+from shapeplan.view.visualize import serve
 
 system = shapeplan.load("cartpole")
 serve(system, plan(system, paper_motion("line"), dt=0.05, motion="line"))
@@ -879,7 +879,7 @@ def test_cli_simulate_html(tmp_path, capsys):
 
 
 def test_importing_costs_no_meshcat():
-    code = ("import sys, shapeplan.cli, shapeplan.visualize; "
+    code = ("import sys, shapeplan.cli, shapeplan.view.visualize; "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('meshcat', 'zmq', 'tornado') "
             "or m.startswith('pinocchio.visualize')))")
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True).stdout

@@ -26,10 +26,10 @@ import warnings
 import numpy as np
 
 import shapeplan
-from shapeplan.planner import InitialStateWarning, plan
-from shapeplan.plots import plot_plan, plot_rollout
-from shapeplan.simulation import simulate
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.planner import InitialStateWarning, plan
+from shapeplan.view.plots import plot_plan, plot_rollout
+from shapeplan.loop.simulation import simulate
+from shapeplan.planning.trajectories import paper_motion
 
 system = shapeplan.load("ballbot")
 report = shapeplan.check(system)
@@ -100,14 +100,14 @@ fig = plot_rollout(rollout, system)
 # %% [markdown]
 # ## Playback
 #
-# {func}`shapeplan.visualize.write_html` writes the rollout as a self-contained meshcat page
+# {func}`shapeplan.view.visualize.write_html` writes the rollout as a self-contained meshcat page
 # that plays offline: drag to orbit, scroll to zoom; "Open Controls" has the animation's
 # play, pause and time. The docs build copies `docs/_playback/` into the site.
 
 # %%
 from pathlib import Path
 
-from shapeplan.visualize import write_html
+from shapeplan.view.visualize import write_html
 
 playback = Path("../_playback/playback")  # copied into the site by the docs build (conf.py)
 playback.mkdir(parents=True, exist_ok=True)

@@ -27,10 +27,10 @@
 import numpy as np
 
 import shapeplan
-from shapeplan.planner import plan
-from shapeplan.plots import plot_plan, plot_rollout
-from shapeplan.simulation import simulate
-from shapeplan.trajectories import NonicSpline
+from shapeplan.planning.planner import plan
+from shapeplan.view.plots import plot_plan, plot_rollout
+from shapeplan.loop.simulation import simulate
+from shapeplan.planning.trajectories import NonicSpline
 
 system = shapeplan.load("cartpole3d")
 report = shapeplan.check(system)
@@ -40,7 +40,7 @@ assert report.holds
 # %% [markdown]
 # ## A path through waypoints
 #
-# {class}`~shapeplan.trajectories.NonicSpline` interpolates the waypoints with a degree-9
+# {class}`~shapeplan.planning.trajectories.NonicSpline` interpolates the waypoints with a degree-9
 # spline, at rest at both ends and C⁴ everywhere (the planner needs the desired path's
 # derivatives up to the fourth — the paper's "future work" of time-parametrising a global
 # planner's path). Without explicit times it allocates them by chord length and scales the
@@ -95,13 +95,13 @@ fig = plot_rollout(rollout, system)
 # %% [markdown]
 # ## Playback of the plan
 #
-# {func}`~shapeplan.visualize.write_html` accepts a plan as well as a rollout; here, the
+# {func}`~shapeplan.view.visualize.write_html` accepts a plan as well as a rollout; here, the
 # plan itself — pre-actuation included.
 
 # %%
 from pathlib import Path
 
-from shapeplan.visualize import write_html
+from shapeplan.view.visualize import write_html
 
 playback = Path("../_playback/playback")  # copied into the site by the docs build (conf.py)
 playback.mkdir(parents=True, exist_ok=True)

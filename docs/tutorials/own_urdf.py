@@ -36,11 +36,11 @@ import numpy as np
 
 import shapeplan
 from shapeplan.cli import main
-from shapeplan.dynamic_constraint import output_linearization
-from shapeplan.planner import plan
-from shapeplan.plots import plot_plan
-from shapeplan.trajectories import paper_motion
-from shapeplan.visualize import write_html
+from shapeplan.model.output_form import output_linearization
+from shapeplan.planning.planner import plan
+from shapeplan.view.plots import plot_plan
+from shapeplan.planning.trajectories import paper_motion
+from shapeplan.view.visualize import write_html
 
 URDFS = Path("urdfs")  # docs/tutorials/urdfs: the tutorials run in their own folder
 playback = Path("../_playback/playback")  # copied into the site by the docs build (conf.py)
@@ -268,7 +268,7 @@ print(f"wrote {page.name}: {page.stat().st_size / 1e6:.1f} MB")
 # Those go in an optional TOML file beside the URDF, named after it: `<stem>.shapeplan.toml`
 # (`wheeled_pendulum.urdf` → `wheeled_pendulum.shapeplan.toml`). `shapeplan.load` picks it up
 # by itself; `load(path, spec=...)` or `--spec FILE` names another. Its keys (see
-# {mod}`shapeplan.spec`):
+# {mod}`shapeplan.model.spec`):
 #
 # | key | meaning |
 # |---|---|
@@ -288,7 +288,7 @@ print(f"wrote {page.name}: {page.stat().st_size / 1e6:.1f} MB")
 # choices:
 
 # %%
-from shapeplan.robots import bundled_urdf
+from shapeplan.model.robots import bundled_urdf
 
 workdir = tempfile.TemporaryDirectory(prefix="shapeplan-docs-")  # removed when the kernel exits
 bundled = bundled_urdf("wheeled_pendulum")  # robots/wheeled_pendulum/wheeled_pendulum.urdf

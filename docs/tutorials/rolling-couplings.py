@@ -42,8 +42,8 @@ from pathlib import Path
 import numpy as np
 
 import shapeplan
-from shapeplan.planner import plan
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.planner import plan
+from shapeplan.planning.trajectories import paper_motion
 
 URDF = """<?xml version="1.0"?>
 <robot name="wheel_on_body">

@@ -27,10 +27,10 @@
 import numpy as np
 
 import shapeplan
-from shapeplan.planner import plan
-from shapeplan.plots import plot_plan, plot_rollout
-from shapeplan.simulation import Push, simulate
-from shapeplan.trajectories import paper_motion
+from shapeplan.planning.planner import plan
+from shapeplan.view.plots import plot_plan, plot_rollout
+from shapeplan.loop.simulation import Push, simulate
+from shapeplan.planning.trajectories import paper_motion
 
 system = shapeplan.load("wheeled_pendulum")
 report = shapeplan.check(system)
@@ -89,7 +89,7 @@ fig = plot_rollout(rollout, system)
 # %%
 from pathlib import Path
 
-from shapeplan.visualize import write_html
+from shapeplan.view.visualize import write_html
 
 playback = Path("../_playback/playback")  # copied into the site by the docs build (conf.py)
 playback.mkdir(parents=True, exist_ok=True)

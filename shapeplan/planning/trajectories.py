@@ -41,8 +41,8 @@ from numbers import Integral
 
 import numpy as np
 
-from .errors import TrajectoryError
-from .validation import MAX_MAGNITUDE
+from ..errors import TrajectoryError
+from ..validation import MAX_MAGNITUDE
 
 __all__ = [
     "Trajectory",

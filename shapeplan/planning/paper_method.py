@@ -43,15 +43,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dposv
 
-from .dynamic_constraint import (
+from ..errors import PlanningError
+from ..model.output_form import (
     Linearization,
-    double_integration_operator,
     inverse_batched,
     output_constraint,
 )
+from ..model.system import System
+from .integration import double_integration_operator
 from .inversion import remaining_error
-from .errors import PlanningError
-from .system import System
 from .trajectories import Trajectory
 
 __all__ = ["PaperFit", "fit_paper_maps", "MAPS"]
@@ -118,7 +118,7 @@ def _quadrature(duration: float) -> tuple[np.ndarray, np.ndarray]:
 def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: float) -> PaperFit:
     """The tied map K from K⁰ by least squares on the position error (module docstring).
 
-    The constraint's coefficients (B, A and h_s of :mod:`shapeplan.dynamic_constraint`)
+    The constraint's coefficients (B, A and h_s of :mod:`shapeplan.model.output_form`)
     depend on the plan only through the small shape ``K ÿ_d``: they are evaluated with
     Pinocchio along the current plan and held while K is fitted, with gravity's dependence on
     the shape kept to first order (∂G_s/∂q_s). The held model is affine in K, so its

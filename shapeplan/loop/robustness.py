@@ -3,7 +3,7 @@
 A study (:class:`Study`) is ``trials`` independent trials of one robot. Trial ``i`` runs the
 paper motion ``motions[i % len(motions)]``; it plans the motion on the nominal model (once per
 motion in each worker process, then reused), and simulates it with
-:func:`~shapeplan.simulation.simulate` on a plant that differs from what the controllers believe,
+:func:`~shapeplan.loop.simulation.simulate` on a plant that differs from what the controllers believe,
 with three disturbances drawn at once from the trial's own seed:
 
 - **model error**: three independent relative errors, uniform in ``[-mismatch, mismatch]``, on the
@@ -19,7 +19,7 @@ with three disturbances drawn at once from the trial's own seed:
 Periodic motions run :data:`LAPS` laps (``tail_max_error_m`` is then the last lap); the others run
 the whole plan with pre- and post-actuation. A trial succeeds when the robot stays balanced and
 ``tail_max_error_m`` <= the study's tolerance (:data:`SUCCESS_ERROR_M` unless given): the verdict
-"tracked" of :func:`shapeplan.rollout.verdict`, as ``simulate`` gives it. These are the definitions of
+"tracked" of :func:`shapeplan.loop.rollout.verdict`, as ``simulate`` gives it. These are the definitions of
 ``benchmarks/robustness.py``, so its numbers and a study's are comparable.
 
 Trial ``i`` of seed ``S`` draws from ``numpy.random.SeedSequence(S, spawn_key=(i,))`` (the ``i``-th
@@ -34,7 +34,7 @@ dies or hangs costs only its own trial), or an existing Dask cluster (``schedule
 A worker that dies, or a trial still running after ``trial_timeout``, becomes an error line and the
 study goes on.
 
-    >>> from shapeplan.robustness import Study, run_study, summarize
+    >>> from shapeplan.loop.robustness import Study, run_study, summarize
     >>> records = run_study(Study("ballbot", trials=200, seed=0), "ballbot.jsonl")  # doctest: +SKIP
     >>> summarize(records)["success_rate"]  # doctest: +SKIP
 """
@@ -57,10 +57,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InfrastructureError, InputError, ShapeplanError
-from .shape_plan import saved_motion
+from ..errors import InfrastructureError, InputError, ShapeplanError
+from ..planning.shape_plan import saved_motion
+from ..planning.trajectories import DEFAULT_MOTIONS
 from .rollout import TRACKING_TOLERANCE_M
-from .trajectories import DEFAULT_MOTIONS
 
 __all__ = [
     "MOTIONS",
@@ -119,7 +119,7 @@ PUSH_MIN_FRACTION = 0.4
 PUSH_RECOVERY_S = 5.0
 #: Laps simulated for periodic motions.
 LAPS = 2
-#: A trial succeeds when it tracked (:func:`shapeplan.rollout.verdict`): balanced, and ``tail_max_error_m``
+#: A trial succeeds when it tracked (:func:`shapeplan.loop.rollout.verdict`): balanced, and ``tail_max_error_m``
 #: at most this [m] (the default tolerance; ``Study.tolerance``), the same number as ``simulate``'s.
 SUCCESS_ERROR_M = TRACKING_TOLERANCE_M
 #: Control period of every trial [s] (``simulate``'s default).
@@ -208,7 +208,7 @@ class Study:
             raise InputError(f"robot must be a robot name or URDF path, got {self.robot!r}", option="robot")
         _integer(self.trials, "trials", 1, MAX_TRIALS, ": split the study into several seeds")
         _integer(self.seed, "seed", 0)
-        from .planners import get_planner
+        from ..planners import get_planner
 
         get_planner(self.method)  # a registered planner, or InputError naming them
         source = RobotSource.of(self.robot, actuated=self.actuated, spec=self.spec, lock=self.lock)
@@ -235,7 +235,7 @@ class Study:
         object.__setattr__(self, "mismatch", _fraction(self.mismatch, "mismatch", 0.9, "a relative error"))
         object.__setattr__(self, "noise", _fraction(self.noise, "noise", 0.1, "a standard deviation [rad or m]"))
         object.__setattr__(self, "push_max", _fraction(self.push_max, "push_max", 10.0, "a speed [m/s]"))
-        from .validation import positive_number
+        from ..validation import positive_number
 
         object.__setattr__(self, "tolerance", positive_number(self.tolerance, "tolerance", "[m]"))
         if self.duration is not None:
@@ -279,7 +279,7 @@ class RobotSource:
 
     def load(self):
         """The System (:func:`shapeplan.load`)."""
-        from .loading import load
+        from ..model.loading import load
 
         return load(self.target, actuated=self.actuated, spec=self.spec, lock=dict(self.lock))
 
@@ -357,7 +357,7 @@ def nominal(robot: "str | RobotSource") -> Nominal:
 @lru_cache(maxsize=None)
 def _nominal(source: RobotSource) -> Nominal:
     from .control import design_controllers
-    from .planner import require_properties
+    from ..planning.planner import require_properties
 
     system = _system(source)
     require_properties(system, "exact")  # the controllers need (i)-(xi) as the planner does: refuse first
@@ -378,9 +378,9 @@ def nominal_plan(robot: "str | RobotSource", motion: str, method: str = "exact",
 def _nominal_plan(source: RobotSource, motion: str, method: str, saved: str | None):
     import warnings
 
-    from .planner import InitialStateWarning, check_saved_plan, plan
-    from .shape_plan import ShapePlan
-    from .trajectories import paper_motion
+    from ..planning.planner import InitialStateWarning, check_saved_plan, plan
+    from ..planning.shape_plan import ShapePlan
+    from ..planning.trajectories import paper_motion
 
     system = _system(source)
     if saved is not None:
@@ -570,7 +570,7 @@ def prepare(study: Study) -> None:
             cannot be planned (every trial would fail the same way).
         InputError: A trial would simulate more than ``MAX_ROLLOUT_STEPS`` control periods.
     """
-    from .validation import simulation_steps
+    from ..validation import simulation_steps
 
     for index in range(len(study.motions)):  # a refused robot or a failed plan stops here, before any controller
         simulation_steps(run_length(study_plan(study, index), study.duration), CONTROL_PERIOD_S)
@@ -929,10 +929,10 @@ def run_study(
             cannot be loaded or a motion cannot be planned (:func:`prepare`).
     """
     if not isinstance(study, Study):
-        raise TypeError(f"study must be a shapeplan.robustness.Study, got {type(study).__name__}")
+        raise TypeError(f"study must be a shapeplan.loop.robustness.Study, got {type(study).__name__}")
     workers = usable_cores() if workers is None else _integer(
         workers, "workers", 1, MAX_WORKERS, f": this machine has {usable_cores()} usable cores; use --scheduler for more")
-    from .validation import positive_number
+    from ..validation import positive_number
 
     trial_timeout = positive_number(trial_timeout, "trial_timeout", "[s]")
     if trial_timeout > MAX_TRIAL_TIMEOUT_S:

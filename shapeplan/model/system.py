@@ -30,11 +30,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import InputError
+from ..errors import InputError
 from .model_info import ModelInfo
 from .threads import POOL_SIZE as _POOL_SIZE, rnea_threads
 
-__all__ = ["System", "Chart", "mass_derivatives_at"]
+__all__ = ["System", "Chart", "mass_derivatives_at", "require_system"]
 
 def mass_derivatives_at(model: pin.Model, data: pin.Data, qf: np.ndarray, D: np.ndarray, P: np.ndarray) -> np.ndarray:
     """∂(Pᵀ M P)/∂r at one configuration, shape (n, n, n), [k, i, j] = ∂M_ij/∂r_k.
@@ -223,7 +223,7 @@ class System:
         self.path = path
         #: The URDF text the model was built from (re-rooted when the file's root is a free body).
         self.urdf_xml = urdf_xml
-        #: What the loader did to the file (:class:`shapeplan.model_info.ModelInfo`).
+        #: What the loader did to the file (:class:`shapeplan.model.model_info.ModelInfo`).
         self.model_info = model_info if model_info is not None else ModelInfo()
         self.model = model
         self._data = model.createData()
@@ -244,7 +244,7 @@ class System:
         self.F[np.abs(self.F) < 1e-13 * max(1.0, np.abs(self.F).max(initial=0.0))] = 0.0
         self.output_link = output_link
         self._output_frame = output_frame
-        #: The upright equilibrium found by the loader (:class:`shapeplan.structure.Equilibrium`).
+        #: The upright equilibrium found by the loader (:class:`shapeplan.model.structure.Equilibrium`).
         self.equilibrium = equilibrium
         #: max ``|M|`` over the samples used to find the structure (scale of the tolerances).
         self.inertia_scale = inertia_scale
@@ -646,3 +646,11 @@ class System:
             f"System({self.name!r}, n={self.n}, m={self.m}, external={self.coordinates.external_names}, "
             f"shape={self.coordinates.shape_names})"
         )
+
+
+def require_system(system, function: str) -> None:
+    """InputError (``option="system"``) unless ``system`` is a :class:`~shapeplan.model.system.System`."""
+    if not isinstance(system, System):
+        hint = f"; load it first: {function}(shapeplan.load({system!r}), ...)" if isinstance(system, str) else ""
+        raise InputError(f"{function}() takes a System (shapeplan.load(...)) as its first argument, got "
+                         f"{type(system).__name__} {system!r}"[:300] + hint, option="system")

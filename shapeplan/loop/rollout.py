@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .record_file import load_record, save_record
+from ..planning.record_file import load_record, save_record
 
 __all__ = ["Rollout", "TRACKING_TOLERANCE_M", "VERDICTS", "verdict"]
 

@@ -1,4 +1,4 @@
-"""``load``: URDF (+ optional sidecar) -> :class:`~shapeplan.system.System`.
+"""``load``: URDF (+ optional sidecar) -> :class:`~shapeplan.model.system.System`.
 
 Order of authority for which joints are actuated:
 
@@ -26,9 +26,9 @@ from typing import Mapping, Sequence
 import numpy as np
 import pinocchio as pin
 
-from .description import Description, parse_urdf, read_description
-from .errors import ActuationError, InputError, ModelError, SpecError
+from ..errors import ActuationError, InputError, ModelError, SpecError
 from .contact import find_free_root, find_sliding_contact
+from .description import Description, parse_urdf, read_description
 from .ground import Rerooted, reroot
 from .joint_space import JointSpaceDynamics
 from .locking import drop_locked_actuation, lock_model, reduce_couplings, resolve_locks
@@ -160,7 +160,7 @@ def _actuation(
     """Input matrix over full joint velocities, shape (nv, m), input names and where each came from.
 
     On a re-rooted free root, the joints that drive the contact (a body-ball joint, the wheel
-    joints) become the ground model's inputs (:meth:`shapeplan.ground.Rerooted.drive_actuators`).
+    joints) become the ground model's inputs (:meth:`shapeplan.model.ground.Rerooted.drive_actuators`).
     """
 
     def idx_v(joint_name: str, origin: str) -> int:
@@ -232,7 +232,7 @@ def _actuation(
 
 def _stand_on_ground(description: Description, sidecar: Spec,
                      locked: dict) -> tuple[Description, Spec, Rerooted | None]:
-    """A free root re-rooted at its ground contact (:mod:`shapeplan.ground`); a world-rooted file as it is."""
+    """A free root re-rooted at its ground contact (:mod:`shapeplan.model.ground`); a world-rooted file as it is."""
     free = find_free_root(description) or find_sliding_contact(description, sidecar.ground)
     if free is None:
         if sidecar.ground is not None:
@@ -306,7 +306,7 @@ def load(
     seed: int = 0,
     lock: Mapping[str, float] | None = None,
 ) -> System:
-    """Load a robot as a :class:`~shapeplan.system.System`.
+    """Load a robot as a :class:`~shapeplan.model.system.System`.
 
     Two steps: prepare the description (read, sidecar, locks, the ground model) and build the
     System from it (actuation, structure, coordinates).
@@ -318,7 +318,7 @@ def load(
         seed: Seed of the samples used to find the structure.
         lock: Joints to hold still, ``{pattern: value}`` (fnmatch patterns on joint names,
             values in [rad] or [m]); entries override the sidecar's ``[lock]`` for the same
-            pattern. See :mod:`shapeplan.locking`.
+            pattern. See :mod:`shapeplan.model.locking`.
 
     Raises:
         ModelError: The file, a link, a joint, the sidecar or the actuation is unusable; the
@@ -339,14 +339,7 @@ def load(
     if not isinstance(target, (str, os.PathLike)):
         raise InputError(f"load() takes a robot name or a URDF path, got {type(target).__name__} {target!r}",
                          option="target")
-    system = _build_system(_prepare(target, spec, lock), actuated, seed)
-    # The verdicts the planners need are the model's: decided (and cached) with it, so that no
-    # plan pays for them; shapeplan.check reports them with the rest.
-    from .planners import planner_names
-    from .properties import property_verdicts, required_properties
-
-    property_verdicts(system, tuple(dict.fromkeys(pid for name in planner_names() for pid in required_properties(name))))
-    return system
+    return _build_system(_prepare(target, spec, lock), actuated, seed)
 
 
 def _prepare(target, spec, lock) -> _Prepared:

@@ -1,9 +1,9 @@
 """The dynamics in a model's independent coordinates ``r``, before the decoupling change of coordinates.
 
-The loader decides the structure (:mod:`shapeplan.structure`: the external/shape split, the
+The loader decides the structure (:mod:`shapeplan.model.structure`: the external/shape split, the
 upright equilibrium) on these: Pinocchio's inertia, gravity and their derivatives through the
 constant coupling ``v_full = Gc ṙ`` and the chart of the configuration space (continuous joints'
-cos/sin), one configuration at a time. The :class:`~shapeplan.system.System` built from the
+cos/sin), one configuration at a time. The :class:`~shapeplan.model.system.System` built from the
 result works in the decoupled coordinates ``q = T (r - r_eq)``, batched.
 """
 
@@ -50,7 +50,7 @@ class JointSpaceDynamics:
         return self.Gc.T @ np.array(dG).reshape(self.model.nv, self.model.nv) @ self._chart.tangent_map(u, self.Gc)
 
     def mass_derivatives(self, r: np.ndarray) -> np.ndarray:
-        """∂M/∂r, shape (n, n, n) indexed [k, i, j] (:func:`shapeplan.system.mass_derivatives_at`)."""
+        """∂M/∂r, shape (n, n, n) indexed [k, i, j] (:func:`shapeplan.model.system.mass_derivatives_at`)."""
         u = self.Gc @ r + self.offset
         return mass_derivatives_at(self.model, self._data, self._chart.single(u), self._chart.tangent_map(u, self.Gc),
                                    self.Gc)

@@ -1,7 +1,7 @@
 """Exact output tracking by stable inversion (the ``"exact"`` planner).
 
 Given the desired output acceleration ÿ_d(t), the shape trajectory must satisfy the
-output-form dynamic constraint (:mod:`shapeplan.dynamic_constraint`)
+output-form dynamic constraint (:mod:`shapeplan.model.output_form`)
 
     A(q_s) q̈_s + h_s(q_s, q̇_s) + B(q_s) ÿ_d(t) = 0,
 
@@ -35,9 +35,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy import fft as sfft  # numpy's pocketfft: scipy.fft is the same transform at 0.3 s more import
 
-from .dynamic_constraint import Linearization, inverse_batched
-from .errors import PlanningError
-from .system import System
+from ..errors import PlanningError
+from ..model.output_form import Linearization, inverse_batched
+from ..model.system import System
 from .trajectories import Trajectory
 
 __all__ = ["InversionResult", "solve_stable_inversion", "EPSILON"]
@@ -173,7 +173,7 @@ def _residual(system: System, desired: np.ndarray, q, dq, ddq) -> np.ndarray:
     """The constraint's residual ``B ÿ + A q̈_s + h_s`` at every sample, from one batched RNEA pass.
 
     It is the shape rows of the generalized forces along the state that follows the desired
-    output with shape ``q`` (:mod:`shapeplan.dynamic_constraint`): ``q̈_x`` from the output
+    output with shape ``q`` (:mod:`shapeplan.model.output_form`): ``q̈_x`` from the output
     and the shape, and the same for positions and velocities (which the shape rows do not
     depend on when properties (iv)–(v) hold, but which make a true state of the robot).
 
@@ -285,7 +285,7 @@ def solve_stable_inversion(
     Args:
         system: The system (decoupled coordinates).
         trajectory: Desired output, dim m.
-        lin: Linearisation at the origin (:func:`~shapeplan.dynamic_constraint.linearize`).
+        lin: Linearisation at the origin (:func:`~shapeplan.model.output_form.linearize`).
         dt: Output sample period [s].
         tol: Stop when the estimated distance from the solution is below this [rad]
             (:func:`remaining_error`).

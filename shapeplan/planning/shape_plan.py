@@ -9,9 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
 from .record_file import load_record, save_record
 
-__all__ = ["ShapePlan", "PlanStatus", "saved_motion"]
+__all__ = ["ShapePlan", "PlanStatus", "saved_motion", "require_plan"]
 
 _ARRAYS = ("t", "q_s", "dq_s", "ddq_s", "q_x", "dq_x", "ddq_x", "y_desired", "dy_desired", "y_planned", "y_internal", "tau", "K")
 
@@ -154,11 +155,16 @@ def saved_motion(path) -> str:
     """
     import json
 
-    from .errors import InputError
-
     try:
         with np.load(path, allow_pickle=False) as data:
             return str(json.loads(str(data["meta"]))["motion"])
     except (OSError, ValueError, KeyError) as exc:
         raise InputError(f"{path} is not a saved plan ({type(exc).__name__}: {exc}); save one with `shapeplan plan "
                          "... --out FILE.npz`", option="plan") from None
+
+
+def require_plan(plan, function: str) -> None:
+    """InputError (``option="plan"``) unless ``plan`` is a :class:`~shapeplan.planning.shape_plan.ShapePlan`."""
+    if not isinstance(plan, ShapePlan):
+        raise InputError(f"{function}() takes a ShapePlan (shapeplan.plan(system, trajectory), or ShapePlan.load(path)) "
+                         f"as its plan, got {type(plan).__name__}", option="plan")

@@ -16,7 +16,7 @@ __all__ = ["robots_dir", "bundled_robots", "bundled_urdf", "erd_robots_dir", "er
 
 def robots_dir() -> Path:
     """Folder holding the bundled robots (wheel layout first, then checkout layout)."""
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parents[1]  # the package: shapeplan/model/robots.py
     for candidate in (here / "_robots", here.parent / "robots"):
         if candidate.is_dir():
             return candidate
@@ -82,7 +82,7 @@ def erd_urdf(name: str) -> Path:
     """
     import difflib
 
-    from .errors import ModelError
+    from ..errors import ModelError
 
     robots = erd_robots()
     if not robots:

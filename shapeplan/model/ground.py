@@ -1,4 +1,4 @@
-"""A free root stands on the ground: the URDF re-rooted at its contact (found by :mod:`shapeplan.contact`).
+"""A free root stands on the ground: the URDF re-rooted at its contact (found by :mod:`shapeplan.model.contact`).
 
 shapeplan plans on a world-rooted tree, so :func:`reroot` writes one:
 
@@ -23,7 +23,7 @@ on the ground the robot closes a loop through them, and one error names them all
 are welds past the reference pose: a wheel behind a locked gearbox joint turns on the motor
 joint above it. Wheels on ``revolute`` joints are written continuous (rolling turns them past
 any limit), and what a CAD export's rounding leaves on a wheel or ball is put back on its axis
-(:mod:`shapeplan.cad_offsets`). Every link, visual and collision of the file is kept as
+(:mod:`shapeplan.model.cad_offsets`). Every link, visual and collision of the file is kept as
 written; only the joints between world, body and contact change: the generated joints end in
 massless frames at the contact centre, and the file's links hang from them by fixed joints. The
 re-rooted text then goes through the ordinary loading pipeline.
@@ -39,6 +39,7 @@ from typing import Iterable, Mapping
 import numpy as np
 import pinocchio as pin
 
+from ..errors import ModelError, SpecError
 from .cad_offsets import fmt as _fmt, inertia_about_axis, isotropic_ball, links_fixed_below, mass_on_axis, \
     snap_axes
 from .contact import (  # the free root and its contact, found there
@@ -47,7 +48,6 @@ from .contact import (  # the free root and its contact, found there
     find_free_root, find_sliding_contact, wheel_like,
 )
 from .description import Description
-from .errors import ModelError, SpecError
 from .model_info import GroundContact
 from .spec import Actuator, Coupling, GroundSpec
 
@@ -66,7 +66,7 @@ class Rerooted:
         xml: World-rooted URDF text (every link, visual and collision of the file kept).
         couplings: The rolling couplings (one leader for a ball, two for a wheel joint).
         output_link: The contact body's centre (ball centre, axle centre).
-        contact: The ground contact, for :class:`~shapeplan.model_info.ModelInfo`.
+        contact: The ground contact, for :class:`~shapeplan.model.model_info.ModelInfo`.
         warnings: One line for each modelling decision a user should know.
         drive_joints: Joints of the file that are motors only through the ground model (the
             body-ball joint, the wheel joints); see :meth:`drive_actuators`.
@@ -131,7 +131,7 @@ class _Writer:
         self.created: list[ET.Element] = []
         if len(tree):
             tree[-1].tail = "\n  "
-        self.tree.append(ET.Comment(" the ground model: world -> contact centre -> body (shapeplan.ground) "))
+        self.tree.append(ET.Comment(" the ground model: world -> contact centre -> body (shapeplan.model.ground) "))
         self.created.append(self.tree[-1])
 
     def finish(self) -> None:
@@ -550,7 +550,7 @@ def _wheel_mass_on_axle(tree: ET.Element, description, contact: _Contact, placem
                         a: np.ndarray, r: float, warnings: list[str]) -> None:
     """Each wheel's joint axis onto the axle ``a``, its COM onto that axis and its inertia symmetric about it.
 
-    See :mod:`shapeplan.cad_offsets`: what an exporter's rounding leaves would otherwise make the
+    See :mod:`shapeplan.model.cad_offsets`: what an exporter's rounding leaves would otherwise make the
     inertia change with the wheel angle, so with the ground position.
     """
     wheels = {}

@@ -11,7 +11,7 @@ Resolution rules (:func:`resolve_locks`):
 - every pattern must match at least one lockable joint (1-DoF or spherical), else the error
   names the pattern and lists the movable joints; a spherical joint ``J`` is locked whole
   (each of its three angles at the value) or by its axes ``J_x``, ``J_y``, ``J_z`` (the
-  revolute joints it is modelled by, see :mod:`shapeplan.description`);
+  revolute joints it is modelled by, see :mod:`shapeplan.model.description`);
 - an exact joint name beats a wildcard pattern; two wildcards giving one joint different
   values are an error (the result would depend on their order);
 - a value must be finite and inside the joint's ``<limit lower upper>`` when it has one;
@@ -28,7 +28,7 @@ import fnmatch
 import math
 from typing import Iterable, Mapping
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["LOCKABLE_TYPES", "parse_lock_options", "resolve_locks", "reduce_couplings", "lock_model",
            "model_joint_names", "drop_locked_actuation"]
@@ -79,10 +79,10 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
     """Patterns -> the joints they lock and the value each is held at.
 
     Args:
-        description: A :class:`~shapeplan.description.Description`.
+        description: A :class:`~shapeplan.model.description.Description`.
         patterns: ``{pattern: value}``; fnmatch patterns on joint names, values in [rad] or [m].
         couplings: Resolved couplings ``{joint: ({leader: multiplier}, offset)}`` as returned by
-            :func:`shapeplan.spec.resolve_couplings`; by default the URDF's ``<mimic>`` elements
+            :func:`shapeplan.model.spec.resolve_couplings`; by default the URDF's ``<mimic>`` elements
             (each following its one leader).
         option: The option or table named in messages (``"--lock"``, ``"[lock]"``, ``"lock"``).
 
@@ -202,7 +202,7 @@ def reduce_couplings(couplings: Mapping, locked: Mapping[str, float]) -> dict:
 
 def model_joint_names(model, name: str) -> list[str]:
     """The Pinocchio joints that stand for URDF joint ``name``: itself, or ``name_x/_y/_z`` for a
-    spherical joint (see :mod:`shapeplan.description`); ``[]`` when the model has none."""
+    spherical joint (see :mod:`shapeplan.model.description`); ``[]`` when the model has none."""
     if model.existJointName(name):
         return [name]
     return [f"{name}_{axis}" for axis in "xyz" if model.existJointName(f"{name}_{axis}")]

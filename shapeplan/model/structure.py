@@ -36,7 +36,7 @@ def split_external_shape(
     Args:
         mass: ``r`` (n,) -> M (n, n).
         mass_derivatives: ``r`` (n,) -> ∂M/∂r (n, n, n) indexed [k, i, j] (analytic, from
-            Pinocchio's RNEA derivatives: :func:`shapeplan.system.mass_derivatives_at`).
+            Pinocchio's RNEA derivatives: :func:`shapeplan.model.system.mass_derivatives_at`).
         samples: Configurations to test, shape (S, n). ∂M/∂r_k ≡ 0 on an open set means
             everywhere for these analytic functions, so any spread of samples will do.
 

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["rnea_threads", "POOL_SIZE"]
 

@@ -46,8 +46,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
-from .errors import PlanningError
-from .system import System
+from ..errors import PlanningError
+from ..model.system import System
 
 __all__ = ["LinearModel", "linear_model", "BalancingController", "TrackingController", "DisturbanceObserver",
            "design_controllers"]
@@ -265,7 +265,7 @@ def design_controllers(
         rate_scale: Acceptable lean rate [rad/s].
         speed_scale: Acceptable output speed error [m/s].
     """
-    from .dynamic_constraint import check_output, output_linearization
+    from ..model.output_form import check_output, output_linearization
 
     check_output(system)
     lin = linear_model(system)

@@ -16,7 +16,7 @@ ends the run and is reported.
 
 Inputs saturate at the URDF's effort limits by default (``System.effort_limits``), as a real
 motor does; the rollout reports how long each input saturated and its peak demand. The
-tracking loop's disturbance estimate (:class:`~shapeplan.control.DisturbanceObserver`) is fed
+tracking loop's disturbance estimate (:class:`~shapeplan.loop.control.DisturbanceObserver`) is fed
 the torques actually applied, so saturation does not wind it up.
 """
 
@@ -31,13 +31,13 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
+from ..errors import InputError
+from ..formatting import quantity
+from ..model.system import System, require_system
+from ..planning.shape_plan import ShapePlan, require_plan
+from ..validation import positive_number, simulation_steps, validate_pushes, validate_simulation_inputs
 from .control import BalancingController, TrackingController, design_controllers
-from .errors import InputError
-from .formatting import quantity
 from .rollout import TRACKING_TOLERANCE_M, Rollout, verdict
-from .shape_plan import ShapePlan
-from .system import System
-from .validation import positive_number, require_plan, require_system, simulation_steps, validate_pushes, validate_simulation_inputs
 
 __all__ = ["Push", "Plant", "simulate", "STARTS"]
 
@@ -598,7 +598,7 @@ def simulate(
         fall_lean: Lean [rad] past which the robot has fallen.
         max_compensation: Limit on the tracking loop's lean compensation [rad].
         seed: Seed of the sensor noise.
-        controllers: Pre-designed controllers (default: :func:`~shapeplan.control.design_controllers`).
+        controllers: Pre-designed controllers (default: :func:`~shapeplan.loop.control.design_controllers`).
         tolerance: Largest error over the judged window [m] for the run to count as ``tracked``
             (:attr:`Rollout.verdict`).
 
@@ -671,7 +671,7 @@ def _rollout(system: System, plan: ShapePlan, start: str, duration: float, contr
     """The Rollout of a run: its records (one row per period) and what is computed from them.
 
     The judged window is the last lap of a periodic motion run for at least a lap, else the
-    last 20 % of the run; the verdict (:func:`shapeplan.rollout.verdict`) reads its largest error.
+    last 20 % of the run; the verdict (:func:`shapeplan.loop.rollout.verdict`) reads its largest error.
     """
     nx = system.n_x
     Y = Q @ system.C.T + system.y0

@@ -1,7 +1,7 @@
 """Playback of a plan or a rollout in meshcat: one self-contained HTML file, or a live viewer.
 
-A *motion record* is a :class:`~shapeplan.shape_plan.ShapePlan` or a
-:class:`~shapeplan.rollout.Rollout`; every function here takes either, for any robot that
+A *motion record* is a :class:`~shapeplan.planning.shape_plan.ShapePlan` or a
+:class:`~shapeplan.loop.rollout.Rollout`; every function here takes either, for any robot that
 :func:`shapeplan.load` accepts. The scene holds
 
 * the robot's visual geometry (``<robot>/visuals/<link>_<k>`` for the k-th ``<visual>`` of a
@@ -20,9 +20,9 @@ A ball that rolls on the floor (a ballbot's) turns as rolling without slip turns
 ``ẑ × v``: joint angles cannot hold that orientation, since rolling is not integrable.
 
 meshcat (a dependency of shapeplan), and trimesh and yourdfpy (for meshes) are imported
-only when a function here is called, so ``import shapeplan.visualize`` costs nothing.
+only when a function here is called, so ``import shapeplan.view.visualize`` costs nothing.
 
-    >>> from shapeplan.visualize import write_html
+    >>> from shapeplan.view.visualize import write_html
     >>> write_html(system, p, "playback.html")     # doctest: +SKIP
 """
 
@@ -44,10 +44,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import InputError, ModelError
-from .rollout import Rollout
-from .shape_plan import ShapePlan
-from .system import System
+from ..errors import InputError, ModelError
+from ..loop.rollout import Rollout
+from ..model.system import System
+from ..planning.shape_plan import ShapePlan
 
 __all__ = ["playback_html", "write_html", "serve", "MeshWarning", "DESIRED_Z", "TRACE_Z", "MAX_FPS"]
 
@@ -104,7 +104,7 @@ def _meshcat():
             import meshcat.geometry  # noqa: F401
     except ImportError as exc:
         raise ImportError(
-            "shapeplan.visualize needs meshcat, which is not installed; install it with: pip install 'meshcat>=0.3.2'"
+            "shapeplan.view.visualize needs meshcat, which is not installed; install it with: pip install 'meshcat>=0.3.2'"
         ) from exc
     return meshcat
 
@@ -115,8 +115,8 @@ def _record_arrays(system, record, fps) -> tuple[np.ndarray, np.ndarray, np.ndar
         raise TypeError(f"system must be a shapeplan System (from shapeplan.load), got {type(system).__name__}")
     if not isinstance(record, (ShapePlan, Rollout)):
         raise TypeError(
-            "record must be a ShapePlan (from shapeplan.planner.plan) or a Rollout "
-            f"(from shapeplan.simulation.simulate), got {type(record).__name__}"
+            "record must be a ShapePlan (from shapeplan.planning.planner.plan) or a Rollout "
+            f"(from shapeplan.loop.simulation.simulate), got {type(record).__name__}"
         )
     kind = type(record).__name__
     if record.robot != system.name:
@@ -776,7 +776,7 @@ def playback_html(system: System, record: ShapePlan | Rollout, *, fps: float = 3
 
     Args:
         system: The robot (from :func:`shapeplan.load`); its URDF gives the visual geometry.
-        record: A :class:`~shapeplan.shape_plan.ShapePlan` or a :class:`~shapeplan.rollout.Rollout`
+        record: A :class:`~shapeplan.planning.shape_plan.ShapePlan` or a :class:`~shapeplan.loop.rollout.Rollout`
             of that robot. A rollout that ends in a non-finite state plays up to its last finite one.
         fps: Frames per second of the animation [1/s], in (0, ``MAX_FPS``]; frames are
             resampled from the record's time grid, one second of motion per second of playback.

@@ -1,7 +1,7 @@
-"""Figures of a :class:`~shapeplan.shape_plan.ShapePlan`, in the style of the paper's figures 2–9.
+"""Figures of a :class:`~shapeplan.planning.shape_plan.ShapePlan`, in the style of the paper's figures 2–9.
 
 matplotlib is optional (``pip install 'shapeplan[plot]'``) and imported only when a function
-here is called, so ``import shapeplan.plots`` costs nothing. No function chooses a backend:
+here is called, so ``import shapeplan.view.plots`` costs nothing. No function chooses a backend:
 figures are made with :mod:`matplotlib.pyplot`, which uses whatever backend the caller has
 (a script that only saves files may call ``matplotlib.use("Agg")`` first).
 
@@ -9,7 +9,7 @@ Conventions, as in the paper: desired dashed, planned solid. When the plan's tim
 extends beyond the motion window ``[0, duration]`` (pre- and post-actuation of the
 ``exact`` method) the time outside it is shaded lightly.
 
-    >>> from shapeplan.plots import plot_plan, save_figure
+    >>> from shapeplan.view.plots import plot_plan, save_figure
     >>> save_figure(plot_plan(p, system), "plan.png")  # doctest: +SKIP
 """
 
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .shape_plan import ShapePlan
+from ..planning.shape_plan import ShapePlan
 
 __all__ = ["plot_xy", "plot_shape", "plot_error", "plot_plan", "plot_rollout", "save_figure", "DPI"]
 
@@ -40,14 +40,14 @@ def _pyplot():
         import matplotlib.pyplot as plt
     except ImportError as exc:
         raise ImportError(
-            "shapeplan.plots needs matplotlib, which is not installed; install it with: pip install 'shapeplan[plot]'"
+            "shapeplan.view.plots needs matplotlib, which is not installed; install it with: pip install 'shapeplan[plot]'"
         ) from exc
     return plt
 
 
 def _check_plan(plan) -> ShapePlan:
     if not isinstance(plan, ShapePlan):
-        raise TypeError(f"expected a shapeplan ShapePlan (from shapeplan.planner.plan), got {type(plan).__name__}")
+        raise TypeError(f"expected a shapeplan ShapePlan (from shapeplan.planning.planner.plan), got {type(plan).__name__}")
     return plan
 
 
@@ -155,7 +155,7 @@ def plot_shape(plan: ShapePlan, system=None, ax=None):
 
     Args:
         plan: The plan to draw.
-        system: The :class:`~shapeplan.system.System` planned for; its shape joint names
+        system: The :class:`~shapeplan.model.system.System` planned for; its shape joint names
             label the lines (``None``: ``q_s[i]``).
         ax: Axes to draw into; ``None`` makes a new figure.
 
@@ -245,7 +245,7 @@ def plot_rollout(rollout, system=None):
     """A closed-loop run in the style of the seed's Fig. 11: desired vs actual output, lean, error.
 
     Args:
-        rollout: A :class:`~shapeplan.rollout.Rollout` (from :func:`shapeplan.simulation.simulate`).
+        rollout: A :class:`~shapeplan.loop.rollout.Rollout` (from :func:`shapeplan.loop.simulation.simulate`).
         system: The system simulated, for the shape joint names (optional).
 
     Pushes are marked where they land: a dotted vertical line at each push time on the

@@ -4,7 +4,7 @@ Published URDFs of balancing robots are rooted at the body (``base_link``, with 
 ``world`` link; or ``world`` -floating-> body): the simulator gives the body six free DoF and
 the ground holds it up. :func:`find_free_root` finds that body (and :func:`find_sliding_contact`
 a world-rooted ball or wheel that only slides, its rolling hand-coded elsewhere); the contact
-found here is what :mod:`shapeplan.ground` re-roots the file at.
+found here is what :mod:`shapeplan.model.ground` re-roots the file at.
 
 The contact is the collision geometry lowest at the reference pose, which has every joint at 0
 (or at its locked value) and the root where the file (or its floating joint) puts it, with
@@ -36,10 +36,10 @@ from typing import Mapping
 import numpy as np
 import pinocchio as pin
 
+from ..errors import ModelError, SpecError
+from ..formatting import listing
 from .cad_offsets import links_fixed_below
 from .description import Description
-from .errors import ModelError, SpecError
-from .formatting import listing
 from .spec import SPEC_SUFFIX, GroundSpec
 
 __all__ = ["FreeRoot", "find_free_root", "find_sliding_contact", "wheel_like", "installed"]

@@ -37,7 +37,7 @@ without a warning: urdfdom would drop those visuals, and colours change no dynam
 What leaves the model ambiguous (a duplicate joint name, a missing parent, a loop) is an
 error naming the culprit.
 
-The dataclasses below are the contract between parsing and :mod:`shapeplan.system`.
+The dataclasses below are the contract between parsing and :mod:`shapeplan.model.system`.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ from xml.parsers import expat
 
 import numpy as np
 
-from .errors import ModelError
+from ..errors import ModelError
 
 __all__ = [
     "Inertial",
@@ -446,7 +446,7 @@ def _say_joint_dynamics(root: ET.Element, r: _Reader) -> None:
         if any(v != 0 for v in values.values()):
             named.append(f"'{el.get('name')}'")
     if named:
-        from .formatting import listing
+        from ..formatting import listing
 
         r.warnings.append(f"joint(s) {listing(named)}: <dynamics damping friction> ignored: neither the planner nor "
                           "the simulator models joint damping or friction (a motor's friction shows as model error, "

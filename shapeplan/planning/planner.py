@@ -3,8 +3,8 @@
 Methods:
 
 * ``"exact"`` (default): exact output tracking by stable inversion
-  (:mod:`shapeplan.inversion`), with pre- and post-actuation.
-* ``"paper"``: the paper's constant-map planner (:mod:`shapeplan.paper_method`).
+  (:mod:`shapeplan.planning.inversion`), with pre- and post-actuation.
+* ``"paper"``: the paper's constant-map planner (:mod:`shapeplan.planning.paper_method`).
 
 Every plan is judged the same way (:func:`evaluate_output`): the planned shape, with its
 *true* time derivatives, is put through the dynamic constraint (eq. 18), the output
@@ -22,25 +22,24 @@ from functools import lru_cache
 
 import numpy as np
 
-from .dynamic_constraint import (
+from ..errors import InputError, PlanningError, PropertyError, TrajectoryError
+from ..formatting import quantity
+from ..model.output_form import (
     check_output,
-    prepare_integration,
     external_from_output,
-    integrate_twice,
     output_constraint,
     output_linearization,
     solve_batched,
 )
-from .errors import InputError, PlanningError, PropertyError, TrajectoryError
-from .formatting import quantity
+from ..model.system import System, require_system
+from ..planners import get_planner, solver_of
+from ..properties import property_verdicts, required_properties
+from ..validation import validate_plan_inputs
+from .integration import integrate_twice, prepare_integration
 from .inversion import solve_stable_inversion
 from .paper_method import fit_paper_maps
-from .planners import get_planner, solver_of
-from .properties import property_verdicts, required_properties
 from .shape_plan import PlanStatus, ShapePlan
-from .system import System
 from .trajectories import Trajectory
-from .validation import require_system, validate_plan_inputs
 
 __all__ = ["plan", "evaluate_output", "require_properties", "check_saved_plan", "plan_fingerprint", "solve_exact",
            "solve_paper", "PlannerResult", "PlanStatus", "InitialStateWarning"]
@@ -154,7 +153,7 @@ def plan_fingerprint(system: System) -> dict:
 
 
 def check_saved_plan(system: System, saved, path=None):
-    """``saved`` (a :class:`~shapeplan.shape_plan.ShapePlan`) if it was planned for ``system``; else InputError.
+    """``saved`` (a :class:`~shapeplan.planning.shape_plan.ShapePlan`) if it was planned for ``system``; else InputError.
 
     The plan must name the same coordinates and inputs, and the robot's inertia matrix and
     gravity at the origin must match the ones it was planned on to 1e-9 (relative).
@@ -162,7 +161,7 @@ def check_saved_plan(system: System, saved, path=None):
     Raises:
         InputError: The plan is for another robot, or another loading of it (``option="plan"``).
     """
-    from .errors import InputError
+    from ..errors import InputError
 
     where = f"{path}: " if path is not None else ""
     stored = (saved.extra or {}).get("system")
@@ -199,7 +198,7 @@ def require_properties(system: System, method: str) -> None:
 def _fit_trajectory(system: System, trajectory: Trajectory) -> Trajectory:
     p = system.C.shape[0]
     if not isinstance(trajectory, Trajectory):
-        raise InputError(f"trajectory must be a shapeplan.trajectories.Trajectory (e.g. paper_motion('line') or "
+        raise InputError(f"trajectory must be a shapeplan.planning.trajectories.Trajectory (e.g. paper_motion('line') or "
                          f"NonicSpline(points)), got {type(trajectory).__name__}", option="trajectory")
     if trajectory.dim == p:
         return trajectory
@@ -242,8 +241,8 @@ class PlannerResult:
         code: The solver's own status code.
         message: The solver's message.
         iterations: Chord iterations (exact) or coefficient passes / evaluations (paper).
-        raw: The solver's own result (:class:`~shapeplan.inversion.InversionResult` or
-            :class:`~shapeplan.paper_method.PaperFit`).
+        raw: The solver's own result (:class:`~shapeplan.planning.inversion.InversionResult` or
+            :class:`~shapeplan.planning.paper_method.PaperFit`).
     """
 
     t: np.ndarray

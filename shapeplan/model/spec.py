@@ -52,8 +52,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Mapping
 
+from ..errors import InputError, ModelError, SpecError
 from .description import ONE_DOF_TYPES, Description
-from .errors import InputError, ModelError, SpecError
 from .locking import resolve_locks
 
 __all__ = ["Coupling", "Actuator", "GroundSpec", "Spec", "find_spec", "load_spec", "resolve_couplings", "SPEC_SUFFIX"]
@@ -127,7 +127,7 @@ class Spec:
     actuators: tuple[Actuator, ...] = field(default=())
     #: ``[ground]``: the contact of a free-root URDF, or ``None`` (found from the collisions).
     ground: GroundSpec | None = None
-    #: ``[lock]``: joint-name pattern -> value held [rad] or [m] (see :mod:`shapeplan.locking`).
+    #: ``[lock]``: joint-name pattern -> value held [rad] or [m] (see :mod:`shapeplan.model.locking`).
     locks: dict[str, float] = field(default_factory=dict)
 
 
@@ -415,7 +415,7 @@ def resolve_couplings(description: Description, spec: Spec | None = None) -> dic
         SpecError: A joint is coupled twice (including mimic plus coupling), or names an
             unknown joint, or the couplings form a cycle (the message names the joints).
         ModelError: A cycle made of ``<mimic>`` elements alone (only for a ``Description``
-            not made by :func:`~shapeplan.description.parse_urdf`, which rejects it).
+            not made by :func:`~shapeplan.model.description.parse_urdf`, which rejects it).
     """
     path = spec.path if spec is not None else None
     edges: dict[str, tuple[dict[str, float], float, bool]] = {}  # joint -> (leaders, offset, from_sidecar)

@@ -33,10 +33,10 @@ from typing import Any, Callable
 import numpy as np
 import pinocchio as pin
 
-from .dynamic_constraint import output_linearization
-from .planners import BASE_PROPERTIES, get_planner, needed_by
-from .formatting import plural, quantity
-from .system import System
+from ..formatting import plural, quantity
+from ..model.output_form import output_linearization
+from ..model.system import System
+from ..planners import BASE_PROPERTIES, get_planner, needed_by
 
 __all__ = [
     "PropertyResult",
@@ -625,7 +625,7 @@ def _com_height_above_output(system: System) -> float:
 def _hyperbolic(nb: Neighbourhood) -> PropertyResult:
     """Zero-dynamics rates λ of the output-form constraint at the origin (the stable inversion's).
 
-    The rates are ``sqrt(eig(−A0⁻¹ G0))`` of :func:`shapeplan.dynamic_constraint.output_linearization`
+    The rates are ``sqrt(eig(−A0⁻¹ G0))`` of :func:`shapeplan.model.output_form.output_linearization`
     (signed: negative when the eigenvalue is, i.e. an oscillation); the exact planner needs
     them all real and positive. The evidence adds the height of the shape-moved bodies'
     centre of mass above the output link.
@@ -720,7 +720,7 @@ def check(system: System, *, samples: int = _SAMPLES, radius: float = _RADIUS, s
             [rad] or [m]; external variables are sampled over ±1.
         seed: Seed of the neighbourhood samples.
     """
-    from .validation import require_system
+    from ..model.system import require_system
 
     require_system(system, "check")
     return _report(_decide(Neighbourhood(system, samples, radius, seed), PROPERTY_IDS))

@@ -1,0 +1,9 @@
+"""The closed-loop floor: a plan run by controllers on the full dynamics.
+
+Owns the controllers (:mod:`.control`), the simulated plant (:mod:`.plant`), simulation
+(:mod:`.simulation`), its result :class:`~.rollout.Rollout`, and Monte Carlo studies
+(:mod:`.robustness`).
+
+May import: the floors below it (:mod:`shapeplan.model`, :mod:`shapeplan.properties`,
+:mod:`shapeplan.planning`) and the shared modules at the top. Nothing above it (view, cli).
+"""
