@@ -556,7 +556,8 @@ def _cmd_robustness(args) -> int:
 
     from .errors import PlanningError, PropertyError
     from .model.locking import parse_lock_options
-    from .loop.robustness import MOTIONS, ProgressBar, Study, loaded, plot_study, run_study, summarize, summary_lines
+    from .loop.robustness import MOTIONS, ProgressBar, Study, loaded, run_study, summarize, summary_lines
+    from .view.study_plots import plot_study
 
     study = Study(args.target, trials=args.trials, seed=args.seed, motions=tuple(args.motion or MOTIONS),
                   mismatch=args.mismatch, noise=args.noise, push_max=args.push_max, duration=args.duration,

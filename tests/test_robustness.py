@@ -12,8 +12,10 @@ import pytest
 
 import shapeplan
 from shapeplan.loop import robustness
+from shapeplan.loop.robustness import engines
 from shapeplan.cli import main
 from shapeplan.planning.trajectories import paper_motion
+from shapeplan.view.study_plots import plot_study
 from shapeplan.loop.robustness import (
     PUSH_MIN_FRACTION,
     SUCCESS_ERROR_M,
@@ -248,7 +250,7 @@ def test_an_existing_study_file_is_not_overwritten(tmp_path, capsys):
     (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),  # nothing listens there
 ])
 def test_bad_input_exits_2_naming_the_option(tmp_path, capsys, monkeypatch, extra, flag):
-    monkeypatch.setattr(robustness, "CONNECT_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(engines, "CONNECT_TIMEOUT_S", 1.0)
     out = tmp_path / "study.jsonl"
     assert main([*CLI, *extra, "--out", str(out)]) == 2
     err = capsys.readouterr().err
@@ -304,7 +306,7 @@ def test_figure_shows_success_rate_against_model_error(tmp_path):
     records = [line(0, tail=0.001, mismatch=(0.1, 0, 0)), line(1, tail=0.002, mismatch=(0, -0.1, 0)),
                line(2, fall="lean", mismatch=(0, 0, 0.1)), line(3, tail=0.05, mismatch=(0.2, 0, 0)),
                line(4, error="worker-died", mismatch=(0.2, 0, 0))]
-    fig = robustness.plot_study(records, bins=2)
+    fig = plot_study(records, bins=2)
     heights = [bar.get_height() for bar in fig.axes[0].patches]
     assert heights == pytest.approx([100 * 2 / 3, 0.0], abs=1e-9)
     from shapeplan.view.plots import save_figure

@@ -1,0 +1,123 @@
+"""Monte Carlo robustness studies: a robot's closed loop under drawn model error, noise and pushes.
+
+A study (:class:`~.study.Study`) is ``trials`` independent trials of one robot. Trial ``i`` runs the
+paper motion ``motions[i % len(motions)]``; it plans the motion on the nominal model (once per
+motion in each worker process, then reused), and simulates it with
+:func:`~shapeplan.loop.simulation.simulate` on a plant that differs from what the controllers believe,
+with three disturbances drawn at once from the trial's own seed:
+
+- **model error**: three independent relative errors, uniform in ``[-mismatch, mismatch]``, on the
+  plant's masses, rotational inertias and COM offsets (``simulate(..., mismatch=(mass, inertia, com))``);
+- **sensor noise**: standard deviation uniform in ``[0, noise]`` [rad or m] on every measured
+  coordinate (velocities get 10x, ``simulate``'s convention);
+- **one push**: a horizontal impulse at the body's centre of mass, magnitude uniform in
+  ``[PUSH_MIN_FRACTION * push_max, push_max]`` [m/s] x the robot's total mass [N s], direction
+  uniform in the ground plane (a random sign for planar robots), at a time uniform in the push
+  window (:func:`~.study.push_window`): inside the motion and at least :data:`~.study.PUSH_RECOVERY_S` before the
+  window that ``tail_max_error_m`` measures, so that window judges the recovery.
+
+Periodic motions run :data:`~.study.LAPS` laps (``tail_max_error_m`` is then the last lap); the others run
+the whole plan with pre- and post-actuation. A trial succeeds when the robot stays balanced and
+``tail_max_error_m`` <= the study's tolerance (:data:`~.study.SUCCESS_ERROR_M` unless given): the verdict
+"tracked" of :func:`shapeplan.loop.rollout.verdict`, as ``simulate`` gives it. These are the definitions of
+``benchmarks/robustness.py``, so its numbers and a study's are comparable.
+
+Trial ``i`` of seed ``S`` draws from ``numpy.random.SeedSequence(S, spawn_key=(i,))`` (the ``i``-th
+child of ``SeedSequence(S).spawn``): it is the same trial whatever the number of trials, the worker
+count or the engine. Each finished trial is one JSON line (:func:`~.trials.run_trial`), appended and flushed
+as it completes, so an interrupted study loses only the trials in flight and ``resume`` continues it.
+
+Two engines run the trials: worker processes on this machine (the default, one
+:class:`concurrent.futures.ProcessPoolExecutor` of one process per worker, so that a worker that
+dies or hangs costs only its own trial), or an existing Dask cluster (``scheduler="tcp://HOST:PORT"``;
+``pip install 'shapeplan[dask]'``; its workers must be able to import shapeplan and read the robot).
+A worker that dies, or a trial still running after ``trial_timeout``, becomes an error line and the
+study goes on.
+
+The package, one module per concept (each imports only those above it in this list):
+
+- :mod:`.study`: the study, its robot and the draws of each trial;
+- :mod:`.nominal`: the nominal robot, its controllers and its plans, made once per process;
+- :mod:`.trials`: one trial and its JSON line;
+- :mod:`.engines`: worker processes on this machine, and a Dask cluster;
+- :mod:`.records`: the study file, read back and reopened to resume;
+- :mod:`.run`: :func:`~.run.run_study`, the trials a study file lacks, on an engine;
+- :mod:`.summary`: what a study found; :mod:`.progress`: a progress bar on a terminal.
+
+Its figure is :func:`shapeplan.view.study_plots.plot_study`, on the view floor.
+
+    >>> from shapeplan.loop.robustness import Study, run_study, summarize
+    >>> records = run_study(Study("ballbot", trials=200, seed=0), "ballbot.jsonl")  # doctest: +SKIP
+    >>> summarize(records)["success_rate"]  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from .engines import NO_WORKER_S, usable_cores
+from .nominal import Nominal, loaded, nominal, nominal_plan, prepare, study_plan
+from .progress import ProgressBar
+from .records import read_records
+from .run import MAX_TRIAL_TIMEOUT_S, MAX_WORKERS, TRIAL_TIMEOUT_S, run_study
+from .study import (
+    CONTROL_PERIOD_S,
+    LAPS,
+    MAX_TRIALS,
+    MISMATCH,
+    MOTIONS,
+    NOISE_MAX,
+    PUSH_MAX,
+    PUSH_MIN_FRACTION,
+    PUSH_RECOVERY_S,
+    SUCCESS_ERROR_M,
+    RobotSource,
+    Study,
+    TrialInputs,
+    draw,
+    push_window,
+    run_length,
+    trial_rng,
+)
+from .summary import summarize, summary_lines
+from .trials import ERROR_KINDS, FALL_CAUSES, INFRASTRUCTURE_KINDS, error_record, is_infrastructure, run_trial
+
+__all__ = [
+    "MOTIONS",
+    "MISMATCH",
+    "NOISE_MAX",
+    "PUSH_MAX",
+    "PUSH_MIN_FRACTION",
+    "PUSH_RECOVERY_S",
+    "LAPS",
+    "SUCCESS_ERROR_M",
+    "TRIAL_TIMEOUT_S",
+    "CONTROL_PERIOD_S",
+    "MAX_TRIALS",
+    "MAX_WORKERS",
+    "MAX_TRIAL_TIMEOUT_S",
+    "FALL_CAUSES",
+    "ERROR_KINDS",
+    "INFRASTRUCTURE_KINDS",
+    "NO_WORKER_S",
+    "is_infrastructure",
+    "Study",
+    "TrialInputs",
+    "Nominal",
+    "RobotSource",
+    "loaded",
+    "nominal",
+    "study_plan",
+    "nominal_plan",
+    "prepare",
+    "error_record",
+    "draw",
+    "trial_rng",
+    "run_length",
+    "push_window",
+    "run_trial",
+    "run_study",
+    "read_records",
+    "summarize",
+    "summary_lines",
+    "usable_cores",
+    "ProgressBar",
+]
