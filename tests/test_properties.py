@@ -51,7 +51,7 @@ def test_every_bundled_robot_passes_every_property(name):
 def test_inertia_derivatives_from_christoffel_symbols_are_pinocchios(name):
     # the checker's dM/dq (one batched RNEA over velocities e_j, e_j + e_k) against Pinocchio's RNEA derivatives,
     # and its gravity against the System's
-    from shapeplan.properties.check import Neighbourhood
+    from shapeplan.properties.registry import Neighbourhood
 
     system = shapeplan.load(name)
     nb = Neighbourhood(system, samples=24, radius=0.1, seed=0)
