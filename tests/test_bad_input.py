@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shapeplan.model.description import Description, parse_urdf, read_description
+from shapeplan.model.description import parse_urdf, read_description
+from shapeplan.model.parsed_urdf import Description
 from shapeplan.errors import ModelError, SpecError
 from shapeplan.model.spec import Coupling, Spec, find_spec, load_spec, resolve_couplings
 from conftest import ERD_ROBOTS, ERD_URDFS

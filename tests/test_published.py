@@ -393,7 +393,7 @@ def test_file_warnings_keep_their_lines_and_the_replaced_joint_has_none(tmp_path
 def test_reference_pose_agrees_with_pinocchio_kinematics(tmp_path):
     # the placements that find the contact, against Pinocchio's forward kinematics of the file's tree
     from shapeplan.model.description import parse_urdf
-    from shapeplan.model.contact import _placements, find_free_root
+    from shapeplan.model.free_root import _placements, find_free_root
 
     for path, locked in [(BALLBOT, {}), (_variant(tmp_path, TWO_WHEELER, KNEE, name="knee.urdf"), {"knee": 0.3})]:
         description = parse_urdf(path)

@@ -10,7 +10,7 @@ shape variable and the robot leaves the class the planner works on, over a resid
 wheel has. The ground model therefore puts what is *meant* back before deciding structure:
 
 * :func:`snap_axes` turns each wheel joint the contact finding took as a partner on the axle
-  (its axis within 1e-3 rad of it, :data:`shapeplan.model.contact.HORIZONTAL_TOL`) onto the common
+  (its axis within 1e-3 rad of it, :data:`shapeplan.model.contact_shapes.HORIZONTAL_TOL`) onto the common
   axle, with one warning naming the joints and the largest angle;
 * :func:`mass_on_axis` takes a wheel's COM within ``COM_RTOL * r`` of its **own** joint's axis
   onto that axis (a ball's onto its centre);
@@ -57,7 +57,7 @@ def snap_axes(tree: ET.Element, joints: Mapping, placements: Mapping[str, np.nda
 
     Args:
         tree: The URDF tree, edited in place.
-        joints: The wheel joints (:class:`~shapeplan.model.description.Joint`), by name.
+        joints: The wheel joints (:class:`~shapeplan.model.parsed_urdf.Joint`), by name.
         placements: World placement (4, 4) of every link at the reference pose; a joint's axis is
             expressed in its child's frame there.
         axle: The common axle direction; each joint keeps its own sense along it.
@@ -105,7 +105,7 @@ def mass_on_axis(tree: ET.Element, inertial, name: str, placement: np.ndarray, p
 
     Args:
         tree: The URDF tree, edited in place.
-        inertial: The link's :class:`~shapeplan.model.description.Inertial` (``None``: nothing to do).
+        inertial: The link's :class:`~shapeplan.model.parsed_urdf.Inertial` (``None``: nothing to do).
         name: The link.
         placement: The link's world placement (4, 4) at the reference pose.
         point: A point of the spin axis (the wheel's own joint origin), or the ball's centre [m], (3,).

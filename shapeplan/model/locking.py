@@ -79,7 +79,7 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
     """Patterns -> the joints they lock and the value each is held at.
 
     Args:
-        description: A :class:`~shapeplan.model.description.Description`.
+        description: A :class:`~shapeplan.model.parsed_urdf.Description`.
         patterns: ``{pattern: value}``; fnmatch patterns on joint names, values in [rad] or [m].
         couplings: Resolved couplings ``{joint: ({leader: multiplier}, offset)}`` as returned by
             :func:`shapeplan.model.spec.resolve_couplings`; by default the URDF's ``<mimic>`` elements

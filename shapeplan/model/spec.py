@@ -53,7 +53,7 @@ from pathlib import Path
 from typing import Mapping
 
 from ..errors import InputError, ModelError, SpecError
-from .description import ONE_DOF_TYPES, Description
+from .parsed_urdf import ONE_DOF_TYPES, Description
 from .locking import resolve_locks
 
 __all__ = ["Coupling", "Actuator", "GroundSpec", "Spec", "find_spec", "load_spec", "resolve_couplings", "SPEC_SUFFIX"]
