@@ -97,14 +97,30 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
     if couplings is None:  # the URDF's own <mimic> elements
         couplings = {j.name: ({j.mimic.joint: j.mimic.multiplier}, j.mimic.offset)
                      for j in description.joints.values() if j.mimic is not None}
-    joints = description.joints
-    movable = [j.name for j in joints.values() if j.movable]
-    # A spherical joint is locked whole, or one of the revolute joints it is modelled by.
+    types = _lock_targets(description)
+    chosen = _match_patterns(description, types, patterns, option)
+    _check_values(description, chosen, option)
+    locked = _with_followers(couplings, chosen, option)
+    return {name: locked[name] for name in types if name in locked}
+
+
+def _lock_targets(description) -> dict[str, str]:
+    """Every joint name a pattern may match, with its type, in URDF joint order.
+
+    A spherical joint is locked whole, or one of the revolute joints it is modelled by.
+    """
     types: dict[str, str] = {}
-    for j in joints.values():
+    for j in description.joints.values():
         types[j.name] = j.type
         if j.type == "spherical":
             types.update({f"{j.name}_{axis}": "revolute" for axis in "xyz"})
+    return types
+
+
+def _match_patterns(description, types: Mapping[str, str], patterns: Mapping[str, float],
+                    option: str) -> dict[str, tuple[float, str]]:
+    """``{joint: (value, pattern)}`` of the lockable joints the patterns match; an exact name beats a wildcard."""
+    movable = [j.name for j in description.joints.values() if j.movable]
     exact: dict[str, tuple[float, str]] = {}
     wild: dict[str, tuple[float, str]] = {}
     for pattern, value in patterns.items():
@@ -131,7 +147,12 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
                                  f"'{name}', at {table[name][0]:g} and {float(value):g}; "
                                  f"name the joint exactly to choose", option=option)
             table.setdefault(name, (float(value), pattern))
-    chosen = {**wild, **exact}
+    return {**wild, **exact}
+
+
+def _check_values(description, chosen: Mapping[str, tuple[float, str]], option: str) -> None:
+    """Each value inside its joint's limits, and a spherical joint not locked whole and by an axis at once."""
+    joints = description.joints
     for name, (value, pattern) in chosen.items():
         j = joints.get(name)
         if j is None:  # one axis of a spherical joint: unbounded
@@ -147,8 +168,10 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
             raise InputError(f"{option} '{pattern}': value {value:g} {unit} for joint '{name}' is outside "
                              f"its limits [{j.lower:g}, {j.upper:g}] {unit}", option=option)
 
+
+def _with_followers(couplings: Mapping, chosen: Mapping[str, tuple[float, str]], option: str) -> dict[str, float]:
+    """The chosen values with the followers of locked leaders; an explicit value must agree with its leaders'."""
     locked = {name: value for name, (value, _) in chosen.items()}
-    # Followers: derived from their leaders; an explicit value must agree with it.
     changed = True
     while changed:
         changed = False
@@ -177,7 +200,7 @@ def resolve_locks(description, patterns: Mapping[str, float], *, couplings: Mapp
                                  f"{_leaders_text(leaders)} (a <mimic> or [[coupling]]), and "
                                  f"{', '.join(free)} is not locked; lock the joint(s) it follows instead",
                                  option=option)
-    return {name: locked[name] for name in types if name in locked}
+    return locked
 
 
 def reduce_couplings(couplings: Mapping, locked: Mapping[str, float]) -> dict:

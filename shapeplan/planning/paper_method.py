@@ -131,47 +131,14 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
     """
     m = system.n_s
     K0 = lin.K0
-    n_fit = max(MIN_FIT_NODES, int(np.ceil(trajectory.duration / FIT_STEP)) + 1)
-    t = np.linspace(0.0, trajectory.duration, n_fit)
-    y, yd, ydd, y3, y4 = trajectory.derivatives(t)
-    size = max(float(np.abs(y - y[0]).max()), float(np.abs(ydd).max()), 1e-9)
-    # the squared position error summed by the trapezoid rule over the fit grid (as a mean over it)
-    trapezoid = np.ones(n_fit)
-    trapezoid[[0, -1]] = 0.5
-    node_weights = np.sqrt(trapezoid / trapezoid.sum()) / size
+    grid = _tied_grid(trajectory)
     K0_size = float(np.abs(K0).max())
     prior = PRIOR_WEIGHT / K0_size
-    W = double_integration_operator(t)
-    drift = y[0] + (t - t[0])[:, None] * yd[0] - y  # the output's error with no acceleration at all
     K = K0.copy()
     passes, settled, change = 0, False, np.inf
-    rates = np.stack([ydd, y3]).reshape(-1, ydd.shape[1])  # ÿ_d and y_d⁽³⁾: the shape and its rate per K
-    forcing = np.stack([y4, ydd], axis=1)  # what multiplies K in q̈_s and in gravity's linear part, (N, 2, p)
-    C_s, G0 = system.C_s, lin.G0
-    G0_at_nodes = np.broadcast_to(G0, (n_fit, m, m))
     eye = np.eye(m * m)
     for passes in range(1, MAX_PASSES + 1):
-        qs_ref, dqs_ref = (rates @ K.T).reshape(2, n_fit, m)
-        M_sx, M_ss, h = system.shape_coefficients(qs_ref, dqs_ref)
-        h_ref = h - qs_ref @ G0.T  # gravity at the current shape, re-linearised around it
-        # The held model is affine in K: a(K) = a0 + Σ_ij K_ij da_ij, so the least-squares
-        # problem of the pass is linear, and Levenberg–Marquardt's first Gauss–Newton step is its
-        # minimiser: solved directly. With B = M_sx C_x⁻¹ and A = M_ss − B C_s (dynamic_constraint),
-        # a = −B⁻¹ (A q̈_s + h) = −F (M_ss q̈_s + h) + C_s q̈_s, F = B⁻¹ = C_x M_sx⁻¹:
-        # da_ij = −(F M_ss − C_s)[:, i] (y_d⁽⁴⁾)_j − (F G0)[:, i] (ÿ_d)_j and a0 = −F h_ref.
-        FT = (system.C_x @ inverse_batched(M_sx)) @ np.concatenate([M_ss, G0_at_nodes, h_ref[:, :, None]], axis=2)
-        by_forcing = FT[:, :, : 2 * m].reshape(n_fit, -1, 2, m)
-        by_forcing[:, :, 0] -= C_s
-        design = np.empty((n_fit, FT.shape[1], m * m + 1))  # [da_ij ..., a0] per node and output component
-        design[:, :, :-1] = -(by_forcing[:, :, :, :, None] * forcing[:, None, :, None, :]).sum(axis=2).reshape(
-            n_fit, -1, m * m)
-        design[:, :, -1] = -FT[:, :, -1]
-        # residual = J x + r0 over the nodes, prior (x − vec K⁰) for the pull; normal equations
-        # from one Gram matrix of [J, r0] (m² + 1 columns)
-        Jr = (W @ design.reshape(n_fit, -1)).reshape(design.shape)
-        Jr[:, :, -1] += drift
-        Jr = (Jr * node_weights[:, None, None]).reshape(-1, m * m + 1)
-        gram = Jr.T @ Jr
+        gram, M_sx = _tied_gram(system, lin, grid, K)
         _, x, info = dposv(gram[:-1, :-1] + prior**2 * eye, prior**2 * K0.ravel() - gram[:-1, -1])  # SPD: Cholesky
         if info != 0:
             raise PlanningError(f"the tied map's normal equations are not positive definite (LAPACK info {info})")
@@ -195,9 +162,85 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
                  f"{passes} passes)" if settled else f"K still changing after {passes} coefficient passes (last change {change:.2g})"),
         success=settled,
         result=None,
-        nodes=t,
+        nodes=grid.t,
         coupling=M_sx,
     )
+
+
+@dataclass(frozen=True)
+class _TiedGrid:
+    """The tied map's fit grid and what the desired motion gives on it (N nodes, p outputs).
+
+    Attributes:
+        t: The nodes [s], (N,): at most :data:`FIT_STEP` apart, at least :data:`MIN_FIT_NODES`.
+        node_weights: Square roots of the trapezoid weights, as a mean over the grid, divided by
+            the motion's size (its largest displacement or acceleration), (N,).
+        W: The double integration operator on ``t`` (accelerations to positions), (N, N).
+        drift: The output's error with no acceleration at all [m], (N, p).
+        rates: ÿ_d and y_d⁽³⁾ stacked, (2N, p): the shape and its rate per K.
+        forcing: y_d⁽⁴⁾ and ÿ_d per node, (N, 2, p): what multiplies K in q̈_s and in gravity's
+            linear part.
+    """
+
+    t: np.ndarray
+    node_weights: np.ndarray
+    W: np.ndarray
+    drift: np.ndarray
+    rates: np.ndarray
+    forcing: np.ndarray
+
+
+def _tied_grid(trajectory: Trajectory) -> _TiedGrid:
+    """The grid the tied map is fitted on, with the desired motion's derivatives there."""
+    n_fit = max(MIN_FIT_NODES, int(np.ceil(trajectory.duration / FIT_STEP)) + 1)
+    t = np.linspace(0.0, trajectory.duration, n_fit)
+    y, yd, ydd, y3, y4 = trajectory.derivatives(t)
+    size = max(float(np.abs(y - y[0]).max()), float(np.abs(ydd).max()), 1e-9)
+    # the squared position error summed by the trapezoid rule over the fit grid (as a mean over it)
+    trapezoid = np.ones(n_fit)
+    trapezoid[[0, -1]] = 0.5
+    return _TiedGrid(
+        t=t,
+        node_weights=np.sqrt(trapezoid / trapezoid.sum()) / size,
+        W=double_integration_operator(t),
+        drift=y[0] + (t - t[0])[:, None] * yd[0] - y,
+        rates=np.stack([ydd, y3]).reshape(-1, ydd.shape[1]),
+        forcing=np.stack([y4, ydd], axis=1),
+    )
+
+
+def _tied_gram(system: System, lin: Linearization, grid: _TiedGrid, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One coefficient pass at K: the Gram matrix of the weighted ``[J, r0]`` and M_sx at the nodes.
+
+    Returns:
+        ``(gram, M_sx)``: ``gram`` (m² + 1, m² + 1), whose leading block and last column give the
+        normal equations of the pass's linear least-squares problem, and M_sx along the plan of
+        K, (N, m, m), from Pinocchio.
+    """
+    m, n_fit = system.n_s, grid.t.size
+    C_s, G0 = system.C_s, lin.G0
+    qs_ref, dqs_ref = (grid.rates @ K.T).reshape(2, n_fit, m)
+    M_sx, M_ss, h = system.shape_coefficients(qs_ref, dqs_ref)
+    h_ref = h - qs_ref @ G0.T  # gravity at the current shape, re-linearised around it
+    # The held model is affine in K: a(K) = a0 + Σ_ij K_ij da_ij, so the least-squares
+    # problem of the pass is linear, and Levenberg–Marquardt's first Gauss–Newton step is its
+    # minimiser: solved directly. With B = M_sx C_x⁻¹ and A = M_ss − B C_s (dynamic_constraint),
+    # a = −B⁻¹ (A q̈_s + h) = −F (M_ss q̈_s + h) + C_s q̈_s, F = B⁻¹ = C_x M_sx⁻¹:
+    # da_ij = −(F M_ss − C_s)[:, i] (y_d⁽⁴⁾)_j − (F G0)[:, i] (ÿ_d)_j and a0 = −F h_ref.
+    G0_at_nodes = np.broadcast_to(G0, (n_fit, m, m))
+    FT = (system.C_x @ inverse_batched(M_sx)) @ np.concatenate([M_ss, G0_at_nodes, h_ref[:, :, None]], axis=2)
+    by_forcing = FT[:, :, : 2 * m].reshape(n_fit, -1, 2, m)
+    by_forcing[:, :, 0] -= C_s
+    design = np.empty((n_fit, FT.shape[1], m * m + 1))  # [da_ij ..., a0] per node and output component
+    design[:, :, :-1] = -(by_forcing[:, :, :, :, None] * grid.forcing[:, None, :, None, :]).sum(axis=2).reshape(
+        n_fit, -1, m * m)
+    design[:, :, -1] = -FT[:, :, -1]
+    # residual = J x + r0 over the nodes, prior (x − vec K⁰) for the pull; normal equations
+    # from one Gram matrix of [J, r0] (m² + 1 columns)
+    Jr = (grid.W @ design.reshape(n_fit, -1)).reshape(design.shape)
+    Jr[:, :, -1] += grid.drift
+    Jr = (Jr * grid.node_weights[:, None, None]).reshape(-1, m * m + 1)
+    return Jr.T @ Jr, M_sx
 
 
 def fit_paper_maps(
