@@ -11,7 +11,7 @@ simulated state and inputs of that period (so the floor sees the same states, an
 controller, no coupling and no recording). On the ballbot and the wheeled pendulum, whose
 ball or wheel turns with its carriage, the floor runs ABA on all of Pinocchio's joints and
 ignores the coupling; the simulator runs ABA on the model with that body locked into
-armature (``shapeplan.loop.simulation._geared_model``), one joint per coordinate.
+armature (``shapeplan.loop.plant._geared_model``), one joint per coordinate.
 
     python benchmarks/sim_speed.py [--repeats N] [--duration S] [--output FILE]
 

@@ -39,6 +39,7 @@ __all__ = [
     "validate_simulation_inputs",
     "validate_pushes",
     "simulation_steps",
+    "torque_limits",
 ]
 
 #: Most samples of the motion ``duration / dt`` a plan may have (about 4 s of planning).
@@ -165,7 +166,8 @@ def _mismatch(mismatch) -> tuple[float, float, float]:
     return tuple(float(e) for e in errors)
 
 
-def _torque_limit(torque_limit, m: int | None):
+def torque_limits(torque_limit, m: int | None, option: str = "torque_limit"):
+    """A saturation of each input [N·m or N]: None, or a positive number or ``m`` numbers, as an (m,) array."""
     if torque_limit is None:
         return None
     try:
@@ -175,8 +177,8 @@ def _torque_limit(torque_limit, m: int | None):
     if np.isnan(limit).any() or (limit <= 0).any() or limit.ndim > 1 or (
             m is not None and limit.ndim == 1 and limit.size != m):
         size = "a number" if m in (None, 1) else f"a number or {m} numbers"
-        raise InputError(f"torque_limit must be {size}, each positive [N·m or N] (inf: no limit), or None for the "
-                         f"URDF's effort limits; got {torque_limit!r}", option="torque_limit")
+        raise InputError(f"{option} must be {size}, each positive [N·m or N] (inf: no limit), or None for the "
+                         f"URDF's effort limits; got {torque_limit!r}", option=option)
     return limit if m is None else np.broadcast_to(limit, (m,))
 
 
@@ -224,7 +226,7 @@ def validate_simulation_inputs(*, duration=None, control_period=0.002, noise=0.0
         raise InputError(f"fall_lean must be at most π rad, got {fall_lean!r}", option="fall_lean")
     return {
         "duration": duration, "control_period": control_period, "noise": noise, "mismatch": _mismatch(mismatch),
-        "torque_limit": _torque_limit(torque_limit, m), "seed": int(seed), "fall_lean": fall_lean,
+        "torque_limit": torque_limits(torque_limit, m), "seed": int(seed), "fall_lean": fall_lean,
         "max_compensation": positive_number(max_compensation, "max_compensation", "[rad]"),
     }
 

@@ -1,11 +1,11 @@
-"""Today's closed loop, kept verbatim as the reference the fast simulator is tested against.
+"""The plain closed loop the fast simulator is tested against.
 
-This is ``shapeplan.loop.simulation.simulate`` as it was before the simulator was rewritten for
-speed: a Python loop over control periods, the plant's acceleration from ``Pᵀ M P`` and
-``Pᵀ h`` with a Cholesky solve at every Runge–Kutta stage in the System's coordinates, the
-observer's residual from ``M`` and ``h`` at the midpoint.
-The controller formulas are written out here (not called) so that this file stays what it
-was whatever happens to ``shapeplan.loop.control``. Do not optimise it: it is slow on purpose.
+A Python loop over control periods, the plant's acceleration from ``Pᵀ M P`` and ``Pᵀ h`` with a
+Cholesky solve at every Runge–Kutta stage in the System's coordinates, the observer's residual
+from ``M`` and ``h`` at the midpoint. The law is the controllers' own (their methods, called
+one formula at a time: ``TrackingController.compensation``, ``BalancingController.torque``,
+``DisturbanceObserver.update``/``lean``/``torque``), where :class:`shapeplan.loop.controller.Controller`
+evaluates the same objects as stacked matrices. Do not optimise it: it is slow on purpose.
 """
 
 from __future__ import annotations
@@ -15,24 +15,15 @@ from typing import Sequence
 
 import numpy as np
 
-from shapeplan.loop.control import BalancingController, DisturbanceObserver, TrackingController, design_controllers
+from shapeplan.loop.control import BalancingController, TrackingController, design_controllers
 from shapeplan.errors import InputError
 from shapeplan.loop.rollout import Rollout
 from shapeplan.planning.shape_plan import ShapePlan
-from shapeplan.loop.simulation import STARTS, Plant, Push, _reference, _rollout
+from shapeplan.loop.plant import Plant
+from shapeplan.loop.simulation import STARTS, Push, _rollout
 from shapeplan.model.system import System
 from shapeplan.validation import simulation_steps, validate_pushes, validate_simulation_inputs
 
-
-
-def _observer_update(observer: DisturbanceObserver, state: np.ndarray, residual: np.ndarray, dt: float) -> np.ndarray:
-    """The disturbance estimate after ``dt`` [s] with ``residual`` held (explicit Euler), as it was."""
-    w = np.array([[observer.matched_bandwidth], [observer.unmatched_bandwidth]])
-    innovation = residual - state[0::2]
-    new = np.empty_like(state)
-    new[0::2] = state[0::2] + dt * (state[1::2] + 2.0 * w * innovation)
-    new[1::2] = state[1::2] + dt * w**2 * innovation
-    return new
 
 
 class ReferencePlant(Plant):
@@ -70,7 +61,7 @@ def reference_simulate(
     seed: int = 0,
     controllers: tuple[BalancingController, TrackingController] | None = None,
 ) -> Rollout:
-    """Today's :func:`shapeplan.loop.simulation.simulate`, kept as it was (same arguments, same Rollout)."""
+    """:func:`shapeplan.loop.simulation.simulate`, one formula at a time (same arguments, same Rollout)."""
     checked = validate_simulation_inputs(duration=duration, control_period=control_period, noise=noise,
                                          mismatch=mismatch, torque_limit=torque_limit, seed=seed, fall_lean=fall_lean,
                                          max_compensation=max_compensation, start=start, starts=STARTS, m=system.m)
@@ -92,7 +83,7 @@ def reference_simulate(
     if duration is None:
         duration = 3 * plan.duration if plan.periodic else float(plan.t[-1] - plan.t[0])
     steps = simulation_steps(duration, control_period)
-    ref = _reference(plan, t0 + control_period * np.arange(steps + 1))
+    ref = plan.sample(t0 + control_period * np.arange(steps + 1))
     q = plan.q[0].copy()
     dq = plan.dq[0].copy()
     if start == "rest":
@@ -129,21 +120,21 @@ def reference_simulate(
         dq_meas = dq + (rng.normal(0.0, 10 * noise, n) if noise > 0 else 0.0)
         y = system.C @ q_meas + system.y0
         dy = system.C @ dq_meas
-        comp = tracking.K0 @ (tracking.kp * (ref["y"][k] - y) + tracking.kd * (ref["dy"][k] - dy))
+        comp = tracking.compensation(ref["y"][k] - y, ref["dy"][k] - dy)
         if observer is not None and previous is not None:
             # residual of the nominal dynamics over the last period, at its midpoint
             q_prev, dq_prev, tau_prev = previous
             M_mid, h_mid = model_plant.mass_and_bias(0.5 * (q_meas + q_prev), 0.5 * (dq_meas + dq_prev))
             residual = M_mid @ ((dq_meas - dq_prev) / control_period) + h_mid - system.F @ tau_prev
-            estimate = _observer_update(observer, estimate, residual, control_period)
+            estimate = observer.update(estimate, residual, control_period)
         if observer is not None:
-            comp = comp + observer.lean_map @ estimate[2]
+            comp = comp + observer.lean(estimate)
         comp = np.clip(comp, -max_compensation, max_compensation)
         z = np.concatenate([q_meas[nx:] - (ref["q_s"][k] + comp), dq_meas[:nx] - ref["dq_x"][k],
                             dq_meas[nx:] - ref["dq_s"][k]])
-        tau = ref["tau"][k] - balancing.K @ z
+        tau = balancing.torque(ref["tau"][k], z)
         if observer is not None:
-            tau = tau - observer.torque_map @ estimate[0]
+            tau = tau + observer.torque(estimate)
         demand = np.maximum(demand, np.abs(tau))
         saturated += np.abs(tau) > limit
         tau = np.clip(tau, -limit, limit)

@@ -13,7 +13,8 @@ import pytest
 from reference_simulator import ReferencePlant, reference_simulate
 from test_simulate import ROBOTS, controllers, planned, system
 
-from shapeplan.loop.simulation import Plant, Push, simulate
+from shapeplan.loop.plant import Plant
+from shapeplan.loop.simulation import Push, simulate
 
 #: Simulated time of each comparison [s]: long enough for the observer, pushes and saturation to act.
 DURATION = 3.0

@@ -14,7 +14,8 @@ import shapeplan
 from shapeplan.loop.control import _closed_loop, design_controllers, linear_model
 from shapeplan.planning.planner import InitialStateWarning, plan
 from shapeplan.loop.rollout import Rollout
-from shapeplan.loop.simulation import Plant, Push, simulate
+from shapeplan.loop.plant import Plant
+from shapeplan.loop.simulation import Push, simulate
 from shapeplan.planning.trajectories import paper_motion
 
 REPO = Path(__file__).resolve().parents[1]

@@ -140,14 +140,28 @@ class DisturbanceObserver:
         """No estimated error yet, (4, n)."""
         return np.zeros((4, self.torque_map.shape[1]))
 
+    def transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """The filters over ``dt`` [s] as an affine map: ``state' = A state + B residual`` (explicit Euler).
+
+        Returns ``A`` (4n, 4n) and ``B`` (4n, n) on the state flattened row by row (:meth:`initial_state`).
+        Each filter ``(d̂, d/dt d̂)`` at bandwidth ω: ``d̂' = d̂ + dt (d/dt d̂ + 2ω (r − d̂))``,
+        ``(d/dt d̂)' = d/dt d̂ + dt ω² (r − d̂)``.
+        """
+        n = self.torque_map.shape[1]
+        eye = np.eye(n)
+        A, B = np.eye(4 * n), np.zeros((4 * n, n))
+        for block, w in ((0, self.matched_bandwidth), (2, self.unmatched_bandwidth)):
+            d, rate = slice(block * n, (block + 1) * n), slice((block + 1) * n, (block + 2) * n)
+            A[d, d] -= dt * 2.0 * w * eye
+            A[d, rate] += dt * eye
+            A[rate, d] -= dt * w**2 * eye
+            B[d], B[rate] = dt * 2.0 * w * eye, dt * w**2 * eye
+        return A, B
+
     def update(self, state: np.ndarray, residual: np.ndarray, dt: float) -> np.ndarray:
-        """The state after ``dt`` [s] with the measured residual (n,) held (explicit Euler)."""
-        w = np.array([[self.matched_bandwidth], [self.unmatched_bandwidth]])
-        innovation = residual - state[0::2]
-        new = np.empty_like(state)
-        new[0::2] = state[0::2] + dt * (state[1::2] + 2.0 * w * innovation)
-        new[1::2] = state[1::2] + dt * w**2 * innovation
-        return new
+        """The state (4, n) after ``dt`` [s] with the measured residual (n,) held (:meth:`transition`)."""
+        A, B = self.transition(dt)
+        return (A @ state.ravel() + B @ residual).reshape(state.shape)
 
     def torque(self, state: np.ndarray) -> np.ndarray:
         """Input correction [N m or N], (m,), that cancels the matched estimate."""
@@ -186,9 +200,14 @@ class TrackingController:
     decay_rate: float
     observer: DisturbanceObserver | None = None
 
+    @property
+    def error_gain(self) -> np.ndarray:
+        """``[k_p K⁰, k_d K⁰]`` (m, 2p): lean compensation [rad] per output error and error rate (m, m/s)."""
+        return np.hstack([self.kp * self.K0, self.kd * self.K0])
+
     def compensation(self, error: np.ndarray, error_rate: np.ndarray) -> np.ndarray:
         """Lean compensation q_s^c [rad], (m,), from the output error [m] and its rate [m/s]."""
-        return self.K0 @ (self.kp * error + self.kd * error_rate)
+        return self.error_gain @ np.concatenate([error, error_rate])
 
 
 def _closed_loop(lin: LinearModel, system: System, K: np.ndarray, K0: np.ndarray, kp: float, kd: float) -> np.ndarray:

@@ -114,6 +114,24 @@ class ShapePlan:
     def ddq(self) -> np.ndarray:
         return np.hstack([self.ddq_x, self.ddq_s])
 
+    #: What :meth:`sample` returns: the columns a controller follows.
+    SAMPLED = ("q_s", "dq_s", "dq_x", "tau", "y", "dy")
+
+    def sample(self, times) -> dict[str, np.ndarray]:
+        """The plan at ``times`` [s] (K,), by linear interpolation of its grid.
+
+        A periodic plan wraps around its lap; any other holds its first and last samples outside
+        its grid. Returns ``{"q_s", "dq_s", "dq_x", "tau", "y", "dy"}``: the planned shape [rad],
+        its rate [rad/s], the external rates, the feed-forward inputs [N m or N], and the desired
+        output [m] and its velocity [m/s], each (K, columns).
+        """
+        t = np.asarray(times, float)
+        if self.periodic:
+            t = self.t[0] + np.mod(t - self.t[0], self.duration)
+        columns = (self.q_s, self.dq_s, self.dq_x, self.tau, self.y_desired, self.dy_desired)
+        return {key: np.stack([np.interp(t, self.t, arr[:, k]) for k in range(arr.shape[1])], axis=1)
+                for key, arr in zip(self.SAMPLED, columns)}
+
     def configurations(self, system) -> np.ndarray:
         """Pinocchio joint configurations along the plan for playback, (N, nq)."""
         return system.to_configuration(self.q)
