@@ -25,7 +25,7 @@ __all__ = ["HORIZONTAL_TOL", "CONTACT_TOL", "AXLE_TOL", "PARTNER_RTOL", "WHEEL_R
            "GIMBAL_MASS_RATIO", "wheel_like"]
 
 
-#: A cylinder is a wheel when its axis is within this of horizontal (|a_z|; 1.5708 for pi/2 gives 4e-6).
+#: A cylinder is a wheel when its axis is within this of horizontal (``|a_z|``; 1.5708 for pi/2 gives 4e-6).
 HORIZONTAL_TOL = 1e-3
 
 
