@@ -34,7 +34,7 @@ def test_import_shapeplan_loads_no_heavy_dependency():
     assert owners["plan"] == "shapeplan.planning.planner"
     assert owners["load"] == "shapeplan"
     assert owners["check"] == "shapeplan.properties.check"
-    assert owners["paper_motion"] == "shapeplan.planning.trajectories"
+    assert owners["paper_motion"] == "shapeplan.planning.trajectories.motions"
     assert owners["simulate"] == "shapeplan.loop.simulation"
     assert owners["System"] == "shapeplan.model.system"
     assert owners["ShapeplanError"] == "shapeplan.errors"

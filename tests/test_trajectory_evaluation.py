@@ -27,12 +27,11 @@ from shapeplan.planning.trajectories import (
     NonicBlend,
     NonicSpline,
     Piecewise,
-    _centre_derivatives,
-    _LocalTaylor,
-    _make_spline,
     join_circle_leave,
     paper_motion,
 )
+from shapeplan.planning.trajectories.local_taylor import _centre_derivatives, _LocalTaylor
+from shapeplan.planning.trajectories.nonic_spline import _make_spline
 
 RTOL = 1e-13
 

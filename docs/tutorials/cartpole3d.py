@@ -40,7 +40,7 @@ assert report.holds
 # %% [markdown]
 # ## A path through waypoints
 #
-# {class}`~shapeplan.planning.trajectories.NonicSpline` interpolates the waypoints with a degree-9
+# {class}`~shapeplan.planning.trajectories.nonic_spline.NonicSpline` interpolates the waypoints with a degree-9
 # spline, at rest at both ends and C⁴ everywhere (the planner needs the desired path's
 # derivatives up to the fourth — the paper's "future work" of time-parametrising a global
 # planner's path). Without explicit times it allocates them by chord length and scales the
