@@ -215,6 +215,12 @@ def _parser() -> argparse.ArgumentParser:
                                       "motion. Exit 0 on success, 1 when planning fails or the robot is refused, "
                                       "2 on bad input.")
     _add_motion_options(plan, "plan")
+    plan.add_argument("--table", metavar="FILE.csv",
+                      help="write the plan as a CSV table (one header row with units): t, the desired output and its "
+                           "velocity, the shape and its rate, the external rates, the feed-forward inputs and each "
+                           "URDF joint's effort, every --table-dt seconds")
+    plan.add_argument("--table-dt", type=float, default=0.002, metavar="S",
+                      help="the table's sample period [s] (default 0.002, the control period)")
 
     sim = sub.add_parser("simulate", help="simulate a plan under balancing + tracking control",
                          description="Plan a motion, then simulate the robot tracking it with the balancing and "
@@ -411,9 +417,11 @@ def _cmd_plan(args) -> int:
     from .errors import PlanningError, PropertyError
     from .planning.planner import InitialStateWarning, plan
     from .planning.trajectories import paper_motion
-    from .validation import validate_plan_inputs
+    from .validation import positive_number, validate_plan_inputs
 
-    _refuse_overwrite([args.out, args.plot, args.html], args.force)
+    _refuse_overwrite([args.out, args.plot, args.html, args.table], args.force)
+    if args.table is not None:
+        positive_number(args.table_dt, "--table-dt", "[s]")
     trajectory = paper_motion(args.motion, **_motion_params(args))
     validate_plan_inputs(trajectory, args.dt)  # before loading: plan() checks again, with the system
     system = _load(args)
@@ -426,6 +434,8 @@ def _cmd_plan(args) -> int:
     for w in caught:
         print(f"shapeplan: warning: {w.message}", file=sys.stderr)
     _write_outputs(args, system, result, "plot_plan")
+    if args.table:
+        result.write_table(args.table, args.table_dt, system)
     units = system.input_units
     s = {**result.summary(), "torque_units": units}
     if args.json:
@@ -438,7 +448,7 @@ def _cmd_plan(args) -> int:
         print(f"  peak lean {_q(np.degrees(s['max_shape_rad']), 'deg')}, peak torque "
               f"{_q(s['max_torque'], _torque_unit(units))}, plan time {1e3 * s['plan_time_s']:.1f} ms, "
               f"{s['iterations']} iteration{'' if s['iterations'] == 1 else 's'}")
-        for path, what in ((args.out, "plan"), (args.plot, "figure"), (args.html, "playback")):
+        for path, what in ((args.out, "plan"), (args.plot, "figure"), (args.html, "playback"), (args.table, "table")):
             if path:
                 print(f"  {what} written to {path}")
     if args.view:

@@ -93,6 +93,7 @@ class Controller:
         self.observer = self.tracking.observer if observer else None
         self._nominal = Plant(system)
         self._model, self._data, self._cap = self._nominal.model, self._nominal.data, self.max_compensation
+        self._read_independent = _independent_reader(system)
         self._assemble()
         self.reset()
 
@@ -250,7 +251,8 @@ class Controller:
         # the increment from the last measured configuration: exact for every joint of a System,
         # and it keeps count of a continuous joint's turns, which its (cos, sin) forgets
         self._u = self._u + pin.difference(model, nominal.chart(self._u), q_full)
-        return self.step_state(t, np.concatenate([nominal.P_inv @ (self._u - nominal.u0), nominal.P_inv @ v_full]))
+        read = self._read_independent
+        return self.step_state(t, np.concatenate([read @ (self._u - nominal.u0), read @ v_full]))
 
     def step_coordinates(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """:meth:`step` with the state in the System's coordinates: ``q``, ``q̇`` (n,) each [rad or m, per s]."""
@@ -280,3 +282,18 @@ class Controller:
         self.unsaturated = tau
         self._V_tau[:] = applied
         return applied
+
+
+def _independent_reader(system: System) -> np.ndarray:
+    """R (n, nv) with ``q = R (u − u0)``, ``q̇ = R v``, read from the independent coordinates' joints only.
+
+    A follower of a coupling (a ball or wheel turned by the ground motion) says nothing the
+    independent coordinates do not; reading past it keeps a wheel's angle, whose turns a
+    (cos, sin) configuration forgets, out of the position.
+    """
+    model, rows = system.model, []
+    for name in system.coordinates.independent:
+        joint, _, k = name.partition("[")
+        rows.append(model.joints[model.getJointId(joint)].idx_v + int(k.rstrip("]") or 0))
+    S = np.eye(model.nv)[rows]
+    return np.linalg.solve(S @ system.P, S)

@@ -232,6 +232,8 @@ class System:
         self.coordinates = coordinates
         self.n = coordinates.T.shape[0]
         self.m = B_full.shape[1]
+        #: The inputs' generalized forces on Pinocchio's joints, (nv, m) (``urdf_efforts`` reads them).
+        self.B_full = np.asarray(B_full, float)
         self.n_x = len(coordinates.external)
         self.n_s = len(coordinates.shape)
         T_inv = np.linalg.inv(coordinates.T)
@@ -301,6 +303,27 @@ class System:
         """Pinocchio joint configuration for display, shape (N, nq)."""
         q = _as_batch(q, self.n, "q")
         return self._chart(q @ self.P.T + self._u0)
+
+    # ------------------------------------------------------------------ the URDF's terms
+    def urdf_state(self, q, dq):
+        """The state ``q``, ``q̇`` (n,) in the URDF's terms (:func:`shapeplan.model.urdf_state.urdf_state`)."""
+        from .urdf_state import urdf_state
+
+        return urdf_state(self, q, dq)
+
+    def state_from_urdf(self, positions, velocities=None, *, root_pose=None, root_twist=None):
+        """``(q, v)``, the Pinocchio configuration (nq,) and velocity (nv,) :meth:`Controller.step
+        <shapeplan.loop.controller.Controller.step>` takes, of a state in the URDF's terms
+        (:func:`shapeplan.model.urdf_state.state_from_urdf`)."""
+        from .urdf_state import state_from_urdf
+
+        return state_from_urdf(self, positions, velocities, root_pose=root_pose, root_twist=root_twist)
+
+    def urdf_efforts(self, tau, q=None) -> dict:
+        """The inputs ``tau`` (m,) as efforts on the URDF's joints (:func:`shapeplan.model.urdf_state.urdf_efforts`)."""
+        from .urdf_state import urdf_efforts
+
+        return urdf_efforts(self, tau, q)
 
     def configuration(self, q) -> np.ndarray:
         """Pinocchio joint configuration of one state ``q`` (n,), shape (nq,), without batch overhead.

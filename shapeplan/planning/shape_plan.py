@@ -132,6 +132,49 @@ class ShapePlan:
         return {key: np.stack([np.interp(t, self.t, arr[:, k]) for k in range(arr.shape[1])], axis=1)
                 for key, arr in zip(self.SAMPLED, columns)}
 
+    def table(self, dt: float = 0.002, system=None) -> dict[str, np.ndarray]:
+        """The plan at the period ``dt`` [s] (default the control period) over its whole grid, by column.
+
+        The values are :meth:`sample`'s: the plan's own interpolation, the one the
+        :class:`~shapeplan.loop.controller.Controller` follows, so a controller fed this table sees
+        what ``simulate`` does. Columns, each (K,), named with their unit: ``t [s]``, the desired
+        output ``y_x [m]``… and its velocity ``dy_x [m/s]``…, the planned shape and its rate, the
+        external rates, the feed-forward inputs; with ``system`` (the plan's System) the shape and
+        external columns carry their coordinates' names and units, and each URDF joint an input
+        acts on gets its effort column (:meth:`~shapeplan.model.system.System.urdf_efforts`, at
+        the planned state of each row).
+        """
+        from ..validation import positive_number
+
+        dt = positive_number(dt, "dt", "[s]")
+        steps = int(np.floor((self.t[-1] - self.t[0]) / dt * (1 + 1e-12)))
+        times = self.t[0] + dt * np.arange(steps + 1)
+        ref = self.sample(times)
+        axes = list(self.extra.get("output_axes", [])) or [str(k) for k in range(ref["y"].shape[1])]
+        shape, external, inputs, units = _plan_names(self, system)
+        columns = {"t [s]": times}
+        columns.update({f"y_{a} [m]": ref["y"][:, k] for k, a in enumerate(axes)})
+        columns.update({f"dy_{a} [m/s]": ref["dy"][:, k] for k, a in enumerate(axes)})
+        columns.update({f"{name} [{unit}]": ref["q_s"][:, k] for k, (name, unit) in enumerate(shape)})
+        columns.update({f"d{name} [{unit}/s]": ref["dq_s"][:, k] for k, (name, unit) in enumerate(shape)})
+        columns.update({f"d{name} [{unit}/s]": ref["dq_x"][:, k] for k, (name, unit) in enumerate(external)})
+        columns.update({f"tau_{name} [{unit}]": ref["tau"][:, k] for k, (name, unit) in enumerate(zip(inputs, units))})
+        if system is not None:
+            columns.update(_effort_columns(self, system, times, ref["tau"]))
+        return columns
+
+    def write_table(self, path: str | os.PathLike, dt: float = 0.002, system=None) -> Path:
+        """Write :meth:`table` as CSV (one header row with the units); returns the path written."""
+        import csv
+
+        columns = self.table(dt, system)
+        path = Path(path)
+        with path.open("w", newline="", encoding="utf-8") as out:
+            writer = csv.writer(out)
+            writer.writerow(list(columns))
+            writer.writerows(np.column_stack(list(columns.values())).tolist())
+        return path
+
     def configurations(self, system) -> np.ndarray:
         """Pinocchio joint configurations along the plan for playback, (N, nq)."""
         return system.to_configuration(self.q)
@@ -186,3 +229,31 @@ def require_plan(plan, function: str) -> None:
     if not isinstance(plan, ShapePlan):
         raise InputError(f"{function}() takes a ShapePlan (shapeplan.plan(system, trajectory), or ShapePlan.load(path)) "
                          f"as its plan, got {type(plan).__name__}", option="plan")
+
+
+def _plan_names(plan: ShapePlan, system) -> tuple[list, list, list, list]:
+    """(name, unit) of each shape and external coordinate, and the inputs' names and units."""
+    m = plan.q_s.shape[1]
+    if system is None:
+        return ([(f"shape_{k}", "rad") for k in range(m)], [(f"external_{k}", "m") for k in range(plan.dq_x.shape[1])],
+                [str(k) for k in range(plan.tau.shape[1])], ["N m"] * plan.tau.shape[1])
+    unit = lambda name: "m" if system.is_length(name) else "rad"  # noqa: E731
+    names = system.coordinates
+    return ([(n, unit(n)) for n in names.shape_names], [(n, unit(n)) for n in names.external_names],
+            list(names.actuators), [u.replace("·", " ") for u in system.input_units])
+
+
+def _effort_columns(plan: ShapePlan, system, times: np.ndarray, tau: np.ndarray) -> dict[str, np.ndarray]:
+    """Per URDF joint effort columns along the table's rows."""
+    q = np.column_stack([np.interp(times, plan.t, column) for column in plan.q.T])
+    rows = [system.urdf_efforts(tau[k], q[k]) for k in range(times.size)]
+    columns: dict[str, np.ndarray] = {}
+    for name, value in rows[0].items():
+        if np.ndim(value):
+            for i, axis in enumerate("xyz"):
+                columns[f"effort_{name}_{axis} [N m]"] = np.array([row[name][i] for row in rows])
+        else:
+            joint = system.model.getJointId(name) if system.model.existJointName(name) else None
+            linear = joint is not None and system.is_length(name)
+            columns[f"effort_{name} [{'N' if linear else 'N m'}]"] = np.array([row[name] for row in rows])
+    return columns
