@@ -52,7 +52,7 @@ import numpy as np
 import pinocchio as pin
 
 import shapeplan
-import shapeplan.model.system as system_module
+import shapeplan.model.joint_space as joint_space_module
 from shapeplan.planning.planner import InitialStateWarning, plan
 from shapeplan.planning.trajectories import Circle, FigureEight, Nonic, paper_motion
 from machine import machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
@@ -231,18 +231,18 @@ def threads_setting(value: str | None):
 @contextlib.contextmanager
 def count_default_choices(counts: dict[int, int]):
     """Count, per number of threads, the batched RNEA calls of the block (the library's own choice)."""
-    choose = system_module.rnea_threads
+    choose = joint_space_module.rnea_threads
 
     def counted(batch: int) -> int:
         threads = choose(batch)
         counts[threads] = counts.get(threads, 0) + 1
         return threads
 
-    system_module.rnea_threads = counted
+    joint_space_module.rnea_threads = counted
     try:
         yield
     finally:
-        system_module.rnea_threads = choose
+        joint_space_module.rnea_threads = choose
 
 
 def thread_rows(system, dt: float, repeats: int, condition: str) -> list[str]:

@@ -128,7 +128,9 @@ def test_import_graph_is_acyclic():
 
 
 def test_system_imports_no_module_above_it():
-    assert GRAPH["model.system"] <= {"errors", "model.model_info", "model.threads"}, GRAPH["model.system"]
+    assert GRAPH["model.system"] <= {"errors", "model.joint_space", "model.model_info", "model.threads"}, \
+        GRAPH["model.system"]
+    assert GRAPH["model.joint_space"] <= {"model.threads"}, GRAPH["model.joint_space"]
     assert GRAPH["model.model_info"] | GRAPH["errors"] | GRAPH["model.threads"] <= {"errors"}
 
 

@@ -369,8 +369,9 @@ def _build_system(prepared: _Prepared, actuated, seed: int) -> System:
     B_full, input_names, input_sources = _actuation(description, model, sidecar, prepared.couplings, actuated,
                                                     rerooted)
     lock_warnings = prepared.lock_warnings + (() if sidecar.actuators else _idle_drive_warning(rerooted, input_names))
-    coordinates, equilibrium, scale = _structure(description, model, JointSpaceDynamics(model, Gc, offset), names,
-                                                 Gc.T @ B_full, input_names, seed)
+    dynamics = JointSpaceDynamics(model, Gc, offset)  # in the independent coordinates r: v_full = Gc ṙ
+    coordinates, equilibrium, scale = _structure(description, model, dynamics, names, Gc.T @ B_full, input_names,
+                                                 seed)
     shape_joints = [names[k].split("[")[0] for k in coordinates.shape]
     external_joints = [names[k].split("[")[0] for k in coordinates.external]
     output_link = sidecar.output_link or _default_output_link(description, model, shape_joints, external_joints)
@@ -384,7 +385,7 @@ def _build_system(prepared: _Prepared, actuated, seed: int) -> System:
                      warnings=description.warnings + lock_warnings + (() if rerooted is None else rerooted.warnings),
                      ground_joints=() if rerooted is None else rerooted.generated_joints,
                      input_sources=tuple(input_sources))
-    return System(name=description.name, path=prepared.path, model=model, Gc=Gc, offset=offset, B_full=B_full,
+    return System(name=description.name, path=prepared.path, dynamics=dynamics, B_full=B_full,
                   coordinates=coordinates, output_link=output_link,
                   output_frame=model.getFrameId(output_link, pin.BODY), equilibrium=equilibrium, inertia_scale=scale,
                   urdf_xml=description.xml, model_info=info, effort_limits=effort_limits)

@@ -1,8 +1,9 @@
 """Automatic structure: external/shape split, upright equilibrium, decoupling change of coordinates.
 
-Works on the *independent* coordinates ``r`` of a model (after couplings), through three
-callables supplied by the loader: the inertia matrix ``M(r)``, the gravity vector ``G(r)``
-and the potential energy ``V(r)``.
+Works on the *independent* coordinates ``r`` of a model (after couplings), through callables
+supplied by the loader (the methods of its :class:`~shapeplan.model.joint_space.JointSpaceDynamics`):
+the inertia matrix ``M(r)`` and its derivatives, the gravity vector ``G(r)`` and its Jacobian, and
+the potential energy ``V(r)``.
 """
 
 from __future__ import annotations
@@ -35,8 +36,8 @@ def split_external_shape(
 
     Args:
         mass: ``r`` (n,) -> M (n, n).
-        mass_derivatives: ``r`` (n,) -> ∂M/∂r (n, n, n) indexed [k, i, j] (analytic, from
-            Pinocchio's RNEA derivatives: :func:`shapeplan.model.system.mass_derivatives_at`).
+        mass_derivatives: ``r`` (n,) -> ∂M/∂r (n, n, n) indexed [k, i, j] (analytic, from Pinocchio's
+            RNEA derivatives: :meth:`shapeplan.model.joint_space.JointSpaceDynamics.mass_derivatives`).
         samples: Configurations to test, shape (S, n). ∂M/∂r_k ≡ 0 on an open set means
             everywhere for these analytic functions, so any spread of samples will do.
 

@@ -18,6 +18,10 @@ Coordinates, from Pinocchio outwards::
     r      = r_eq + T^{-1} q            T = [Fᵀ; S]: q_x = Fᵀ (r - r_eq), q_s = S (r - r_eq)
     v_full = P q_dot,   P = Gc T^{-1}   so  M(q) = Pᵀ M_full P,  h = Pᵀ h_full,  F' = T^{-T} Gcᵀ B
 
+The System reaches Pinocchio through one :class:`~shapeplan.model.joint_space.JointSpaceDynamics`:
+the loader's, on which the structure was found in ``r`` (``P = Gc``), taken to ``q`` by the
+change of coordinates above.
+
 All inputs are validated for shape and finiteness; all outputs are batched ``(N, ...)``.
 """
 
@@ -28,98 +32,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from ..errors import InputError
+from .joint_space import JointSpaceDynamics
 from .model_info import ModelInfo
-from .threads import POOL_SIZE as _POOL_SIZE, rnea_threads
 
-__all__ = ["System", "Chart", "mass_derivatives_at", "require_system"]
-
-def mass_derivatives_at(model: pin.Model, data: pin.Data, qf: np.ndarray, D: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """∂(Pᵀ M P)/∂r at one configuration, shape (n, n, n), [k, i, j] = ∂M_ij/∂r_k.
-
-    Column j of M is the RNEA at zero velocity and unit acceleration e_j minus gravity, so
-    ``∂(M e_j)/∂q = ∂RNEA(q, 0, e_j)/∂q − ∂G/∂q`` (Pinocchio has no binding for ∂M/∂q).
-
-    Args:
-        qf: Pinocchio configuration (nq,).
-        D: Tangent map ``∂(tangent of q)/∂r`` (nv, n) (:meth:`Chart.tangent_map`).
-        P: Velocity map ``v = P ṙ`` (nv, n).
-    """
-    nv, n = P.shape
-    zero = np.zeros(nv)
-    dG = pin.computeGeneralizedGravityDerivatives(model, data, qf).copy()  # views into data: copy
-    dMP = np.empty((n, nv, n))  # [k, :, j]: ∂(M_full P e_j)/∂r_k
-    for j in range(n):
-        dtau = pin.computeRNEADerivatives(model, data, qf, zero, P[:, j].copy())[0]
-        dMP[:, :, j] = ((np.asarray(dtau).reshape(nv, nv) - dG.reshape(nv, nv)) @ D).T
-    return np.einsum("ai,kaj->kij", P, dMP)
-
-
-class Chart:
-    """Map from a full velocity-space vector ``u`` (nv_full,) to Pinocchio's ``q`` (nq,).
-
-    ``q = integrate(model, neutral, u)``: additive for revolute and prismatic joints,
-    ``(cos, sin)`` for continuous joints, the exponential map for multi-DoF joints
-    (floating, planar, spherical) — a chart about the neutral configuration.
-    """
-
-    def __init__(self, model: pin.Model):
-        self.model = model
-        self.neutral = pin.neutral(model)
-        lin_q, lin_v, cont_q, cont_v = [], [], [], []
-        self.general = False
-        for joint in model.joints[1:]:
-            if joint.nq == 1 and joint.nv == 1:
-                lin_q.append(joint.idx_q)
-                lin_v.append(joint.idx_v)
-            elif joint.nq == 2 and joint.nv == 1:
-                cont_q.append(joint.idx_q)
-                cont_v.append(joint.idx_v)
-            elif joint.nv > 0:
-                self.general = True
-        self._lin = (np.array(lin_q, int), np.array(lin_v, int))
-        self._cont = (np.array(cont_q, int), np.array(cont_v, int))
-        #: Every joint additive, in order (q = neutral + u): the common case, taken without indexing.
-        self.additive = (not self.general and not cont_q and model.nq == model.nv
-                         and lin_q == list(range(model.nq)) and lin_v == lin_q)
-
-    def single(self, u: np.ndarray) -> np.ndarray:
-        """``u`` (nv_full,) -> ``q`` (nq,), without batch overhead (for control loops)."""
-        if self.general:
-            return pin.integrate(self.model, self.neutral, u)
-        if self.additive:
-            return self.neutral + u
-        q = self.neutral.copy()
-        lq, lv = self._lin
-        q[lq] += u[lv]
-        cq, cv = self._cont
-        q[cq] = np.cos(u[cv])
-        q[cq + 1] = np.sin(u[cv])
-        return q
-
-    def tangent_map(self, u: np.ndarray, P: np.ndarray) -> np.ndarray:
-        """``∂(tangent of q)/∂(coordinates)`` (nv_full, n) at ``u`` (nv_full,), for ``u = P r + u0``."""
-        if not self.general:  # additive chart: d integrate(neutral, u)/du = I
-            return P
-        return pin.dIntegrate(self.model, self.neutral, u, pin.ARG1) @ P
-
-    def __call__(self, u: np.ndarray) -> np.ndarray:
-        """``u`` (N, nv_full) -> ``q`` (N, nq)."""
-        N = u.shape[0]
-        if self.general:
-            return np.stack([pin.integrate(self.model, self.neutral, u[i]) for i in range(N)])
-        if self.additive:
-            return self.neutral + u
-        q = np.tile(self.neutral, (N, 1))
-        lq, lv = self._lin
-        q[:, lq] = self.neutral[lq] + u[:, lv]
-        cq, cv = self._cont
-        if cq.size:
-            q[:, cq] = np.cos(u[:, cv])
-            q[:, cq + 1] = np.sin(u[:, cv])
-        return q
+__all__ = ["System", "require_system"]
 
 
 @dataclass(frozen=True)
@@ -187,7 +105,9 @@ def _as_batch(a, width: int, what: str) -> np.ndarray:
 class System:
     """An underactuated mechanical system in decoupled coordinates (see module docstring).
 
-    Built by :func:`shapeplan.load`; not constructed by hand.
+    Built by :func:`shapeplan.load`; not constructed by hand. Every Pinocchio quantity comes from
+    one :class:`~shapeplan.model.joint_space.JointSpaceDynamics` in the coordinates ``q``: the one
+    the structure was found on, after the change of coordinates ``r = r_eq + T⁻¹ q``.
 
     Attributes:
         name: Robot name (``<robot name>``).
@@ -206,9 +126,7 @@ class System:
         *,
         name: str,
         path: Path | None,
-        model: pin.Model,
-        Gc: np.ndarray,
-        offset: np.ndarray,
+        dynamics: JointSpaceDynamics,
         B_full: np.ndarray,
         coordinates: Coordinates,
         output_link: str,
@@ -219,16 +137,15 @@ class System:
         model_info=None,
         effort_limits: np.ndarray | None = None,
     ):
+        """``dynamics`` is the model's in its independent coordinates ``r`` (``v_full = Gc ṙ``,
+        :meth:`~shapeplan.model.joint_space.JointSpaceDynamics.in_coordinates` gives it in ``q``);
+        ``B_full`` (nv_full, m) the inputs' generalized forces on Pinocchio's joints."""
         self.name = name
         self.path = path
         #: The URDF text the model was built from (re-rooted when the file's root is a free body).
         self.urdf_xml = urdf_xml
         #: What the loader did to the file (:class:`shapeplan.model.model_info.ModelInfo`).
         self.model_info = model_info if model_info is not None else ModelInfo()
-        self.model = model
-        self._data = model.createData()
-        self._pool = pin.ModelPool(model, _POOL_SIZE)
-        self._chart = Chart(model)
         self.coordinates = coordinates
         self.n = coordinates.T.shape[0]
         self.m = B_full.shape[1]
@@ -237,12 +154,11 @@ class System:
         self.n_x = len(coordinates.external)
         self.n_s = len(coordinates.shape)
         T_inv = np.linalg.inv(coordinates.T)
-        self._Gc = Gc
+        self._dynamics = dynamics.in_coordinates(T_inv, coordinates.r_eq)
         #: v_full = P q_dot, shape (nv_full, n)
-        self.P = Gc @ T_inv
-        self._u0 = Gc @ coordinates.r_eq + offset
+        self.P = self._dynamics.P
         #: Actuation in these coordinates, shape (n, m): generalized force = F @ tau.
-        self.F = T_inv.T @ (Gc.T @ B_full)
+        self.F = T_inv.T @ (dynamics.P.T @ B_full)
         self.F[np.abs(self.F) < 1e-13 * max(1.0, np.abs(self.F).max(initial=0.0))] = 0.0
         self.output_link = output_link
         self._output_frame = output_frame
@@ -251,11 +167,16 @@ class System:
         #: max ``|M|`` over the samples used to find the structure (scale of the tolerances).
         self.inertia_scale = inertia_scale
         #: Magnitude of gravity [m/s^2].
-        self.gravity_magnitude = float(np.linalg.norm(model.gravity.linear))
+        self.gravity_magnitude = float(np.linalg.norm(self.model.gravity.linear))
         #: Each input's rating [N m or N], shape (m,); inf where the URDF gives none.
         self.effort_limits = (np.full(self.m, np.inf) if effort_limits is None
                               else np.asarray(effort_limits, dtype=float).reshape(self.m).copy())
         self._fit_output()
+
+    @property
+    def model(self):
+        """The Pinocchio model (``pinocchio.Model``, loaded without mimic; couplings applied through ``P``)."""
+        return self._dynamics.model
 
     @property
     def output_frame(self) -> int:
@@ -266,7 +187,7 @@ class System:
     def curved_chart(self) -> bool:
         """Whether the coordinates reach Pinocchio's configuration through a curved chart (a free-flyer or
         spherical joint), so that derivatives need its Jacobian, not the identity."""
-        return self._chart.general
+        return self._dynamics.chart.general
 
     @property
     def actuation(self) -> np.ndarray:
@@ -301,8 +222,7 @@ class System:
 
     def to_configuration(self, q) -> np.ndarray:
         """Pinocchio joint configuration for display, shape (N, nq)."""
-        q = _as_batch(q, self.n, "q")
-        return self._chart(q @ self.P.T + self._u0)
+        return self._dynamics.configurations(_as_batch(q, self.n, "q"))
 
     # ------------------------------------------------------------------ the URDF's terms
     def urdf_state(self, q, dq):
@@ -330,32 +250,7 @@ class System:
 
         For control loops; :meth:`to_configuration` is the batched, validated form.
         """
-        return self._chart.single(self.P @ q + self._u0)
-
-    def _rnea(self, Qf: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
-        """Batched RNEA on full Pinocchio arrays (N, nq), (N, nv), (N, nv) -> (N, nv)."""
-        N = Qf.shape[0]
-        tau = pin.rneaInParallel(rnea_threads(N), self._pool, Qf.T, V.T, A.T)
-        # Eigen returns a vector when one dimension is 1: restore (nv, N) before transposing
-        return np.asarray(tau).reshape(self.model.nv, N).T
-
-    def _inertia_columns(self, Qf: np.ndarray, columns: np.ndarray) -> np.ndarray:
-        """``Pᵀ M(q) c`` for each joint-space acceleration ``c`` of ``columns`` (nv, k) at every
-        configuration of ``Qf`` (N, nq): (N, n, k), from one weightless RNEA over the k N pairs."""
-        N, k = Qf.shape[0], columns.shape[1]
-        forces = self._inertia_times(np.tile(Qf.T, (1, k)), np.repeat(columns, N, axis=1))
-        return (self.P.T @ forces).reshape(self.n, k, N).transpose(2, 0, 1)
-
-    def _inertia_times(self, Q: np.ndarray, A: np.ndarray) -> np.ndarray:
-        """``M(q) a`` for joint-major arrays (nq, N), (nv, N) -> (nv, N): batched RNEA of the model without gravity."""
-        cached = getattr(self, "_weightless", None)
-        if cached is None or cached[0] is not self.model:  # built once per model (a perturbed twin has its own)
-            weightless = pin.Model(self.model)
-            weightless.gravity = pin.Motion.Zero()
-            cached = self._weightless = (self.model, pin.ModelPool(weightless, _POOL_SIZE))
-        N = Q.shape[1]
-        tau = pin.rneaInParallel(rnea_threads(N), cached[1], Q, np.zeros_like(A), A)
-        return np.asarray(tau).reshape(self.model.nv, N)
+        return self._dynamics.configuration(q)
 
     # ------------------------------------------------------------------ full dynamics
     def mass_matrix(self, q) -> np.ndarray:
@@ -364,27 +259,21 @@ class System:
         One sample by Pinocchio's CRBA; a batch by one weightless batched RNEA whose column j
         at each sample is the acceleration ``P e_j`` (the same matrix, to rounding).
         """
-        q = _as_batch(q, self.n, "q")
-        Qf = self.to_configuration(q)
-        if Qf.shape[0] == 1:
-            out = (self.P.T @ pin.crba(self.model, self._data, Qf[0]) @ self.P)[None]
-        else:
-            out = self._inertia_columns(Qf, self.P)
-        return 0.5 * (out + out.transpose(0, 2, 1))
+        return self._dynamics.mass_matrices(self.to_configuration(q))
 
     def bias(self, q, dq) -> np.ndarray:
         """h(q, q̇) = C(q, q̇) q̇ + G(q), shape (N, n)."""
         q = _as_batch(q, self.n, "q")
         dq = _as_batch(dq, self.n, "dq")
         Qf = self.to_configuration(q)
-        return self._rnea(Qf, dq @ self.P.T, np.zeros((q.shape[0], self.P.shape[0]))) @ self.P
+        return self._dynamics.rnea(Qf, dq @ self.P.T, np.zeros((q.shape[0], self.P.shape[0]))) @ self.P
 
     def gravity(self, q) -> np.ndarray:
         """G(q) = ∂V/∂q, shape (N, n)."""
         q = _as_batch(q, self.n, "q")
         Qf = self.to_configuration(q)
         Z = np.zeros((q.shape[0], self.P.shape[0]))
-        return self._rnea(Qf, Z, Z) @ self.P
+        return self._dynamics.rnea(Qf, Z, Z) @ self.P
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
         """Generalized forces M q̈ + h, shape (N, n)."""
@@ -392,7 +281,7 @@ class System:
         dq = _as_batch(dq, self.n, "dq")
         ddq = _as_batch(ddq, self.n, "ddq")
         Qf = self.to_configuration(q)
-        return self._rnea(Qf, dq @ self.P.T, ddq @ self.P.T) @ self.P
+        return self._dynamics.rnea(Qf, dq @ self.P.T, ddq @ self.P.T) @ self.P
 
     def inverse_dynamics_along_output(self, output, shape) -> np.ndarray:
         """Generalized forces M q̈ + h along the state whose output is ``output`` at shape ``shape``.
@@ -415,8 +304,8 @@ class System:
                              f"and {shape.shape}")
         by_output, by_shape, offset = self._output_maps()
         U = output.reshape(3 * N, p) @ by_output + shape.reshape(3 * N, self.n_s) @ by_shape
-        Qf = self._chart(U[:N] + offset)
-        return self._rnea(Qf, U[N : 2 * N], U[2 * N :]) @ self.P
+        Qf = self._dynamics.chart(U[:N] + offset)
+        return self._dynamics.rnea(Qf, U[N : 2 * N], U[2 * N :]) @ self.P
 
     def _output_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Pinocchio joint velocities per output and per shape rate ((p, nv), (n_s, nv)) and the position offset (nv,)."""
@@ -425,7 +314,7 @@ class System:
             P_x, P_s = self.P[:, : self.n_x], self.P[:, self.n_x :]
             by_output = self.C_x_inverse.T @ P_x.T
             by_shape = P_s.T - self.C_s.T @ by_output
-            cached = self._output_maps_cache = (by_output, by_shape, self._u0 - self.y0 @ by_output)
+            cached = self._output_maps_cache = (by_output, by_shape, self._dynamics.u0 - self.y0 @ by_output)
         return cached
 
     def forward_dynamics(self, q, dq, tau) -> np.ndarray:
@@ -436,20 +325,9 @@ class System:
         rhs = tau @ self.F.T - self.bias(q, dq)
         return np.linalg.solve(self.mass_matrix(q), rhs[..., None])[..., 0]
 
-    def _tangent_map(self, qf: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """``D = ∂(tangent of q_full)/∂q`` (nv_full, n): the chart's Jacobian times ``P``."""
-        return self._chart.tangent_map(u, self.P)
-
     def gravity_jacobian(self, q) -> np.ndarray:
         """∂G/∂q from Pinocchio's analytic gravity derivatives, shape (N, n, n), [i, k] = ∂G_i/∂q_k."""
-        q = _as_batch(q, self.n, "q")
-        U = q @ self.P.T + self._u0
-        Qf = self._chart(U)
-        out = np.empty((q.shape[0], self.n, self.n))
-        for i, qf in enumerate(Qf):
-            dG = pin.computeGeneralizedGravityDerivatives(self.model, self._data, qf)
-            out[i] = self.P.T @ dG @ self._tangent_map(qf, U[i])
-        return out
+        return self._dynamics.gravity_jacobian_batch(_as_batch(q, self.n, "q"))
 
     def mass_derivatives(self, q) -> np.ndarray:
         """∂M/∂q from Pinocchio's analytic RNEA derivatives, shape (N, n, n, n), [k, i, j] = ∂M_ij/∂q_k.
@@ -457,13 +335,7 @@ class System:
         Column j of M is the RNEA at zero velocity and unit acceleration e_j minus gravity, so
         ``∂(M e_j)/∂q = ∂RNEA(q, 0, e_j)/∂q − ∂G/∂q`` (Pinocchio has no binding for ∂M/∂q).
         """
-        q = _as_batch(q, self.n, "q")
-        U = q @ self.P.T + self._u0
-        Qf = self._chart(U)
-        out = np.empty((q.shape[0], self.n, self.n, self.n))
-        for i, qf in enumerate(Qf):
-            out[i] = mass_derivatives_at(self.model, self._data, qf, self._tangent_map(qf, U[i]), self.P)
-        return out
+        return self._dynamics.mass_derivatives_batch(_as_batch(q, self.n, "q"))
 
     def energy(self, q, dq) -> np.ndarray:
         """Kinetic plus potential energy in [J], shape (N,)."""
@@ -471,9 +343,7 @@ class System:
         dq = _as_batch(dq, self.n, "dq")
         M = self.mass_matrix(q)
         kinetic = 0.5 * np.einsum("ni,nij,nj->n", dq, M, dq)
-        Qf = self.to_configuration(q)
-        potential = np.array([pin.computePotentialEnergy(self.model, self._data, qf) for qf in Qf])
-        return kinetic + potential
+        return kinetic + self._dynamics.potentials(self.to_configuration(q))
 
     def actuation_torques(self, q, dq, ddq) -> np.ndarray:
         """Inputs τ that produce ``ddq`` (least squares on F τ = M q̈ + h), shape (N, m)."""
@@ -491,10 +361,10 @@ class System:
     def M_xx(self) -> np.ndarray:
         """M_xx at the origin, shape (n_x, n_x) (constant when property (iv) holds); read-only."""
         cached = getattr(self, "_M_xx", None)
-        if cached is None or cached[0] is not self.model:  # once per model (a perturbed twin has its own)
+        if cached is None or cached[0] is not self._dynamics:  # once per model (a perturbed twin has its own)
             M_xx = self.mass_matrix(np.zeros(self.n))[0, : self.n_x, : self.n_x]
             M_xx.setflags(write=False)
-            cached = self._M_xx = (self.model, M_xx)
+            cached = self._M_xx = (self._dynamics, M_xx)
         return cached[1]
 
     def M_xs(self, qs) -> np.ndarray:
@@ -538,13 +408,13 @@ class System:
         ddq[:, self.n_x :] = _as_batch(ddqs, self.n_s, "ddq_s")
         Qf = self.to_configuration(q)
         Ps = self.P[:, self.n_x :]
-        rest = self._rnea(Qf, dq @ self.P.T, ddq @ self.P.T) @ Ps
+        rest = self._dynamics.rnea(Qf, dq @ self.P.T, ddq @ self.P.T) @ Ps
         Z = np.zeros((N, self.P.shape[0]))
-        grav = self._rnea(Qf, Z, Z) @ Ps
+        grav = self._dynamics.rnea(Qf, Z, Z) @ Ps
         M_sx = np.empty((N, self.n_s, self.n_x))
         for k in range(self.n_x):
             A = np.broadcast_to(self.P[:, k], (N, self.P.shape[0]))
-            M_sx[:, :, k] = self._rnea(Qf, Z, np.ascontiguousarray(A)) @ Ps - grav
+            M_sx[:, :, k] = self._dynamics.rnea(Qf, Z, np.ascontiguousarray(A)) @ Ps - grav
         return M_sx, rest
 
     def coupling(self, qs) -> np.ndarray:
@@ -557,7 +427,7 @@ class System:
             qs: Shape, (N, n_s) [rad].
         """
         Qf = self.to_configuration(self._shape_full(qs))
-        return self._inertia_columns(Qf, self.P[:, : self.n_x])[:, self.n_x :]
+        return self._dynamics.inertia_columns(Qf, self.P[:, : self.n_x])[:, self.n_x :]
 
     def shape_coefficients(self, qs, dqs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The coefficients of the dynamic constraint, which are smooth functions of time.
@@ -578,31 +448,22 @@ class System:
         dqs = _as_batch(dqs, self.n_s, "dq_s")
         N = qs.shape[0]
         Ps = self.P[:, self.n_x :]
-        Qf = self._chart(qs @ Ps.T + self._u0)  # the external variables at 0: M and h do not depend on them
-        h_s = self._rnea(Qf, dqs @ Ps.T, np.zeros((N, self.P.shape[0]))) @ Ps
+        # the external variables at 0: M and h do not depend on them
+        Qf = self._dynamics.chart(qs @ Ps.T + self._dynamics.u0)
+        h_s = self._dynamics.rnea(Qf, dqs @ Ps.T, np.zeros((N, self.P.shape[0]))) @ Ps
         # M is symmetric: the shape rows of P^T M P are its shape columns, all from one weightless RNEA
-        M_s = self._inertia_columns(Qf, Ps).transpose(0, 2, 1)
+        M_s = self._dynamics.inertia_columns(Qf, Ps).transpose(0, 2, 1)
         return M_s[:, :, : self.n_x], M_s[:, :, self.n_x :], h_s
 
     # ------------------------------------------------------------------ output
     def output_point(self, q) -> np.ndarray:
         """World position [m] of the output link's frame, shape (N, 3) (not only the ground-plane part)."""
-        q = _as_batch(q, self.n, "q")
-        Qf = self.to_configuration(q)
-        out = np.empty((q.shape[0], 3))
-        for i, qf in enumerate(Qf):
-            pin.framesForwardKinematics(self.model, self._data, qf)
-            out[i] = self._data.oMf[self._output_frame].translation
-        return out
+        return self._dynamics.frame_positions(self.to_configuration(q), self._output_frame)
 
     def _fit_output(self) -> None:
         """``y = C q + y0`` for the ground-plane components (C from the frame Jacobian at the origin) and its linearity."""
         base = self.output_point(np.zeros((1, self.n)))[0]
-        u = self._u0.copy()
-        qf = self._chart.single(u)
-        frame_jacobian = pin.computeFrameJacobian(self.model, self._data, qf, self._output_frame, pin.LOCAL_WORLD_ALIGNED)
-        frame_jacobian = np.asarray(frame_jacobian).reshape(6, self.model.nv)  # Eigen gives (6,) when nv = 1
-        J = frame_jacobian[:3] @ self._tangent_map(qf, u)  # Pinocchio's frame Jacobian, chain-ruled through P
+        J = self._dynamics.frame_jacobian(self._dynamics.u0.copy(), self._output_frame)
         Jx = J[:2, : self.n_x]  # ground-plane motion produced by the external variables
         if self.n_x == 1:
             rows = [int(np.argmax(np.abs(Jx[:, 0])))]
@@ -653,15 +514,8 @@ class System:
         for name, value in (("mass", mass), ("inertia", inertia), ("com", com)):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} factor must be a positive number, got {value!r}")
-        model = pin.Model(self.model)
-        for j in range(1, model.njoints):
-            body = model.inertias[j]
-            model.inertias[j] = pin.Inertia(body.mass * mass, body.lever * com, body.inertia * inertia)
         twin = copy.copy(self)
-        twin.model = model
-        twin._data = model.createData()
-        twin._pool = pin.ModelPool(model, _POOL_SIZE)
-        twin._chart = Chart(model)
+        twin._dynamics = self._dynamics.scaled(mass=mass, inertia=inertia, com=com)
         return twin
 
     def __repr__(self) -> str:
