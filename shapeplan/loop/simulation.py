@@ -165,23 +165,14 @@ def simulate(
     limit = controller.torque_limits
     plant_system = system.perturbed(mass=1 + errors[0], inertia=1 + errors[1], com=1 + errors[2]) if any(errors) else system
     plant = Plant(plant_system)
-    n, nx = system.n, system.n_x
+    n = system.n
     t0 = float(plan.t[0])
     given = duration is not None
     if duration is None:
         duration = 3 * plan.duration if plan.periodic else float(plan.t[-1] - plan.t[0])
     steps = simulation_steps(duration, control_period, duration_given=given)
-    q = plan.q[0].copy()
-    dq = plan.dq[0].copy()
-    if start == "rest":
-        q[nx:] = 0.0
-        q[:nx] = np.linalg.solve(system.C_x, plan.y_desired[0] - system.y0)
-        dq[:] = 0.0
-    draws = None
-    if noise > 0:  # one normal (n,) for q then one for q̇ per period, in that order
-        draws = np.random.default_rng(seed).standard_normal((steps, 2 * n))
-        draws[:, :n] *= noise
-        draws[:, n:] *= 10 * noise
+    q, dq = _initial_state(system, plan, start)
+    draws = _sensor_noise(noise, seed, steps, n)
     pending = validate_pushes(pushes, (t0, t0 + steps * control_period), system.output_axes)
     wall_start = _time.perf_counter()
     X, k_last, fell = _run(plant, controller, q, dq, draws, fall_lean, pending, t0, steps)
@@ -191,18 +182,44 @@ def simulate(
     demand = np.abs(RAW).max(axis=0)
     saturated = (np.abs(RAW) > limit).sum(axis=0)
     YD = plan.sample(T)["y"]
-    fell_at, message = None, "balanced throughout"
-    if fell == "non-finite":
-        fell_at, message = T[-1], f"the state became non-finite at t = {T[-1]:.3f} s"
-        if k_last > 0:  # a plant whose inertia stopped being positive definite says so, as before
-            plant.acceleration(Q[-2], DQ[-2], TAU[-2])
-    elif fell == "lean":
-        lean = float(np.abs(Q[-1, nx:]).max())
-        fell_at = T[-1]
-        message = (f"fell at t = {fell_at:.3f} s: lean {np.degrees(lean):.1f} deg past the "
-                   f"{np.degrees(fall_lean):.1f} deg limit")
+    fell_at, message = _ending(plant, fell, T, Q, DQ, TAU, fall_lean)
     return _rollout(system, plan, start, duration, control_period, T, Q, DQ, TAU, YD, fell_at, message,
                     limit, saturated, demand, sim_wall, errors, noise, pushes, tolerance)
+
+
+def _initial_state(system: System, plan: ShapePlan, start: str) -> tuple[np.ndarray, np.ndarray]:
+    """(q, q̇) (n,) each: the plan's first state, or at rest upright at the motion's initial position."""
+    q, dq = plan.q[0].copy(), plan.dq[0].copy()
+    if start == "rest":
+        nx = system.n_x
+        q[nx:] = 0.0
+        q[:nx] = np.linalg.solve(system.C_x, plan.y_desired[0] - system.y0)
+        dq[:] = 0.0
+    return q, dq
+
+
+def _sensor_noise(noise: float, seed: int, steps: int, n: int) -> np.ndarray | None:
+    """Noise on the measured (q, q̇) of each period, (steps, 2n): one normal (n,) for q then one for q̇ per period."""
+    if noise <= 0:
+        return None
+    draws = np.random.default_rng(seed).standard_normal((steps, 2 * n))
+    draws[:, :n] *= noise
+    draws[:, n:] *= 10 * noise
+    return draws
+
+
+def _ending(plant: Plant, fell: str | None, T: np.ndarray, Q: np.ndarray, DQ: np.ndarray, TAU: np.ndarray,
+            fall_lean: float) -> tuple[float | None, str]:
+    """(when it fell, what the run says) from how :func:`_run` ended."""
+    if fell == "non-finite":
+        if T.size > 1:  # a plant whose inertia stopped being positive definite says so
+            plant.acceleration(Q[-2], DQ[-2], TAU[-2])
+        return T[-1], f"the state became non-finite at t = {T[-1]:.3f} s"
+    if fell == "lean":
+        lean = float(np.abs(Q[-1, plant.system.n_x :]).max())
+        return T[-1], (f"fell at t = {T[-1]:.3f} s: lean {np.degrees(lean):.1f} deg past the "
+                       f"{np.degrees(fall_lean):.1f} deg limit")
+    return None, "balanced throughout"
 
 
 def _rollout(system: System, plan: ShapePlan, start: str, duration: float, control_period: float, T: np.ndarray,
