@@ -276,7 +276,7 @@ def _add_robustness_parser(sub) -> None:
                     "plant with drawn mass, inertia and COM errors, sensor noise and one push, all from the trial's "
                     "own seed; one JSON line per trial is appended to --out as it finishes. A trial succeeds when the "
                     f"robot stays balanced and its largest error over the judged window is at most --tolerance (default {SUCCESS_ERROR_M:g} m) "
-                    "(definitions in shapeplan/robustness.py). Exit 0 when every trial succeeded, 1 when one did not "
+                    "(definitions in shapeplan/loop/robustness/study.py). Exit 0 when every trial succeeded, 1 when one did not "
                     "(fell, missed, or has no result) or planning failed, 2 on bad input.")
     _add_robot_options(study)
     study.add_argument("--motion", action="append", metavar="M",
