@@ -94,7 +94,7 @@ def validate_plan_inputs(trajectory, dt) -> float:
     (The method and its options are the planner registry's to check: :mod:`shapeplan.planners`.)
 
     Args:
-        trajectory: The desired motion (a :class:`~shapeplan.planning.trajectories.Trajectory`).
+        trajectory: The desired motion (a :class:`~shapeplan.planning.trajectories.trajectory.Trajectory`).
         dt: Output sample period [s].
 
     Raises:
