@@ -62,7 +62,7 @@ from .urdf_links import _read_links, _settle_questionable_inertials
 from .urdf_normalisation import _expand_spherical, _name_visual_materials, _snap_rounded_angles
 from .urdf_reader import _load_text, _parse_xml, _Reader
 
-__all__ = ["parse_urdf", "read_description"]
+__all__ = ["parse_urdf", "read_description", "validate_tree"]
 
 #: Drake's URDF extensions that add joints or constraints: ignoring them would change the robot.
 _DRAKE_KINEMATICS = {
@@ -106,6 +106,26 @@ def read_description(path: str | os.PathLike) -> Description:
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"read_description() takes a path, not {type(path).__name__}")
     return parse_urdf(Path(path))
+
+
+def validate_tree(root: ET.Element, xml: str, *, path: str | os.PathLike | None = None,
+                  lines: dict | None = None) -> Description:
+    """Validate a URDF held as an ElementTree: what :func:`parse_urdf` checks once the text is parsed.
+
+    For a tree written rather than read (the ground model's re-rooted file), so that it is never
+    parsed back from its text.
+
+    Args:
+        root: The ``<robot>`` element, as ``xml`` parses (no comments); normalised in place.
+        xml: The text the tree was written as (``source_xml``; also ``xml`` when nothing needs
+            normalising).
+        path: The file name to use in messages.
+        lines: Each element's 1-based line in ``xml``, for messages.
+
+    Raises:
+        ModelError: As :func:`parse_urdf`.
+    """
+    return _validate(root, _Reader(Path(path) if path is not None else None, dict(lines or {})), xml)
 
 
 def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
