@@ -20,6 +20,8 @@ import pytest
 
 import shapeplan
 from shapeplan.cli import main
+from shapeplan.model import ground
+from shapeplan.model.description import parse_urdf
 from shapeplan.model.output_form import linearize
 from shapeplan.errors import ModelError, SpecError
 from shapeplan.planning.planner import plan
@@ -141,6 +143,26 @@ def test_rerooted_text_keeps_every_link_and_is_what_the_system_holds():
     assert set(original.joints) <= set(rerooted.joints)
     assert rerooted.joints["left_wheel_joint"].parent == "base_link"  # wheels stay under the body
     assert system.urdf_xml.count("<collision>") == TWO_WHEELER.read_text().count("<collision>")
+
+
+
+@pytest.mark.parametrize("urdf", [BALLBOT, TWO_WHEELER, FIXTURES.parent / "rounded" / "ballbot_cad.urdf",
+                                  FIXTURES.parent / "wild" / "ballbot_arms_pybullet.urdf"], ids=lambda p: p.stem)
+def test_rerooted_tree_is_validated_as_its_text_parses(urdf, monkeypatch):
+    # the ground model validates its tree without parsing its text back: the same Description, lines included
+    written = []
+    validate = ground.validate_tree
+    monkeypatch.setattr(ground, "validate_tree", lambda root, xml, **kw: written.append(xml) or validate(root, xml, **kw))
+    original = parse_urdf(urdf)
+    tree = ground.reroot(original).description
+    text = parse_urdf(written[0], path=urdf)
+    assert (tree.xml, tree.source_xml, tree.warnings, tree.root, tree.transmissions) == \
+        (text.xml, text.source_xml, text.warnings, text.root, text.transmissions)
+    assert [(j.name, j.type, j.parent, j.child, j.line, j.effort, j.mimic) for j in tree.joints.values()] == \
+        [(j.name, j.type, j.parent, j.child, j.line, j.effort, j.mimic) for j in text.joints.values()]
+    assert [(k.name, k.line, k.inertial is None) for k in tree.links.values()] == \
+        [(k.name, k.line, k.inertial is None) for k in text.links.values()]
+    assert all(j.line for j in tree.joints.values()) and "<!-- the ground model" in written[0]
 
 
 # --------------------------------------------------------------------------------------

@@ -26,7 +26,9 @@ any limit), and what a CAD export's rounding leaves on a wheel or ball is put ba
 (:mod:`shapeplan.model.cad_offsets`). Every link, visual and collision of the file is kept as
 written; only the joints between world, body and contact change: the generated joints end in
 massless frames at the contact centre, and the file's links hang from them by fixed joints. The
-re-rooted text then goes through the ordinary loading pipeline.
+re-rooted tree is written to text once and validated as a tree (:func:`~shapeplan.model.description.validate_tree`),
+never parsed back; its :class:`~shapeplan.model.parsed_urdf.Description` then goes through the ordinary
+loading pipeline.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ from .contact import (  # the free root and its contact, found there
     _gimbal_above_root, _placements, _shapes, _sidecar_name, _slid_shape, _transform, _tree, _wheel_axis,
     find_free_root, find_sliding_contact, wheel_like,
 )
-from .description import Description
+from .description import Description, validate_tree
 from .model_info import GroundContact
 from .spec import Actuator, Coupling, GroundSpec
 
@@ -63,7 +65,9 @@ class Rerooted:
     """A free-root URDF re-rooted at its ground contact.
 
     Attributes:
-        xml: World-rooted URDF text (every link, visual and collision of the file kept).
+        description: The world-rooted URDF, validated (every link, visual and collision of the file
+            kept; its ``source_xml`` the text written once from the tree, its warnings the re-rooted
+            tree's own).
         couplings: The rolling couplings (one leader for a ball, two for a wheel joint).
         output_link: The contact body's centre (ball centre, axle centre).
         contact: The ground contact, for :class:`~shapeplan.model.model_info.ModelInfo`.
@@ -83,7 +87,7 @@ class Rerooted:
             rotation): not the file's, so never offered for locking.
     """
 
-    xml: str
+    description: Description
     couplings: tuple[Coupling, ...]
     output_link: str
     contact: GroundContact
@@ -239,12 +243,49 @@ def reroot(description: Description, ground: GroundSpec | None = None, *,
     else:
         result = _reroot_wheels(description, tree, w, free, contact, placements, locked, warnings)
     w.finish()
-    xml = '<?xml version="1.0"?>\n' + ET.tostring(tree, encoding="unicode") + "\n"
+    xml, lines = _written(tree)
+    _drop_comments(tree)
+    rerooted = validate_tree(tree, xml, path=description.path, lines=lines)
     info = GroundContact(link=contact.links[0], kind=contact.kind, radius_m=r, source=contact.source,
                          links=contact.links)
     result["removed_joints"] = free.removed_joints + tuple(result.get("removed_joints", ()))
     generated = tuple(el.get("name") for el in w.created if el.tag == "joint" and el.get("type") != "fixed")
-    return Rerooted(xml=xml, contact=info, warnings=tuple(warnings), generated_joints=generated, **result)
+    return Rerooted(description=rerooted, contact=info, warnings=tuple(warnings), generated_joints=generated,
+                    **result)
+
+
+def _written(tree: ET.Element) -> tuple[str, dict]:
+    """The URDF text of ``tree``, and the 1-based line in it of each element (for messages)."""
+    xml = '<?xml version="1.0"?>\n' + ET.tostring(tree, encoding="unicode") + "\n"
+    lines: dict = {}
+    line = 2  # after the declaration
+
+    def visit(el: ET.Element) -> None:
+        nonlocal line
+        if isinstance(el.tag, str):  # an element, not a comment
+            lines[el] = line
+        line += (el.text or "").count("\n")  # attribute values carry their newlines escaped
+        for child in el:
+            visit(child)
+        line += (el.tail or "").count("\n")
+
+    visit(tree)
+    return xml, lines
+
+
+def _drop_comments(tree: ET.Element) -> None:
+    """Leave ``tree`` as its text parses: comments dropped, the whitespace around each joined."""
+    for parent in [el for el in tree.iter() if any(not isinstance(c.tag, str) for c in el)]:
+        before = None  # the element before the comment, whose tail the comment's joins
+        for child in list(parent):
+            if isinstance(child.tag, str):
+                before = child
+                continue
+            if before is None:
+                parent.text = ((parent.text or "") + (child.tail or "")) or None
+            else:
+                before.tail = ((before.tail or "") + (child.tail or "")) or None
+            parent.remove(child)
 
 
 def _drop_slide_transmissions(tree: ET.Element, free: FreeRoot, warnings: list[str]) -> None:

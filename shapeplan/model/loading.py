@@ -28,7 +28,7 @@ import pinocchio as pin
 
 from ..errors import ActuationError, InputError, ModelError, SpecError
 from .contact import find_free_root, find_sliding_contact
-from .description import Description, parse_urdf, read_description
+from .description import Description, read_description
 from .ground import Rerooted, reroot
 from .joint_space import JointSpaceDynamics
 from .locking import drop_locked_actuation, lock_model, reduce_couplings, resolve_locks
@@ -244,7 +244,7 @@ def _stand_on_ground(description: Description, sidecar: Spec,
     rerooted = reroot(description, sidecar.ground, locked=locked, free=free)
     # the file's own warnings name its lines; those about the joints the ground model replaced go
     kept = tuple(w for w in description.warnings if not w.startswith(tuple(f"joint '{j}'" for j in rerooted.removed_joints)))
-    description = replace(parse_urdf(rerooted.xml, path=description.path), warnings=kept)
+    description = replace(rerooted.description, warnings=kept)
     sidecar = replace(sidecar, couplings=sidecar.couplings + rerooted.couplings,
                       output_link=sidecar.output_link or rerooted.output_link)
     return description, sidecar, rerooted
