@@ -128,8 +128,10 @@ def test_import_graph_is_acyclic():
 
 
 def test_system_imports_no_module_above_it():
-    assert GRAPH["model.system"] <= {"errors", "model.joint_space", "model.model_info", "model.threads"}, \
-        GRAPH["model.system"]
+    assert GRAPH["model.system"] <= {"errors", "model.joint_space", "model.model_info", "model.threads",
+                                     "model.urdf_state"}, GRAPH["model.system"]
+    # the System's state in the URDF's terms reads the file's description, and nothing that builds a System
+    assert GRAPH["model.urdf_state"] <= {"errors", "model.description", "model.parsed_urdf"}, GRAPH["model.urdf_state"]
     assert GRAPH["model.joint_space"] <= {"model.threads"}, GRAPH["model.joint_space"]
     assert GRAPH["model.model_info"] | GRAPH["errors"] | GRAPH["model.threads"] <= {"errors"}
 
