@@ -54,6 +54,7 @@ _LAZY = {
     "NonicSpline": "planning.trajectories",
     "register_planner": "planners",
     "Planner": "planners",
+    "Controller": "loop.controller",
     "simulate": "loop.simulation",
     "Push": "loop.simulation",
     "Rollout": "loop.rollout",

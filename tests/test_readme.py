@@ -43,3 +43,21 @@ def test_readme_python_example_runs(tmp_path, monkeypatch):
     assert namespace["p"].rmse_m < 1e-5
     assert namespace["r"].balanced and namespace["r"].final_error_m < 1e-3
     assert (tmp_path / "figure8.npz").is_file() and (tmp_path / "waypoints.html").is_file()
+
+
+def test_readme_own_loop_example_runs_on_the_public_api_and_tracks():
+    import re
+    import warnings
+
+    readme = (ROOT / "README.md").read_text()
+    example = re.search(r"### In your own loop\n.*?```python\n(.*?)```", readme, re.S).group(1)
+    assert "shapeplan." in example and "._" not in example  # nothing private
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        namespace: dict = {}
+        exec(compile(example, "README.md", "exec"), namespace)
+    system, q, plan, t = namespace["system"], namespace["q"], namespace["plan"], namespace["t"]
+    error = abs(system.C @ q + system.y0 - plan.sample([t + 0.002])["y"][0]).max()
+    assert error < 1e-9  # the project's own plant from the planned state: exact tracking
+    assert set(namespace["efforts"]) == {"wheel", "lean"}
+    assert namespace["efforts"]["wheel"] == -namespace["efforts"]["lean"]
