@@ -38,6 +38,7 @@ from numpy import fft as sfft  # numpy's pocketfft: scipy.fft is the same transf
 from ..errors import PlanningError
 from ..model.output_form import Linearization, inverse_batched
 from ..model.system import System
+from .resampling import resample_uniform
 from .trajectories import Trajectory
 
 __all__ = ["InversionResult", "solve_stable_inversion", "EPSILON"]
@@ -79,7 +80,8 @@ class InversionResult:
             [m], [m/s], [m/s^2] (the forcing is ``desired[2]``, faded outside the plan when
             the motion does not start and end at rest).
         M_sx: The coupling block M_sx(q_s(t)) along the solution, (N, m, m) (from the coarse
-            grid, interpolated spectrally; it multiplies only tiny residuals downstream).
+            grid, interpolated by :func:`~shapeplan.planning.resampling.resample_uniform`; it
+            multiplies only tiny residuals downstream).
         periodic: Whether periodic boundary conditions were used.
         iterations: Chord iterations (coarse, and fine if the fine grid needed them).
         converged: Whether the estimated distance from the solution after the last update
@@ -126,11 +128,6 @@ def _fade(t: np.ndarray, start: float, stop: float, length: float) -> np.ndarray
         return a / (a + b)
 
     return step((t - (start - length)) / length) * step(((stop + length) - t) / length)
-
-
-def _resample(x: np.ndarray, n: int) -> np.ndarray:
-    """Trigonometric interpolation of periodic samples ``x`` (N, ...) onto ``n`` samples."""
-    return sfft.irfft(sfft.rfft(x, axis=0), n=n, axis=0) * (n / x.shape[0])
 
 
 class _Spectral:
@@ -325,7 +322,12 @@ def solve_stable_inversion(
                                                           max_iter, qh=qh)
             iterations += it
     q, dq, ddq = fine.from_spectrum(qh)
-    # M_sx depends on the shape alone, smoothly: from the coarse solution, interpolated
-    M_sx = system.coupling(q) if stride == 1 else _resample(system.coupling(sfft.irfft(qh_c, n=Nc, axis=0)), N)
+    # M_sx depends on the shape alone, smoothly: from the coarse solution, interpolated (the window is
+    # periodic, so the first coarse sample closes the grid at its end)
+    if stride == 1:
+        M_sx = system.coupling(q)
+    else:
+        coarse_M = system.coupling(sfft.irfft(qh_c, n=Nc, axis=0))
+        M_sx = resample_uniform(t[0], length / Nc, np.concatenate([coarse_M, coarse_M[:1]]), t)
     return InversionResult(t, q, dq, ddq, desired, M_sx, trajectory.periodic, iterations, converged, update,
                            pre, post, length / N * stride, fine_step, remaining)

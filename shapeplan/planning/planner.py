@@ -18,7 +18,6 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
@@ -38,6 +37,7 @@ from ..validation import validate_plan_inputs
 from .integration import integrate_twice, prepare_integration
 from .inversion import solve_stable_inversion
 from .paper_method import fit_paper_maps
+from .resampling import resample_uniform
 from .shape_plan import PlanStatus, ShapePlan
 from .trajectories import Trajectory
 
@@ -45,6 +45,9 @@ __all__ = ["plan", "evaluate_output", "require_properties", "check_saved_plan", 
            "solve_paper", "PlannerResult", "PlanStatus", "InitialStateWarning"]
 
 prepare_integration()
+
+#: Spacing [s] of the nodes M_sx is evaluated on for the paper method's free maps (M_sx varies on the scale of seconds).
+COUPLING_STEP = 0.1
 
 
 class InitialStateWarning(UserWarning):
@@ -61,59 +64,6 @@ def evaluate_output(t, ydd_planned, y_desired, ydot_desired) -> tuple[np.ndarray
     y, ydot = integrate_twice(t, ydd_planned, y_desired[0], ydot_desired[0])
     err = np.linalg.norm(y - y_desired, axis=1)
     return y, ydot, float(np.sqrt(np.mean(err**2))), float(err.max())
-
-
-def _coupling_along(system: System, t, qs, dqs, stride: int) -> np.ndarray:
-    """M_sx(q_s(t)) on the grid ``t``: Pinocchio every ``stride`` samples, quintic spline between.
-
-    M_sx is a smooth function of the shape, which is smooth in time; it only multiplies the
-    shape-row residual in :func:`_through_dynamics`.
-    """
-    idx = np.unique(np.r_[np.arange(0, t.size, stride), t.size - 1])
-    M_sx = system.shape_coefficients(qs[idx], dqs[idx])[0]
-    if idx.size == t.size:
-        return M_sx
-    from scipy.interpolate import make_interp_spline  # 0.65 s to import: only coarse strides pay it
-
-    k = min(5, idx.size - 1)
-    return make_interp_spline(t[idx], M_sx.reshape(idx.size, -1), k=k)(t).reshape(t.size, *M_sx.shape[1:])
-
-
-def _interpolate_uniform(start: float, step: float, values: np.ndarray, t: np.ndarray, points: int = 6) -> np.ndarray:
-    """Local Lagrange interpolation of samples on a uniform grid: degree ``points − 1``, error O(step^points).
-
-    Each time uses the ``points`` samples around it (shifted inwards at the ends), so the cost
-    is O(N points) numpy work and no spline has to be built.
-
-    Args:
-        start, step: First node and node spacing [s] (n nodes).
-        values: Samples at the nodes, (n, ...), n >= ``points``.
-        t: Times to interpolate at [s], (N,).
-
-    Returns:
-        (N, ...).
-    """
-    n = values.shape[0]
-    u = (np.asarray(t, float) - start) / step
-    first = np.minimum(np.maximum(np.floor(u).astype(int) - (points // 2 - 1), 0), n - points)
-    s = u - first  # position within the stencil, in node spacings
-    # Lagrange basis polynomials in power form: L_j(s) = Σ_d C[d, j] s^d (inverse Vandermonde)
-    powers = np.empty((s.size, points))
-    powers[:, 0] = 1.0
-    for d in range(1, points):
-        powers[:, d] = powers[:, d - 1] * s
-    weights = powers @ _lagrange_power_basis(points)
-    flat = values.reshape(n, -1)
-    out = weights[:, :1] * np.take(flat, first, axis=0)
-    for j in range(1, points):
-        out += weights[:, j : j + 1] * np.take(flat, first + j, axis=0)
-    return out.reshape(s.size, *values.shape[1:])
-
-
-@lru_cache(maxsize=4)
-def _lagrange_power_basis(points: int) -> np.ndarray:
-    """Coefficients ``C[d, j]`` of the Lagrange basis on nodes 0..points−1: ``L_j(s) = Σ_d C[d, j] s^d``."""
-    return np.linalg.inv(np.vander(np.arange(points, dtype=float), points, increasing=True))
 
 
 def _through_dynamics(system: System, shape, M_sx, d) -> tuple[np.ndarray, np.ndarray]:
@@ -302,12 +252,12 @@ def solve_paper(system: System, trajectory: Trajectory, lin, dt: float, maps: st
     d = trajectory.derivatives(t)
     Kq, Kv, Ka = fit.K
     qs, dqs, ddqs = d[2:] @ Kq.T  # q_s = K_q ÿ_d and its true derivatives
-    if fit.coupling is not None:
-        # M_sx at the fit's (uniform) nodes, from the last pass, is smooth in time: cubic interpolation
-        # changes the judged errors by 4e-8 of themselves against a degree-7 one (ballbot, paper motions)
-        M_sx = _interpolate_uniform(fit.nodes[0], fit.nodes[1] - fit.nodes[0], fit.coupling, t, points=4)
-    else:
-        M_sx = _coupling_along(system, t, qs, dqs, stride=max(1, int(0.1 / dt)))
+    if fit.coupling is not None:  # M_sx at the fit's (uniform) nodes, from its last pass
+        nodes, coupling = fit.nodes, fit.coupling
+    else:  # the free maps' fit has no such nodes: M_sx from Pinocchio every COUPLING_STEP along the plan
+        nodes = np.linspace(0.0, trajectory.duration, int(np.ceil(trajectory.duration / COUPLING_STEP)) + 1)
+        coupling = system.coupling(trajectory.evaluate(nodes, 2) @ Kq.T)
+    M_sx = resample_uniform(nodes[0], nodes[1] - nodes[0], coupling, t)
     a_internal = None
     if maps == "free":  # the paper's own number: the maps' derivatives, not the true ones
         a_internal = output_constraint(system, qs, d[3] @ Kv.T, d[4] @ Ka.T).output_acceleration()
