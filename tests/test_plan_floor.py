@@ -11,28 +11,31 @@ import pinocchio as pin
 import pytest
 
 from shapeplan.model.output_form import inverse_batched, solve_batched
-from shapeplan.planning.integration import (
+from shapeplan.planning.integration import _integrate_twice_general, double_integration_operator, integrate_twice
+from shapeplan.planning.resampling import resample_uniform
+from shapeplan.planning.uniform_integration import (
+    _MIN_CORRELATION,
     _REFERENCE_SAMPLES,
     _BandedDesign,
+    _CollocationInverse,
     _designs,
-    _factors,
-    _integrate_twice_general,
-    _stretched_factors,
-    double_integration_operator,
-    integrate_twice,
 )
 
 
-@pytest.mark.parametrize("n, start, span", [(30, 0.0, 1.0), (1001, 0.0, 10.0), (6177, -8.3, 61.76)])
-def test_factored_double_integration_is_scipys_spline(n, start, span):
+@pytest.mark.parametrize("n, start, span", [(20, 0.0, 1.0), (30, 0.0, 1.0), (97, 0.0, 2.0), (98, 0.0, 2.0),
+                                            (114, 0.3, 2.0), (1001, 0.0, 10.0), (2577, -8.3, 25.76),
+                                            (6177, -8.3, 61.76)])
+def test_uniform_integration_is_scipys_spline(n, start, span):
+    # the fast path against the plain form: solved by FFT (n < 98) and by correlation, on the
+    # sample counts of the plans (2577: a length with a large prime factor, 6177: the longest README plan)
     rng = np.random.default_rng(n)
     t = start + np.arange(n) * (span / (n - 1))
     a = np.sin(np.outer(t, [0.3, 0.7])) + 0.01 * rng.normal(size=(n, 2))
     y0, v0 = np.array([0.1, -0.2]), np.array([0.3, 0.05])
     pos, vel = integrate_twice(t, a, y0, v0)
     ref_pos, ref_vel = _integrate_twice_general(t, a, y0, v0)
-    scale = np.abs(ref_pos).max()
-    np.testing.assert_allclose(pos, ref_pos, rtol=0, atol=1e-14 * scale)
+    # rounding only, in the running sums: measured <= 9.2e-15 of the result (6177 samples)
+    np.testing.assert_allclose(pos, ref_pos, rtol=0, atol=1e-14 * np.abs(ref_pos).max())
     np.testing.assert_allclose(vel, ref_vel, rtol=0, atol=1e-14 * np.abs(ref_vel).max())
 
 
@@ -52,51 +55,48 @@ def test_a_non_uniform_grid_takes_the_general_path():
     np.testing.assert_allclose(vel[:, 0], t, rtol=0, atol=1e-13)
 
 
-@pytest.mark.parametrize("n", [20, 41, 100, 300])
-@pytest.mark.parametrize("extra", [0, 1, 2])
-def test_banded_design_is_scipys_design_matrix(n, extra):
-    from scipy.interpolate import BSpline
-
-    u = np.linspace(0.0, 1.0, n)
-    knots = np.r_[np.zeros(6 + extra), u[3:-3], np.ones(6 + extra)]
-    full = BSpline.design_matrix(u, knots, 5 + extra).toarray()
-    design = _BandedDesign(u, knots, 5 + extra)
-    np.testing.assert_allclose(design.toarray(), full, rtol=0, atol=1e-13)
-    if n < 2 * _BandedDesign.EDGE:
-        return  # too short to have rows on uniform knots inside: nothing to stretch
-    # a longer grid from the same end rows
-    longer = design.stretched(3 * n)
-    u3 = np.linspace(0.0, 1.0, 3 * n)
-    knots3 = np.r_[np.zeros(6 + extra), u3[3:-3], np.ones(6 + extra)]
-    np.testing.assert_allclose(longer.toarray(), BSpline.design_matrix(u3, knots3, 5 + extra).toarray(),
-                               rtol=0, atol=1e-12)
-
-
-@pytest.mark.parametrize("n", [30, 48, 63, 64, 100, _REFERENCE_SAMPLES, 1001])
-def test_integration_designs_are_scipys_design_matrices(n):
-    # computed in one recurrence (short grids), the reference's, or the reference's stretched or shrunk
+def _scipys_designs(n: int) -> list[np.ndarray]:
+    """The not-a-knot quintic's design matrix at ``n`` unit samples and its two antiderivatives', from scipy."""
     from scipy.interpolate import BSpline
 
     u = np.linspace(0.0, 1.0, n)
     knots = np.r_[np.zeros(6), u[3:-3], np.ones(6)]
-    for k, design in enumerate(_designs(n), start=5):
-        expected = BSpline.design_matrix(u, knots, k).toarray()
+    return [BSpline.design_matrix(u, np.r_[np.zeros(j), knots, np.ones(j)], 5 + j).toarray() for j in range(3)]
+
+
+@pytest.mark.parametrize("n", [20, 30, 41, 48, 63, 64, 100, _REFERENCE_SAMPLES, 300, 1001])
+def test_integration_designs_are_scipys_design_matrices(n):
+    # computed in one recurrence (short grids), the reference's, or the reference's stretched or shrunk
+    for design, expected in zip(_designs(n), _scipys_designs(n)):
         np.testing.assert_allclose(design.toarray(), expected, rtol=0, atol=1e-13)
-        knots = np.r_[0.0, knots, 1.0]
+    if not 2 * _BandedDesign.EDGE <= n <= 300:
+        return  # too short to have rows on uniform knots inside (nothing to stretch from), or long enough
+    # a longer grid from the same end rows
+    for design, expected in zip(_designs(n), _scipys_designs(3 * n)):
+        np.testing.assert_allclose(design.stretched(3 * n).toarray(), expected, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("n", [_REFERENCE_SAMPLES + 1, 1001, 6177])
-def test_stretched_collocation_factors_are_lapacks(n):
-    # the reference grid's LU factors, stretched, against LAPACK's banded LU of the whole collocation matrix
-    lu, piv = _stretched_factors(n)
-    direct_lu, direct_piv = _factors(_designs(n)[0])
-    np.testing.assert_array_equal(piv, direct_piv)
-    np.testing.assert_allclose(lu, direct_lu, rtol=0, atol=1e-15 * np.abs(direct_lu).max())
+@pytest.mark.parametrize("n", [20, 47, 48, _MIN_CORRELATION - 1, _MIN_CORRELATION, 113, 114, 115, 160, 400])
+def test_collocation_inverse_solves_the_collocation_system(n):
+    # Woodbury through the circulant (by FFT below 98 samples) against LAPACK's dense solve of the same matrix
+    rng = np.random.default_rng(n)
+    A = _designs(n)[0]
+    a = rng.normal(size=(n, 3))
+    c = _CollocationInverse(n) @ a
+    np.testing.assert_allclose(c, np.linalg.solve(A.toarray(), a), rtol=0, atol=1e-13 * np.abs(c).max())
+    # and the collocation matrix is what it is said to be: the circulant of the quintic B-spline at its
+    # knots but for the first and last seven rows (the not-a-knot ends)
+    circulant = np.zeros((n, n))
+    for offset, value in zip(range(-2, 3), np.array([1.0, 26.0, 66.0, 26.0, 1.0]) / 120.0):
+        circulant[np.arange(n), (np.arange(n) + offset) % n] = value
+    differs = np.flatnonzero(np.abs(A.toarray() - circulant).max(axis=1) > 1e-15)
+    assert set(differs) == set(range(7)) | set(range(n - 7, n))
 
 
-@pytest.mark.parametrize("n", [20, 81, 185, 401])
+@pytest.mark.parametrize("n", [20, 81, 97, 98, 185, 401])
 def test_double_integration_operator_is_scipys_spline(n):
-    # W from the factored path against the quintic spline through the unit samples, integrated twice by scipy
+    # W (computed, or stretched from 97 samples) against the quintic spline through the unit samples,
+    # integrated twice by scipy
     from scipy.interpolate import make_interp_spline
 
     s = np.linspace(0.0, 1.0, n)
@@ -109,18 +109,61 @@ def test_double_integration_operator_is_scipys_spline(n):
     np.testing.assert_allclose(W, T**2 * expected, rtol=0, atol=n * np.finfo(float).eps * T**2 * np.abs(expected).max())
 
 
-def test_the_factored_integration_builds_no_scipy_spline_or_sparse_matrix():
-    # the first integration on a uniform grid in a fresh process: numpy and LAPACK's banded LU only
-    probe = ("import sys, json, numpy as np\n"
-             "from shapeplan.planning.integration import integrate_twice\n"
-             "t = np.linspace(0.0, 40.0, 4001)\n"
-             "pos, vel = integrate_twice(t, np.ones((t.size, 1)), np.zeros(1), np.zeros(1))\n"
-             "print(json.dumps({'loaded': [m for m in ('scipy.sparse', 'scipy.interpolate') if m in sys.modules],\n"
-             "                  'error': float(np.abs(pos[:, 0] - t**2 / 2).max())}))\n")
-    out = json.loads(subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60,
-                                    check=True).stdout)
-    assert out["loaded"] == []
-    assert out["error"] < 1e-10  # y = t^2 / 2 exactly for a constant acceleration, to rounding
+def _modules_loaded_by(code: str) -> list[str]:
+    probe = (f"import sys, json\n{code}\n"
+             "print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy')))\n")
+    return json.loads(subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120,
+                                     check=True).stdout.splitlines()[-1])
+
+
+def test_the_uniform_integration_imports_no_scipy():
+    # numpy alone; y = t^2 / 2 exactly for a constant acceleration, to rounding
+    loaded = _modules_loaded_by(
+        "import numpy as np\n"
+        "from shapeplan.planning.integration import integrate_twice\n"
+        "t = np.linspace(0.0, 40.0, 4001)\n"
+        "pos, vel = integrate_twice(t, np.ones((t.size, 1)), np.zeros(1), np.zeros(1))\n"
+        "assert np.abs(pos[:, 0] - t**2 / 2).max() < 1e-10")
+    assert loaded == []
+
+
+def test_exact_and_tied_paper_plans_import_no_scipy():
+    # the plan command's start: scipy.linalg alone would add 0.2-0.4 s to it (benchmarks/integration_speed.py)
+    loaded = _modules_loaded_by(
+        "import warnings; warnings.simplefilter('ignore')\n"
+        "import shapeplan\n"
+        "s = shapeplan.load('ballbot')\n"
+        "for method in ('exact', 'paper'):\n"
+        "    assert shapeplan.plan(s, shapeplan.paper_motion('circle'), method).success")
+    assert loaded == []
+
+
+def test_resampling_is_exact_for_cubics_and_fourth_order_otherwise():
+    # cubic Lagrange interpolation reproduces a cubic to rounding, and a smooth function with error O(step^4)
+    start, step = -1.3, 0.2
+    nodes = start + step * np.arange(21)
+    t = np.linspace(nodes[0], nodes[-1], 301)
+    cubic = lambda x: np.stack([1.0 - 2.0 * x + 0.5 * x**3, x**2], axis=1)  # noqa: E731
+    np.testing.assert_allclose(resample_uniform(start, step, cubic(nodes), t), cubic(t), rtol=0, atol=1e-13)
+    errors = []
+    for h in (0.2, 0.1):
+        nodes = start + h * np.arange(int(round(4.0 / h)) + 1)
+        errors.append(np.abs(resample_uniform(start, h, np.sin(nodes), t) - np.sin(t)).max())
+    assert 12.0 < errors[0] / errors[1] < 20.0  # halving the step: 16 times smaller
+
+
+def test_resampled_coupling_is_the_coupling_along_the_plan(bundled):
+    # M_sx resampled from the exact method's coarse grid against Pinocchio at every fine sample
+    from shapeplan.model.output_form import output_linearization
+    from shapeplan.planning.inversion import solve_stable_inversion
+    from shapeplan.planning.trajectories import paper_motion
+
+    ballbot = bundled("ballbot")
+    res = solve_stable_inversion(ballbot, paper_motion("join-circle-leave"), output_linearization(ballbot), 0.01)
+    direct = ballbot.coupling(res.qs)
+    # cubic from 0.2 s apart: measured 8.9e-8 of M_sx (line 5.4e-8); it multiplies only the shape rows'
+    # residual, so the plan's errors move by less than 1e-14 m against a spectral resampling (1e-9)
+    np.testing.assert_allclose(res.M_sx, direct, rtol=0, atol=1e-6 * np.abs(direct).max())
 
 
 @pytest.mark.parametrize("m", [1, 2, 3])

@@ -41,7 +41,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import numpy as np
-from scipy.linalg.lapack import dposv
 
 from ..errors import PlanningError
 from ..model.output_form import (
@@ -102,6 +101,20 @@ class PaperFit:
     result: object
     nodes: np.ndarray | None = None
     coupling: np.ndarray | None = None
+
+
+def dposv(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None, int]:
+    """LAPACK's ``dposv`` contract in numpy: ``(L, x, info)`` with ``a x = b`` and ``L`` the Cholesky factor of
+    a symmetric positive definite ``a``; ``info`` 1 (no ``L``, no ``x``) when ``a`` is not one.
+
+    The tied map's normal equations are m² × m² (at most 9 × 9): scipy.linalg for them would add
+    0.3–0.4 s to the start of every plan command (``python benchmarks/integration_speed.py``, imports).
+    """
+    try:
+        L = np.linalg.cholesky(a)
+    except np.linalg.LinAlgError:
+        return None, None, 1
+    return L, np.linalg.solve(a, b), 0
 
 
 def _quadrature(duration: float) -> tuple[np.ndarray, np.ndarray]:
