@@ -4,7 +4,7 @@
 (:func:`~shapeplan.loop.control.design_controllers`), the disturbance estimate, and the plan
 sampled at the control period. Every period it reads the measured state and returns the inputs
 to hold until the next one. :func:`~shapeplan.loop.simulation.simulate` runs on it, and so can
-any other loop — another simulator's, or a robot's:
+any other loop — another simulator's, or a robot's::
 
     ctrl = Controller(system, plan, control_period=0.002)
     ctrl.reset(t0=plan.t[0])

@@ -112,7 +112,6 @@ class System:
     Attributes:
         name: Robot name (``<robot name>``).
         path: URDF file it came from.
-        model: The Pinocchio model (loaded without mimic; couplings applied through ``P``).
         n: Number of coordinates.
         m: Number of inputs.
         n_x, n_s: Numbers of external and shape variables (``n_x = n_s = m`` for the class).
