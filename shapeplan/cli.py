@@ -34,7 +34,7 @@ _FLAGS = {"dt": "--dt", "duration": "--duration", "control_period": "--control-p
           "push_max": "--push-max", "workers": "--workers", "scheduler": "--scheduler",
           "trial_timeout": "--trial-timeout", "resume": "--resume", "out": "--out", "plan": "--plan",
           "actuated": "--actuated", "spec": "--spec", "lock": "--lock", "robot": "ROBOT", "system": "ROBOT",
-          "tolerance": "--tolerance"}
+          "tolerance": "--tolerance", "engine": "--engine", "rolling_friction": "--rolling-friction"}
 
 
 def _version() -> str:
@@ -246,6 +246,12 @@ def _parser() -> argparse.ArgumentParser:
     limits.add_argument("--no-torque-limits", action="store_true", help="do not saturate the inputs at all")
     _add_tolerance_option(sim)
     sim.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    sim.add_argument("--engine", choices=("pinocchio", "mujoco"), default="pinocchio",
+                     help="the simulated plant: the model's own dynamics (default), or MuJoCo's compile of the URDF, "
+                          "rolling on a floor by its contact (pip install 'shapeplan[mujoco]')")
+    sim.add_argument("--rolling-friction", type=float, metavar="M",
+                     help="with --engine mujoco: the contact's rolling-friction coefficient [m] (rolling-resistance "
+                          "torque per newton of load; default 1e-4, 0 rolls freely as the model does)")
     _add_robustness_parser(sub)
     return parser
 
@@ -481,7 +487,7 @@ def _cmd_simulate(args) -> int:
 
     from .errors import PlanningError, PropertyError
     from .planning.planner import InitialStateWarning, plan
-    from .loop.simulation import simulate
+    from .loop.simulation import check_engine, simulate
     from .planning.trajectories import paper_motion
     from .validation import positive_number, validate_plan_inputs, validate_pushes, validate_simulation_inputs
 
@@ -490,6 +496,7 @@ def _cmd_simulate(args) -> int:
     validate_simulation_inputs(duration=args.duration, control_period=args.control_period, noise=args.noise,
                                mismatch=args.mismatch, torque_limit=args.torque_limit, seed=args.seed)
     positive_number(args.tolerance, "tolerance", "[m]")
+    check_engine(args.engine, args.rolling_friction)  # mujoco installed, before the robot is loaded
     saved = _saved_plan(args)
     if saved is None:
         trajectory = paper_motion(args.motion, **_motion_params(args))
@@ -511,12 +518,14 @@ def _cmd_simulate(args) -> int:
         rollout = simulate(system, planned, start=args.start, duration=args.duration, mismatch=args.mismatch,
                            noise=args.noise, pushes=pushes, control_period=args.control_period,
                            torque_limit=float("inf") if args.no_torque_limits else args.torque_limit, seed=args.seed,
-                           tolerance=args.tolerance)
+                           tolerance=args.tolerance, engine=args.engine, rolling_friction=args.rolling_friction)
     except (PropertyError, PlanningError, np.linalg.LinAlgError) as exc:  # LinAlgError: the plant's state broke
         return _failure(args, system, exc, "balanced")
     _write_outputs(args, system, rollout, "plot_rollout")
     units = system.input_units
     s = {**rollout.summary(), "torque_units": units}
+    if args.engine == "mujoco":
+        s.update(_mujoco_summary(rollout))
     if args.json:
         print(json.dumps(s))
     else:
@@ -535,12 +544,28 @@ def _cmd_simulate(args) -> int:
                                                  s["saturated_s"], s["peak_demand"]):
             rating = "no limit" if limit is None else f"limit {_q(limit, unit)}, saturated {_q(busy, 's')}"
             print(f"  input {name}: {rating}, peak demand {_q(peak, unit)}")
+        if args.engine == "mujoco":
+            print("  MuJoCo, " + ("a rail: no floor contact" if s["max_slip_speed_m_s"] is None else
+                                  f"rolling friction {s['rolling_friction_m']:g} m: largest contact-point speed "
+                                  f"{_q(s['max_slip_speed_m_s'], 'm/s')}, drift {_q(s['drift_m'], 'm')}, largest depth "
+                                  f"{_q(s['max_contact_depth_m'], 'm')}, spin about the vertical up to "
+                                  f"{_q(np.degrees(s['max_yaw_rad']), 'deg')}"))
     if args.view:
         from .view.visualize import serve
 
         sys.stdout.flush()
         _play(serve, args, system, rollout)
     return EXIT_OK if rollout.tracked else EXIT_FAILED
+
+
+def _mujoco_summary(rollout) -> dict:
+    """What ``--engine mujoco`` adds to the JSON: the engine, its step, and what the contact did (None on a rail)."""
+    extra = rollout.extra
+    contact = extra.get("contact")
+    return {"engine": "mujoco", "timestep_s": extra["timestep_s"],
+            "rolling_friction_m": None if contact is None else contact["rolling"],
+            "max_slip_speed_m_s": extra["max_slip_speed_m_s"], "drift_m": extra["drift_m"],
+            "max_contact_depth_m": extra["max_contact_depth_m"], "max_yaw_rad": extra["max_yaw_rad"]}
 
 
 def _saved_plan(args):

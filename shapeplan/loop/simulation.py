@@ -15,13 +15,18 @@ Inputs saturate at the URDF's effort limits by default (``System.effort_limits``
 motor does; the rollout reports how long each input saturated and its peak demand. The
 tracking loop's disturbance estimate (:class:`~shapeplan.loop.control.DisturbanceObserver`) is fed
 the torques actually applied, so saturation does not wind it up.
+
+With ``engine="mujoco"`` the plant is MuJoCo's compile of the robot's URDF instead
+(:mod:`shapeplan.loop.mujoco`): the same controller, stepped the same way, on a free body that
+rolls on a floor by its contact (or a cart on its rail); the rollout's ``extra`` says what the
+contact did (slip, drift, spin about the vertical).
 """
 
 from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
@@ -36,9 +41,11 @@ from .controller import Controller
 from .plant import Plant
 from .rollout import TRACKING_TOLERANCE_M, Rollout, verdict
 
-__all__ = ["Push", "simulate", "STARTS"]
+__all__ = ["Push", "simulate", "check_engine", "STARTS", "ENGINES"]
 
 STARTS = ("planned", "rest")
+#: The plants ``simulate`` runs on: the System's own dynamics, or MuJoCo's compile of its URDF.
+ENGINES = ("pinocchio", "mujoco")
 #: The error below which the output counts as settled [m].
 SETTLE_TOLERANCE = 0.01
 
@@ -119,6 +126,8 @@ def simulate(
     seed: int = 0,
     controllers: tuple[BalancingController, TrackingController] | None = None,
     tolerance: float = TRACKING_TOLERANCE_M,
+    engine: str = "pinocchio",
+    rolling_friction: float | None = None,
 ) -> Rollout:
     """Simulate ``plan`` tracked by the balancing and tracking controllers.
 
@@ -145,14 +154,23 @@ def simulate(
         controllers: Pre-designed controllers (default: :func:`~shapeplan.loop.control.design_controllers`).
         tolerance: Largest error over the judged window [m] for the run to count as ``tracked``
             (:attr:`Rollout.verdict`).
+        engine: The plant: ``"pinocchio"`` (the System's own dynamics, above) or ``"mujoco"``
+            (MuJoCo's compile of the robot's URDF, a free body rolling on a floor by contact or a
+            cart on its rail: :mod:`shapeplan.loop.mujoco`; ``pip install 'shapeplan[mujoco]'``).
+            The MuJoCo rollout's ``extra`` adds what its contact did (:class:`~shapeplan.loop.mujoco.run.MujocoRun`).
+        rolling_friction: With ``engine="mujoco"``, the contact's rolling-friction coefficient [m]
+            (default :data:`~shapeplan.loop.mujoco.scene.ROLLING_FRICTION_M`; 0 rolls freely, as the model does).
 
     Raises:
         InputError: A value is unusable, a push lies outside the simulated window or has a
             number of components other than the output's, or the run would exceed
-            :data:`~shapeplan.validation.MAX_ROLLOUT_STEPS` (:mod:`shapeplan.validation`).
+            :data:`~shapeplan.validation.MAX_ROLLOUT_STEPS` (:mod:`shapeplan.validation`);
+            ``engine="mujoco"`` without the mujoco package installed (the message says how to install it).
+        ModelError: ``engine="mujoco"`` and MuJoCo cannot compile or stand the robot (:mod:`shapeplan.loop.mujoco`).
     """
     require_system(system, "simulate")
     require_plan(plan, "simulate")
+    contact = check_engine(engine, rolling_friction)
     checked = validate_simulation_inputs(duration=duration, control_period=control_period, noise=noise,
                                          mismatch=mismatch, torque_limit=torque_limit, seed=seed, fall_lean=fall_lean,
                                          max_compensation=max_compensation, start=start, starts=STARTS, m=system.m)
@@ -163,8 +181,6 @@ def simulate(
     controller = Controller(system, plan, control_period=control_period, torque_limits=checked["torque_limit"],
                             max_compensation=max_compensation, controllers=controllers)
     limit = controller.torque_limits
-    plant_system = system.perturbed(mass=1 + errors[0], inertia=1 + errors[1], com=1 + errors[2]) if any(errors) else system
-    plant = Plant(plant_system)
     n = system.n
     t0 = float(plan.t[0])
     given = duration is not None
@@ -174,17 +190,52 @@ def simulate(
     q, dq = _initial_state(system, plan, start)
     draws = _sensor_noise(noise, seed, steps, n)
     pending = validate_pushes(pushes, (t0, t0 + steps * control_period), system.output_axes)
-    wall_start = _time.perf_counter()
-    X, k_last, fell = _run(plant, controller, q, dq, draws, fall_lean, pending, t0, steps)
-    sim_wall = _time.perf_counter() - wall_start
+    plant, measures = None, {}
+    if engine == "mujoco":
+        from .mujoco.run import run as run_on_mujoco
+
+        done = run_on_mujoco(system, controller, q, dq, draws, fall_lean, pending, t0, steps, contact=contact,
+                             mismatch=errors)
+        X, k_last, fell, measures, sim_wall = done.records, done.last, done.fell, done.measures, done.wall_s
+    else:
+        plant_system = system.perturbed(mass=1 + errors[0], inertia=1 + errors[1], com=1 + errors[2]) if any(errors) \
+            else system
+        plant = Plant(plant_system)
+        wall_start = _time.perf_counter()
+        X, k_last, fell = _run(plant, controller, q, dq, draws, fall_lean, pending, t0, steps)
+        sim_wall = _time.perf_counter() - wall_start
     T = t0 + control_period * np.arange(k_last + 1)
     Q, DQ, TAU, RAW = np.split(X, [n, 2 * n, 2 * n + system.m], axis=1)
     demand = np.abs(RAW).max(axis=0)
     saturated = (np.abs(RAW) > limit).sum(axis=0)
     YD = plan.sample(T)["y"]
-    fell_at, message = _ending(plant, fell, T, Q, DQ, TAU, fall_lean)
-    return _rollout(system, plan, start, duration, control_period, T, Q, DQ, TAU, YD, fell_at, message,
-                    limit, saturated, demand, sim_wall, errors, noise, pushes, tolerance)
+    fell_at, message = _ending(system, plant, fell, T, Q, DQ, TAU, fall_lean)
+    rollout = _rollout(system, plan, start, duration, control_period, T, Q, DQ, TAU, YD, fell_at, message,
+                       limit, saturated, demand, sim_wall, errors, noise, pushes, tolerance)
+    return replace(rollout, extra={**rollout.extra, **measures}) if measures else rollout
+
+
+def check_engine(engine: str, rolling_friction: float | None = None):
+    """The floor contact (:class:`~shapeplan.loop.mujoco.scene.FloorContact`) of ``engine="mujoco"``; None otherwise.
+
+    Raises:
+        InputError: ``engine`` is not one of :data:`ENGINES`, mujoco is not installed (the message
+            says ``pip install 'shapeplan[mujoco]'``), or ``rolling_friction`` is not a number >= 0
+            or is given without ``engine="mujoco"``.
+    """
+    if engine not in ENGINES:
+        raise InputError(f"engine must be one of {', '.join(repr(e) for e in ENGINES)}, got {engine!r}",
+                         option="engine")
+    if engine != "mujoco":
+        if rolling_friction is not None:
+            raise InputError("rolling_friction is a parameter of MuJoCo's contact: give it with engine='mujoco' "
+                             "(--engine mujoco)", option="rolling_friction")
+        return None
+    from .mujoco import require_mujoco
+    from .mujoco.scene import floor_contact
+
+    require_mujoco()
+    return floor_contact(rolling_friction)
 
 
 def _initial_state(system: System, plan: ShapePlan, start: str) -> tuple[np.ndarray, np.ndarray]:
@@ -208,15 +259,15 @@ def _sensor_noise(noise: float, seed: int, steps: int, n: int) -> np.ndarray | N
     return draws
 
 
-def _ending(plant: Plant, fell: str | None, T: np.ndarray, Q: np.ndarray, DQ: np.ndarray, TAU: np.ndarray,
-            fall_lean: float) -> tuple[float | None, str]:
-    """(when it fell, what the run says) from how :func:`_run` ended."""
+def _ending(system: System, plant: Plant | None, fell: str | None, T: np.ndarray, Q: np.ndarray, DQ: np.ndarray,
+            TAU: np.ndarray, fall_lean: float) -> tuple[float | None, str]:
+    """(when it fell, what the run says) from how the run ended (``plant`` None: not the Pinocchio plant)."""
     if fell == "non-finite":
-        if T.size > 1:  # a plant whose inertia stopped being positive definite says so
+        if T.size > 1 and plant is not None:  # a plant whose inertia stopped being positive definite says so
             plant.acceleration(Q[-2], DQ[-2], TAU[-2])
         return T[-1], f"the state became non-finite at t = {T[-1]:.3f} s"
     if fell == "lean":
-        lean = float(np.abs(Q[-1, plant.system.n_x :]).max())
+        lean = float(np.abs(Q[-1, system.n_x :]).max())
         return T[-1], (f"fell at t = {T[-1]:.3f} s: lean {np.degrees(lean):.1f} deg past the "
                        f"{np.degrees(fall_lean):.1f} deg limit")
     return None, "balanced throughout"
