@@ -32,6 +32,7 @@ Conventions (the same both ways):
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -66,11 +67,18 @@ class UrdfState:
     root_twist: np.ndarray | None = None
 
 
+#: The file's description of each System, read once (a System's file does not change after loading).
+_DESCRIPTIONS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
 def _file(system) -> Description:
     if system.path is None:
         raise InputError("the System was not loaded from a URDF file: its joints have no file to name them",
                          option="system")
-    return read_description(system.path)
+    description = _DESCRIPTIONS.get(system)
+    if description is None:
+        description = _DESCRIPTIONS[system] = read_description(system.path)
+    return description
 
 
 def _origin(joint: Joint) -> pin.SE3:
