@@ -137,3 +137,22 @@ def test_a_ball_drive_is_a_torque_between_ball_and_body_in_the_bodys_frame():
     np.testing.assert_allclose(upright, [2.0, 1.0, 0.0], atol=1e-12)  # inputs about y, then x
     far = s.urdf_efforts([1.0, 2.0], [3.0, -2.0, 0.0, 0.0])["ball_joint"]
     np.testing.assert_allclose(far, upright, atol=1e-12)  # where the ball is does not matter
+
+
+@pytest.mark.parametrize("target", ["tests/fixtures/published/ballbot_pybullet.urdf",
+                                    "tests/fixtures/published/wheeled_pendulum_gazebo.urdf"])
+def test_a_turn_about_the_bodys_axis_is_dropped_when_asked(target):
+    # a simulator's free body spins a little about its own axis; yaw='drop' reads the same System state
+    s = system(target)
+    q, dq = random_state(s, 11)
+    state = urdf_state(s, q, dq)
+    pose, twist = state.root_pose.copy(), state.root_twist.copy()
+    z = pose[:3, 2]
+    pose[:3, :3] = pose[:3, :3] @ pin.exp3(np.array([0.0, 0.0, 0.3]))  # 0.3 rad about the root's own z axis
+    twist[3:] += 0.7 * z  # spinning at 0.7 rad/s about it (the root's origin is on that axis: it does not move)
+    with pytest.raises(InputError, match="yaw='drop'"):
+        state_from_urdf(s, state.positions, state.velocities, root_pose=pose, root_twist=twist)
+    q_full, v_full = state_from_urdf(s, state.positions, state.velocities, root_pose=pose, root_twist=twist,
+                                     yaw="drop")
+    np.testing.assert_allclose(q_full, s.configuration(q), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(v_full, s.P @ dq, rtol=0, atol=1e-10)

@@ -230,13 +230,13 @@ class System:
 
         return urdf_state(self, q, dq)
 
-    def state_from_urdf(self, positions, velocities=None, *, root_pose=None, root_twist=None):
+    def state_from_urdf(self, positions, velocities=None, *, root_pose=None, root_twist=None, yaw="refuse"):
         """``(q, v)``, the Pinocchio configuration (nq,) and velocity (nv,) :meth:`Controller.step
         <shapeplan.loop.controller.Controller.step>` takes, of a state in the URDF's terms
         (:func:`shapeplan.model.urdf_state.state_from_urdf`)."""
         from .urdf_state import state_from_urdf
 
-        return state_from_urdf(self, positions, velocities, root_pose=root_pose, root_twist=root_twist)
+        return state_from_urdf(self, positions, velocities, root_pose=root_pose, root_twist=root_twist, yaw=yaw)
 
     def urdf_efforts(self, tau, q=None) -> dict:
         """The inputs ``tau`` (m,) as efforts on the URDF's joints (:func:`shapeplan.model.urdf_state.urdf_efforts`)."""

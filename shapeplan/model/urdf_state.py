@@ -20,7 +20,9 @@ Conventions (the same both ways):
   the root's angular velocity, both in world axes, (6,) [m/s, rad/s]. World-rooted files have none.
 * The lean is the System's own coordinates (for the bundled ballbot: about y, then about x).
   The System has no yaw: a state turned about the vertical, or not standing on the ground, does
-  not fit and is refused with the size of the misfit.
+  not fit and is refused with the size of the misfit — unless ``yaw="drop"``, which keeps the
+  contact's centre, the tilt of the root's z axis and every link relative to the root, and
+  leaves out the turn about the root's own axis and its rate.
 * ``urdf_efforts``: an input's share on each joint it acts on [N m or N], in the joint's own
   axis and sign; for a drive the ground model removed (a ``spherical`` joint between body and
   ball), the 3-vector torque on the child (the ball), its reaction on the parent, in the joint
@@ -263,11 +265,18 @@ def _rest_rate(joint: Joint):
 
 
 def state_from_urdf(system, positions: Mapping, velocities: Mapping | None = None, *, root_pose=None,
-                    root_twist=None) -> tuple[np.ndarray, np.ndarray]:
+                    root_twist=None, yaw: str = "refuse") -> tuple[np.ndarray, np.ndarray]:
     """The System's Pinocchio configuration (nq,) and velocity (nv,) of a state the file's way.
 
     Joints the file has and the mapping does not give are at 0 (rest); joints the mapping names
     must be the file's. The contact body's own angle is the System's rolling (module docstring).
+
+    Args:
+        yaw: What to do with a free root turned about the vertical, which the System does not
+            model: ``"refuse"`` (the default: an InputError gives the misfit) or ``"drop"``: keep
+            where the contact is, the tilt of the root's z axis and every link's pose relative
+            to the root, and their rates; the turn about the root's own z axis and its rate are
+            left out (what a simulator's free body, which always spins a little, needs).
 
     Raises:
         InputError: A name is not a joint of the file, a value has the wrong form, or the state
@@ -284,12 +293,30 @@ def state_from_urdf(system, positions: Mapping, velocities: Mapping | None = Non
         if unknown:
             raise InputError(f"{option} names joints that {description.path.name} does not have: {', '.join(unknown)}",
                              option=option)
+    if yaw not in ("refuse", "drop"):
+        raise InputError(f"yaw must be 'refuse' or 'drop', got {yaw!r}", option="yaw")
     links = _file_links(system, description, positions, velocities, root_pose, root_twist)
     rolling = _rolling_links(system, description)
     targets = [link for link in links if link not in rolling and system.model.existFrame(link, pin.BODY)]
-    q = _fit_positions(system, targets, links)
-    dq = _fit_velocities(system, targets, links, q)
+    free = yaw == "drop" and system.model_info.root == "floating"
+    goals = _yaw_free_goals(system, description, targets, links) if free else [("pose", t, links[t]) for t in targets]
+    kin = _Kinematics(system)
+    q = _fit_positions(system, kin, goals)
+    dq = _fit_velocities(system, kin, goals, q)
     return system.configuration(q), system.P @ dq
+
+
+def _yaw_free_goals(system, description: Description, targets: list[str], links: dict) -> list[tuple]:
+    """Goals that a turn about the vertical leaves as they are: the contact's centre, the root's tilt, the
+    other links relative to the root."""
+    root = description.root
+    contact = [link for link in (system.model_info.ground.links if system.model_info.ground else ())
+               if link in links and system.model.existFrame(link, pin.BODY)]
+    centre = contact or [root]
+    point = (np.mean([links[c][0].translation for c in centre], axis=0), np.mean([links[c][1] for c in centre], axis=0))
+    goals = [("point", tuple(centre), point), ("tilt", root, links[root])]
+    goals += [("relative", link, (links[root], links[link])) for link in targets if link != root]
+    return goals
 
 
 def _rolling_links(system, description: Description) -> set[str]:
@@ -310,54 +337,102 @@ def _rolling_links(system, description: Description) -> set[str]:
     return rolling
 
 
-def _fit_positions(system, targets: list[str], links: dict) -> np.ndarray:
-    """Gauss–Newton on q (n,) for the targets' placements (log6 residuals, Pinocchio's frame Jacobians)."""
-    kin = _Kinematics(system)
+def _fit_positions(system, kin: "_Kinematics", goals: list[tuple]) -> np.ndarray:
+    """Gauss–Newton on q (n,) for the goals (a link's pose, a point, a tilt, a pose relative to the root)."""
     q = np.zeros(system.n)
-    ids = [kin.frame(link) for link in targets]
     for _ in range(_MAX_ITERATIONS):
-        kin.at(q, np.zeros(system.n))
-        pin.computeJointJacobians(system.model, kin.data, kin.q_full)
-        residual, jacobian = [], []
-        for link, fid in zip(targets, ids):
-            error = kin.data.oMf[fid].inverse() * links[link][0]
-            residual.append(pin.log6(error).vector)
-            J = pin.getFrameJacobian(system.model, kin.data, fid, pin.LOCAL)
-            jacobian.append(J @ system.P)  # T(q) exp(J P δq) = T(q + δq) to first order
-        r, J = np.concatenate(residual), np.vstack(jacobian)
+        r, J = _position_rows(system, kin, goals, q)
         step = np.linalg.lstsq(J, r, rcond=None)[0]
         q = q + step
         if np.abs(step).max() < 1e-14:
             break
-    kin.at(q, np.zeros(system.n))
-    misfit = max(float(np.abs(pin.log6(kin.data.oMf[fid].inverse() * links[link][0]).vector).max())
-                 for link, fid in zip(targets, ids))
+    r, _ = _position_rows(system, kin, goals, q)
+    misfit = float(np.abs(r).max())
     if misfit > ROUND_TRIP_TOL:
-        worst = max(targets, key=lambda link: np.abs(pin.log6(kin.pose(link).inverse() * links[link][0]).vector).max())
+        sizes = [(float(np.abs(part).max()), goal[1]) for goal, part in zip(goals, _split_rows(goals, r))]
+        worst = max(sizes)[1]
         raise InputError(
-            f"the state does not fit {system.name}: link '{worst}' stays {misfit:.3g} (m or rad) from where the "
-            "state puts it. The System has no yaw and stands on the ground: give the pose turned back about the "
-            "vertical to face the System's x axis, at the height it stands at", option="root_pose")
+            f"the state does not fit {system.name}: link '{worst if isinstance(worst, str) else worst[0]}' stays "
+            f"{misfit:.3g} (m or rad) from where the state puts it. The System has no yaw and stands on the ground: "
+            "give the pose at the height it stands at, and turned back about the vertical to face the System's x "
+            "axis, or pass yaw='drop'", option="root_pose")
     return q
 
 
-def _fit_velocities(system, targets: list[str], links: dict, q: np.ndarray) -> np.ndarray:
-    """q̇ (n,) for the targets' world-axes twists (linear least squares on the frame Jacobians)."""
-    kin = _Kinematics(system)
+def _goal_width(goal) -> int:
+    return {"pose": 6, "point": 3, "tilt": 3, "relative": 6}[goal[0]]
+
+
+def _split_rows(goals, r):
+    out, k = [], 0
+    for goal in goals:
+        out.append(r[k : k + _goal_width(goal)])
+        k += _goal_width(goal)
+    return out
+
+
+def _position_rows(system, kin: "_Kinematics", goals: list[tuple], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The goals' residuals and their Jacobians in q (first order: T(q) exp(J P δq) = T(q + δq))."""
     kin.at(q, np.zeros(system.n))
-    pin.computeJointJacobians(system.model, kin.data, kin.q_full)
+    model, data, P = system.model, kin.data, system.P
+    pin.computeJointJacobians(model, data, kin.q_full)
+    local = lambda link: pin.getFrameJacobian(model, data, kin.frame(link), pin.LOCAL) @ P  # noqa: E731
+    world = lambda link: pin.getFrameJacobian(model, data, kin.frame(link), pin.LOCAL_WORLD_ALIGNED) @ P  # noqa: E731
+    rows, residuals = [], []
+    for kind, link, target in goals:
+        if kind == "pose":
+            residuals.append(pin.log6(kin.pose(link).inverse() * target[0]).vector)
+            rows.append(local(link))
+        elif kind == "point":
+            residuals.append(target[0] - np.mean([kin.pose(c).translation for c in link], axis=0))
+            rows.append(np.mean([world(c)[:3] for c in link], axis=0))
+        elif kind == "tilt":
+            z = kin.pose(link).rotation[:, 2]
+            residuals.append(target[0].rotation[:, 2] - z)
+            rows.append(-pin.skew(z) @ world(link)[3:])
+        else:  # the link's pose relative to the root
+            root = goals[1][1]
+            relative = kin.pose(root).inverse() * kin.pose(link)
+            residuals.append(pin.log6(relative.inverse() * (target[0][0].inverse() * target[1][0])).vector)
+            rows.append(local(link) - relative.inverse().action @ local(root))
+    return np.concatenate(residuals), np.vstack(rows)
+
+
+def _fit_velocities(system, kin: "_Kinematics", goals: list[tuple], q: np.ndarray) -> np.ndarray:
+    """q̇ (n,) for the goals' rates (linear least squares on the frame Jacobians)."""
+    kin.at(q, np.zeros(system.n))
+    model, data, P = system.model, kin.data, system.P
+    pin.computeJointJacobians(model, data, kin.q_full)
+    world = lambda link: pin.getFrameJacobian(model, data, kin.frame(link), pin.LOCAL_WORLD_ALIGNED) @ P  # noqa: E731
     rows, rhs = [], []
-    for link in targets:
-        J = pin.getFrameJacobian(system.model, kin.data, kin.frame(link), pin.LOCAL_WORLD_ALIGNED)
-        rows.append(J @ system.P)
-        rhs.append(np.concatenate([links[link][1], links[link][2]]))
+    for kind, link, target in goals:
+        if kind == "pose":
+            rows.append(world(link))
+            rhs.append(np.concatenate([target[1], target[2]]))
+        elif kind == "point":
+            rows.append(np.mean([world(c)[:3] for c in link], axis=0))
+            rhs.append(target[1])
+        elif kind == "tilt":  # the angular velocity but its part about the root's own z axis
+            z = kin.pose(link).rotation[:, 2]
+            across = np.eye(3) - np.outer(z, z)
+            rows.append(across @ world(link)[3:])
+            rhs.append(across @ target[2])
+        else:  # the link's twist relative to the root, in the root's axes (a turn about the vertical leaves it)
+            root = goals[1][1]
+            (T_r, v_r, w_r), (T_l, v_l, w_l) = target
+            J_r, J_l = world(root), world(link)
+            R_r = kin.pose(root).rotation
+            offset = pin.skew(kin.pose(link).translation - kin.pose(root).translation)
+            rows.append(np.vstack([R_r.T @ (J_l[:3] - J_r[:3] + offset @ J_r[3:]), R_r.T @ (J_l[3:] - J_r[3:])]))
+            rhs.append(np.concatenate([T_r.rotation.T @ (v_l - v_r - np.cross(w_r, T_l.translation - T_r.translation)),
+                                       T_r.rotation.T @ (w_l - w_r)]))
     A, b = np.vstack(rows), np.concatenate(rhs)
     dq = np.linalg.lstsq(A, b, rcond=None)[0]
     misfit = float(np.abs(A @ dq - b).max())
     if misfit > ROUND_TRIP_TOL * max(1.0, float(np.abs(b).max())):
         raise InputError(f"the velocities do not fit {system.name}: a link's twist misses by {misfit:.3g} "
-                         "(m/s or rad/s); the System has no yaw rate and its contact rolls without slipping",
-                         option="velocities")
+                         "(m/s or rad/s); the System has no yaw rate (yaw='drop' leaves it out) and its contact "
+                         "rolls without slipping", option="velocities")
     return dq
 
 
