@@ -156,3 +156,13 @@ def test_a_turn_about_the_bodys_axis_is_dropped_when_asked(target):
                                      yaw="drop")
     np.testing.assert_allclose(q_full, s.configuration(q), rtol=0, atol=1e-10)
     np.testing.assert_allclose(v_full, s.P @ dq, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_coordinates_of_inverts_the_configuration(target):
+    s = system(target)
+    q, dq = random_state(s, 5)
+    q[: s.n_x] /= 40  # within half a turn of a continuous independent joint's zero
+    back = s.coordinates_of(s.configuration(q), s.P @ dq)
+    np.testing.assert_allclose(back[0], q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(back[1], dq, rtol=0, atol=1e-12)

@@ -44,6 +44,7 @@ import pinocchio as pin
 
 from ..errors import InputError
 from ..model.system import System, require_system
+from ..model.urdf_state import independent_reader
 from ..planning.shape_plan import ShapePlan, require_plan
 from ..validation import positive_number, torque_limits as checked_limits
 from .control import BalancingController, TrackingController, design_controllers
@@ -93,7 +94,7 @@ class Controller:
         self.observer = self.tracking.observer if observer else None
         self._nominal = Plant(system)
         self._model, self._data, self._cap = self._nominal.model, self._nominal.data, self.max_compensation
-        self._read_independent = _independent_reader(system)
+        self._read_independent = independent_reader(system)
         self._assemble()
         self.reset()
 
@@ -282,18 +283,3 @@ class Controller:
         self.unsaturated = tau
         self._V_tau[:] = applied
         return applied
-
-
-def _independent_reader(system: System) -> np.ndarray:
-    """R (n, nv) with ``q = R (u − u0)``, ``q̇ = R v``, read from the independent coordinates' joints only.
-
-    A follower of a coupling (a ball or wheel turned by the ground motion) says nothing the
-    independent coordinates do not; reading past it keeps a wheel's angle, whose turns a
-    (cos, sin) configuration forgets, out of the position.
-    """
-    model, rows = system.model, []
-    for name in system.coordinates.independent:
-        joint, _, k = name.partition("[")
-        rows.append(model.joints[model.getJointId(joint)].idx_v + int(k.rstrip("]") or 0))
-    S = np.eye(model.nv)[rows]
-    return np.linalg.solve(S @ system.P, S)

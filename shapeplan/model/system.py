@@ -238,6 +238,13 @@ class System:
 
         return state_from_urdf(self, positions, velocities, root_pose=root_pose, root_twist=root_twist, yaw=yaw)
 
+    def coordinates_of(self, q_full, v_full) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, q̇)`` (n,) each of a Pinocchio configuration (nq,) and velocity (nv,)
+        (:func:`shapeplan.model.urdf_state.coordinates_of`): the inverse of :meth:`configuration`."""
+        from .urdf_state import coordinates_of
+
+        return coordinates_of(self, q_full, v_full)
+
     def urdf_efforts(self, tau, q=None) -> dict:
         """The inputs ``tau`` (m,) as efforts on the URDF's joints (:func:`shapeplan.model.urdf_state.urdf_efforts`)."""
         from .urdf_state import urdf_efforts

@@ -45,7 +45,8 @@ from ..errors import InputError
 from .description import read_description
 from .parsed_urdf import Description, Joint
 
-__all__ = ["UrdfState", "urdf_state", "state_from_urdf", "urdf_efforts", "ROUND_TRIP_TOL"]
+__all__ = ["UrdfState", "urdf_state", "state_from_urdf", "urdf_efforts", "coordinates_of", "independent_reader",
+           "ROUND_TRIP_TOL"]
 
 #: Largest pose misfit [m or rad] a state may leave in :func:`state_from_urdf` (rounding, not modelling).
 ROUND_TRIP_TOL = 1e-9
@@ -274,9 +275,10 @@ def state_from_urdf(system, positions: Mapping, velocities: Mapping | None = Non
     Args:
         yaw: What to do with a free root turned about the vertical, which the System does not
             model: ``"refuse"`` (the default: an InputError gives the misfit) or ``"drop"``: keep
-            where the contact is, the tilt of the root's z axis and every link's pose relative
-            to the root, and their rates; the turn about the root's own z axis and its rate are
-            left out (what a simulator's free body, which always spins a little, needs).
+            where the contact is on the ground, the tilt of the root's z axis and every link's
+            pose relative to the root, and their rates; the turn about the root's own z axis and
+            its rate, and how far the contact sinks into the floor, are left out (what a
+            simulator's free body, which always spins and sinks a little, needs).
 
     Raises:
         InputError: A name is not a joint of the file, a value has the wrong form, or the state
@@ -360,7 +362,7 @@ def _fit_positions(system, kin: "_Kinematics", goals: list[tuple]) -> np.ndarray
 
 
 def _goal_width(goal) -> int:
-    return {"pose": 6, "point": 3, "tilt": 3, "relative": 6}[goal[0]]
+    return {"pose": 6, "point": 2, "tilt": 3, "relative": 6}[goal[0]]
 
 
 def _split_rows(goals, r):
@@ -383,9 +385,9 @@ def _position_rows(system, kin: "_Kinematics", goals: list[tuple], q: np.ndarray
         if kind == "pose":
             residuals.append(pin.log6(kin.pose(link).inverse() * target[0]).vector)
             rows.append(local(link))
-        elif kind == "point":
-            residuals.append(target[0] - np.mean([kin.pose(c).translation for c in link], axis=0))
-            rows.append(np.mean([world(c)[:3] for c in link], axis=0))
+        elif kind == "point":  # on the ground: a simulator's contact may sink a little into the floor
+            residuals.append((target[0] - np.mean([kin.pose(c).translation for c in link], axis=0))[:2])
+            rows.append(np.mean([world(c)[:2] for c in link], axis=0))
         elif kind == "tilt":
             z = kin.pose(link).rotation[:, 2]
             residuals.append(target[0].rotation[:, 2] - z)
@@ -410,8 +412,8 @@ def _fit_velocities(system, kin: "_Kinematics", goals: list[tuple], q: np.ndarra
             rows.append(world(link))
             rhs.append(np.concatenate([target[1], target[2]]))
         elif kind == "point":
-            rows.append(np.mean([world(c)[:3] for c in link], axis=0))
-            rhs.append(target[1])
+            rows.append(np.mean([world(c)[:2] for c in link], axis=0))
+            rhs.append(target[1][:2])
         elif kind == "tilt":  # the angular velocity but its part about the root's own z axis
             z = kin.pose(link).rotation[:, 2]
             across = np.eye(3) - np.outer(z, z)
@@ -490,3 +492,28 @@ def urdf_efforts(system, tau, q=None) -> dict[str, float | np.ndarray]:
         if np.abs(part).max() > 1e-12 * max(1.0, float(np.abs(solution).max())):
             efforts[joint.name] = part.copy() if joint.type == "spherical" else float(part[0])
     return efforts
+
+
+def coordinates_of(system, q_full, v_full) -> tuple[np.ndarray, np.ndarray]:
+    """The System's coordinates ``q``, ``q̇`` (n,) each of its Pinocchio configuration (nq,) and velocity (nv,).
+
+    Read from the independent coordinates' joints only (a ball or wheel a coupling turns adds
+    nothing to them). A continuous joint's turns are not in its (cos, sin): an independent
+    continuous joint reads within half a turn of zero.
+    """
+    model = system.model
+    q_full, v_full = np.asarray(q_full, float), np.asarray(v_full, float)
+    if q_full.shape != (model.nq,) or v_full.shape != (model.nv,):
+        raise InputError(f"the System's Pinocchio configuration is ({model.nq},) and its velocity ({model.nv},), got "
+                         f"{q_full.shape} and {v_full.shape}", option="q")
+    read = independent_reader(system)
+    neutral = pin.neutral(model)
+    u0 = pin.difference(model, neutral, system.configuration(np.zeros(system.n)))
+    u = pin.difference(model, neutral, q_full)
+    return read @ (u - u0), read @ v_full
+
+
+def independent_reader(system) -> np.ndarray:
+    """R (n, nv) with ``q = R (u − u0)``, ``q̇ = R v``, from the independent coordinates' joints alone."""
+    S = np.eye(system.model.nv)[_independent_dofs(system)]
+    return np.linalg.solve(S @ system.P, S)

@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -181,6 +182,7 @@ def _compile_spec(mujoco, urdf: str, system: System):
         if isinstance(element.tag, str) and element.tag.startswith("{"):
             element.tag = element.tag.split("}", 1)[1]
     root.attrib.pop("xmlns", None)
+    _physics_geometry_only(root, system)
     extension = root.find("mujoco")
     if extension is None:
         extension = ET.Element("mujoco")
@@ -193,6 +195,40 @@ def _compile_spec(mujoco, urdf: str, system: System):
         return mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
     except ValueError as exc:
         raise ModelError(f"MuJoCo cannot read the URDF: {exc}", path=system.path) from None
+
+
+def _physics_geometry_only(root: ET.Element, system: System) -> None:
+    """Drop what MuJoCo's physics does not use and cannot always open: every ``<visual>``, and the
+    ``<collision>`` meshes whose files are not found (the inertias are the URDF's, and the ball or
+    wheels touch the floor through the shapes :func:`~.free_body.free_body` names). A mesh path is
+    the URDF's folder's, or a ``package://NAME/...`` path under a parent folder named NAME."""
+    for link in root.iter("link"):
+        for visual in link.findall("visual"):
+            link.remove(visual)
+        for collision in link.findall("collision"):
+            mesh = collision.find("geometry/mesh")
+            if mesh is None:
+                continue
+            found = _mesh_file(mesh.get("filename", ""), system)
+            if found is None:
+                link.remove(collision)
+            else:
+                mesh.set("filename", str(found))
+
+
+def _mesh_file(filename: str, system: System) -> Path | None:
+    """The file a URDF's mesh ``filename`` names, or None when it is not found."""
+    if system.path is None or not filename:
+        return None
+    base = Path(system.path).resolve().parent
+    if filename.startswith("package://"):
+        package, _, rest = filename[len("package://"):].partition("/")
+        candidates = [parent / rest for parent in (base, *base.parents) if parent.name == package]
+    elif filename.startswith("file://"):
+        candidates = [Path(filename[len("file://"):])]
+    else:
+        candidates = [base / filename]
+    return next((c for c in candidates if c.is_file()), None)
 
 
 def _compile(spec, system: System):
