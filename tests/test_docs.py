@@ -145,3 +145,10 @@ def test_docs_tutorial_playback_renders_in_chromium(site):
     assert report["canvas"]["distinct_colors"] > 100 and report["canvas"]["content_fraction"] > 0.002
     animation = report["animation"]
     assert animation is not None and animation["playing"] and animation["moved"]
+
+
+def test_docs_own_loop_tutorial_drives_mujoco_from_outside(site):
+    content = article(site / "tutorials" / "own_loop.html")
+    assert "tracking error: max" in content and "<img" in content
+    tutorial = (Path(__file__).resolve().parents[1] / "docs" / "tutorials" / "own_loop.py").read_text()
+    assert "shapeplan._" not in tutorial and "._" not in tutorial.replace("mujoco._", "")  # nothing private

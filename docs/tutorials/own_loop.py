@@ -1,0 +1,137 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Run the plan in your own loop
+#
+# A plan is useful when it runs on the robot or in the simulator you already have. This page
+# drives a published-style ballbot (a pybullet file: a free body on a ball under a spherical
+# joint, see {doc}`own_urdf`) in **MuJoCo**, from outside, with nothing but shapeplan's public
+# API: the state in the URDF's own terms goes in, the controller steps, the efforts on the
+# URDF's joints come out. MuJoCo's contact does the rolling; nothing of shapeplan's model is
+# in the loop but the controller. This page is executed when the site is built with `mujoco`
+# installed (`pip install 'shapeplan[mujoco]'`).
+#
+# The order every period: **read** the state (after the simulator's kinematics are current:
+# MuJoCo's `mj_step` leaves positions one step stale until `mj_forward`), **step** the
+# controller, **apply** its inputs, **advance** the simulator by the control period.
+
+# %%
+import time
+
+import matplotlib.pyplot as plt
+import mujoco
+import numpy as np
+
+import shapeplan
+from shapeplan.loop.mujoco.scene import build_scene
+
+system = shapeplan.load("urdfs/pybullet_ballbot.urdf", actuated=["ball_joint"])
+plan = shapeplan.plan(system, shapeplan.paper_motion("circle"))
+print(f"planned: physical error {plan.max_error_m:.1e} m, peak lean {np.degrees(plan.max_shape_rad):.1f} deg")
+
+# %% [markdown]
+# ## The robot in MuJoCo
+#
+# `build_scene` compiles the file with MuJoCo (its inertias as written), on a floor with
+# rolling friction. Any MuJoCo model of the same robot would do: the loop below reads only
+# MuJoCo's own state and applies a torque between ball and body.
+
+# %%
+scene = build_scene(system, timestep=0.001)
+model, data = scene.model, mujoco.MjData(scene.model)
+free = next(j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE)
+body, ball = model.jnt_bodyid[free], model.body("ball").id
+qa, va = model.jnt_qposadr[free], model.jnt_dofadr[free]
+ball_q, ball_v = model.joint("ball_joint").qposadr[0], model.joint("ball_joint").dofadr[0]
+data.ctrl[:] = 0.0  # the loop applies its own torques
+
+# %% [markdown]
+# ## Start where the plan starts
+#
+# `system.urdf_state(q, q̇)` is the planned state as the file names it: the ball joint's
+# quaternion (x, y, z, w) and angular velocity (in the body's frame), the body's pose and
+# twist (world frame). MuJoCo wants its quaternions (w, x, y, z), a free joint's angular
+# velocity in the body's frame.
+
+# %%
+start = system.urdf_state(plan.q[0], plan.dq[0])
+R0 = start.root_pose[:3, :3]
+data.qpos[qa : qa + 3] = start.root_pose[:3, 3]
+mujoco.mju_mat2Quat(data.qpos[qa + 3 : qa + 7], R0.ravel())
+data.qvel[va : va + 3] = start.root_twist[:3]
+data.qvel[va + 3 : va + 6] = R0.T @ start.root_twist[3:]
+x, y, z, w = start.positions["ball_joint"]
+data.qpos[ball_q : ball_q + 4] = w, x, y, z
+data.qvel[ball_v : ball_v + 3] = start.velocities["ball_joint"]
+
+# %% [markdown]
+# ## The loop
+#
+# `system.state_from_urdf(..., yaw="drop")` turns MuJoCo's state into the System's
+# Pinocchio state: the System has no yaw, and a free body in a simulator always spins and
+# sinks a little. `ctrl.step` returns the two inputs; `system.urdf_efforts` says what they
+# are on the file's joints: for the ball joint a torque on the ball (its reaction on the
+# body) in the body's frame, at the current lean.
+
+# %%
+ctrl = shapeplan.Controller(system, plan, control_period=0.002)
+ctrl.reset(t0=plan.t[0])
+period, substeps = 0.002, 2
+t, log = plan.t[0], []
+wall = time.perf_counter()
+for k in range(int(plan.duration / period)):  # one lap
+    mujoco.mj_forward(model, data)  # read only once the kinematics are current
+    R = data.xmat[body].reshape(3, 3)
+    pose = np.eye(4)
+    pose[:3, :3], pose[:3, 3] = R, data.xpos[body]
+    twist = np.concatenate([data.qvel[va : va + 3], R @ data.qvel[va + 3 : va + 6]])
+    w, x, y, z = data.qpos[ball_q : ball_q + 4]
+    q_pin, v_pin = system.state_from_urdf({"ball_joint": np.array([x, y, z, w])},
+                                          {"ball_joint": data.qvel[ball_v : ball_v + 3].copy()},
+                                          root_pose=pose, root_twist=twist, yaw="drop")
+    tau = ctrl.step(t, q_pin, v_pin)  # step
+    q_sys, _ = system.coordinates_of(q_pin, v_pin)
+    torque = R @ system.urdf_efforts(tau, q_sys)["ball_joint"]  # apply: body frame -> world
+    data.xfrc_applied[:] = 0.0
+    data.xfrc_applied[ball, 3:], data.xfrc_applied[body, 3:] = torque, -torque
+    log.append((t, *data.xpos[ball][:2], *plan.sample([t])["y"][0], *tau))
+    for _ in range(substeps):  # advance
+        mujoco.mj_step(model, data)
+    t += period
+log = np.array(log)
+error = np.linalg.norm(log[:, 1:3] - log[:, 3:5], axis=1)
+half = log.shape[0] // 2
+print(f"{log.shape[0]} periods in {time.perf_counter() - wall:.1f} s of wall time")
+print(f"tracking error: max {error.max() * 1e3:.2f} mm, max over the second half-lap {error[half:].max() * 1e3:.2f} mm")
+assert error[half:].max() < 2e-3
+
+# %% [markdown]
+# The error is MuJoCo's, not the plan's: its contact has rolling resistance (about
+# 0.05 N·m against the ball) and compliance that the model does not, which the controller's
+# integral action absorbs; `simulate(..., engine="mujoco")` runs the same loop for every
+# bundled robot (see {doc}`../concepts`).
+
+# %%
+fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+top.plot(log[:, 0], log[:, 3], "k--", label="planned x")
+top.plot(log[:, 0], log[:, 1], label="MuJoCo x")
+top.plot(log[:, 0], log[:, 4], "k:", label="planned y")
+top.plot(log[:, 0], log[:, 2], label="MuJoCo y")
+top.set_ylabel("ball position [m]")
+top.legend(loc="upper right")
+bottom.plot(log[:, 0], log[:, 5], label=system.coordinates.actuators[0])
+bottom.plot(log[:, 0], log[:, 6], label=system.coordinates.actuators[1])
+bottom.set_xlabel("t [s]")
+bottom.set_ylabel("input torque [N m]")
+bottom.legend(loc="upper right")
+fig.tight_layout()
