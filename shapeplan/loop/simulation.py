@@ -190,20 +190,8 @@ def simulate(
     q, dq = _initial_state(system, plan, start)
     draws = _sensor_noise(noise, seed, steps, n)
     pending = validate_pushes(pushes, (t0, t0 + steps * control_period), system.output_axes)
-    plant, measures = None, {}
-    if engine == "mujoco":
-        from .mujoco.run import run as run_on_mujoco
-
-        done = run_on_mujoco(system, controller, q, dq, draws, fall_lean, pending, t0, steps, contact=contact,
-                             mismatch=errors)
-        X, k_last, fell, measures, sim_wall = done.records, done.last, done.fell, done.measures, done.wall_s
-    else:
-        plant_system = system.perturbed(mass=1 + errors[0], inertia=1 + errors[1], com=1 + errors[2]) if any(errors) \
-            else system
-        plant = Plant(plant_system)
-        wall_start = _time.perf_counter()
-        X, k_last, fell = _run(plant, controller, q, dq, draws, fall_lean, pending, t0, steps)
-        sim_wall = _time.perf_counter() - wall_start
+    X, k_last, fell, measures, sim_wall, plant = _on_engine(engine, contact, system, controller, q, dq, draws,
+                                                            fall_lean, pending, t0, steps, errors)
     T = t0 + control_period * np.arange(k_last + 1)
     Q, DQ, TAU, RAW = np.split(X, [n, 2 * n, 2 * n + system.m], axis=1)
     demand = np.abs(RAW).max(axis=0)
@@ -213,6 +201,24 @@ def simulate(
     rollout = _rollout(system, plan, start, duration, control_period, T, Q, DQ, TAU, YD, fell_at, message,
                        limit, saturated, demand, sim_wall, errors, noise, pushes, tolerance)
     return replace(rollout, extra={**rollout.extra, **measures}) if measures else rollout
+
+
+def _on_engine(engine: str, contact, system: System, controller: Controller, q, dq, draws, fall_lean: float,
+               pending: list, t0: float, steps: int, errors) -> tuple:
+    """Run the loop on the chosen plant: ``(records, last period, how it ended, the engine's measures, wall [s],
+    the Pinocchio plant or None)``."""
+    if engine == "mujoco":
+        from .mujoco.run import run as run_on_mujoco
+
+        done = run_on_mujoco(system, controller, q, dq, draws, fall_lean, pending, t0, steps, contact=contact,
+                             mismatch=errors)
+        return done.records, done.last, done.fell, done.measures, done.wall_s, None
+    plant_system = system.perturbed(mass=1 + errors[0], inertia=1 + errors[1], com=1 + errors[2]) if any(errors) \
+        else system
+    plant = Plant(plant_system)
+    wall_start = _time.perf_counter()
+    X, k_last, fell = _run(plant, controller, q, dq, draws, fall_lean, pending, t0, steps)
+    return X, k_last, fell, {}, _time.perf_counter() - wall_start, plant
 
 
 def check_engine(engine: str, rolling_friction: float | None = None):
