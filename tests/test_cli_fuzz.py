@@ -7,6 +7,7 @@ cart-pole and a short line so that a value that happens to be valid still runs q
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -48,6 +49,8 @@ OPTIONS = {
     "simulate --push time": lambda v: [*SIM, "--push", f"{v},0.1"],
     "simulate --push impulse": lambda v: [*SIM, "--push", f"-5.8,{v}"],
     "simulate --push text": lambda v: [*SIM, "--push", v],
+    "simulate --rolling-friction": lambda v: [*SIM, "--engine", "mujoco", "--rolling-friction", v],
+    "plan --table-dt": lambda v: [*PLAN, "--table", os.devnull, "--force", "--table-dt", v],
     "simulate --param duration": lambda v: ["simulate", "cartpole", "line", "--dt", "0.05", "--duration", "0.5",
                                             "--param", f"duration={v}"],
 }
