@@ -360,17 +360,31 @@ class Problem:
         return self.solver.solve(xs, us, int(self.task["max_iter"]), False)
 
 
-def pass_times(problem, xs, us, repeats=3):
-    """Best of ``repeats`` wall times of one ``calc`` and one ``calcDiff`` over every knot [s]; ``calc`` comes first."""
-    calc, diff = [], []
+def pass_time(problem, xs, us) -> tuple[float, float]:
+    """Wall times of one ``calc`` and then one ``calcDiff`` over every knot [s]."""
+    start = time.perf_counter()
+    problem.calc(xs, us)
+    middle = time.perf_counter()
+    problem.calcDiff(xs, us)
+    return middle - start, time.perf_counter() - middle
+
+
+def pass_prices(built: "Problem", full: "Problem", xs, us, repeats: int = 7) -> dict:
+    """Best pass times with the Python actuation and with ``ActuationModelFull``, measured in turn [s].
+
+    Alternating the two keeps a load that comes and goes from landing on one of them only.
+    """
+    us_full = [built.coords.F_r @ u for u in us]
+    calls = built.actuation.calls.copy()
+    pass_time(built.problem, xs, us)
+    pass_calls = built.actuation.calls - calls  # (calc, calcDiff) callbacks in one pass of each
+    ours, theirs = [], []
     for _ in range(repeats):
-        start = time.perf_counter()
-        problem.calc(xs, us)
-        middle = time.perf_counter()
-        problem.calcDiff(xs, us)
-        calc.append(middle - start)
-        diff.append(time.perf_counter() - middle)
-    return min(calc), min(diff)
+        ours.append(pass_time(built.problem, xs, us))
+        theirs.append(pass_time(full.problem, xs, us_full))
+    (calc, diff), (calc_full, diff_full) = np.min(ours, axis=0), np.min(theirs, axis=0)
+    return {"calc_s": calc, "calcdiff_s": diff, "calc_full_s": calc_full, "calcdiff_full_s": diff_full,
+            "pass_calls": pass_calls}
 
 
 def solution(built: Problem, coords: Coordinates) -> dict:
@@ -431,15 +445,10 @@ def main(argv) -> int:
         solutions.append(solution(built, coords))
     result = {key: np.array([s[key] for s in solutions]) for key in solutions[0]}
     if bool(task["passes"]) and built.native:  # at the last solution
-        xs, us = list(built.solver.xs), list(built.solver.us)
-        calls = built.actuation.calls.copy()
-        result["calc_s"], result["calcdiff_s"] = pass_times(built.problem, xs, us, repeats=1)
-        result["pass_calls"] = built.actuation.calls - calls  # (calc, calcDiff) callbacks in one pass each
-        result["calc_s"], result["calcdiff_s"] = pass_times(built.problem, xs, us)
-        result["solve_calls"] = solve_calls  # in the last solve
         full = Problem(model, coords, task, python=False, actuation="full")
         full.reweight(*weights[-1])
-        result["calc_full_s"], result["calcdiff_full_s"] = pass_times(full.problem, xs, [coords.F_r @ u for u in us])
+        result.update(pass_prices(built, full, list(built.solver.xs), list(built.solver.us)))
+        result["solve_calls"] = solve_calls  # in the last solve
     if "other_targets" in task:  # the last weights again, on other targets
         built.retarget(task["other_targets"], task["y_final"], task["x_terminal"])
         built.solve()

@@ -19,6 +19,8 @@ would (``_peer_crocoddyl.py`` has every detail):
 * input and terminal weights chosen with the judge below: every pair of ``--w-input`` ×
   ``--w-terminal`` is solved once, the task keeps the pair of lowest rollout RMSE;
 * FDDP's own stopping threshold (``--th-stop``, 1e-9) and at most ``--max-iter`` iterations;
+  for reference, the same task on Euler knots (Crocoddyl's usual default, aimed at the knot
+  values, its weights chosen the same way) is solved and judged too;
 * C++ dynamics on both robots: ``DifferentialActionModelFreeFwdDynamics``; on the ballbot the
   rolling couplings are folded into the tree (the ball's joints locked, its rolling inertia as
   ``armature``: exact, checked at every knot). Only the actuation is a Python callback
@@ -274,19 +276,19 @@ def timed_plan(system, motion: str):
         return p, time.perf_counter() - start, time.process_time() - cpu
 
 
-def crocoddyl_task(system, p, motion: str, args, weights, **extra) -> dict:
+def crocoddyl_task(system, p, motion: str, args, weights, integrator: str = "rk4", **extra) -> dict:
     """The arrays ``_peer_crocoddyl.py`` reads (see its docstring); ``weights`` (K, 2) pairs ``(w_input, w_terminal)``.
 
     RK4 knots aim at :func:`step_targets`, Euler knots (whose cost is the knot's alone) at the
     desired output at the knot.
     """
     trajectory = paper_motion(motion)
-    targets = step_targets(trajectory, p.t) if args.integrator == "rk4" else p.y_desired[:-1]
+    targets = step_targets(trajectory, p.t) if integrator == "rk4" else p.y_desired[:-1]
     task = dict(
         urdf=str(system.path), q_ref=system.to_configuration(np.zeros(system.n))[0], P=system.P, F=system.F,
         frame=system.output_link, axes=np.array(["xy".index(a) for a in system.output_axes]), dt=DT,
         targets=targets, y_final=p.y_desired[-1], x0=np.r_[p.q[0], p.dq[0]], x_terminal=np.r_[p.q[-1], p.dq[-1]],
-        w_output=args.w_output, weights=np.atleast_2d(np.asarray(weights, float)), integrator=args.integrator,
+        w_output=args.w_output, weights=np.atleast_2d(np.asarray(weights, float)), integrator=integrator,
         max_iter=args.max_iter, th_stop=args.th_stop, repeats=1, model="auto", passes=False,
     )
     task.update(extra)
@@ -299,6 +301,15 @@ def judge_crocoddyl(system, p, motion: str, xs, us) -> Rollout:
     return rollout(system, p.t, xs[:, :n], xs[:, n:], lambda s: us, lambda ts: paper_motion(motion).evaluate(ts, 0))
 
 
+def weight_search(system, p, motion: str, python: Path, args, integrator: str):
+    found = run_crocoddyl(python, crocoddyl_task(system, p, motion, args, pairs, integrator))  # a solve per pair
+    pairs = [(w_i, w_t) for w_i in args.w_input for w_t in args.w_terminal]
+    found = run_crocoddyl(python, crocoddyl_task(system, p, motion, args, pairs, integrator))
+    search = [(judge_crocoddyl(system, p, motion, xs, us).rmse_m, pair, int(it))
+              for xs, us, pair, it in zip(found["xs"], found["us"], pairs, found["iterations"])]
+    return search, min(search)[1]
+
+
 def measure(system, motion: str, python: Path, args) -> dict:
     """One task: shapeplan's plan and Crocoddyl's best solution over the weight pairs, judged alike."""
     runs = [timed_plan(system, motion) for _ in range(args.plan_repeats)]
@@ -307,17 +318,16 @@ def measure(system, motion: str, python: Path, args) -> dict:
     desired = lambda ts: paper_motion(motion).evaluate(ts, 0)  # noqa: E731
     ours = rollout(system, p.t, p.q, p.dq, continuous_input(p.t, p.tau), desired)
     held = rollout(system, p.t, p.q, p.dq, held_mean_input(p.t, p.tau), desired)
-    pairs = [(w_i, w_t) for w_i in args.w_input for w_t in args.w_terminal]
-    found = run_crocoddyl(python, crocoddyl_task(system, p, motion, args, pairs))  # one solve per pair
-    search = [(judge_crocoddyl(system, p, motion, xs, us).rmse_m, pair, int(it))
-              for xs, us, pair, it in zip(found["xs"], found["us"], pairs, found["iterations"])]
-    _, best, _ = min(search)
-    other = {"other_targets": interval_means(paper_motion(motion), p.t)} if args.integrator == "rk4" else {}
+    search, best = weight_search(system, p, motion, python, args, "rk4")
+    other = {"other_targets": interval_means(paper_motion(motion), p.t)}
     croc = run_crocoddyl(python, crocoddyl_task(system, p, motion, args, [best], repeats=args.repeats, passes=True,
                                                 **other))
     xs, us = croc["xs"][0], croc["us"][0]
     judged = judge_crocoddyl(system, p, motion, xs, us)
-    plain = judge_crocoddyl(system, p, motion, croc["other_xs"], croc["other_us"]) if other else judged
+    plain = judge_crocoddyl(system, p, motion, croc["other_xs"], croc["other_us"])
+    _, euler_best = weight_search(system, p, motion, python, args, "euler")
+    euler = run_crocoddyl(python, crocoddyl_task(system, p, motion, args, [euler_best], "euler", repeats=args.repeats))
+    euler_judged = judge_crocoddyl(system, p, motion, euler["xs"][0], euler["us"][0])
     n = system.n
     mismatch = system.forward_dynamics(xs[:-1, :n], xs[:-1, n:], us) - croc["accelerations"][0]
     knot_error = np.linalg.norm(xs[:, :n] @ system.C.T + system.y0 - p.y_desired, axis=1)
@@ -350,8 +360,8 @@ def measure(system, motion: str, python: Path, args) -> dict:
         "crocoddyl_max_defect_m": judged.max_defect_m,
         "crocoddyl_knot_rmse_m": float(np.sqrt(np.mean(knot_error**2))),
         "crocoddyl_step_mean_rollout_rmse_m": plain.rmse_m,
-        "crocoddyl_integrator": args.integrator,
-        "crocoddyl_targets": "step mean, curvature-corrected" if args.integrator == "rk4" else "knot value",
+        "crocoddyl_integrator": "rk4",
+        "crocoddyl_targets": "step mean less (dt^2/12) mean acceleration",
         "crocoddyl_w_output": args.w_output,
         "crocoddyl_w_input": best[0],
         "crocoddyl_w_terminal": best[1],
@@ -369,6 +379,11 @@ def measure(system, motion: str, python: Path, args) -> dict:
         "crocoddyl_calcdiff_s": float(croc["calcdiff_s"]),
         "crocoddyl_calcdiff_full_actuation_s": float(croc["calcdiff_full_s"]),
         "crocoddyl_actuation_callbacks_s": actuation_callbacks(croc),
+        "crocoddyl_euler_s": float(np.median(euler["retarget_times"][0] + euler["solve_times"][0])),
+        "crocoddyl_euler_rollout_rmse_m": euler_judged.rmse_m,
+        "crocoddyl_euler_max_defect_m": euler_judged.max_defect_m,
+        "crocoddyl_euler_w_input": euler_best[0],
+        "crocoddyl_euler_w_terminal": euler_best[1],
         "dynamics_mismatch": float(np.abs(mismatch).max()),
         "crocoddyl_versions": str(croc["versions"]),
     }
@@ -425,7 +440,6 @@ def span(values, fmt=".2g", unit: str = "") -> str:
 def report(rows: list[dict], overhead: dict, args, command: str) -> list[str]:
     """The markdown report: settings, the table, what it says, the checks."""
     r0 = rows[0]
-    rk4 = args.integrator == "rk4"
     lines = [
         f"`{command}` — {machine_facts()}; peer: {r0['crocoddyl_versions']}.",
         "",
@@ -436,11 +450,11 @@ def report(rows: list[dict], overhead: dict, args, command: str) -> list[str]:
         f"{span([r['crocoddyl_cpu_per_wall'] for r in rows])}).",
         "",
         f"- **shapeplan**: exact plan; median wall time of {args.plan_repeats} warm `plan()` calls.",
-        f"- **Crocoddyl**: FDDP on {'RK4' if rk4 else 'Euler'} knots, the input held over each step; C++ dynamics "
+        "- **Crocoddyl**: FDDP on RK4 knots, the input held over each step; C++ dynamics "
         "(`DifferentialActionModelFreeFwdDynamics`; the ballbot's rolling folded into armature), the actuation a "
-        f"Python callback. Cost: output weight {args.w_output:g} on per-step targets "
-        + ("(the step's mean, less the dt²/12 ÿ lag RK4's quadrature would leave)" if rk4 else "(the knot's value)")
-        + ", the reference's own end state in the terminal cost; input and terminal weights, from "
+        f"Python callback. Cost: output weight {args.w_output:g} on per-step targets (the step's mean, less the "
+        "dt²/12 ÿ lag RK4's quadrature would leave), the reference's own end state in the terminal cost; input and "
+        "terminal weights, from "
         f"{{{', '.join(f'{w:g}' for w in args.w_input)}}} × {{{', '.join(f'{w:g}' for w in args.w_terminal)}}}, "
         f"the pair of lowest rollout RMSE. Stopping threshold {args.th_stop:g}, at most {args.max_iter} iterations. "
         f"Time: median of {args.repeats} re-targets + solves of a problem built once (the build, in brackets, "
@@ -502,9 +516,13 @@ def report(rows: list[dict], overhead: dict, args, command: str) -> list[str]:
         f"end: {span([r['crocoddyl_stop'] for r in rows], '.0e')}"
         f" (threshold {args.th_stop:g}). Re-targeting the built problem: "
         f"{span([1e3 * r['crocoddyl_retarget_s'] for r in rows], '.0f', ' ms')} of the Crocoddyl times. "
-        + (f"Aimed at the plain step means instead, Crocoddyl's error is "
-           f"{span([r['crocoddyl_step_mean_rollout_rmse_m'] for r in rows])} m, the dt²/12 ÿ lag. "
-           if rk4 else "")
+        + f"Aimed at the plain step means instead, Crocoddyl's error is "
+        f"{span([r['crocoddyl_step_mean_rollout_rmse_m'] for r in rows])} m, the dt²/12 ÿ lag. On Euler knots "
+        f"(aimed at the knot values, weights chosen the same way) Crocoddyl solves in "
+        f"{span([r['crocoddyl_euler_s'] for r in rows], '.2f', ' s')} (shapeplan "
+        f"{span([r['crocoddyl_euler_s'] / r['shapeplan_s'] for r in rows], times)} faster) at "
+        f"{span([r['crocoddyl_euler_rollout_rmse_m'] for r in rows])} m: Euler's knots do not follow the "
+        f"continuous dynamics (per-step defect up to {max(r['crocoddyl_euler_max_defect_m'] for r in rows):.1g} m). "
         + f"The weight pairs tried ({len(rows[0]['crocoddyl_weight_search'])} per task, every one in `--json`) span "
         + ", ".join(f"{r['robot']} {r['motion']} {span([s['rollout_rmse_m'] for s in r['crocoddyl_weight_search']])}"
                     for r in rows)
@@ -544,8 +562,6 @@ def main(argv=None) -> int:
     parser.add_argument("--w-terminal", type=float, nargs="+", default=list(W_TERMINAL),
                         help="Crocoddyl's weights on the reference's end state "
                              f"(default {' '.join(f'{w:g}' for w in W_TERMINAL)})")
-    parser.add_argument("--integrator", choices=("rk4", "euler"), default="rk4",
-                        help="Crocoddyl's integrator per knot (default rk4; euler targets the knot values)")
     parser.add_argument("--robots", nargs="+", choices=ROBOTS, default=list(ROBOTS), help="robots (default both)")
     parser.add_argument("--motions", nargs="+", choices=MOTIONS, default=list(MOTIONS), help="motions (default all)")
     parser.add_argument("--cache", type=Path, default=None, help="folder of the peer's environment")
