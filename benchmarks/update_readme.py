@@ -9,7 +9,7 @@ sections (``tests/test_readme.py`` checks they match the generated files)::
     python benchmarks/sim_speed.py --output benchmarks/sim_speed.md
     python benchmarks/robustness.py --output benchmarks/robustness.md
     python benchmarks/fig11.py --output benchmarks/fig11.md
-    python benchmarks/peers.py --w-input 1e-3 1 10 --output benchmarks/peers.md   # not in CI
+    python benchmarks/peers.py --output benchmarks/peers.md   # not in CI
     python benchmarks/update_readme.py
 """
 
