@@ -103,18 +103,20 @@ class PaperFit:
     coupling: np.ndarray | None = None
 
 
-def dposv(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None, int]:
-    """LAPACK's ``dposv`` contract in numpy: ``(L, x, info)`` with ``a x = b`` and ``L`` the Cholesky factor of
-    a symmetric positive definite ``a``; ``info`` 1 (no ``L``, no ``x``) when ``a`` is not one.
+def _solve_positive_definite(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with ``a x = b`` for the tied map's symmetric positive definite normal equations.
 
-    The tied map's normal equations are m² × m² (at most 9 × 9): scipy.linalg for them would add
-    0.3–0.4 s to the start of every plan command (``python benchmarks/integration_speed.py``, imports).
+    They are m² × m² (at most 9 × 9), solved in numpy: scipy.linalg for them would add 0.3–0.4 s
+    to the start of every plan command (``python benchmarks/integration_speed.py``, imports).
+
+    Raises:
+        PlanningError: ``a`` is not positive definite.
     """
     try:
-        L = np.linalg.cholesky(a)
+        np.linalg.cholesky(a)
     except np.linalg.LinAlgError:
-        return None, None, 1
-    return L, np.linalg.solve(a, b), 0
+        raise PlanningError("the tied map's normal equations are not positive definite") from None
+    return np.linalg.solve(a, b)
 
 
 def _quadrature(duration: float) -> tuple[np.ndarray, np.ndarray]:
@@ -152,9 +154,7 @@ def _fit_tied(system: System, trajectory: Trajectory, lin: Linearization, tol: f
     eye = np.eye(m * m)
     for passes in range(1, MAX_PASSES + 1):
         gram, M_sx = _tied_gram(system, lin, grid, K)
-        _, x, info = dposv(gram[:-1, :-1] + prior**2 * eye, prior**2 * K0.ravel() - gram[:-1, -1])  # SPD: Cholesky
-        if info != 0:
-            raise PlanningError(f"the tied map's normal equations are not positive definite (LAPACK info {info})")
+        x = _solve_positive_definite(gram[:-1, :-1] + prior**2 * eye, prior**2 * K0.ravel() - gram[:-1, -1])
         K_new = x.reshape(m, m)
         previous, change = change, float(np.abs(K_new - K).max()) / K0_size
         K = K_new

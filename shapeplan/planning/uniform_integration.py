@@ -16,8 +16,9 @@ and method at dt = 0.01 s, in one process; two shared cores):
   count (1.3–2.7 times), 6.7 times than scipy's spline: 8 % of a plan's time (at most 12 %)
   against 12–24 %, up to 0.25 batched RNEA passes of the ballbot's plans (README: within 3);
 * a first integration at a new sample count 6.8 times cheaper than the banded form's (the
-  designs stretched from one reference grid, the ends' correction shared by every long grid),
-  which keeps a first plan within 1.5 times a warm one.
+  designs stretched from one reference grid, the ends' correction shared by every long grid):
+  a first plan about 1.5 times a warm one (``benchmarks/plan_speed.py``'s first-plan table:
+  1.06–1.52).
 
 How. On unit samples ``u_i = i / (n − 1)`` the spline's B-spline coefficients ``c`` solve the
 collocation system ``A c = a``. Its rows are the quintic B-spline's values at the knots,
