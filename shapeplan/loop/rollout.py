@@ -27,6 +27,17 @@ def verdict(balanced: bool, tail_max_error_m: float | None, tolerance_m: float =
     ok = tail_max_error_m is not None and math.isfinite(tail_max_error_m) and tail_max_error_m <= tolerance_m
     return "tracked" if ok else "balanced but not tracking"
 
+
+def fallen(x: np.ndarray, n_x: int, fall_lean: float) -> str | None:
+    """How a state ``x = (q, q̇)`` (2n,) ends a run: ``"non-finite"``, ``"lean"`` (a shape past
+    ``fall_lean`` [rad]) or None (it goes on). The one fall test of every plant's loop."""
+    values = x.tolist()
+    lean = max(map(abs, values[n_x : len(values) // 2]))
+    if not (math.isfinite(lean) and math.isfinite(sum(values))):
+        return "non-finite"
+    return "lean" if lean > fall_lean else None
+
+
 _ARRAYS = ("t", "q", "dq", "tau", "y", "y_desired", "error", "torque_limit", "saturated_s", "peak_demand")
 
 

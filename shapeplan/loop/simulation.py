@@ -24,7 +24,6 @@ contact did (slip, drift, spin about the vertical).
 
 from __future__ import annotations
 
-import math
 import time as _time
 from dataclasses import dataclass, replace
 from typing import Sequence
@@ -39,7 +38,7 @@ from ..validation import positive_number, simulation_steps, validate_pushes, val
 from .control import BalancingController, TrackingController
 from .controller import Controller
 from .plant import Plant
-from .rollout import TRACKING_TOLERANCE_M, Rollout, verdict
+from .rollout import TRACKING_TOLERANCE_M, Rollout, fallen, verdict
 
 __all__ = ["Push", "simulate", "check_engine", "STARTS", "ENGINES"]
 
@@ -76,7 +75,7 @@ def _run(plant: Plant, controller: Controller, q: np.ndarray, dq: np.ndarray, dr
     to_x = np.zeros((2 * n, 2 * nv))
     to_x[:n, :nv] = to_x[n:, nv:] = plant.sim_P_inv
     to_x, x_offset = to_x.dot, np.concatenate([plant.sim_P_inv @ plant.sim_u0, np.zeros(n)])
-    law, isfinite = controller.step_state, math.isfinite
+    law = controller.step_state
     X = np.empty((steps + 1, 2 * n + 2 * m))
     tau_full = np.empty(nv)
     state[:nv] = P @ q + plant.sim_u0
@@ -86,15 +85,8 @@ def _run(plant: Plant, controller: Controller, q: np.ndarray, dq: np.ndarray, dr
         x = X[k, : 2 * n]
         to_x(state, out=x)
         x -= x_offset
-        values = x.tolist()
-        lean = max(map(abs, values[nx:n]))
-        if not (isfinite(lean) and isfinite(sum(values))):
-            fell = "non-finite"
-            break
-        if lean > fall_lean:
-            fell = "lean"
-            break
-        if k == steps:
+        fell = fallen(x, nx, fall_lean)
+        if fell is not None or k == steps:
             break
         t = t0 + k * dt
         while pending and pending[0].time <= t:  # the record keeps the state before the push

@@ -74,6 +74,10 @@ class UrdfState:
 _DESCRIPTIONS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
+#: ``coordinates_of``'s reader, Pinocchio's neutral configuration and the origin's u, per System.
+_READERS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
 def _file(system) -> Description:
     if system.path is None:
         raise InputError("the System was not loaded from a URDF file: its joints have no file to name them",
@@ -506,9 +510,12 @@ def coordinates_of(system, q_full, v_full) -> tuple[np.ndarray, np.ndarray]:
     if q_full.shape != (model.nq,) or v_full.shape != (model.nv,):
         raise InputError(f"the System's Pinocchio configuration is ({model.nq},) and its velocity ({model.nv},), got "
                          f"{q_full.shape} and {v_full.shape}", option="q")
-    read = independent_reader(system)
-    neutral = pin.neutral(model)
-    u0 = pin.difference(model, neutral, system.configuration(np.zeros(system.n)))
+    cached = _READERS.get(system)
+    if cached is None:  # the map and the origin's u, once per System (a control loop calls this every period)
+        neutral = pin.neutral(model)
+        cached = _READERS[system] = (independent_reader(system), neutral,
+                                     pin.difference(model, neutral, system.configuration(np.zeros(system.n))))
+    read, neutral, u0 = cached
     u = pin.difference(model, neutral, q_full)
     return read @ (u - u0), read @ v_full
 

@@ -19,6 +19,7 @@ import numpy as np
 from ...errors import InputError
 from ...model.system import System
 from ..controller import Controller
+from ..rollout import fallen
 from . import require_mujoco
 from .scene import FloorContact, Scene, build_scene
 from .slip import SlipMeter
@@ -111,7 +112,7 @@ def run(system: System, controller: Controller, q: np.ndarray, dq: np.ndarray, d
     meter = SlipMeter(scene)
     pushed = _pushed_body(system, scene) if pending else -1
     n, m, nx = system.n, system.m, system.n_x
-    law, isfinite, actuated = controller.step_state, math.isfinite, scene.actuator_input
+    law, actuated = controller.step_state, scene.actuator_input
     bad_acceleration = data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
     X = np.empty((steps + 1, 2 * n + 2 * m))
     fell, k, max_yaw = None, 0, 0.0
@@ -123,15 +124,8 @@ def run(system: System, controller: Controller, q: np.ndarray, dq: np.ndarray, d
         X[k, : 2 * n] = x
         meter.record(data, dt)
         max_yaw = max(max_yaw, abs(read.yaw))
-        values = x.tolist()
-        lean = max(map(abs, values[nx:n]))
-        if bad_acceleration.number or not (isfinite(lean) and isfinite(sum(values))):
-            fell = "non-finite"
-            break
-        if lean > fall_lean:
-            fell = "lean"
-            break
-        if k == steps:
+        fell = "non-finite" if bad_acceleration.number else fallen(x, nx, fall_lean)
+        if fell is not None or k == steps:
             break
         t = t0 + k * dt
         tau = law(t, x if draws is None else x + draws[k])
