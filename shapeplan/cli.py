@@ -34,7 +34,8 @@ _FLAGS = {"dt": "--dt", "duration": "--duration", "control_period": "--control-p
           "push_max": "--push-max", "workers": "--workers", "scheduler": "--scheduler",
           "trial_timeout": "--trial-timeout", "resume": "--resume", "out": "--out", "plan": "--plan",
           "actuated": "--actuated", "spec": "--spec", "lock": "--lock", "robot": "ROBOT", "system": "ROBOT",
-          "tolerance": "--tolerance", "engine": "--engine", "rolling_friction": "--rolling-friction"}
+          "tolerance": "--tolerance", "engine": "--engine", "rolling_friction": "--rolling-friction",
+          "delay": "--delay"}
 
 
 def _version() -> str:
@@ -252,6 +253,7 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--rolling-friction", type=float, metavar="M",
                      help="with --engine mujoco: the contact's rolling-friction coefficient [m] (rolling-resistance "
                           "torque per newton of load; default 1e-4, 0 rolls freely as the model does)")
+    _add_delay_option(sim)
     _add_robustness_parser(sub)
     return parser
 
@@ -271,6 +273,15 @@ def _add_tolerance_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tolerance", type=float, default=TRACKING_TOLERANCE_M, metavar="M",
                         help="the run tracked when it stayed balanced and its largest error over the judged window "
                              f"(the last lap, or the last 20 %%) is at most M [m] (default {TRACKING_TOLERANCE_M:g})")
+
+
+def _add_delay_option(parser: argparse.ArgumentParser) -> None:
+    from .validation import MAX_DELAY_S
+
+    parser.add_argument("--delay", type=float, default=0.0, metavar="S",
+                        help="input delay [s]: each input the controller computes reaches the actuators S seconds "
+                             f"later, which hold the robot's starting input until then (default 0; at most "
+                             f"{MAX_DELAY_S:g} s, e.g. 0.005)")
 
 
 def _add_robustness_parser(sub) -> None:
@@ -317,6 +328,7 @@ def _add_robustness_parser(sub) -> None:
     study.add_argument("--plot", metavar="FILE",
                        help="save a figure: success rate and error against model-error magnitude (PNG; needs matplotlib)")
     _add_tolerance_option(study)
+    _add_delay_option(study)
     study.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
 
@@ -494,7 +506,8 @@ def _cmd_simulate(args) -> int:
     _refuse_overwrite([args.out, args.plot, args.html], args.force)
     # the numbers that need no plan are refused before any loading or planning
     validate_simulation_inputs(duration=args.duration, control_period=args.control_period, noise=args.noise,
-                               mismatch=args.mismatch, torque_limit=args.torque_limit, seed=args.seed)
+                               mismatch=args.mismatch, torque_limit=args.torque_limit, seed=args.seed,
+                               delay=args.delay)
     positive_number(args.tolerance, "tolerance", "[m]")
     check_engine(args.engine, args.rolling_friction)  # mujoco installed, before the robot is loaded
     saved = _saved_plan(args)
@@ -518,7 +531,8 @@ def _cmd_simulate(args) -> int:
         rollout = simulate(system, planned, start=args.start, duration=args.duration, mismatch=args.mismatch,
                            noise=args.noise, pushes=pushes, control_period=args.control_period,
                            torque_limit=float("inf") if args.no_torque_limits else args.torque_limit, seed=args.seed,
-                           tolerance=args.tolerance, engine=args.engine, rolling_friction=args.rolling_friction)
+                           tolerance=args.tolerance, engine=args.engine, rolling_friction=args.rolling_friction,
+                           delay=args.delay)
     except (PropertyError, PlanningError, np.linalg.LinAlgError) as exc:  # LinAlgError: the plant's state broke
         return _failure(args, system, exc, "balanced")
     _write_outputs(args, system, rollout, "plot_rollout")
@@ -540,6 +554,8 @@ def _cmd_simulate(args) -> int:
               f"{_q(s['tail_max_error_m'], 'm')}")
         print(f"  peak lean {_q(np.degrees(s['max_shape_rad']), 'deg')}, peak torque "
               f"{_q(s['max_torque'], _torque_unit(units))}; simulation loop {s['sim_wall_s']:.2f} s")
+        if s["delay_s"]:
+            print(f"  every input reached the actuators {_q(1e3 * s['delay_s'], 'ms')} after it was computed")
         for name, unit, limit, busy, peak in zip(system.coordinates.actuators, units, s["torque_limit"],
                                                  s["saturated_s"], s["peak_demand"]):
             rating = "no limit" if limit is None else f"limit {_q(limit, unit)}, saturated {_q(busy, 's')}"
@@ -597,7 +613,7 @@ def _cmd_robustness(args) -> int:
     study = Study(args.target, trials=args.trials, seed=args.seed, motions=tuple(args.motion or MOTIONS),
                   mismatch=args.mismatch, noise=args.noise, push_max=args.push_max, duration=args.duration,
                   method=args.method, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock),
-                  plan=args.plan_file, tolerance=args.tolerance)
+                  plan=args.plan_file, tolerance=args.tolerance, delay=args.delay)
     _refuse_overwrite([args.plot], args.force)
     system = loaded(study.source)  # the study's own System: loaded once, its warnings said once
     _say_warnings(system)

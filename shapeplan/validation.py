@@ -40,6 +40,8 @@ __all__ = [
     "validate_pushes",
     "simulation_steps",
     "torque_limits",
+    "MAX_DELAY_S",
+    "input_delay",
 ]
 
 #: Most samples of the motion ``duration / dt`` a plan may have (about 4 s of planning).
@@ -61,6 +63,9 @@ MAX_MAGNITUDE = 1e12
 MAX_NOISE = 1.0
 #: Largest push impulse [N s] (a 100 kg robot kicked to 100 m/s).
 MAX_IMPULSE = 1e4
+#: Longest input delay [s]: a balancing robot left a second without new input has fallen long
+#: before (its lean doubles in a fraction of a second), so a longer delay tests nothing.
+MAX_DELAY_S = 1.0
 
 
 def _number(value, option: str, what: str) -> float:
@@ -155,6 +160,30 @@ def simulation_steps(duration: float, control_period: float, *, duration_given: 
     return int(round(steps))
 
 
+def input_delay(delay, duration: float | None = None) -> float:
+    """The input delay [s] (:mod:`shapeplan.loop.delay`) as a float in ``[0, MAX_DELAY_S]``, shorter than ``duration``.
+
+    Args:
+        delay: Time [s] from a command's computation to the actuators.
+        duration: Simulated time [s], or None when it is not known yet.
+
+    Raises:
+        InputError: ``delay`` is not a finite number >= 0, is longer than :data:`MAX_DELAY_S`, or
+            is not shorter than ``duration`` (no command would reach the robot); ``option="delay"``.
+    """
+    x = _number(delay, "delay", "a time in [s] (e.g. 0.005 for 5 ms)")
+    if not (math.isfinite(x) and x >= 0):
+        raise InputError(f"delay must be a finite time >= 0 [s] (e.g. 0.005 for 5 ms), got {delay!r}", option="delay")
+    if x > MAX_DELAY_S:
+        raise InputError(f"delay = {x:g} s is longer than {MAX_DELAY_S:g} s: a balancing robot without new input for "
+                         "that long has fallen; give an actuator's delay of a few milliseconds, e.g. 0.005",
+                         option="delay")
+    if duration is not None and x > 0 and x >= duration:
+        raise InputError(f"delay = {x:g} s is not shorter than the {duration:g} s simulated: no command would reach "
+                         "the actuators; give a shorter delay (e.g. 0.005) or simulate longer", option="delay")
+    return x + 0.0  # -0.0 is 0.0
+
+
 def _mismatch(mismatch) -> tuple[float, float, float]:
     errors = (mismatch,) * 3 if np.ndim(mismatch) == 0 else tuple(np.ravel(np.asarray(mismatch, dtype=object)))
     ok = len(errors) == 3 and all(
@@ -184,7 +213,7 @@ def torque_limits(torque_limit, m: int | None, option: str = "torque_limit"):
 
 def validate_simulation_inputs(*, duration=None, control_period=0.002, noise=0.0, mismatch=0.0, torque_limit=None,
                                seed=0, fall_lean=0.5, max_compensation=0.15, start="planned",
-                               starts: Sequence[str] = ("planned", "rest"), m: int | None = None) -> dict:
+                               starts: Sequence[str] = ("planned", "rest"), m: int | None = None, delay=0.0) -> dict:
     """Check the numeric arguments of :func:`shapeplan.simulate` (those that need no plan).
 
     Args:
@@ -198,11 +227,12 @@ def validate_simulation_inputs(*, duration=None, control_period=0.002, noise=0.0
         max_compensation: Limit on the tracking loop's lean compensation [rad], > 0.
         start, starts: The start asked for, and the valid ones.
         m: Number of inputs (checks the length of a vector ``torque_limit``), or None.
+        delay: Input delay [s] (:func:`input_delay`; against ``duration`` when it is given).
 
     Returns:
         The values normalised: ``duration`` (float or None), ``control_period``, ``noise``,
         ``mismatch`` (a triple), ``torque_limit`` ((m,) array or None), ``seed`` (int),
-        ``fall_lean``, ``max_compensation``.
+        ``fall_lean``, ``max_compensation``, ``delay``.
 
     Raises:
         InputError: A value is not usable; ``option`` names it.
@@ -228,6 +258,7 @@ def validate_simulation_inputs(*, duration=None, control_period=0.002, noise=0.0
         "duration": duration, "control_period": control_period, "noise": noise, "mismatch": _mismatch(mismatch),
         "torque_limit": torque_limits(torque_limit, m), "seed": int(seed), "fall_lean": fall_lean,
         "max_compensation": positive_number(max_compensation, "max_compensation", "[rad]"),
+        "delay": input_delay(delay, duration),
     }
 
 

@@ -49,7 +49,8 @@ class Rollout:
         robot, motion, start: Robot name, motion name, ``"planned"`` or ``"rest"``.
         t: Times [s], (N,), one per control period.
         q, dq: State in the System's coordinates, (N, n).
-        tau: Applied inputs (after saturation), (N, m).
+        tau: Applied inputs (after saturation), (N, m): the input acting from each time on (with
+            :attr:`delay_s`, the controller's command of ``delay_s`` earlier).
         y, y_desired: Actual and desired output [m], (N, p).
         error: ``|y − y_desired|`` [m], (N,).
         balanced: False if the robot fell (lean past the limit or a non-finite state).
@@ -76,6 +77,8 @@ class Rollout:
             the judged window [rad] (a limit cycle shows here).
         tail_output_amplitude_m: Half the peak-to-peak swing of the output error over the judged
             window [m], along its widest axis.
+        delay_s: The input delay [s]: each command reached the actuators this long after it was
+            computed (:mod:`shapeplan.loop.delay`).
     """
 
     robot: str
@@ -111,6 +114,7 @@ class Rollout:
     tolerance_m: float = TRACKING_TOLERANCE_M
     tail_lean_amplitude_rad: float | None = None
     tail_output_amplitude_m: float | None = None
+    delay_s: float = 0.0
 
     @property
     def verdict(self) -> str:
@@ -140,7 +144,7 @@ class Rollout:
             "torque_limit": [float(x) if np.isfinite(x) else None for x in self.torque_limit],
             "saturated_s": [float(x) for x in self.saturated_s], "peak_demand": [float(x) for x in self.peak_demand],
             "tail_lean_amplitude_rad": self.tail_lean_amplitude_rad,
-            "tail_output_amplitude_m": self.tail_output_amplitude_m,
+            "tail_output_amplitude_m": self.tail_output_amplitude_m, "delay_s": self.delay_s,
         }
 
     def save(self, path: str | os.PathLike) -> Path:

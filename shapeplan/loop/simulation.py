@@ -20,6 +20,13 @@ With ``engine="mujoco"`` the plant is MuJoCo's compile of the robot's URDF inste
 (:mod:`shapeplan.loop.mujoco`): the same controller, stepped the same way, on a free body that
 rolls on a floor by its contact (or a cart on its rail); the rollout's ``extra`` says what the
 contact did (slip, drift, spin about the vertical).
+
+With ``delay`` the command computed at each control instant t_k reaches the actuators at
+t_k + delay (:class:`~shapeplan.loop.delay.DelayLine`, a transport delay the controller does not
+know about); until the first arrives they hold the input the robot starts with. The applied input
+switches at the arrival times exactly, on both engines: a period cut by a switch is integrated as
+two Runge–Kutta steps, each with its input held (on MuJoCo, the one MuJoCo step the switch falls
+in is split in two), so a delay need not be a multiple of any step.
 """
 
 from __future__ import annotations
@@ -34,9 +41,10 @@ from ..errors import InputError
 from ..formatting import quantity
 from ..model.system import System, require_system
 from ..planning.shape_plan import ShapePlan, require_plan
-from ..validation import positive_number, simulation_steps, validate_pushes, validate_simulation_inputs
+from ..validation import input_delay, positive_number, simulation_steps, validate_pushes, validate_simulation_inputs
 from .control import BalancingController, TrackingController
 from .controller import Controller
+from .delay import DelayLine
 from .plant import Plant
 from .rollout import TRACKING_TOLERANCE_M, Rollout, fallen, verdict
 
@@ -61,15 +69,21 @@ class Push:
 
 
 def _run(plant: Plant, controller: Controller, q: np.ndarray, dq: np.ndarray, draws: np.ndarray | None,
-         fall_lean: float, pending: list, t0: float, steps: int):
+         fall_lean: float, pending: list, t0: float, steps: int, line: DelayLine):
     """Simulate from (q, q̇) (n,) each until the last period or a fall, the controller stepped every period.
 
-    Returns the records (k + 1, 2n + 2m) of ``(q, q̇, τ, τ before saturation)``, the last period
-    index k, and how it ended (``None``, ``"lean"`` or ``"non-finite"``).
+    Each command goes through ``line`` to the actuators; a period its switch cuts is two
+    Runge–Kutta steps, one per held input (:meth:`~shapeplan.loop.delay.DelayLine.schedule`).
+    Returns the records (k + 1, 2n + 2m) of ``(q, q̇, τ applied from t_k on, τ the controller asked
+    for before saturation)``, the last period index k, and how it ended (``None``, ``"lean"`` or
+    ``"non-finite"``).
     """
     dt = controller.control_period
     rk = plant.stepper(dt)
     state, step, tau_map = rk.state, rk.step, plant.tau_map.dot
+    runs = line.schedule(1, dt)
+    split = [plant.stepper(length) for _, length, _ in runs] if len(runs) > 1 else None
+    push = line.push
     P, nv, n, nx, m = plant.sim_P, plant.nv, plant.n, plant.system.n_x, plant.F.shape[1]
     # x = (q, q̇) of the plant's state (u, v): blockdiag(P⁺, P⁺) (u, v) − (P⁺ u0, 0)
     to_x = np.zeros((2 * n, 2 * nv))
@@ -93,11 +107,20 @@ def _run(plant: Plant, controller: Controller, q: np.ndarray, dq: np.ndarray, dr
             dq = plant.push(x[:n], x[n:], np.asarray(pending.pop(0).impulse, float))
             state[nv:] = P @ dq
             x = to_x(state) - x_offset
-        tau = law(t, x if draws is None else x + draws[k])
-        X[k, 2 * n : 2 * n + m] = tau
+        held, arriving = push(law(t, x if draws is None else x + draws[k]))
         X[k, 2 * n + m :] = controller.unsaturated
-        tau_map(tau, out=tau_full)
-        step(tau_full)
+        if split is None:
+            X[k, 2 * n : 2 * n + m] = arriving
+            tau_map(arriving, out=tau_full)
+            step(tau_full)
+            continue
+        X[k, 2 * n : 2 * n + m] = held
+        before, after = split
+        before.state[:] = state
+        before.step(tau_map(held))
+        after.state[:] = before.state
+        after.step(tau_map(arriving))
+        state[:] = after.state
     X[k, 2 * n :] = 0.0  # no input at the last record
     return X[: k + 1], k, fell
 
@@ -120,6 +143,7 @@ def simulate(
     tolerance: float = TRACKING_TOLERANCE_M,
     engine: str = "pinocchio",
     rolling_friction: float | None = None,
+    delay: float = 0.0,
 ) -> Rollout:
     """Simulate ``plan`` tracked by the balancing and tracking controllers.
 
@@ -152,6 +176,12 @@ def simulate(
             The MuJoCo rollout's ``extra`` adds what its contact did (:class:`~shapeplan.loop.mujoco.run.MujocoRun`).
         rolling_friction: With ``engine="mujoco"``, the contact's rolling-friction coefficient [m]
             (default :data:`~shapeplan.loop.mujoco.scene.ROLLING_FRICTION_M`; 0 rolls freely, as the model does).
+        delay: Input delay [s], in [0, :data:`~shapeplan.validation.MAX_DELAY_S`] and shorter than the run:
+            the input computed at t_k acts from t_k + delay (module docstring). Until the first command
+            arrives the actuators hold the plan's feed-forward at its first time (saturated) with
+            ``start="planned"``, and zero (what holds the robot at rest upright) with ``start="rest"``.
+            The rollout's ``tau`` is the input applied from each record's time on (the controller's
+            command ``delay`` earlier); ``peak_demand`` and ``saturated_s`` are the controller's.
 
     Raises:
         InputError: A value is unusable, a push lies outside the simulated window or has a
@@ -165,7 +195,8 @@ def simulate(
     contact = check_engine(engine, rolling_friction)
     checked = validate_simulation_inputs(duration=duration, control_period=control_period, noise=noise,
                                          mismatch=mismatch, torque_limit=torque_limit, seed=seed, fall_lean=fall_lean,
-                                         max_compensation=max_compensation, start=start, starts=STARTS, m=system.m)
+                                         max_compensation=max_compensation, start=start, starts=STARTS, m=system.m,
+                                         delay=delay)
     tolerance = positive_number(tolerance, "tolerance", "[m]")
     if plan.robot != system.name:
         raise InputError(f"the plan is for robot {plan.robot!r}, not {system.name!r}", option="plan")
@@ -179,11 +210,14 @@ def simulate(
     if duration is None:
         duration = 3 * plan.duration if plan.periodic else float(plan.t[-1] - plan.t[0])
     steps = simulation_steps(duration, control_period, duration_given=given)
+    delay = input_delay(delay, duration)
+    held = np.clip(plan.sample([t0])["tau"][0], -limit, limit) if start == "planned" else np.zeros(system.m)
+    line = DelayLine(delay, control_period, held)
     q, dq = _initial_state(system, plan, start)
     draws = _sensor_noise(noise, seed, steps, n)
     pending = validate_pushes(pushes, (t0, t0 + steps * control_period), system.output_axes)
     X, k_last, fell, measures, sim_wall, plant = _on_engine(engine, contact, system, controller, q, dq, draws,
-                                                            fall_lean, pending, t0, steps, errors)
+                                                            fall_lean, pending, t0, steps, errors, line)
     T = t0 + control_period * np.arange(k_last + 1)
     Q, DQ, TAU, RAW = np.split(X, [n, 2 * n, 2 * n + system.m], axis=1)
     demand = np.abs(RAW).max(axis=0)
@@ -192,24 +226,25 @@ def simulate(
     fell_at, message = _ending(system, plant, fell, T, Q, DQ, TAU, fall_lean)
     rollout = _rollout(system, plan, start, duration, control_period, T, Q, DQ, TAU, YD, fell_at, message,
                        limit, saturated, demand, sim_wall, errors, noise, pushes, tolerance)
+    rollout = replace(rollout, delay_s=delay)
     return replace(rollout, extra={**rollout.extra, **measures}) if measures else rollout
 
 
 def _on_engine(engine: str, contact, system: System, controller: Controller, q, dq, draws, fall_lean: float,
-               pending: list, t0: float, steps: int, errors) -> tuple:
+               pending: list, t0: float, steps: int, errors, line: DelayLine) -> tuple:
     """Run the loop on the chosen plant: ``(records, last period, how it ended, the engine's measures, wall [s],
     the Pinocchio plant or None)``."""
     if engine == "mujoco":
         from .mujoco.run import run as run_on_mujoco
 
         done = run_on_mujoco(system, controller, q, dq, draws, fall_lean, pending, t0, steps, contact=contact,
-                             mismatch=errors)
+                             mismatch=errors, line=line)
         return done.records, done.last, done.fell, done.measures, done.wall_s, None
     plant_system = system.perturbed(mass=1 + errors[0], inertia=1 + errors[1], com=1 + errors[2]) if any(errors) \
         else system
     plant = Plant(plant_system)
     wall_start = _time.perf_counter()
-    X, k_last, fell = _run(plant, controller, q, dq, draws, fall_lean, pending, t0, steps)
+    X, k_last, fell = _run(plant, controller, q, dq, draws, fall_lean, pending, t0, steps, line)
     return X, k_last, fell, {}, _time.perf_counter() - wall_start, plant
 
 

@@ -3,7 +3,10 @@
 Each control period: ``mj_forward`` (the kinematics of the current state; after ``mj_step``
 they are one step stale), the state read in the System's coordinates (:mod:`.state`), the
 contact sampled (:mod:`.slip`), ``τ = controller.step_state(t, x)``, the inputs set as the
-actuators' controls and held over ``control_period / timestep`` calls of ``mj_step``.
+actuators' controls and held over ``control_period / timestep`` calls of ``mj_step``. With an input
+delay (:class:`~shapeplan.loop.delay.DelayLine`) the controls switch where the delayed command
+arrives: on a step boundary, or inside one step, which is then taken as two shorter steps
+(``model.opt.timestep`` set to each piece for its call), so the switch is exact whatever the delay.
 :func:`run` returns the same records as the Pinocchio plant's loop in
 :mod:`shapeplan.loop.simulation`, which builds the :class:`~shapeplan.loop.rollout.Rollout`.
 """
@@ -19,6 +22,7 @@ import numpy as np
 from ...errors import InputError
 from ...model.system import System
 from ..controller import Controller
+from ..delay import DelayLine
 from ..rollout import fallen
 from . import require_mujoco
 from .scene import FloorContact, Scene, build_scene
@@ -72,7 +76,7 @@ def substeps(control_period: float, timestep: float) -> int:
 
 def run(system: System, controller: Controller, q: np.ndarray, dq: np.ndarray, draws: np.ndarray | None,
         fall_lean: float, pending: list, t0: float, steps: int, *, timestep: float | None = None,
-        contact: FloorContact | None = None, mismatch=(0.0, 0.0, 0.0)) -> MujocoRun:
+        contact: FloorContact | None = None, mismatch=(0.0, 0.0, 0.0), line: DelayLine | None = None) -> MujocoRun:
     """Run ``controller`` on MuJoCo's compile of ``system``'s robot from (q, q̇) (n,) each.
 
     Args:
@@ -88,6 +92,8 @@ def run(system: System, controller: Controller, q: np.ndarray, dq: np.ndarray, d
         timestep: MuJoCo's step [s], dividing the control period; default :func:`timestep_for` it.
         contact: The floor contact (:class:`~.scene.FloorContact`).
         mismatch: ``(mass, inertia, com)`` relative errors of every MuJoCo body against the file.
+        line: The delay between the controller and the actuators (its period ``controller.control_period``);
+            None: no delay.
 
     Returns:
         The :class:`MujocoRun`: the records as :func:`shapeplan.loop.simulation.simulate` reads
@@ -102,6 +108,8 @@ def run(system: System, controller: Controller, q: np.ndarray, dq: np.ndarray, d
     dt = controller.control_period
     timestep = timestep_for(dt) if timestep is None else float(timestep)
     count = substeps(dt, timestep)
+    line = DelayLine(0.0, dt, np.zeros(system.m)) if line is None else line
+    runs = line.schedule(count, timestep)
     scene = build_scene(system, timestep=timestep, contact=contact)
     model = scene.model
     data = mujoco.MjData(model)
@@ -128,18 +136,17 @@ def run(system: System, controller: Controller, q: np.ndarray, dq: np.ndarray, d
         if fell is not None or k == steps:
             break
         t = t0 + k * dt
-        tau = law(t, x if draws is None else x + draws[k])
-        X[k, 2 * n : 2 * n + m] = tau
+        inputs = line.push(law(t, x if draws is None else x + draws[k]))
+        X[k, 2 * n : 2 * n + m] = inputs[runs[0][2]]  # the input from t on
         X[k, 2 * n + m :] = controller.unsaturated
-        data.ctrl[:] = tau[actuated]
         if pending and pending[0].time <= t:  # the record keeps the state before the push
             data.xfrc_applied[pushed, :3] = _impulse(pending, t, system.output_axes) / timestep
-            mujoco.mj_step(model, data)
-            data.xfrc_applied[pushed, :3] = 0.0
-            if count > 1:
-                mujoco.mj_step(model, data, count - 1)
-        else:
+            _period(mujoco, model, data, runs, inputs, actuated, timestep, pushed)
+        elif len(runs) == 1:
+            data.ctrl[:] = inputs[1][actuated]
             mujoco.mj_step(model, data, count)
+        else:
+            _period(mujoco, model, data, runs, inputs, actuated, timestep)
     X[k, 2 * n :] = 0.0  # no input at the last record
     wall = time.perf_counter() - wall_start
     rail = scene.kind == "rail"
@@ -149,6 +156,25 @@ def run(system: System, controller: Controller, q: np.ndarray, dq: np.ndarray, d
         "max_contact_depth_m": None if rail else meter.max_depth_m, "max_yaw_rad": max_yaw,
     }
     return MujocoRun(records=X[: k + 1], last=k, fell=fell, scene=scene, wall_s=wall, measures=measures)
+
+
+def _period(mujoco, model, data, runs, inputs, actuated, timestep: float, pushed: int | None = None) -> None:
+    """One control period: each run ``(count, length [s], which)`` of :meth:`DelayLine.schedule` as ``count``
+    steps of ``length`` with the controls ``inputs[which][actuated]``; a push's force (already set on body
+    ``pushed``) acts over the period's first ``timestep`` [s] and is then removed."""
+    left = timestep if pushed is not None else 0.0  # of the push's force
+    for count, length, which in runs:
+        data.ctrl[:] = inputs[which][actuated]
+        model.opt.timestep = length
+        while count and left > 0.0:  # step by step until the push is over
+            mujoco.mj_step(model, data)
+            count, left = count - 1, left - length
+            if left <= 1e-9 * timestep:
+                data.xfrc_applied[pushed, :3] = 0.0
+                left = 0.0
+        if count:
+            mujoco.mj_step(model, data, count)
+    model.opt.timestep = timestep
 
 
 def _impulse(pending: list, t: float, axes) -> np.ndarray:

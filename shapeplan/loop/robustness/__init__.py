@@ -16,6 +16,9 @@ with three disturbances drawn at once from the trial's own seed:
   window (:func:`~.study.push_window`): inside the motion and at least :data:`~.study.PUSH_RECOVERY_S` before the
   window that ``tail_max_error_m`` measures, so that window judges the recovery.
 
+Every trial may also run with the study's input delay (``Study.delay`` [s], ``simulate(..., delay=)``,
+:mod:`shapeplan.loop.delay`), the same for all of them and recorded in each line as ``delay_s``.
+
 Periodic motions run :data:`~.study.LAPS` laps (``tail_max_error_m`` is then the last lap); the others run
 the whole plan with pre- and post-actuation. A trial succeeds when the robot stays balanced and
 ``tail_max_error_m`` <= the study's tolerance (:data:`~.study.SUCCESS_ERROR_M` unless given): the verdict

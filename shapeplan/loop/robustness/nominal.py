@@ -93,10 +93,13 @@ def prepare(study: Study) -> None:
     Raises:
         ModelError, PropertyError, PlanningError: The robot cannot be loaded, is refused, or a motion
             cannot be planned (every trial would fail the same way).
-        InputError: A trial would simulate more than ``MAX_ROLLOUT_STEPS`` control periods.
+        InputError: A trial would simulate more than ``MAX_ROLLOUT_STEPS`` control periods, or not
+            longer than the study's input delay.
     """
-    from ...validation import simulation_steps
+    from ...validation import input_delay, simulation_steps
 
     for index in range(len(study.motions)):  # a refused robot or a failed plan stops here, before any controller
-        simulation_steps(run_length(study_plan(study, index), study.duration), CONTROL_PERIOD_S)
+        run = run_length(study_plan(study, index), study.duration)
+        simulation_steps(run, CONTROL_PERIOD_S)
+        input_delay(study.delay, run)
     nominal(study.source)

@@ -102,6 +102,8 @@ class Study:
         lock: ``(pattern, value)`` pairs [rad or m] of joints held fixed, sorted.
         plan: A saved plan file to run instead of planning; it gives the study its motion.
         tolerance: The success threshold on ``tail_max_error_m`` [m].
+        delay: Input delay of every trial [s] (``simulate(..., delay=)``, :mod:`shapeplan.loop.delay`),
+            in [0, :data:`~shapeplan.validation.MAX_DELAY_S`] and shorter than ``duration`` when it is given.
 
     Raises:
         InputError: A field is out of range; ``option`` names the field.
@@ -121,6 +123,7 @@ class Study:
     lock: tuple[tuple[str, float], ...] = ()
     plan: str | None = None
     tolerance: float = SUCCESS_ERROR_M
+    delay: float = 0.0
 
     def __post_init__(self):
         if not isinstance(self.robot, (str, os.PathLike)) or not str(self.robot):
@@ -154,11 +157,12 @@ class Study:
         object.__setattr__(self, "mismatch", _fraction(self.mismatch, "mismatch", 0.9, "a relative error"))
         object.__setattr__(self, "noise", _fraction(self.noise, "noise", 0.1, "a standard deviation [rad or m]"))
         object.__setattr__(self, "push_max", _fraction(self.push_max, "push_max", 10.0, "a speed [m/s]"))
-        from ...validation import positive_number
+        from ...validation import input_delay, positive_number
 
         object.__setattr__(self, "tolerance", positive_number(self.tolerance, "tolerance", "[m]"))
         if self.duration is not None:
             object.__setattr__(self, "duration", positive_number(self.duration, "duration", "[s]"))
+        object.__setattr__(self, "delay", input_delay(self.delay, self.duration))
 
     def motion(self, index: int) -> str:
         """The motion trial ``index`` runs."""

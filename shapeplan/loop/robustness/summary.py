@@ -47,7 +47,8 @@ def summarize(records: Sequence[dict]) -> dict:
     (over the other trials, a trial that raised counted as not succeeded), ``tail_error_m`` (``p50``, ``p90``, ``p99``, ``max`` of ``tail_max_error_m`` over
     the balanced trials [m]), ``falls`` (count per cause of :data:`~.trials.FALL_CAUSES`), ``missed``
     (balanced, but ``tail_max_error_m`` above the tolerance), ``errors`` (count per kind of
-    :data:`~.trials.ERROR_KINDS`), ``success_error_m`` (the success threshold [m]), ``trial_wall_s``
+    :data:`~.trials.ERROR_KINDS`), ``success_error_m`` (the success threshold [m]), ``delay_s`` (the
+    trials' input delay [s]), ``trial_wall_s``
     (``median``, ``max`` and ``total`` wall time of one trial [s]) and ``by_motion`` (the same
     counts per motion).
     """
@@ -57,6 +58,7 @@ def summarize(records: Sequence[dict]) -> dict:
     return {
         **_tally(records),
         "success_error_m": records[0].get("tolerance_m", SUCCESS_ERROR_M) if records else SUCCESS_ERROR_M,
+        "delay_s": records[0].get("delay_s", 0.0) if records else 0.0,
         "trial_wall_s": {"median": float(np.median(walls)) if walls else None, "max": max(walls, default=None),
                          "total": float(sum(walls))},
         "by_motion": {m: _tally([r for r in records if r["motion"] == m]) for m in motions},
@@ -89,6 +91,8 @@ def summary_lines(summary: dict, wall_s: float | None = None) -> list[str]:
         f"{summary['missed']}",
         f"  trials without a result: {_counts(summary['errors'], ERROR_KINDS)}",
     ]
+    if summary.get("delay_s"):
+        lines.insert(1, f"  every input reached the actuators {1e3 * summary['delay_s']:g} ms after it was computed")
     for motion, t in summary["by_motion"].items():
         falls = sum(t["falls"].values())
         lines.append(f"  {motion:<18} {t['succeeded']}/{t['trials']} succeeded, median error "

@@ -60,7 +60,7 @@ def _record(study: Study, index: int, inputs: TrialInputs, push_time, impulse, *
     """One JSON line: the trial's identity and what it drew, then ``result``."""
     return {
         "id": index, "robot": study.robot, "motion": study.motion(index), "method": study.method, "seed": study.seed,
-        "tolerance_m": study.tolerance,
+        "tolerance_m": study.tolerance, "delay_s": study.delay,
         "inputs": {"mismatch": list(inputs.mismatch), "noise": inputs.noise, "noise_seed": inputs.noise_seed,
                    "push_per_kg": inputs.push_per_kg, "push_time_s": push_time,
                    "impulse": None if impulse is None else [float(v) for v in impulse]},
@@ -96,7 +96,8 @@ def is_infrastructure(record: Mapping) -> bool:
 def run_trial(study: Study, index: int, inject: Mapping[int, str] | None = None) -> dict:
     """Run trial ``index`` of ``study`` and return its JSON line (a dict).
 
-    The line holds ``id``, ``robot``, ``motion``, ``seed``, ``inputs`` (the drawn ``mismatch``,
+    The line holds ``id``, ``robot``, ``motion``, ``seed``, ``tolerance_m``, ``delay_s`` (the study's input
+    delay [s]), ``inputs`` (the drawn ``mismatch``,
     ``noise`` [rad or m], ``noise_seed``, ``push_per_kg`` [m/s], ``push_time_s`` [s] and ``impulse``
     [N s], both None without a push), ``balanced``, ``success``, the output errors
     ``tail_max_error_m``, ``max_error_m``, ``rmse_m``, ``final_error_m`` [m], ``max_shape_rad``,
@@ -131,7 +132,7 @@ def _simulate_trial(study: Study, index: int, start: float) -> dict:
     try:
         r = simulate(robot.system, p, duration=run, control_period=CONTROL_PERIOD_S, noise=inputs.noise,
                      pushes=pushes, mismatch=inputs.mismatch, seed=inputs.noise_seed, controllers=robot.controllers,
-                     tolerance=study.tolerance)
+                     tolerance=study.tolerance, delay=study.delay)
     except np.linalg.LinAlgError as exc:  # the perturbed plant's own check: a fall, not a bug
         message = f"simulation stopped: {exc}"
         return _record(study, index, inputs, push_time, impulse, **{**_NO_RESULT, "balanced": False},
