@@ -64,7 +64,8 @@ _LAZY = {
 }
 
 
-def load(target, *, actuated=None, spec=None, seed: int = 0, lock=None):
+def load(target, *, actuated=None, spec=None, seed: int = 0, lock=None, rolling_resistance: float = 0.0,
+         drive: str | None = None):
     """Load a robot as a :class:`~shapeplan.model.system.System`, ready to check and plan.
 
     :func:`shapeplan.model.loading.load` (the arguments are its), and then the verdicts the
@@ -77,15 +78,21 @@ def load(target, *, actuated=None, spec=None, seed: int = 0, lock=None):
         spec: Sidecar file; by default ``<stem>.shapeplan.toml`` beside the URDF, if present.
         seed: Seed of the samples used to find the structure.
         lock: Joints to hold still, ``{pattern: value}`` [rad or m].
+        rolling_resistance: Rolling-resistance coefficient of the floor [m] (a torque
+            ``rolling_resistance × m g`` against the rolling), which plans then anticipate; 0 rolls freely.
+        drive: Two wheel motors: ``"differential"`` (they steer; the default when a robot can) or
+            ``"planar"`` (they act as one, along the heading).
 
     Raises:
         ModelError: The file, a link, a joint, the sidecar or the actuation is unusable.
+        InputError: An option is unusable.
     """
     from .model.loading import load as load_system
     from .planners import planner_names
     from .properties import property_verdicts, required_properties
 
-    system = load_system(target, actuated=actuated, spec=spec, seed=seed, lock=lock)
+    system = load_system(target, actuated=actuated, spec=spec, seed=seed, lock=lock,
+                         rolling_resistance=rolling_resistance, drive=drive)
     needed = dict.fromkeys(pid for name in planner_names() for pid in required_properties(name))
     property_verdicts(system, tuple(needed))
     return system

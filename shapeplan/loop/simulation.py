@@ -175,7 +175,9 @@ def simulate(
             cart on its rail: :mod:`shapeplan.loop.mujoco`; ``pip install 'shapeplan[mujoco]'``).
             The MuJoCo rollout's ``extra`` adds what its contact did (:class:`~shapeplan.loop.mujoco.run.MujocoRun`).
         rolling_friction: With ``engine="mujoco"``, the contact's rolling-friction coefficient [m]
-            (default :data:`~shapeplan.loop.mujoco.scene.ROLLING_FRICTION_M`; 0 rolls freely, as the model does).
+            (default: the System's ``rolling_resistance`` when it has one, so that MuJoCo's floor is the
+            one the plan anticipated, else :data:`~shapeplan.loop.mujoco.scene.ROLLING_FRICTION_M`;
+            0 rolls freely).
         delay: Input delay [s], in [0, :data:`~shapeplan.validation.MAX_DELAY_S`] and shorter than the run:
             the input computed at t_k acts from t_k + delay (module docstring). Until the first command
             arrives the actuators hold the plan's feed-forward at its first time (saturated) with
@@ -192,15 +194,21 @@ def simulate(
     """
     require_system(system, "simulate")
     require_plan(plan, "simulate")
+    if engine == "mujoco" and rolling_friction is None and system.rolling_resistance:
+        rolling_friction = system.rolling_resistance  # the floor the plan anticipated
     contact = check_engine(engine, rolling_friction)
     checked = validate_simulation_inputs(duration=duration, control_period=control_period, noise=noise,
                                          mismatch=mismatch, torque_limit=torque_limit, seed=seed, fall_lean=fall_lean,
-                                         max_compensation=max_compensation, start=start, starts=STARTS, m=system.m,
+                                         max_compensation=max_compensation, start=start, starts=STARTS,
+                                         m=system.m if system.differential is None else 2,
                                          delay=delay)
     tolerance = positive_number(tolerance, "tolerance", "[m]")
     if plan.robot != system.name:
         raise InputError(f"the plan is for robot {plan.robot!r}, not {system.name!r}", option="plan")
     errors = checked["mismatch"]
+    if system.differential is not None and plan.extra.get("drive") == "differential":
+        return _in_plane(system, plan, engine, contact, checked, duration, control_period, pushes, errors, seed,
+                         fall_lean, max_compensation, delay, tolerance, start, noise)
     controller = Controller(system, plan, control_period=control_period, torque_limits=checked["torque_limit"],
                             max_compensation=max_compensation, controllers=controllers)
     limit = controller.torque_limits
@@ -228,6 +236,39 @@ def simulate(
                        limit, saturated, demand, sim_wall, errors, noise, pushes, tolerance)
     rollout = replace(rollout, delay_s=delay)
     return replace(rollout, extra={**rollout.extra, **measures}) if measures else rollout
+
+
+def _in_plane(system, plan, engine, contact, checked, duration, control_period, pushes, errors, seed, fall_lean,
+              max_compensation, delay, tolerance, start, noise) -> Rollout:
+    """:func:`simulate` for a two-wheeler's plan in the plane (:mod:`shapeplan.loop.differential_simulation`)."""
+    from .differential_simulation import check_differential_pushes, differential_rollout, simulate_differential
+
+    given = duration is not None
+    if duration is None:
+        duration = 3 * plan.duration if plan.periodic else float(plan.t[-1] - plan.t[0])
+    steps = simulation_steps(duration, control_period, duration_given=given)
+    delay = input_delay(delay, duration)
+    t0 = float(plan.t[0])
+    pending = check_differential_pushes(pushes, (t0, t0 + steps * control_period))
+    limits = checked["torque_limit"]
+    if engine == "mujoco":
+        from .mujoco.differential import run_differential_on_mujoco
+
+        T, X, TAU, RAW, fell, wall, controller, measures = run_differential_on_mujoco(
+            system, plan, start=start, duration=steps * control_period, control_period=control_period,
+            limits=limits, noise=noise, pushes=pending, errors=errors, seed=seed, fall_lean=fall_lean,
+            max_compensation=max_compensation, delay=delay, contact=contact)
+    else:
+        T, X, TAU, RAW, fell, wall, controller = simulate_differential(
+            system, plan, start=start, duration=steps * control_period, control_period=control_period, limits=limits,
+            noise=noise, pushes=pending, errors=errors, seed=seed, fall_lean=fall_lean,
+            max_compensation=max_compensation, delay=delay)
+        measures = {}
+    rollout = differential_rollout(system, plan, controller, T, X, TAU, RAW, fell, wall, start=start,
+                                   duration=duration, control_period=control_period, limits=controller.torque_limits,
+                                   errors=errors, noise=noise, pushes=pushes, tolerance=tolerance, delay=delay,
+                                   fall_lean=fall_lean)
+    return replace(rollout, extra={**rollout.extra, **measures, "engine": engine})
 
 
 def _on_engine(engine: str, contact, system: System, controller: Controller, q, dq, draws, fall_lean: float,

@@ -247,7 +247,7 @@ def reroot(description: Description, ground: GroundSpec | None = None, *,
     _drop_comments(tree)
     rerooted = validate_tree(tree, xml, path=description.path, lines=lines)
     info = GroundContact(link=contact.links[0], kind=contact.kind, radius_m=r, source=contact.source,
-                         links=contact.links)
+                         links=contact.links, drive="planar" if contact.kind == "wheel" else None)
     result["removed_joints"] = free.removed_joints + tuple(result.get("removed_joints", ()))
     generated = tuple(el.get("name") for el in w.created if el.tag == "joint" and el.get("type") != "fixed")
     return Rerooted(description=rerooted, contact=info, warnings=tuple(warnings), generated_joints=generated,

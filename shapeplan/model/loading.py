@@ -29,12 +29,14 @@ import pinocchio as pin
 from ..errors import ActuationError, InputError, ModelError, SpecError
 from .contact import find_free_root, find_sliding_contact
 from .description import Description, read_description
+from .differential import differential_of, steering_info
 from .ground import Rerooted, reroot
 from .joint_space import JointSpaceDynamics
 from .locking import drop_locked_actuation, lock_model, reduce_couplings, resolve_locks
 from .model_info import ModelInfo
 from .robots import ERD_PREFIX, bundled_robots, bundled_urdf, erd_urdf
-from .spec import Spec, find_spec, load_spec, resolve_couplings
+from .rolling_resistance import checked_coefficient
+from .spec import DRIVES, Spec, find_spec, load_spec, resolve_couplings
 from .structure import decoupling_transform, find_equilibrium, split_external_shape
 from .system import Coordinates, System
 
@@ -305,6 +307,8 @@ def load(
     spec: str | os.PathLike | None = None,
     seed: int = 0,
     lock: Mapping[str, float] | None = None,
+    rolling_resistance: float = 0.0,
+    drive: str | None = None,
 ) -> System:
     """Load a robot as a :class:`~shapeplan.model.system.System`.
 
@@ -319,10 +323,20 @@ def load(
         lock: Joints to hold still, ``{pattern: value}`` (fnmatch patterns on joint names,
             values in [rad] or [m]); entries override the sidecar's ``[lock]`` for the same
             pattern. See :mod:`shapeplan.model.locking`.
+        rolling_resistance: Rolling-resistance coefficient of the floor [m] (MuJoCo's convention:
+            a torque ``rolling_resistance × m g`` against the rolling of the ball or wheels; 1e-4 m
+            is a hard floor's), which plans then anticipate; 0, the default, rolls freely
+            (:meth:`System.with_rolling_resistance <shapeplan.model.system.System.with_rolling_resistance>`).
+        drive: How two wheel motors drive the robot: ``"differential"`` (they steer: the robot
+            moves in the plane, :mod:`shapeplan.model.differential`), ``"planar"`` (they act as one,
+            along the heading), or None: the sidecar's ``[ground] drive``, else differential when
+            the robot has two coaxial wheels with a motor each.
 
     Raises:
         ModelError: The file, a link, a joint, the sidecar or the actuation is unusable; the
             message names the culprit.
+        InputError: An option is unusable (``rolling_resistance`` negative, or not 0 for a robot
+            that does not roll).
     """
     if isinstance(actuated, str):  # one joint name, not its letters
         actuated = [actuated]
@@ -339,7 +353,12 @@ def load(
     if not isinstance(target, (str, os.PathLike)):
         raise InputError(f"load() takes a robot name or a URDF path, got {type(target).__name__} {target!r}",
                          option="target")
-    return _build_system(_prepare(target, spec, lock), actuated, seed)
+    if drive is not None and drive not in DRIVES:
+        raise InputError(f"drive must be one of {', '.join(map(repr, DRIVES))} or None, got {drive!r}",
+                         option="drive")
+    resistance = checked_coefficient(rolling_resistance)
+    system = _build_system(_prepare(target, spec, lock), actuated, seed, drive)
+    return system.with_rolling_resistance(resistance) if resistance else system
 
 
 def _prepare(target, spec, lock) -> _Prepared:
@@ -362,7 +381,7 @@ def _prepare(target, spec, lock) -> _Prepared:
     return _Prepared(path, description, sidecar, couplings, locked, rerooted, model, tuple(lock_warnings))
 
 
-def _build_system(prepared: _Prepared, actuated, seed: int) -> System:
+def _build_system(prepared: _Prepared, actuated, seed: int, drive: str | None = None) -> System:
     """The System of a prepared description: actuation, structure (split, upright, decoupling), output."""
     description, sidecar, rerooted, model = prepared.description, prepared.sidecar, prepared.rerooted, prepared.model
     names, Gc, offset = _independent_coordinates(model, prepared.couplings)
@@ -385,10 +404,16 @@ def _build_system(prepared: _Prepared, actuated, seed: int) -> System:
                      warnings=description.warnings + lock_warnings + (() if rerooted is None else rerooted.warnings),
                      ground_joints=() if rerooted is None else rerooted.generated_joints,
                      input_sources=tuple(input_sources))
-    return System(name=description.name, path=prepared.path, dynamics=dynamics, B_full=B_full,
-                  coordinates=coordinates, output_link=output_link,
-                  output_frame=model.getFrameId(output_link, pin.BODY), equilibrium=equilibrium, inertia_scale=scale,
-                  urdf_xml=description.xml, model_info=info, effort_limits=effort_limits)
+    system = System(name=description.name, path=prepared.path, dynamics=dynamics, B_full=B_full,
+                    coordinates=coordinates, output_link=output_link,
+                    output_frame=model.getFrameId(output_link, pin.BODY), equilibrium=equilibrium,
+                    inertia_scale=scale, urdf_xml=description.xml, model_info=info, effort_limits=effort_limits)
+    ground = prepared.sidecar.ground
+    system.differential = differential_of(system, rerooted, description,
+                                          drive if drive is not None else ground.drive if ground is not None else None)
+    if system.differential is not None:
+        steering_info(system)
+    return system
 
 
 def _structure(description: Description, model: pin.Model, dynamics: JointSpaceDynamics, names: list[str],

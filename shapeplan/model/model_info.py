@@ -24,6 +24,9 @@ class GroundContact:
         source: Where the contact came from, e.g. ``"collision sphere of link 'ball'"`` or
             ``"sidecar [ground]"``.
         links: Every link in contact (two for coaxial wheels).
+        drive: For wheels, ``"differential"`` (two motors steer: the robot moves in the plane) or
+            ``"planar"`` (along its heading only); None for a ball.
+        track_m: Distance between the wheel centres of a differential drive [m], else None.
     """
 
     link: str
@@ -31,10 +34,12 @@ class GroundContact:
     radius_m: float
     source: str
     links: tuple[str, ...] = ()
+    drive: str | None = None
+    track_m: float | None = None
 
     def to_dict(self) -> dict:
         return {"link": self.link, "kind": self.kind, "radius_m": self.radius_m, "source": self.source,
-                "links": list(self.links or (self.link,))}
+                "links": list(self.links or (self.link,)), "drive": self.drive, "track_m": self.track_m}
 
 
 @dataclass(frozen=True)
@@ -79,6 +84,8 @@ class ModelInfo:
         else:
             g = self.ground
             ground = f"{g.kind} '{g.link}', radius {g.radius_m:.6g} m ({g.source})"
+            if g.drive == "differential":
+                ground += f"; differential drive, track {g.track_m:.6g} m"
         locked = ", ".join(f"{k}={v:.6g}" for k, v in self.locked.items()) or "none"
         out = [f"root: {self.root}", f"ground: {ground}", f"locked: {locked}"]
         if warnings:

@@ -38,6 +38,7 @@ optional TOML file beside the URDF, ``<stem>.shapeplan.toml``::
     link = "left_wheel"
     radius = 0.08            # rolling radius [m]
     kind = "wheel"           # "ball" | "wheel"
+    drive = "differential"   # two wheel motors: "differential" (steers, the default) | "planar"
 
 A URDF that needs neither needs no sidecar.
 """
@@ -96,6 +97,8 @@ class Actuator:
     joints: dict[str, float]
 
 
+#: How two wheel motors may drive the robot (``[ground] drive``).
+DRIVES = ("differential", "planar")
 #: Kinds of ground contact a ``[ground]`` table may name.
 GROUND_KINDS = ("ball", "wheel")
 
@@ -108,12 +111,16 @@ class GroundSpec:
         link: Link that touches the ground (the ball, or one wheel of the axle).
         radius: Rolling radius [m], > 0.
         kind: ``"ball"`` or ``"wheel"``.
+        drive: For two wheels with a motor each: ``"differential"`` (they steer: the robot moves
+            in the plane, :mod:`shapeplan.model.differential`) or ``"planar"`` (they act as one,
+            along the heading); ``None``: differential.
         path: The sidecar it came from (for messages).
     """
 
     link: str | None = None
     radius: float | None = None
     kind: str | None = None
+    drive: str | None = None
     path: Path | None = None
 
 
@@ -265,14 +272,14 @@ def load_spec(path: str | os.PathLike, description: Description) -> Spec:
 
 
 def _read_ground(c: _Checker, table) -> GroundSpec | None:
-    """``[ground]``: any of ``link`` (a link of the URDF), ``radius`` [m] > 0, ``kind`` ball | wheel."""
+    """``[ground]``: any of ``link`` (a link of the URDF), ``radius`` [m] > 0, ``kind`` ball | wheel, ``drive``."""
     if table is None:
         return None
     m = re.search(r"^[ \t]*\[[ \t]*ground[ \t]*\]", c.text, re.MULTILINE)
     line = c.text.count("\n", 0, m.start()) + 1 if m else None
     if not isinstance(table, dict):
         raise c.error(f"'ground' must be a table with any of link, radius, kind, got {table!r}", "[ground]", line)
-    c.keys(table, ("link", "radius", "kind"), "[ground]", line)
+    c.keys(table, ("link", "radius", "kind", "drive"), "[ground]", line)
     link = c.string(table, "link", "[ground]", line) if "link" in table else None
     if link is not None and link not in c.d.links:
         raise c.error(f"link '{link}' is not a link of {c.urdf}; links are: {', '.join(c.d.links)}",
@@ -284,7 +291,11 @@ def _read_ground(c: _Checker, table) -> GroundSpec | None:
     if kind is not None and kind not in GROUND_KINDS:
         raise c.error(f"kind must be one of {', '.join(repr(k) for k in GROUND_KINDS)}, got {kind!r}",
                       "[ground] kind", line)
-    return GroundSpec(link=link, radius=radius, kind=kind, path=c.path)
+    drive = table.get("drive")
+    if drive is not None and drive not in DRIVES:
+        raise c.error(f"drive must be one of {', '.join(repr(k) for k in DRIVES)}, got {drive!r}",
+                      "[ground] drive", line)
+    return GroundSpec(link=link, radius=radius, kind=kind, drive=drive, path=c.path)
 
 
 def _read_locks(c: _Checker, table, couplings: dict) -> dict[str, float]:

@@ -22,6 +22,13 @@ The System reaches Pinocchio through one :class:`~shapeplan.model.joint_space.Jo
 the loader's, on which the structure was found in ``r`` (``P = Gc``), taken to ``q`` by the
 change of coordinates above.
 
+Rolling resistance (:mod:`shapeplan.model.rolling_resistance`, zero unless asked for with
+:meth:`System.with_rolling_resistance` or ``load(..., rolling_resistance=...)``) is a generalized
+force ``Q_r(q̇)`` outside the mechanism: :meth:`System.inverse_dynamics`,
+:meth:`System.inverse_dynamics_along_output` and :meth:`System.forward_dynamics` include it
+(``M q̈ + h = F τ + Q_r``); ``bias``, ``gravity``, the shape-row blocks and the properties are
+the mechanism's own.
+
 All inputs are validated for shape and finiteness; all outputs are batched ``(N, ...)``.
 """
 
@@ -170,7 +177,43 @@ class System:
         #: Each input's rating [N m or N], shape (m,); inf where the URDF gives none.
         self.effort_limits = (np.full(self.m, np.inf) if effort_limits is None
                               else np.asarray(effort_limits, dtype=float).reshape(self.m).copy())
+        #: The rolling-resistance law (:class:`~shapeplan.model.rolling_resistance.RollingResistance`), or None.
+        self.resistance = None
+        #: The two-wheeler's drive in the plane (:class:`~shapeplan.model.differential.DifferentialDrive`),
+        #: or None: a robot whose wheels steer is planned and simulated in the plane by it.
+        self.differential = None
         self._fit_output()
+
+    @property
+    def rolling_resistance(self) -> float:
+        """The rolling-resistance coefficient [m] (the resisting torque per newton of load); 0 rolls freely."""
+        return 0.0 if self.resistance is None else self.resistance.coefficient
+
+    def with_rolling_resistance(self, coefficient: float, *, speed_scale: float | None = None) -> "System":
+        """The same robot on a floor that resists its rolling with ``coefficient`` [m] (MuJoCo's convention).
+
+        The ball or wheels meet a torque ``coefficient × m g`` against their rolling, smooth through
+        rest below ``speed_scale`` [m/s] (default :data:`~shapeplan.model.rolling_resistance.SPEED_SCALE`;
+        :mod:`shapeplan.model.rolling_resistance`); planners, plants and controllers of the twin all
+        include it. ``0`` gives the robot without it.
+
+        Raises:
+            InputError: ``coefficient`` is negative, not finite, not below the rolling radius, or
+                not 0 for a robot with no rolling contact (a cart on a rail).
+        """
+        from .rolling_resistance import SPEED_SCALE, rolling_resistance_of
+
+        twin = copy.copy(self)
+        twin.resistance = rolling_resistance_of(self, coefficient,
+                                                SPEED_SCALE if speed_scale is None else speed_scale)
+        return twin
+
+    def resistance_force(self, dq) -> np.ndarray:
+        """The rolling resistance's generalized force ``Q_r(q̇)``, shape (N, n); zeros without it."""
+        dq = _as_batch(dq, self.n, "dq")
+        if self.resistance is None:
+            return np.zeros_like(dq)
+        return self.resistance.generalized_force(self.C, dq)
 
     @property
     def model(self):
@@ -282,19 +325,22 @@ class System:
         return self._dynamics.rnea(Qf, Z, Z) @ self.P
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
-        """Generalized forces M q̈ + h, shape (N, n)."""
+        """Generalized forces the inputs must supply, M q̈ + h − Q_r(q̇) (Q_r the rolling resistance), shape (N, n)."""
         q = _as_batch(q, self.n, "q")
         dq = _as_batch(dq, self.n, "dq")
         ddq = _as_batch(ddq, self.n, "ddq")
         Qf = self.to_configuration(q)
-        return self._dynamics.rnea(Qf, dq @ self.P.T, ddq @ self.P.T) @ self.P
+        f = self._dynamics.rnea(Qf, dq @ self.P.T, ddq @ self.P.T) @ self.P
+        return f if self.resistance is None else f - self.resistance.generalized_force(self.C, dq)
 
     def inverse_dynamics_along_output(self, output, shape) -> np.ndarray:
-        """Generalized forces M q̈ + h along the state whose output is ``output`` at shape ``shape``.
+        """Generalized forces M q̈ + h − Q_r along the state whose output is ``output`` at shape ``shape``.
 
         The external variables (and their derivatives) are the ones the output implies at
         that shape, ``q_x = C_x⁻¹ (y − y0 − C_s q_s)``; the state then goes to Pinocchio in one
-        batched RNEA pass, without forming ``q`` itself (the planners' judging pass).
+        batched RNEA pass, without forming ``q`` itself (the planners' judging pass). The rolling
+        resistance ``Q_r = Cᵀ f(ẏ)`` depends on the output's velocity alone, so along a given
+        output it is a known force, not a function of the shape.
 
         Args:
             output: Output and its first two time derivatives, (3, N, p), in [m], [m/s], [m/s^2].
@@ -311,7 +357,8 @@ class System:
         by_output, by_shape, offset = self._output_maps()
         U = output.reshape(3 * N, p) @ by_output + shape.reshape(3 * N, self.n_s) @ by_shape
         Qf = self._dynamics.chart(U[:N] + offset)
-        return self._dynamics.rnea(Qf, U[N : 2 * N], U[2 * N :]) @ self.P
+        f = self._dynamics.rnea(Qf, U[N : 2 * N], U[2 * N :]) @ self.P
+        return f if self.resistance is None else f - self.resistance.force(output[1]) @ self.C
 
     def _output_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Pinocchio joint velocities per output and per shape rate ((p, nv), (n_s, nv)) and the position offset (nv,)."""
@@ -324,11 +371,13 @@ class System:
         return cached
 
     def forward_dynamics(self, q, dq, tau) -> np.ndarray:
-        """q̈ = M⁻¹ (F τ − h), shape (N, n); ``tau`` (m,) or (N, m)."""
+        """q̈ = M⁻¹ (F τ − h + Q_r), shape (N, n); ``tau`` (m,) or (N, m)."""
         q = _as_batch(q, self.n, "q")
         dq = _as_batch(dq, self.n, "dq")
         tau = _as_batch(tau, self.m, "tau")
         rhs = tau @ self.F.T - self.bias(q, dq)
+        if self.resistance is not None:
+            rhs = rhs + self.resistance.generalized_force(self.C, dq)
         return np.linalg.solve(self.mass_matrix(q), rhs[..., None])[..., 0]
 
     def gravity_jacobian(self, q) -> np.ndarray:
@@ -352,7 +401,7 @@ class System:
         return kinetic + self._dynamics.potentials(self.to_configuration(q))
 
     def actuation_torques(self, q, dq, ddq) -> np.ndarray:
-        """Inputs τ that produce ``ddq`` (least squares on F τ = M q̈ + h), shape (N, m)."""
+        """Inputs τ that produce ``ddq`` (least squares on F τ = M q̈ + h − Q_r), shape (N, m)."""
         tau_gen = self.inverse_dynamics(q, dq, ddq)
         return np.linalg.lstsq(self.F, tau_gen.T, rcond=None)[0].T
 
@@ -522,6 +571,8 @@ class System:
                 raise ValueError(f"{name} factor must be a positive number, got {value!r}")
         twin = copy.copy(self)
         twin._dynamics = self._dynamics.scaled(mass=mass, inertia=inertia, com=com)
+        if self.differential is not None:
+            twin.differential = self.differential.scaled(mass=mass, inertia=inertia, com=com)
         return twin
 
     def __repr__(self) -> str:

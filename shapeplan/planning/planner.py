@@ -93,20 +93,25 @@ def plan_fingerprint(system: System) -> dict:
     """What a saved plan records of the robot it was planned for (see :func:`check_saved_plan`).
 
     Its coordinates and inputs by name, and the inertia matrix and gravity at the System's
-    origin (``q = 0``), which differ for any other robot or loading (other masses, locks, motors).
+    origin (``q = 0``), which differ for any other robot or loading (other masses, locks, motors);
+    and its rolling-resistance coefficient [m] when it has one.
     """
     zero = np.zeros((1, system.n))
-    return {"robot": system.name, "independent": list(system.coordinates.independent),
-            "external": list(system.coordinates.external_names), "shape": list(system.coordinates.shape_names),
-            "actuators": list(system.coordinates.actuators), "M0": system.mass_matrix(zero)[0].tolist(),
-            "G0": system.gravity(zero)[0].tolist()}
+    fingerprint = {"robot": system.name, "independent": list(system.coordinates.independent),
+                   "external": list(system.coordinates.external_names), "shape": list(system.coordinates.shape_names),
+                   "actuators": list(system.coordinates.actuators), "M0": system.mass_matrix(zero)[0].tolist(),
+                   "G0": system.gravity(zero)[0].tolist()}
+    if system.rolling_resistance:
+        fingerprint["rolling_resistance"] = system.rolling_resistance
+    return fingerprint
 
 
 def check_saved_plan(system: System, saved, path=None):
     """``saved`` (a :class:`~shapeplan.planning.shape_plan.ShapePlan`) if it was planned for ``system``; else InputError.
 
-    The plan must name the same coordinates and inputs, and the robot's inertia matrix and
-    gravity at the origin must match the ones it was planned on to 1e-9 (relative).
+    The plan must name the same coordinates and inputs, the robot's inertia matrix and
+    gravity at the origin must match the ones it was planned on to 1e-9 (relative), and its
+    rolling-resistance coefficient must be the one the plan anticipated.
 
     Raises:
         InputError: The plan is for another robot, or another loading of it (``option="plan"``).
@@ -130,6 +135,11 @@ def check_saved_plan(system: System, saved, path=None):
             raise InputError(f"{where}planned for {stored.get('robot')!r}, whose "
                              f"{'inertia' if key == 'M0' else 'gravity'} differs from {system.name!r} as loaded "
                              "(other masses, inertias or locks): plan it again for this robot", option="plan")
+    planned_on, here = float(stored.get("rolling_resistance", 0.0)), system.rolling_resistance
+    if planned_on != here:
+        raise InputError(f"{where}planned for a floor with rolling resistance {planned_on:g} m, but {system.name!r} "
+                         f"as loaded has {here:g} m: load it with rolling_resistance={planned_on:g} "
+                         f"(--rolling-resistance {planned_on:g}) or plan it again", option="plan")
     return saved
 
 
@@ -337,6 +347,8 @@ def plan(
     require_system(system, "plan")
     planner = get_planner(method)
     dt = validate_plan_inputs(trajectory, dt)
+    if system.differential is not None:  # a two-wheeler that steers: its path in the plane
+        return _plan_in_plane(system, trajectory, method, dt, motion, options)
     options = _planner_options(planner, options)
     require_properties(system, method)
     check_output(system)
@@ -347,6 +359,31 @@ def plan(
     # judge
     return _judge(system, trajectory, result, method=method, options=options,
                   motion=motion or type(trajectory).__name__, start=start)
+
+
+def _plan_in_plane(system: System, trajectory: Trajectory, method: str, dt: float, motion, options: dict):
+    """:func:`~shapeplan.planning.differential_planner.plan_differential`, for the exact method only (says why)."""
+    from .differential_planner import plan_differential
+
+    if method != "exact":
+        raise PropertyError(
+            f"the {method} planner does not apply to a two-wheeler that steers: its maps take the shape as a constant "
+            "linear function of the output's acceleration in the world frame, but a two-wheeler's pitch answers the "
+            "acceleration along its heading, which turns with the path (and the yaw rate); plan with the exact "
+            "planner, or load the robot with drive='planar' to plan along its heading alone", property_id="paper_maps")
+    unknown = sorted(set(options) - {"initial_heading"})
+    if unknown:
+        raise InputError(f"the exact planner of a two-wheeler takes no option {unknown[0]!r} (its options: "
+                         "initial_heading)", option=unknown[0])
+    trajectory = _fit_planar_path(trajectory)
+    return plan_differential(system, trajectory, dt, motion=motion or type(trajectory).__name__,
+                             initial_heading=options.get("initial_heading"))
+
+
+def _fit_planar_path(trajectory: Trajectory) -> Trajectory:
+    if trajectory.dim != 2:
+        raise TrajectoryError(f"a two-wheeler that steers follows a path in the plane (dim 2), got dim {trajectory.dim}")
+    return trajectory
 
 
 def _planner_options(planner, given: dict) -> dict:

@@ -160,6 +160,23 @@ class FigureEight(Trajectory):
 
     _evaluate = Trajectory._one_order
 
+    @classmethod
+    def with_turns(cls, radius: float = 1.0, speed: float = 0.5, laps: int = 1) -> "FigureEight":
+        """A figure-8 whose tightest turn has ``radius`` [m] and whose peak speed is ``speed`` [m/s].
+
+        ``x = 4 a sin(w t)``, ``y = a sin(2 w t)``: with this aspect the turns at the lobes are the
+        tightest, their radius ``0.9316 a`` (measured on the curve, below) and the peak speed, at
+        the crossing, ``√20 a w``. A two-wheeler's figure-8 (it turns through every point of it).
+        """
+        radius, speed = _positive(radius, "radius", "[m]"), _positive(speed, "speed", "[m/s]")
+        u = np.linspace(0.0, 2.0 * math.pi, 100_001)  # unit amplitude and frequency
+        vx, vy, ax_, ay_ = 4 * np.cos(u), 2 * np.cos(2 * u), -4 * np.sin(u), -4 * np.sin(2 * u)
+        curvature = np.abs(vx * ay_ - vy * ax_) / np.hypot(vx, vy) ** 3
+        tightest = 1.0 / float(curvature.max())
+        a = radius / tightest
+        w = speed / (math.sqrt(20.0) * a)
+        return cls(4 * a, a, w, 2 * w, laps * 2 * math.pi / w)
+
 
 # ---------------------------------------------------------- onto a circle and off it
 

@@ -1,0 +1,217 @@
+"""Exact paths in the plane for a two-wheeler: the heading follows the tangent, the pitch is inverted.
+
+For a :class:`~shapeplan.model.differential.DifferentialDrive`, a path ``p(t)`` fixes the forward
+speed ``s`` and the heading ``ψ`` (:mod:`.heading`). What is left is the pitch ``θ(t)``: the row
+of the constrained dynamics the motors cannot push (``n = (r, 0, 1)``, the wheel torques'
+reaction on the body) is a second-order ODE in ``θ``, forced by ``ṡ``, ``ω`` and ``ω̇``,
+
+    n · (M_ν(θ) ν̇ + b(θ, ν)) = 0,   ν = (s, ω, θ̇),
+
+with the yaw rate's centrifugal term and the turning of the forward velocity in ``b``. Its
+linearisation at rest is hyperbolic (rates ±λ), so, as for the other robots
+(:mod:`.inversion`), the bounded solution is non-causal and is found on one window, periodic for
+a periodic path and extended by ``ln(1/ε)/λ`` before and after a rest-to-rest one: spectral
+derivatives, chord iterations with the linearised operator ``(−ω_k² a0 + g0)⁻¹``, each one
+batched RNEA pass over the window. The two wheel torques then follow from the other two rows
+(the forward force and the yaw torque): ``τ = B_ν⁺ (M_ν ν̇ + b)``.
+
+The plan is judged as the others are, through the dynamics: the forward dynamics
+``ν̇ = M_ν⁻¹ (B_ν τ − b)`` along the plan give the forward and yaw accelerations, integrated
+(quintic spline) to speed, yaw rate, heading and the axle midpoint's position, compared with
+the path.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numpy import fft as sfft
+
+from ..errors import PlanningError
+from ..model.differential import DifferentialDrive
+from .heading import path_kinematics
+from .integration import integrate_twice
+from .inversion import EPSILON, next_fast_len, remaining_error
+from .shape_plan import PlanStatus, ShapePlan
+
+__all__ = ["plan_differential", "pitch_linearization"]
+
+#: A turn in place takes this long [s] and ends this long [s] before the motion starts.
+TURN_TIME, TURN_LEAD = 2.0, 0.5
+
+
+def pitch_linearization(drive: DifferentialDrive, step: float = 1e-6) -> tuple[float, float, float]:
+    """``(a0, g0, λ)``: the unactuated row's inertia and stiffness about the upright at rest, and its rate [1/s]."""
+    n = drive.unactuated
+    a0 = float(n @ drive.mass(drive.theta_eq)[:, 2])
+    rest = np.zeros(3)
+    g0 = float(n @ (drive.bias(drive.theta_eq + step, rest) - drive.bias(drive.theta_eq - step, rest))) / (2 * step)
+    if not (a0 > 0 and g0 < 0):
+        raise PlanningError(f"the pitch is not balancing upright: its row's inertia {a0:.3g} and stiffness {g0:.3g} "
+                            "(a balancing robot has an unstable pitch: negative stiffness)")
+    return a0, g0, math.sqrt(-g0 / a0)
+
+
+class _Window:
+    """The time grid the pitch is solved on: one period, or the motion with pre- and post-actuation."""
+
+    def __init__(self, trajectory, dt: float, rate: float, turn: float):
+        if trajectory.periodic:
+            self.length = float(trajectory.period)
+            self.N = max(16, int(round(self.length / dt)))
+            self.start, self.pre = 0.0, 0.0
+        else:
+            self.pre = float(np.log(1.0 / EPSILON) / rate) + turn  # the pitch's answer to a turn has decayed too
+            span = trajectory.duration + 2 * self.pre
+            self.N = next_fast_len(max(16, int(np.ceil(span / dt))))
+            self.length = self.N * dt
+            self.start = -self.pre
+        self.t = self.start + np.arange(self.N) * (self.length / self.N)
+        w = 2 * np.pi * sfft.rfftfreq(self.N, d=self.length / self.N)
+        self.iw, self.w2 = 1j * w, w**2
+        if self.N % 2 == 0:
+            self.iw[-1] = 0.0
+
+    def derivatives(self, spectrum: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (sfft.irfft(spectrum, n=self.N), sfft.irfft(self.iw * spectrum, n=self.N),
+                sfft.irfft(-self.w2 * spectrum, n=self.N))
+
+
+def _rest_at(trajectory, t: float) -> bool:
+    return bool(np.abs(trajectory.derivatives(np.array([t]))[1:]).max() < 1e-12)
+
+
+def _solve_pitch(drive: DifferentialDrive, window: _Window, kin, a0: float, g0: float, tol: float, max_iter: int):
+    """Chord iterations for ``θ`` on the window; returns ``(θ, θ̇, θ̈, iterations, converged, remaining)``."""
+    n = drive.unactuated
+    inverse_op = 1.0 / (-window.w2 * a0 + g0)
+    spectrum = np.zeros(window.N // 2 + 1, complex)
+    nu = np.column_stack([kin.s, kin.omega, np.zeros(window.N)])
+    dnu = np.column_stack([kin.ds, kin.domega, np.zeros(window.N)])
+    update, remaining, k = np.inf, np.inf, 0
+    while k < max_iter:
+        k += 1
+        q, dq, ddq = window.derivatives(spectrum)
+        nu[:, 2], dnu[:, 2] = dq, ddq
+        residual = drive.inverse(drive.theta_eq + q, nu, dnu) @ n
+        delta = inverse_op * sfft.rfft(residual)
+        spectrum = spectrum - delta
+        previous, update = update, float(np.abs(sfft.irfft(delta, n=window.N)).max())
+        if not np.isfinite(update) or update > 10.0:
+            raise PlanningError(f"stable inversion of the pitch diverged (update {update:.3g} rad at iteration {k}): "
+                                "the path asks for more lean than the robot can give; slow it down or widen its turns")
+        remaining = remaining_error(update, previous) if k > 1 else update
+        if remaining <= tol:
+            break
+    q, dq, ddq = window.derivatives(spectrum)
+    return drive.theta_eq + q, dq, ddq, k, remaining <= tol, remaining
+
+
+def plan_differential(system, trajectory, dt: float = 0.01, *, initial_heading: float | None = None,
+                      motion: str | None = None, tol: float = 1e-11, max_iter: int = 60) -> ShapePlan:
+    """Plan a path in the plane for ``system``'s two-wheeler (module docstring).
+
+    Args:
+        system: A System with a differential drive (``system.differential``).
+        trajectory: The axle midpoint's path, dim 2 [m]: periodic, or at rest at both ends.
+        dt: Sample period [s].
+        initial_heading: Heading [rad] the robot starts at, if not the path's first tangent: it
+            turns in place to it during the pre-actuation (rest-to-rest paths).
+        motion: Name recorded in the plan.
+        tol: Stop when the estimated distance from the solution is below this [rad].
+
+    Returns:
+        A :class:`ShapePlan` with ``q_x = (arc length [m], heading [rad])``, ``q_s`` the pitch,
+        ``tau`` the two wheel torques [N m] (left, right) and ``extra["drive"] = "differential"``.
+
+    Raises:
+        PlanningError: The path is neither periodic nor at rest at both ends, stops between its
+            ends, or asks for more lean than the inversion can reach.
+    """
+    drive = system.differential
+    started = time.perf_counter()
+    if trajectory.dim != 2:
+        raise PlanningError(f"a two-wheeler's path is in the plane: dim 2, got {trajectory.dim}")
+    periodic = trajectory.periodic
+    if not periodic and not (_rest_at(trajectory, 0.0) and _rest_at(trajectory, trajectory.duration)):
+        raise PlanningError("a two-wheeler plans periodic paths and paths at rest at both ends; this one moves at an "
+                            "end (its heading before or after it is not given)")
+    a0, g0, rate = pitch_linearization(drive)
+    turning = None if initial_heading is None or periodic else (-TURN_LEAD - TURN_TIME, -TURN_LEAD)
+    window = _Window(trajectory, dt, rate, TURN_LEAD + TURN_TIME if turning else 0.0)
+    t = window.t
+    kin = path_kinematics(trajectory, t, rest_start=None if periodic else 0.0,
+                          rest_end=None if periodic else trajectory.duration,
+                          initial_heading=initial_heading if turning else None, turn=turning)
+    theta, dtheta, ddtheta, iterations, converged, remaining = _solve_pitch(drive, window, kin, a0, g0, tol, max_iter)
+    nu = np.column_stack([kin.s, kin.omega, dtheta])
+    dnu = np.column_stack([kin.ds, kin.domega, ddtheta])
+    forces = drive.inverse(theta, nu, dnu)
+    tau = drive.torques(forces)
+    desired = trajectory.derivatives(t, 2)
+    if periodic:  # one period solved, repeated over the motion's laps
+        laps = int(round(trajectory.duration / trajectory.period))
+        idx = np.arange(laps * window.N + 1) % window.N
+        t_out = np.arange(idx.size) * (window.length / window.N)
+        desired = trajectory.derivatives(t_out, 2)
+        lap_turn = 2 * np.pi * round((kin.psi[-1] - kin.psi[0]) / (2 * np.pi))  # a lap turns whole turns
+        psi = kin.psi[idx] + lap_turn * (np.arange(idx.size) // window.N)
+    else:  # the window up to the post-actuation's end (the rest is the FFT length's padding)
+        idx = np.flatnonzero(t <= trajectory.duration + window.pre + 1e-9)
+        t_out = t[idx]
+        desired = desired[:, idx]
+        psi = kin.psi[idx]
+    columns = dict(theta=theta[idx], dtheta=dtheta[idx], ddtheta=ddtheta[idx], s=kin.s[idx], ds=kin.ds[idx],
+                   omega=kin.omega[idx], domega=kin.domega[idx], tau=tau[idx], psi=psi)
+    y_planned, realised = _through_dynamics(drive, t_out, columns, desired)
+    err = np.linalg.norm(y_planned - desired[0], axis=1)
+    arc = integrate_twice(t_out, columns["ds"][:, None], np.zeros(1), columns["s"][:1])[0][:, 0]
+    message = (f"pitch inversion converged in {iterations} chord iterations (estimated error left {remaining:.2g} rad)"
+               if converged else f"pitch inversion stopped at {iterations} iterations (estimated error left "
+               f"{remaining:.2g} rad)")
+    extra = {"drive": "differential", "output_axes": ["x", "y"], "track_m": drive.track_m,
+             "wheels": list(drive.input_names), "max_yaw_rate_rad_s": float(np.abs(columns["omega"]).max()),
+             "max_wheel_torque_nm": np.abs(columns["tau"]).max(axis=0).tolist(),
+             "side_slip_m": kin.side_slip_m, "realised_heading_error_rad": realised,
+             "pre_s": window.pre, "initial_heading_rad": initial_heading, "options": {}}
+    return ShapePlan(
+        robot=system.name, motion=motion or type(trajectory).__name__, method="exact", t=t_out,
+        q_s=columns["theta"][:, None], dq_s=columns["dtheta"][:, None], ddq_s=columns["ddtheta"][:, None],
+        q_x=np.column_stack([arc, psi]), dq_x=np.column_stack([columns["s"], columns["omega"]]),
+        ddq_x=np.column_stack([columns["ds"], columns["domega"]]), y_desired=desired[0], dy_desired=desired[1],
+        y_planned=y_planned, y_internal=y_planned, tau=columns["tau"], K=np.zeros((0, 1, 1)),
+        rmse_m=float(np.sqrt(np.mean(err**2))), max_error_m=float(err.max()),
+        internal_rmse_m=float(np.sqrt(np.mean(err**2))), internal_max_error_m=float(err.max()),
+        max_shape_rad=float(np.abs(columns["theta"] - drive.theta_eq).max()),
+        max_torque=float(np.abs(columns["tau"]).max()), success=bool(converged), message=message,
+        status=0 if converged else 1, iterations=int(iterations), plan_time_s=time.perf_counter() - started,
+        duration=float(trajectory.duration), periodic=bool(periodic), extra=extra,
+        outcome=PlanStatus.CONVERGED if converged else PlanStatus.ITERATION_LIMIT,
+    )
+
+
+def _through_dynamics(drive: DifferentialDrive, t: np.ndarray, c: dict, desired: np.ndarray):
+    """The axle midpoint's path that the planned torques and pitch give through the forward dynamics.
+
+    ``ν̇ = M_ν⁻¹ (B_ν τ − b)`` at every sample of the plan. Its forward and yaw accelerations
+    differ from the plan's by what the inversion left; those differences are integrated
+    (quintic spline, from the plan's initial state) onto the plan's own speed, yaw rate and
+    heading, which are analytic (so the quadrature's error scales with the differences, not with
+    the path). The position follows the same way: ``ẍ = ṡ cos ψ − s ω sin ψ`` (and ``ÿ``) of the
+    realised motion, less the path's own acceleration, integrated twice onto the path. Returns
+    the positions (N, 2) and the largest heading difference [rad] from the plan's.
+    """
+    nu = np.column_stack([c["s"], c["omega"], c["dtheta"]])
+    masses = drive.masses(c["theta"])
+    bias = drive.inverse(c["theta"], nu, np.zeros_like(nu))
+    dnu = np.linalg.solve(masses, (c["tau"] @ drive.B_nu.T - bias)[..., None])[..., 0]
+    zero = np.zeros(1)
+    dpsi, domega = integrate_twice(t, (dnu[:, 1] - c["domega"])[:, None], zero, zero)
+    ds = integrate_twice(t, (dnu[:, 0] - c["ds"])[:, None], zero, zero)[1][:, 0]
+    psi, omega, s = c["psi"] + dpsi[:, 0], c["omega"] + domega[:, 0], c["s"] + ds
+    accel = np.column_stack([dnu[:, 0] * np.cos(psi) - s * omega * np.sin(psi),
+                             dnu[:, 0] * np.sin(psi) + s * omega * np.cos(psi)])
+    dy, _ = integrate_twice(t, accel - desired[2], np.zeros(2), np.zeros(2))
+    return desired[0] + dy, float(np.abs(dpsi).max())
