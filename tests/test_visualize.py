@@ -618,8 +618,12 @@ def test_the_docs_two_wheeler_is_drawn_from_its_package_meshes_and_named_materia
                       "left_forearm": 0x3366CC, "right_forearm": 0x3366CC}  # arm_blue, rgba 0.2 0.4 0.8
     vertices, _ = mesh_arrays(cmds, f"{root}/base_link_0")
     np.testing.assert_allclose(np.ptp(vertices, axis=0), [0.16, 0.28, 0.5], rtol=1e-6)  # mm, scaled
+    assert system.differential is not None and p.extra["drive"] == "differential"  # it steers: the line is in the plane
     wheel = the_animation(cmds)[f"{root}/right_wheel_0"]["position"]
-    np.testing.assert_allclose(wheel[:, 1:], [[-0.2, 0.1]] * len(wheel), atol=1e-9)  # on its axle, on the floor
+    heading = np.arctan2(*(p.y_desired[-1] - p.y_desired[0])[::-1])
+    right = np.array([np.sin(heading), -np.cos(heading)])
+    np.testing.assert_allclose(wheel[:, :2] @ right, 0.2, atol=1e-9)  # on its axle, 0.2 m right of the path
+    np.testing.assert_allclose(wheel[:, 2], 0.1, atol=1e-9)  # on the floor
 
 
 @pytest.mark.parametrize("package_dirs, match", [

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.plane_poses import in_plane, plane_configurations, rollout_poses
 from ..planning.record_file import load_record, save_record
 
 __all__ = ["Rollout", "TRACKING_TOLERANCE_M", "VERDICTS", "verdict"]
@@ -127,7 +128,13 @@ class Rollout:
         return self.verdict == "tracked"
 
     def configurations(self, system) -> np.ndarray:
-        """Pinocchio joint configurations for playback, (N, nq)."""
+        """Pinocchio joint configurations for playback, (N, nq).
+
+        A two-wheeler's run in the plane (``extra["drive"] == "differential"``) gives those of
+        ``system.differential.model``, the wheels rolled (:mod:`shapeplan.model.plane_poses`).
+        """
+        if in_plane(self):
+            return plane_configurations(system.differential, rollout_poses(self.t, self.q, self.dq))
         return system.to_configuration(self.q)
 
     def summary(self) -> dict:

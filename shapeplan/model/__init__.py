@@ -9,7 +9,8 @@ joints (:mod:`.locking`), CAD offsets (:mod:`.cad_offsets`), finding the ground 
 re-rooting the model there (:mod:`.ground`), loading (:mod:`.loading`),
 the external/shape split and the change of input coordinates (:mod:`.structure`), the System and
 its dynamics (:mod:`.system`, :mod:`.joint_space`), the output-form constraint (:mod:`.output_form`),
-the thread policy (:mod:`.threads`) and the bundled robots (:mod:`.robots`).
+the thread policy (:mod:`.threads`), a two-wheeler's poses in the plane as configurations
+(:mod:`.plane_poses`) and the bundled robots (:mod:`.robots`).
 
 May import: :mod:`shapeplan.errors`, :mod:`shapeplan.formatting`, :mod:`shapeplan.validation`.
 Nothing above it (properties, planning, loop, view, cli).

@@ -10,9 +10,13 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..model.plane_poses import in_plane, plan_poses, plane_configurations
 from .record_file import load_record, save_record
 
 __all__ = ["ShapePlan", "PlanStatus", "saved_motion", "require_plan"]
+
+#: What a two-wheeler's plan in the plane adds to :meth:`ShapePlan.summary`.
+PLANE_SUMMARY = ("drive", "track_m", "wheels", "max_wheel_torque_nm", "max_yaw_rate_rad_s", "side_slip_m")
 
 _ARRAYS = ("t", "q_s", "dq_s", "ddq_s", "q_x", "dq_x", "ddq_x", "y_desired", "dy_desired", "y_planned", "y_internal", "tau", "K")
 
@@ -176,7 +180,13 @@ class ShapePlan:
         return path
 
     def configurations(self, system) -> np.ndarray:
-        """Pinocchio joint configurations along the plan for playback, (N, nq)."""
+        """Pinocchio joint configurations along the plan for playback, (N, nq).
+
+        A two-wheeler's plan in the plane (``extra["drive"] == "differential"``) gives those of
+        ``system.differential.model``, the wheels rolled (:mod:`shapeplan.model.plane_poses`).
+        """
+        if in_plane(self):
+            return plane_configurations(system.differential, plan_poses(self.y_desired, self.q_x, self.q_s))
         return system.to_configuration(self.q)
 
     def summary(self) -> dict:
@@ -196,6 +206,7 @@ class ShapePlan:
             "max_torque": self.max_torque,
             "plan_time_s": self.plan_time_s,
             "iterations": self.iterations,
+            **{key: self.extra[key] for key in PLANE_SUMMARY if key in self.extra},
         }
 
     def save(self, path: str | os.PathLike) -> Path:

@@ -2,7 +2,7 @@
 
 The record is validated and resampled at the frame rate; every frame places each of the
 robot's shapes (:mod:`.robot_geometry`) in the world, a rolling ball turning as rolling
-without slip turns it; the desired and the planned or simulated output are drawn on the
+without slip turns it, a two-wheeler in the plane driven on its drive's model (:mod:`.stage`); the desired and the planned or simulated output are drawn on the
 floor; the camera frames it all (:mod:`.camera`). The result, :class:`_Playback`, is
 everything the viewer is sent.
 """
@@ -20,6 +20,7 @@ from ..model.system import System
 from ..planning.shape_plan import ShapePlan
 from .camera import _camera, _extent
 from .robot_geometry import _drawables, _package_dirs
+from .stage import _on_model, _Stage, _stage
 
 __all__ = ["DESIRED_Z", "TRACE_Z", "MAX_FPS"]
 
@@ -60,8 +61,9 @@ class _Playback:
     fps: float
 
 
-def _record_arrays(system, record, fps) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Validate the inputs; return ``t`` (N,), ``q`` (N, n), ``y_desired`` and the trace (N, p)."""
+def _record_arrays(system, record, fps) -> tuple[_Stage, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Validate the inputs; return the stage (:mod:`.stage`), ``t`` (N,), its coordinates ``q`` (N, k),
+    ``y_desired`` and the trace (N, p)."""
     if not isinstance(system, System):
         raise TypeError(f"system must be a shapeplan System (from shapeplan.load), got {type(system).__name__}")
     if not isinstance(record, (ShapePlan, Rollout)):
@@ -77,12 +79,14 @@ def _record_arrays(system, record, fps) -> tuple[np.ndarray, np.ndarray, np.ndar
     if system.path is None and not system.urdf_xml:
         raise ValueError(f"{system.name} has no URDF text or file to read its visual geometry from")
     t = np.asarray(record.t, dtype=float)
-    q = np.asarray(record.q, dtype=float)
+    stage = _stage(system, record)
+    q = stage.q
     y_desired = np.asarray(record.y_desired, dtype=float)
     trace = np.asarray(record.y_planned if isinstance(record, ShapePlan) else record.y, dtype=float)
-    p = len(system.output_axes)
-    if t.ndim != 1 or q.shape != (t.size, system.n):
-        raise ValueError(f"the {kind}'s t and q have shapes {t.shape} and {q.shape}; expected (N,) and (N, {system.n})")
+    p = len(stage.output_axes)
+    if t.ndim != 1 or q.shape[0] != t.size:
+        raise ValueError(f"the {kind}'s t and q have shapes {t.shape} and {q.shape}; expected (N,) and "
+                         f"(N, {q.shape[1]})")
     for name, y in (("y_desired", y_desired), ("output trace", trace)):
         if y.shape != (t.size, p):
             raise ValueError(f"the {kind}'s {name} has shape {y.shape}; expected ({t.size}, {p})")
@@ -94,19 +98,19 @@ def _record_arrays(system, record, fps) -> tuple[np.ndarray, np.ndarray, np.ndar
     t, q, y_desired, trace = t[:n_ok], q[:n_ok], y_desired[:n_ok], trace[:n_ok]
     if np.any(np.diff(t) <= 0):
         raise ValueError(f"the {kind}'s times are not strictly increasing")
-    return t, q, y_desired, trace
+    return stage, t, q, y_desired, trace
 
 
-def _frames(system: System, t: np.ndarray, q: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+def _frames(stage: _Stage, t: np.ndarray, q: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
     """Frame times [s] (F,) at ``fps`` over the record, and configurations (F, nq).
 
     The record's coordinates are interpolated linearly, then mapped to Pinocchio's
-    configurations by the System (so continuous joints stay on their circle).
+    configurations by the stage (the System's map, so continuous joints stay on their circle).
     """
     n_frames = int(math.floor((t[-1] - t[0]) * fps + 1e-9)) + 1
     tf = t[0] + np.arange(n_frames) / fps
     qf = np.column_stack([np.interp(tf, t, q[:, k]) for k in range(q.shape[1])])
-    return tf, system.to_configuration(qf)
+    return tf, stage.to_configuration(qf)
 
 
 def _joint_placements(model: pin.Model, configurations: np.ndarray) -> np.ndarray:
@@ -179,22 +183,22 @@ def _roll(system: System, rolling: _Rolling, t: np.ndarray, q: np.ndarray, tf: n
         joints[f, j, :3, :3] = pin.exp3(np.cross(up, joints[f, j, :3, 3] - centres[i]) / r) @ R[i]
 
 
-def _placements(system: System, drawables: list, joints: np.ndarray) -> np.ndarray:
+def _placements(model: pin.Model, drawables: list, joints: np.ndarray) -> np.ndarray:
     """World placement of every drawable at every frame, (F, G, 4, 4), from the joints' (F, njoints, 4, 4)."""
     out = np.empty((joints.shape[0], len(drawables), 4, 4))
     for g, d in enumerate(drawables):
-        frame = system.model.frames[d.frame]
+        frame = model.frames[d.frame]
         out[:, g] = joints[:, frame.parentJoint] @ (frame.placement.homogeneous @ d.local)
     return out
 
 
-def _on_floor(system: System, y: np.ndarray, off_axis: np.ndarray, z: float) -> np.ndarray:
-    """Ground-plane output (N, p) -> points (N, 3) [m] at height ``z``.
+def _on_floor(axes: tuple, y: np.ndarray, off_axis: np.ndarray, z: float) -> np.ndarray:
+    """Ground-plane output (N, p) along world ``axes`` (p,) -> points (N, 3) [m] at height ``z``.
 
     Components the output does not track (y of a planar robot) are taken from ``off_axis``.
     """
     points = np.tile(np.asarray(off_axis, dtype=float), (y.shape[0], 1))
-    for i, axis in enumerate(system.output_axes):
+    for i, axis in enumerate(axes):
         points[:, "xy".index(axis)] = y[:, i]
     points[:, 2] = z
     step = max(1, math.ceil(y.shape[0] / _MAX_LINE_POINTS))
@@ -204,21 +208,22 @@ def _on_floor(system: System, y: np.ndarray, off_axis: np.ndarray, z: float) -> 
 def _playback(system, record, fps, package_dirs) -> _Playback:
     """The :class:`_Playback` of ``record`` for ``system`` at ``fps`` [1/s]; ``package_dirs`` as for
     :func:`~.visualize.playback_html`."""
-    t, q, y_desired, trace = _record_arrays(system, record, fps)
-    drawables = _drawables(system, _package_dirs(package_dirs))
-    tf, configurations = _frames(system, t, q, fps)
-    joints = _joint_placements(system.model, configurations)
-    rolling = _rolling_ball(system)
+    stage, t, q, y_desired, trace = _record_arrays(system, record, fps)
+    model = stage.model
+    drawables = _on_model(_drawables(system, _package_dirs(package_dirs)), system.model, model)
+    tf, configurations = _frames(stage, t, q, fps)
+    joints = _joint_placements(model, configurations)
+    rolling = None if stage.in_plane else _rolling_ball(system)
     if rolling is not None:
         _roll(system, rolling, t, q, tf, joints)
-    placements = _placements(system, drawables, joints)
-    data = system.model.createData()
-    pin.framesForwardKinematics(system.model, data, configurations[0])
-    off_axis = data.oMf[system.model.getFrameId(system.output_link)].translation
+    placements = _placements(model, drawables, joints)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, configurations[0])
+    off_axis = data.oMf[model.getFrameId(system.output_link)].translation
     trace_name = "planned" if isinstance(record, ShapePlan) else "simulated"
     paths = {
-        "desired": (_on_floor(system, y_desired, off_axis, DESIRED_Z), _DESIRED_COLOR),
-        trace_name: (_on_floor(system, trace, off_axis, TRACE_Z), _TRACE_COLOR),
+        "desired": (_on_floor(stage.output_axes, y_desired, off_axis, DESIRED_Z), _DESIRED_COLOR),
+        trace_name: (_on_floor(stage.output_axes, trace, off_axis, TRACE_Z), _TRACE_COLOR),
     }
     centre, camera = _camera(np.concatenate([_extent(drawables, placements), *(pts for pts, _ in paths.values())]))
     root = system.name.replace("/", "_") or "robot"

@@ -9,6 +9,11 @@ Conventions, as in the paper: desired dashed, planned solid. When the plan's tim
 extends beyond the motion window ``[0, duration]`` (pre- and post-actuation of the
 ``exact`` method) the time outside it is shaded lightly.
 
+A two-wheeler's plan or rollout in the plane (``extra["drive"] == "differential"``) gets its own
+figure from :func:`plot_plan` and :func:`plot_rollout`: the path in the plane, and against time
+the heading, the pitch, the two wheel torques with their limits, and the output error (a plan)
+or the cross-track error (a rollout).
+
     >>> from shapeplan.view.plots import plot_plan, save_figure
     >>> save_figure(plot_plan(p, system), "plan.png")  # doctest: +SKIP
 """
@@ -20,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.plane_poses import in_plane
 from ..planning.shape_plan import ShapePlan
 
 __all__ = ["plot_xy", "plot_shape", "plot_error", "plot_plan", "plot_rollout", "save_figure", "DPI"]
@@ -33,6 +39,7 @@ _PLANNED = {"color": "C0", "linestyle": "-", "linewidth": 1.5}
 _INTERNAL = {"color": "C3", "linestyle": ":", "linewidth": 1.5}
 _OUTSIDE = {"color": "0.5", "alpha": 0.12, "linewidth": 0}
 _WINDOW_TOL = 1e-9  # [s]: grid end points closer than this to 0 or duration are "on" the window
+_LIMIT_IN_VIEW = 3.0  # a torque limit above this many times the peak torque is named, not drawn to scale
 
 
 def _pyplot():
@@ -224,10 +231,17 @@ def plot_plan(plan: ShapePlan, system=None):
         plan: The plan to draw.
         system: The system planned for, for the shape joint names (optional).
 
+    A two-wheeler's plan in the plane gets five panels instead: the path (desired and
+    planned) in the plane, the heading [deg], the pitch [deg], the two wheel torques [N m] with
+    their ratings (from ``system``) and the output error [m], against time.
+
     Returns:
-        The :class:`matplotlib.figure.Figure`; its axes are ``[output, shape, error]``.
+        The :class:`matplotlib.figure.Figure`; its axes are ``[output, shape, error]``, or for a
+        two-wheeler in the plane ``[path, heading, pitch, wheel torques, error]``.
     """
     plan = _check_plan(plan)
+    if in_plane(plan):
+        return _plane_plan(plan, system)
     fig, (ax_xy, ax_shape, ax_err) = _three_panels()
     plot_xy(plan, ax=ax_xy)
     plot_shape(plan, system, ax=ax_shape)
@@ -252,9 +266,17 @@ def plot_rollout(rollout, system=None):
     time axes, and a triangle at the robot's position on an XY path. Control periods in
     which an input sat at its torque limit are shaded on the shape and error axes.
 
+    A two-wheeler's run in the plane gets five panels instead: the path (desired and actual)
+    in the plane, the heading [deg], the pitch [deg], the two wheel torques [N m] with their
+    limits, and the cross-track error [m] (the error across the desired path's direction),
+    against time.
+
     Returns:
-        The :class:`matplotlib.figure.Figure`; its axes are ``[output, shape, error]``.
+        The :class:`matplotlib.figure.Figure`; its axes are ``[output, shape, error]``, or for a
+        two-wheeler in the plane ``[path, heading, pitch, wheel torques, cross-track error]``.
     """
+    if in_plane(rollout):
+        return _plane_rollout(rollout, system)
     fig, (ax_xy, ax_shape, ax_err) = _three_panels()
     y, yd = rollout.y, rollout.y_desired
     push_times = [float(p[0]) for p in rollout.extra.get("pushes", [])]
@@ -314,6 +336,140 @@ def _saturated_spans(rollout) -> list[tuple[float, float]]:
     edges = np.flatnonzero(np.diff(np.r_[0, at.astype(int), 0]))
     dt = float(rollout.t[1] - rollout.t[0]) if rollout.t.size > 1 else 0.0
     return [(float(rollout.t[a]), float(rollout.t[b - 1]) + dt) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def _five_panels():
+    """A figure with the path in the plane on the left, four time axes stacked on the right."""
+    fig = _pyplot().figure(figsize=(13.0, 8.0), layout="constrained")
+    grid = fig.add_gridspec(4, 2, width_ratios=(1.0, 1.25))
+    ax_xy = fig.add_subplot(grid[:, 0])
+    ax_heading = fig.add_subplot(grid[0, 1])
+    rest = [fig.add_subplot(grid[k, 1], sharex=ax_heading) for k in (1, 2, 3)]
+    return fig, (ax_xy, ax_heading, *rest)
+
+
+def _wheel_names(record, system) -> list[str]:
+    if system is not None and system.differential is not None:
+        names = list(system.differential.input_names)
+    else:
+        names = list(record.extra.get("wheels") or [])
+    return names if len(names) == 2 else ["left wheel", "right wheel"]
+
+
+def _plane_path(ax, desired, actual, label: str) -> None:
+    """Desired and planned (or actual) paths of the axle midpoint in the plane, equal axes."""
+    ax.plot(desired[:, 0], desired[:, 1], label="desired", **_DESIRED)
+    ax.plot(actual[:, 0], actual[:, 1], label=label, **_PLANNED)
+    ax.plot(actual[0, 0], actual[0, 1], "o", color="C0", label="start")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(f"axle midpoint: desired vs {label}")
+
+
+def _plane_time_axes(axes, t, psi, theta, tau, limits, names, label: str, peak: float) -> None:
+    """Heading, pitch (its peak lean from upright ``peak`` [rad]) and wheel torques against time, in ``axes``."""
+    ax_heading, ax_pitch, ax_tau = axes
+    ax_heading.plot(t, np.degrees(psi), color="C0", label=f"heading ψ ({label})")
+    ax_heading.set_ylabel("heading ψ [deg]")
+    ax_heading.set_title("heading")
+    ax_pitch.plot(t, np.degrees(theta), color="C0", label=f"pitch θ ({label})")
+    ax_pitch.set_ylabel("pitch θ [deg]")
+    ax_pitch.set_title(f"pitch (peak lean {np.degrees(peak):.3g} deg)")
+    for k, name in enumerate(names):
+        ax_tau.plot(t, tau[:, k], color=f"C{k}", label=name)
+    peak = float(np.abs(tau).max(initial=0.0))
+    shown = ax_tau.get_ylim()
+    off_scale = False
+    for k, name in enumerate(names):
+        if limits is not None and np.isfinite(limits[k]):
+            far = limits[k] > _LIMIT_IN_VIEW * peak  # torques far below their ratings stay readable
+            off_scale |= far
+            for sign in (1, -1):
+                ax_tau.axhline(sign * limits[k], color=f"C{k}", linestyle=":", linewidth=1,
+                               label=f"{name} limit ±{limits[k]:.3g} N m{' (off scale)' if far else ''}"
+                               if sign > 0 else None)
+    if off_scale:
+        ax_tau.set_ylim(shown)
+    ax_tau.set_ylabel("wheel torque [N m]")
+    ax_tau.set_title("wheel torques")
+    for ax in axes:
+        ax.set_xlabel("t [s]")
+        ax.legend(loc="best", fontsize="small")
+        ax.grid(True, alpha=0.3)
+
+
+def _plane_plan(plan: ShapePlan, system):
+    """:func:`plot_plan` of a two-wheeler's plan in the plane."""
+    fig, (ax_xy, ax_heading, ax_pitch, ax_tau, ax_err) = _five_panels()
+    _plane_path(ax_xy, plan.y_desired, plan.y_planned, "planned")
+    ax_xy.legend(loc="best", fontsize="small")
+    ax_xy.grid(True, alpha=0.3)
+    limits = None if system is None or system.differential is None else system.differential.effort_limits
+    _plane_time_axes((ax_heading, ax_pitch, ax_tau), plan.t, plan.q_x[:, 1], plan.q_s[:, 0], plan.tau, limits,
+                     _wheel_names(plan, system), "planned", plan.max_shape_rad)
+    err = np.linalg.norm(plan.y_planned - plan.y_desired, axis=1)
+    ax_err.plot(plan.t, err, label=f"physical (RMSE {plan.rmse_m:.3g} m, max {plan.max_error_m:.3g} m)", **_PLANNED)
+    ax_err.set_yscale("log", nonpositive="mask")
+    ax_err.set_xlabel("t [s]")
+    ax_err.set_ylabel("output error |y − y_d| [m]")
+    ax_err.set_title("output error")
+    ax_err.legend(loc="best", fontsize="small")
+    ax_err.grid(True, which="both", alpha=0.3)
+    for ax in (ax_heading, ax_pitch, ax_tau, ax_err):
+        _shade_outside_window(ax, plan)
+    status = "converged" if plan.success else "NOT converged"
+    fig.suptitle(f"{_title(plan)} in the plane, {status}; plan time {1e3 * plan.plan_time_s:.0f} ms")
+    return fig
+
+
+def _cross_track(rollout) -> np.ndarray:
+    """The error across the desired path [m], (N,), of a two-wheeler's rollout: left of the path positive.
+
+    The error ``y − y_desired`` projected on the left normal of the desired path's direction
+    (the tangent of ``y_desired``, by central differences; held from the nearest sample where
+    the path moves while it stands still; the robot's heading if it never moves).
+    """
+    t, y, yd = np.asarray(rollout.t, float), np.asarray(rollout.y, float), np.asarray(rollout.y_desired, float)
+    velocity = np.gradient(yd, t, axis=0) if t.size > 1 else np.zeros_like(yd)
+    speed = np.linalg.norm(velocity, axis=1)
+    moving = np.flatnonzero(speed > 1e-6 * max(1.0, float(speed.max(initial=0.0))))
+    if moving.size == 0:
+        heading = np.asarray(rollout.q, float)[:, 2]
+    else:
+        nearest = moving[np.clip(np.searchsorted(moving, np.arange(t.size)), 0, moving.size - 1)]
+        heading = np.arctan2(velocity[nearest, 1], velocity[nearest, 0])
+    e = y - yd
+    return -e[:, 0] * np.sin(heading) + e[:, 1] * np.cos(heading)
+
+
+def _plane_rollout(rollout, system):
+    """:func:`plot_rollout` of a two-wheeler's run in the plane."""
+    fig, (ax_xy, ax_heading, ax_pitch, ax_tau, ax_cross) = _five_panels()
+    _plane_path(ax_xy, rollout.y_desired, rollout.y, "actual")
+    ax_xy.legend(loc="best", fontsize="small")
+    ax_xy.grid(True, alpha=0.3)
+    limits = np.asarray(rollout.torque_limit, float)
+    _plane_time_axes((ax_heading, ax_pitch, ax_tau), rollout.t, rollout.q[:, 2], rollout.q[:, 3], rollout.tau,
+                     limits if limits.size == 2 else None, _wheel_names(rollout, system), "actual",
+                     rollout.max_shape_rad)
+    for k, (t0, t1) in enumerate(_saturated_spans(rollout)):
+        ax_tau.axvspan(t0, t1, color="C3", alpha=0.15, linewidth=0, label="at torque limit" if k == 0 else None)
+    across = _cross_track(rollout)
+    ax_cross.plot(rollout.t, 1e3 * across, color="C3",
+                  label=f"cross-track (max |·| {1e3 * np.abs(across).max():.3g} mm)")
+    ax_cross.axhline(0.0, color="0.5", linewidth=0.8)
+    ax_cross.set_xlabel("t [s]")
+    ax_cross.set_ylabel("cross-track error [mm]")
+    ax_cross.set_title("cross-track error (left of the desired path positive)")
+    ax_cross.legend(loc="best", fontsize="small")
+    ax_cross.grid(True, alpha=0.3)
+    if ax_tau.get_legend() is not None:
+        ax_tau.legend(loc="best", fontsize="small")
+    state = getattr(rollout, "verdict", "balanced" if rollout.balanced else "fell")
+    fig.suptitle(f"{rollout.robot}: {rollout.motion} in the plane from {rollout.start}, closed loop, {state}; "
+                 f"final error {rollout.final_error_m:.2g} m")
+    return fig
 
 
 def save_figure(fig, path: str | os.PathLike) -> Path:

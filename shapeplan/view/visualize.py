@@ -17,7 +17,10 @@ A *motion record* is a :class:`~shapeplan.planning.shape_plan.ShapePlan` or a
 * meshcat's floor grid, and a camera placed to frame the whole motion.
 
 A ball that rolls on the floor (a ballbot's) turns as rolling without slip turns it, about
-``ẑ × v``: joint angles cannot hold that orientation, since rolling is not integrable.
+``ẑ × v``: joint angles cannot hold that orientation, since rolling is not integrable. A
+two-wheeler's plan or rollout in the plane (``extra["drive"] == "differential"``) plays on its
+drive's model (``system.differential.model``): it drives the path in the plane and turns, each
+wheel rolling at its own rate (:mod:`.stage`); the paths are drawn in both floor axes.
 
 meshcat (a dependency of shapeplan), and trimesh and yourdfpy (for meshes) are imported
 only when a function here is called, so ``import shapeplan.view.visualize`` costs nothing.
