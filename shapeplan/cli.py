@@ -35,6 +35,7 @@ _FLAGS = {"dt": "--dt", "duration": "--duration", "control_period": "--control-p
           "trial_timeout": "--trial-timeout", "resume": "--resume", "out": "--out", "plan": "--plan",
           "actuated": "--actuated", "spec": "--spec", "lock": "--lock", "robot": "ROBOT", "system": "ROBOT",
           "tolerance": "--tolerance", "engine": "--engine", "rolling_friction": "--rolling-friction",
+          "rolling_resistance": "--rolling-resistance",
           "delay": "--delay"}
 
 
@@ -142,7 +143,8 @@ def _load(args, *, say_warnings: bool = True):
     from . import load
     from .model.locking import parse_lock_options
 
-    system = load(args.target, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock))
+    system = load(args.target, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock),
+                  rolling_resistance=getattr(args, "rolling_resistance", 0.0))  # plan and simulate take it
     if say_warnings:
         _say_warnings(system)
     return system
@@ -170,6 +172,10 @@ def _add_motion_options(parser: argparse.ArgumentParser, record: str, *, saved_p
     ``saved_plan``: MOTION may be left out when ``--plan FILE`` gives a saved plan instead.
     """
     _add_robot_options(parser)
+    parser.add_argument("--rolling-resistance", type=float, default=0.0, metavar="M",
+                        help="the floor resists the rolling of the ball or wheels with a torque M × m g [m] (1e-4 is "
+                             "a hard floor's and MuJoCo's default): the plan anticipates it, the Pinocchio plant has it "
+                             "and --engine mujoco rolls on the same floor (default 0: rolls freely)")
     parser.add_argument("motion", metavar="MOTION", nargs="?" if saved_plan else None,
                         help="line, circle, figure8, join-circle-leave or waypoints"
                              + (" (not with --plan)" if saved_plan else ""))

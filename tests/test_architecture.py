@@ -129,7 +129,9 @@ def test_import_graph_is_acyclic():
 
 def test_system_imports_no_module_above_it():
     assert GRAPH["model.system"] <= {"errors", "model.joint_space", "model.model_info", "model.threads",
-                                     "model.urdf_state"}, GRAPH["model.system"]
+                                     "model.urdf_state", "model.rolling_resistance"}, GRAPH["model.system"]
+    # the floor's resistance is a law of the velocity alone: it builds nothing
+    assert GRAPH["model.rolling_resistance"] <= {"errors"}, GRAPH["model.rolling_resistance"]
     # the System's state in the URDF's terms reads the file's description, and nothing that builds a System
     assert GRAPH["model.urdf_state"] <= {"errors", "model.description", "model.parsed_urdf"}, GRAPH["model.urdf_state"]
     assert GRAPH["model.joint_space"] <= {"model.threads"}, GRAPH["model.joint_space"]

@@ -30,8 +30,8 @@ period,
 
 where ``c_ref = K⁰ (k_p (y_d − y0) + k_d ẏ_d)`` and ``τ_ref = τ_ff + K z_d`` come from the plan,
 and the disturbance estimate ``d̂`` follows the residual of the nominal dynamics over the last
-period, ``r = Pᵀ RNEA(q_mid, v_mid, Δv / dt) − F τ_prev`` (``d̂' = A d̂ + B r``, the observer's
-transition).
+period, ``r = Pᵀ RNEA(q_mid, v_mid, Δv / dt) − Q_r(q̇_mid) − F τ_prev`` (``d̂' = A d̂ + B r``, the
+observer's transition; ``Q_r`` the System's rolling resistance, zero without it).
 """
 
 from __future__ import annotations
@@ -95,6 +95,9 @@ class Controller:
         self._nominal = Plant(system)
         self._model, self._data, self._cap = self._nominal.model, self._nominal.data, self.max_compensation
         self._read_independent = independent_reader(system)
+        #: The rolling resistance on Pinocchio's joints, ``v ↦`` its generalized force (nv,); None without it.
+        self._resisting = (None if system.resistance is None
+                           else system.resistance.in_velocity_space(system.C, self._nominal.P_inv))
         self._assemble()
         self.reset()
 
@@ -196,6 +199,20 @@ class Controller:
             "max_compensation": self.max_compensation, "torque_limits": self.torque_limits.copy(),
         }
 
+    @property
+    def integral_action(self) -> tuple[np.ndarray, np.ndarray]:
+        """What the disturbance estimate adds at the last step: ``(torque, lean)``.
+
+        ``torque`` (m,) [N m or N] is ``−F⁺ d̂_m`` (``observer_torque_map @ d̂_m``, negated), added
+        to the inputs; ``lean`` (n_s,) [rad] is ``L d̂_u``, added to the lean reference. Both are
+        zero without the observer and before the second step.
+        """
+        n, ns, m = self.system.n, self.system.n_s, self.system.m
+        if self.observer is None:
+            return np.zeros(m), np.zeros(ns)
+        estimate = self._V[self._at["est"]]
+        return -self.observer.torque_map @ estimate[:n], self.observer.lean_map @ estimate[2 * n : 3 * n]
+
     def reset(self, t0: float | None = None) -> None:
         """Forget the estimate and the last measurement; the plan's rows start at ``t0`` [s] (default its start)."""
         self.t0 = float(self.plan.t[0] if t0 is None else t0)
@@ -272,6 +289,8 @@ class Controller:
                 self._W_rnea.dot(V, out=self._rnea_args)
                 u, v, a = self._rnea_views
                 self._V_f[:] = pin.rnea(self._model, self._data, self._nominal.chart(u), v, a)
+                if self._resisting is not None:  # the model's own rolling resistance is no disturbance
+                    self._V_f -= self._resisting(v)
             self._W.dot(V, out=out)
         self._V_written[:] = self._written
         if max(self._margins.tolist(), default=0.0) > 0.0:  # a saturation binds

@@ -6,6 +6,9 @@ Pinocchio's constrained forward dynamics when other couplings tie velocities tog
 Runge–Kutta step is four dynamics calls and four matrix products on one buffer
 (:class:`_RungeKutta`), so a control loop around it costs little more than its ABA calls
 (``benchmarks/sim_speed.py``).
+
+A System with rolling resistance (:mod:`shapeplan.model.rolling_resistance`) adds its
+generalized force, a function of the velocity, to the inputs' at every stage.
 """
 
 from __future__ import annotations
@@ -70,6 +73,9 @@ class Plant:
         self.sim_P_inv = np.linalg.pinv(self.sim_P)
         #: Generalized force in the integration space per input (nv, m): ``Pᵀ (P⁺ᵀ F) = F``.
         self.tau_map = self.sim_P_inv.T @ self.F
+        resistance = system.resistance
+        #: The rolling resistance in the integration space, ``v ↦`` its generalized force (nv,); None without it.
+        self.resistance = None if resistance is None else resistance.in_velocity_space(system.C, self.sim_P_inv)
         self._rk4 = {}
 
     def configuration(self, q: np.ndarray) -> np.ndarray:
@@ -91,6 +97,9 @@ class Plant:
             call, extra = pin.aba, ()
         else:
             call, extra = pin.forwardDynamics, (self._constraint, self._drift, 0.0)
+        if self.resistance is not None:  # the velocity's own force, at every stage
+            conservative, resisting = call, self.resistance
+            call = lambda model, data, u, v, tau, *rest: conservative(model, data, u, v, tau + resisting(v), *rest)
         if self._sim_identity:
             return call, extra
         neutral = pin.neutral(self.sim_model)
@@ -105,10 +114,13 @@ class Plant:
         return M, h
 
     def acceleration(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """q̈ (n,) from q, q̇ (n,) and inputs τ (m,)."""
+        """q̈ (n,) from q, q̇ (n,) and inputs τ (m,) (with the rolling resistance, if any)."""
         M, h = self.mass_and_bias(q, dq)
+        force = self.F @ tau - h
+        if self.system.resistance is not None:
+            force = force + self.system.resistance.generalized_force(self.system.C, dq)
         # LAPACK's Cholesky solve directly: numpy's solve costs 5x more at this size
-        _, a, info = dposv(M, self.F @ tau - h)
+        _, a, info = dposv(M, force)
         if info != 0:
             raise np.linalg.LinAlgError(f"the inertia matrix of {self.system.name} is not positive definite here")
         return a
@@ -136,7 +148,8 @@ class Plant:
             q, dq, tau = rng.uniform(-0.5, 0.5, self.n), rng.uniform(-1, 1, self.n), rng.uniform(-1, 1, self.F.shape[1])
             u = P @ q + u0
             qf = u if identity else pin.integrate(model, neutral, u)
-            fast = P_inv @ pin.aba(model, data, qf, P @ dq, P_inv.T @ (self.F @ tau))
+            force = self.F @ tau + self.system.resistance_force(dq)[0]
+            fast = P_inv @ pin.aba(model, data, qf, P @ dq, P_inv.T @ force)
             try:
                 exact = self.acceleration(q, dq, tau)
             except np.linalg.LinAlgError:

@@ -317,7 +317,9 @@ def solve_stable_inversion(
         qh = fine.linear_response(forcing_h)
         fine_step = float(np.abs(sfft.irfft(np.r_[np.zeros((band, qh.shape[1])), qh[band:]], n=N, axis=0)).max())
         qh[:band] = qh_c[:band] * stride
-        if fine_step > FINE_STEP_MAX:  # not small: chord iterations on the fine grid
+        # not small, or a rolling resistance, whose force along the output the coarse grid aliases
+        # where the motion starts or stops: chord iterations on the fine grid
+        if fine_step > FINE_STEP_MAX or system.resistance is not None:
             qh, it, converged, update, remaining = _chord(system, fine, np.stack([desired[0], desired[1], ydd]), tol,
                                                           max_iter, qh=qh)
             iterations += it
