@@ -45,13 +45,18 @@ def tightest_radius(ax: float = AX, ay: float = AY) -> float:
     return 1.0 / float((np.abs(dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3).max())
 
 
-@lru_cache(maxsize=None)
-def robot():
-    return shapeplan.load(str(PUBLISHED / "wheeled_pendulum_gazebo.urdf"))
+#: The two-wheelers: the published-style fixture (symmetric body, the right wheel's axis reversed) and the
+#: bundled segway (its COM ahead of the axle, so it stands pitched).
+ROBOTS = {"gazebo": str(PUBLISHED / "wheeled_pendulum_gazebo.urdf"), "segway": "segway"}
 
 
 @lru_cache(maxsize=None)
-def planned(motion: str):
+def robot(name: str = "gazebo"):
+    return shapeplan.load(ROBOTS[name])
+
+
+@lru_cache(maxsize=None)
+def planned(motion: str, name: str = "gazebo"):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if motion == "figure8":
@@ -59,12 +64,12 @@ def planned(motion: str):
             trajectory = shapeplan.paper_motion("figure8", ax=AX, ay=AY, wx=w, wy=2 * w, duration=2 * math.pi / w)
         else:
             trajectory = shapeplan.paper_motion(motion)
-        return shapeplan.plan(robot(), trajectory, motion=motion)
+        return shapeplan.plan(robot(name), trajectory, motion=motion)
 
 
 @lru_cache(maxsize=None)
-def rollout(motion: str, engine: str, duration: float):
-    return shapeplan.simulate(robot(), planned(motion), duration=duration, engine=engine)
+def rollout(motion: str, engine: str, duration: float, name: str = "gazebo"):
+    return shapeplan.simulate(robot(name), planned(motion, name), duration=duration, engine=engine)
 
 
 def test_the_figure8_has_one_metre_turns_at_half_a_metre_per_second():
@@ -74,7 +79,8 @@ def test_the_figure8_has_one_metre_turns_at_half_a_metre_per_second():
     assert np.linalg.norm(sample["dy"], axis=1).max() == pytest.approx(0.5, abs=1e-3)
 
 
-def test_a_state_of_the_plan_reads_back_from_mujoco():
+@pytest.mark.parametrize("name", ROBOTS)
+def test_a_state_of_the_plan_reads_back_from_mujoco(name):
     import mujoco
 
     from shapeplan.loop.differential_controller import DifferentialController
@@ -82,8 +88,8 @@ def test_a_state_of_the_plan_reads_back_from_mujoco():
     from shapeplan.loop.mujoco.scene import build_scene
     from shapeplan.loop.mujoco.slip import SlipMeter
 
-    system = robot()
-    drive, plan = system.differential, planned("figure8")
+    system = robot(name)
+    drive, plan = system.differential, planned("figure8", name)
     scene = build_scene(system)
     data = mujoco.MjData(scene.model)
     controller = DifferentialController(system, plan)
@@ -161,3 +167,11 @@ def test_mismatch_delay_and_a_push_on_mujoco():
     assert r.max_shape_rad < 0.2 and r.max_torque < 2.0
     first = planned("figure8").sample([r.t[0]])["tau"][0]
     np.testing.assert_allclose(r.tau[:2], [first, first], atol=1e-12)  # held until the first command arrives
+
+
+def test_the_segway_on_mujoco_turns_within_five_millimetres_of_the_path():
+    r = rollout("figure8", "mujoco", 6.0, "segway")
+    assert r.balanced and r.message == "balanced throughout"
+    # measured 4.16 mm (the first seconds; 4.7 mm at most over two laps, benchmarks/mujoco_differential.md)
+    assert r.extra["cross_track_max_run_m"] < 5e-3
+    assert r.max_torque < 1.0 and r.extra["max_roll_rad"] < 1e-4

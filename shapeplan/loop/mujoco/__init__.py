@@ -6,7 +6,10 @@ MuJoCo's contact (:mod:`.free_body` writes the URDF of that body; :mod:`.scene` 
 the floor, the contact's friction and the motors); a cart keeps its rail. Every control period
 the loop (:mod:`.run`) reads MuJoCo's state into the System's coordinates (:mod:`.state`), steps
 :class:`~shapeplan.loop.controller.Controller`, and holds the inputs over the period's MuJoCo
-steps; :mod:`.slip` measures what the contact did that rolling without slip does not.
+steps; :mod:`.slip` measures what the contact did that rolling without slip does not. A
+two-wheeler's plan in the plane runs the same way in :mod:`.differential`, its state read in the
+drive's coordinates (:mod:`.differential_state`) and its path follower
+(:class:`~shapeplan.loop.differential_controller.DifferentialController`) driving each wheel's motor.
 
 ``mujoco`` is an optional dependency (``pip install 'shapeplan[mujoco]'``), imported when a run
 needs it (:func:`require_mujoco`), never at import time.
