@@ -118,7 +118,7 @@ def _csv(text: str) -> list[str]:
 
 #: The options that say which robot a command works on and how it is loaded: every command that
 #: takes a ROBOT takes all of them (tests/test_cli_contract.py walks the subcommands).
-ROBOT_OPTIONS = ("--actuated", "--spec", "--lock", "--package-dir")
+ROBOT_OPTIONS = ("--actuated", "--spec", "--lock", "--package-dir", "--planar")
 
 
 def _add_robot_options(parser: argparse.ArgumentParser, metavar: str = "ROBOT") -> None:
@@ -136,6 +136,9 @@ def _add_robot_options(parser: argparse.ArgumentParser, metavar: str = "ROBOT") 
     parser.add_argument("--package-dir", type=_package_dir, action="append", default=[], metavar="NAME=DIR",
                         help="folder of package NAME for package://NAME/... paths (meshes in --html/--view; "
                              "repeatable; ROS_PACKAGE_PATH is searched too)")
+    parser.add_argument("--planar", action="store_true",
+                        help="a two-wheeler with a motor on each wheel: model it along its heading only, the wheels "
+                             "acting as one (default: they steer, and it moves in the plane)")
 
 
 def _load(args, *, say_warnings: bool = True):
@@ -144,10 +147,18 @@ def _load(args, *, say_warnings: bool = True):
     from .model.locking import parse_lock_options
 
     system = load(args.target, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock),
-                  rolling_resistance=getattr(args, "rolling_resistance", 0.0))  # plan and simulate take it
+                  rolling_resistance=getattr(args, "rolling_resistance", 0.0),  # plan and simulate take it
+                  drive="planar" if args.planar else None)
     if say_warnings:
         _say_warnings(system)
     return system
+
+
+def _input_units(system, record) -> list[str]:
+    """The unit of each input of a plan or rollout: the System's, or a two-wheeler's two wheel torques in the plane."""
+    if record.extra.get("drive") == "differential":
+        return ["N·m", "N·m"]
+    return system.input_units
 
 
 def _say_warnings(system) -> None:
@@ -291,7 +302,9 @@ def _add_delay_option(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_robustness_parser(sub) -> None:
-    from .loop.robustness import MISMATCH, MOTIONS, NOISE_MAX, PUSH_MAX, PUSH_MIN_FRACTION, SUCCESS_ERROR_M, TRIAL_TIMEOUT_S
+    from .loop.robustness import (CROSS_TRACK_TOLERANCE_M, LAPS, MISMATCH, MOTIONS, NOISE_MAX, PUSH_MAX,
+                                  PUSH_MIN_FRACTION, STUDY_MOTIONS, SUCCESS_ERROR_M, TRIAL_TIMEOUT_S,
+                                  TWO_WHEELER_MOTIONS)
 
     study = sub.add_parser(
         "robustness", help="Monte Carlo study of the closed loop under model error, noise and pushes",
@@ -303,8 +316,10 @@ def _add_robustness_parser(sub) -> None:
                     "(fell, missed, or has no result) or planning failed, 2 on bad input.")
     _add_robot_options(study)
     study.add_argument("--motion", action="append", metavar="M",
-                       help=f"paper motion to run, repeatable: {', '.join(MOTIONS)} (default all; trial i runs motion "
-                            "i mod their number)")
+                       help=f"motion to run, repeatable: a paper motion ({', '.join(MOTIONS)}) or "
+                            + ", ".join(f"{name} ({what})" for name, (_, what) in STUDY_MOTIONS.items())
+                            + f"; default all the paper motions, and {', '.join(TWO_WHEELER_MOTIONS)} for a "
+                            "two-wheeler that steers; trial i runs motion i mod their number")
     _add_method_option(study)
     study.add_argument("--plan", metavar="FILE", dest="plan_file",
                        help="run every trial on this saved plan (a `plan --out` file, checked against ROBOT) instead "
@@ -321,8 +336,14 @@ def _add_robustness_parser(sub) -> None:
                        help=f"push impulse uniform in [{PUSH_MIN_FRACTION:g} V, V] x total mass [m/s x kg = N s] "
                             f"(default {PUSH_MAX:g}; 0: no push)")
     study.add_argument("--duration", type=float, metavar="S",
-                       help="simulated time of each trial [s] (default: two laps of a periodic motion, else the whole "
-                            "plan)")
+                       help="simulated time of each trial [s] (default: --laps laps of a periodic motion, else the "
+                            "whole plan)")
+    study.add_argument("--laps", type=int, default=LAPS, metavar="N",
+                       help=f"laps of a periodic motion in each trial, without --duration (default {LAPS})")
+    study.add_argument("--cross-track-tolerance", type=float, default=CROSS_TRACK_TOLERANCE_M, metavar="M",
+                       help="a two-wheeler that steers: the summary also counts the trials that stay balanced with "
+                            "the largest distance from the path over the judged window at most M [m] (default "
+                            f"{CROSS_TRACK_TOLERANCE_M:g})")
     study.add_argument("--workers", type=int, metavar="K", help="worker processes on this machine (default: usable cores)")
     study.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                        help="run the trials on this Dask scheduler's workers instead (pip install 'shapeplan[dask]')")
@@ -460,7 +481,7 @@ def _cmd_plan(args) -> int:
     _write_outputs(args, system, result, "plot_plan")
     if args.table:
         result.write_table(args.table, args.table_dt, system)
-    units = system.input_units
+    units = _input_units(system, result)
     s = {**result.summary(), "torque_units": units}
     if args.json:
         print(json.dumps(s))
@@ -542,7 +563,7 @@ def _cmd_simulate(args) -> int:
     except (PropertyError, PlanningError, np.linalg.LinAlgError) as exc:  # LinAlgError: the plant's state broke
         return _failure(args, system, exc, "balanced")
     _write_outputs(args, system, rollout, "plot_rollout")
-    units = system.input_units
+    units = _input_units(system, rollout)
     s = {**rollout.summary(), "torque_units": units}
     if args.engine == "mujoco":
         s.update(_mujoco_summary(rollout))
@@ -562,8 +583,12 @@ def _cmd_simulate(args) -> int:
               f"{_q(s['max_torque'], _torque_unit(units))}; simulation loop {s['sim_wall_s']:.2f} s")
         if s["delay_s"]:
             print(f"  every input reached the actuators {_q(1e3 * s['delay_s'], 'ms')} after it was computed")
-        for name, unit, limit, busy, peak in zip(system.coordinates.actuators, units, s["torque_limit"],
-                                                 s["saturated_s"], s["peak_demand"]):
+        if s.get("drive") == "differential":
+            print(f"  cross-track RMS {_q(s['cross_track_rmse_m'], 'm')}, max {_q(s['cross_track_max_m'], 'm')}, "
+                  f"heading RMS {_q(np.degrees(s['heading_rmse_rad']), 'deg')} over the {s['tail_window']}")
+        names = system.differential.input_names if s.get("drive") == "differential" else system.coordinates.actuators
+        for name, unit, limit, busy, peak in zip(names, units, s["torque_limit"], s["saturated_s"],
+                                                 s["peak_demand"]):
             rating = "no limit" if limit is None else f"limit {_q(limit, unit)}, saturated {_q(busy, 's')}"
             print(f"  input {name}: {rating}, peak demand {_q(peak, unit)}")
         if args.engine == "mujoco":
@@ -613,13 +638,14 @@ def _cmd_robustness(args) -> int:
 
     from .errors import PlanningError, PropertyError
     from .model.locking import parse_lock_options
-    from .loop.robustness import MOTIONS, ProgressBar, Study, loaded, run_study, summarize, summary_lines
+    from .loop.robustness import ProgressBar, Study, loaded, run_study, summarize, summary_lines
     from .view.study_plots import plot_study
 
-    study = Study(args.target, trials=args.trials, seed=args.seed, motions=tuple(args.motion or MOTIONS),
+    study = Study(args.target, trials=args.trials, seed=args.seed, motions=tuple(args.motion) if args.motion else None,
                   mismatch=args.mismatch, noise=args.noise, push_max=args.push_max, duration=args.duration,
                   method=args.method, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock),
-                  plan=args.plan_file, tolerance=args.tolerance, delay=args.delay)
+                  plan=args.plan_file, tolerance=args.tolerance, delay=args.delay, laps=args.laps,
+                  cross_track_tolerance=args.cross_track_tolerance)
     _refuse_overwrite([args.plot], args.force)
     system = loaded(study.source)  # the study's own System: loaded once, its warnings said once
     _say_warnings(system)
@@ -640,7 +666,7 @@ def _cmd_robustness(args) -> int:
     finally:
         with contextlib.suppress(ValueError):
             signal.signal(signal.SIGTERM, stop)
-    summary = summarize(records)
+    summary = summarize(records, study.cross_track_tolerance)
     if args.plot:
         from .view.plots import save_figure
 

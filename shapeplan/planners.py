@@ -95,7 +95,8 @@ def solver_of(planner: Planner) -> Callable:
 
 
 register_planner(Planner(
-    "exact", BASE_PROPERTIES + ("hyperbolic",), "shapeplan.planning.planner:solve_exact",
+    "exact", BASE_PROPERTIES + ("hyperbolic", "plane_symmetry", "pitch_hyperbolic"),
+    "shapeplan.planning.planner:solve_exact",
     summary="stable inversion of the output-form constraint: exact tracking, pre- and post-actuation"))
 register_planner(Planner(
     "paper", BASE_PROPERTIES, "shapeplan.planning.planner:solve_paper", options={"maps": ("tied", ("tied", "free"))},

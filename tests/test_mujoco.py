@@ -31,7 +31,7 @@ ROBOTS = shapeplan.bundled_robots()
 #: Every robot MuJoCo compiles here: the bundled ones and the free-root files written as published.
 TARGETS = {**{name: (name, {}) for name in ROBOTS},
            "ballbot_pybullet": (str(PUBLISHED / "ballbot_pybullet.urdf"), {"actuated": ["ball_joint"]}),
-           "wheeled_pendulum_gazebo": (str(PUBLISHED / "wheeled_pendulum_gazebo.urdf"), {})}
+           "wheeled_pendulum_gazebo": (str(PUBLISHED / "wheeled_pendulum_gazebo.urdf"), {"drive": "planar"})}
 needs_mujoco = pytest.mark.skipif(importlib.util.find_spec("mujoco") is None,
                                   reason="mujoco is not installed (pip install 'shapeplan[mujoco]')")
 
@@ -283,6 +283,7 @@ SHORT_RUNS = {
     "wheeled_pendulum": ("line", {"duration": 4.0}, None, 2e-4),
     "cartpole": ("line", {"duration": 3.0}, None, 2e-4),
     "cartpole3d": ("circle", {}, 3.0, 2e-4),
+    "segway": ("line", {"duration": 4.0}, None, 5e-4),  # steering in the plane: tests/test_mujoco_differential.py
 }
 
 

@@ -10,7 +10,7 @@ import pytest
 
 import shapeplan
 from shapeplan.errors import ModelError
-from shapeplan.properties import PROPERTY_IDS
+from shapeplan.properties import PROPERTY_IDS, applicable_properties
 from conftest import ERD_ROBOTS, ERD_URDFS, REPO
 
 
@@ -41,8 +41,9 @@ def cartpole(tmp_path, slide="1 0 0", hinge="0 1 0", com="0.5", name="testcart.u
 
 @pytest.mark.parametrize("name", shapeplan.bundled_robots())
 def test_every_bundled_robot_passes_every_property(name):
-    report = shapeplan.check(shapeplan.load(name))
-    assert [p.id for p in report.properties] == list(PROPERTY_IDS)
+    system = shapeplan.load(name)
+    report = shapeplan.check(system)
+    assert [p.id for p in report.properties] == list(applicable_properties(system))
     assert report.holds, report.table()
     assert all(p.reason == "" for p in report.properties)
 
@@ -82,9 +83,11 @@ def test_verdicts_decide_what_is_asked_and_what_it_uses_once():
 
     system = shapeplan.load("ballbot")
     decided = _NEIGHBOURHOODS[system].results
-    assert set(decided) == set(required_properties("paper")) | {"ix", "hyperbolic"}  # hyperbolic uses ix
+    # (the two-wheeler's properties do not apply to a ballbot: neither decided nor reported)
+    applies = set(applicable_properties(system))
+    assert set(decided) == (set(required_properties("paper")) | {"ix", "hyperbolic"}) & applies  # hyperbolic uses ix
     paper = property_verdicts(system, required_properties("paper"))
-    assert list(paper) == list(required_properties("paper"))
+    assert list(paper) == [pid for pid in required_properties("paper") if pid in applies]
     assert paper["viii"] is decided["viii"]  # cached by the loader, not decided again
     exact = property_verdicts(system, ["hyperbolic"])
     reference = shapeplan.check(system)
@@ -206,7 +209,7 @@ def test_cli_check_ballbot_json():
     assert set(data) == {"robot", "holds", "external", "shape", "properties", "model"}
     assert data["model"]["root"] == "world" and data["model"]["ground"] is None
     assert data["holds"] is True and data["external"] == ["ball_x", "ball_y"]
-    assert [p["id"] for p in data["properties"]] == list(PROPERTY_IDS)
+    assert [p["id"] for p in data["properties"]] == list(applicable_properties(shapeplan.load("ballbot")))
     for p in data["properties"]:
         assert set(p) == {"id", "holds", "evidence", "reason", "needed_by"} and "tolerance" in p["evidence"]
 
@@ -220,7 +223,7 @@ def test_cli_check_exit_1_for_valid_model_of_another_class():
 def test_cli_robots_lists_bundled():
     result = run_cli("robots")
     assert result.returncode == 0
-    assert result.stdout.split() == ["ballbot", "cartpole", "cartpole3d", "wheeled_pendulum"]
+    assert result.stdout.split() == ["ballbot", "cartpole", "cartpole3d", "segway", "wheeled_pendulum"]
 
 
 def test_cli_plan_json_and_refuses_overwrite(tmp_path):

@@ -12,7 +12,8 @@ import pytest
 import shapeplan
 from shapeplan.cli import main
 from shapeplan.model.output_form import linearize
-from shapeplan.properties import PLANNER_PROPERTIES, PROPERTY_IDS, REGISTRY, check, required_properties
+from shapeplan.properties import (PLANNER_PROPERTIES, PROPERTY_IDS, REGISTRY, applicable_properties, check,
+                                  required_properties)
 from shapeplan.planning.trajectories import paper_motion
 from conftest import FIXTURES
 from test_properties import cartpole
@@ -38,14 +39,15 @@ def test_registry_entries_are_complete():
         assert doc and len(doc) > 20, f"property {pid} has no docstring"
         assert set(prop.needed_by) <= {"exact", "paper"}, pid
     assert PLANNER_PROPERTIES == PROPERTY_IDS[:9]
-    assert required_properties("exact") == PLANNER_PROPERTIES + ("hyperbolic",)
+    assert required_properties("exact") == PLANNER_PROPERTIES + ("hyperbolic", "plane_symmetry", "pitch_hyperbolic")
     assert required_properties("paper") == PLANNER_PROPERTIES
 
 
 @pytest.mark.parametrize("name", shapeplan.bundled_robots())
 def test_every_registered_property_gives_evidence(bundled, name):
-    report = check(bundled(name))
-    assert [p.id for p in report.properties] == list(PROPERTY_IDS)
+    system = bundled(name)
+    report = check(system)
+    assert [p.id for p in report.properties] == list(applicable_properties(system))
     for p in report.properties:
         assert p.holds and p.reason == "", (name, p.id, p.reason)
         assert p.evidence["headline"] in p.evidence, (name, p.id)

@@ -35,7 +35,7 @@ TWO_WHEELER = FIXTURES / "wheeled_pendulum_gazebo.urdf"
 #: bundled robot, its published twin, load options
 TWINS = [
     ("ballbot", BALLBOT, {"actuated": ["ball_joint"]}),
-    ("wheeled_pendulum", TWO_WHEELER, {}),
+    ("wheeled_pendulum", TWO_WHEELER, {"drive": "planar"}),  # the bundled one lumps its wheels: along the heading
     ("cartpole", FIXTURES / "cartpole_drake.urdf", {}),
     ("cartpole3d", FIXTURES / "cartpole3d_pybullet.urdf", {}),
 ]
@@ -107,7 +107,7 @@ def test_twin_plans_like_the_bundled(twins):
 
 
 def test_free_root_is_reported_with_its_ground_model():
-    wheels = shapeplan.load(TWO_WHEELER)
+    wheels = shapeplan.load(TWO_WHEELER, drive="planar")
     info = wheels.model_info
     assert info.root == "floating"
     assert (info.ground.kind, info.ground.radius_m) == ("wheel", 0.08)
@@ -123,7 +123,8 @@ def test_check_json_and_table_carry_the_model(capsys):
     assert main(["check", str(TWO_WHEELER), "--json"]) == 0
     model = json.loads(capsys.readouterr().out)["model"]
     assert model["root"] == "floating"
-    assert model["ground"] == {"link": "left_wheel", "kind": "wheel", "radius_m": 0.08,
+    assert model["ground"] == {"link": "left_wheel", "kind": "wheel", "radius_m": 0.08, "drive": "differential",
+                               "track_m": 0.36,
                                "source": "collision cylinders of links 'left_wheel', 'right_wheel'",
                                "links": ["left_wheel", "right_wheel"]}
     assert main(["check", "cartpole", "--json"]) == 0
@@ -555,7 +556,7 @@ def test_wheel_joint_frames_turned_as_turtlebot_files_do(tmp_path):
 
 def test_cli_plans_and_plays_a_free_root(tmp_path, capsys):
     ref = [main(["plan", "wheeled_pendulum", "line", "--json"]), json.loads(capsys.readouterr().out)]
-    assert main(["plan", str(TWO_WHEELER), "line", "--json", "--html", str(tmp_path / "w.html")]) == 0
+    assert main(["plan", str(TWO_WHEELER), "line", "--planar", "--json", "--html", str(tmp_path / "w.html")]) == 0
     out = json.loads(capsys.readouterr().out)
     assert ref[0] == 0 and out["success"] and abs(out["rmse_m"] - ref[1]["rmse_m"]) <= 1e-9
     assert (tmp_path / "w.html").stat().st_size > 100_000  # the self-contained meshcat playback

@@ -80,7 +80,7 @@ def test_the_split_ignores_what_rounding_leaves_and_says_what_was_read_as_exact(
     text = text.replace('<origin xyz="0 0 0" rpy="1.5708 0 0"/>', '<origin xyz="0 0 0" rpy="0 0 0"/>')
     path = tmp_path / "cad.urdf"
     path.write_text(text)
-    system = shapeplan.load(path)
+    system = shapeplan.load(path, drive="planar")  # the twin of the bundled one, whose wheels act as one
     [said] = [w for w in system.model_info.warnings if "multiple of pi/2" in w]
     assert said.startswith("2 angle(s) within 0.002 rad of a multiple of pi/2") and "3.7e-06 rad" in said
     assert shapeplan.check(system).holds
@@ -99,7 +99,7 @@ def test_solidworks_wheel_legged_robot_locks_its_legs_from_one_message(capsys):
     assert lock == LEGS
     assert main(["check", str(SOLIDWORKS), "--lock", lock]) == 0
     capsys.readouterr()
-    assert main(["plan", str(SOLIDWORKS), "line", "--lock", lock, "--json"]) == 0
+    assert main(["plan", str(SOLIDWORKS), "line", "--lock", lock, "--planar", "--json"]) == 0
     import json
 
     result = json.loads(capsys.readouterr().out)

@@ -24,7 +24,7 @@ ROBOTS = shapeplan.bundled_robots()
 
 @lru_cache(maxsize=None)
 def system(name):
-    return shapeplan.load(name)
+    return shapeplan.load(name, drive="planar")  # a two-wheeler along its heading: tests/test_differential.py steers it
 
 
 @lru_cache(maxsize=None)

@@ -79,12 +79,6 @@ class DifferentialPlant:
         return out
 
 
-def wheel_angles(drive, X: np.ndarray) -> np.ndarray:
-    """The wheel joints' angles (N, 2) [rad] of states (N, 8), from the arc length, heading and pitch."""
-    r = drive.radius
-    return np.column_stack([w.sign * ((X[:, 4] - w.offset_m * X[:, 2]) / r - X[:, 3]) for w in drive.wheels])
-
-
 def simulate_differential(system, plan, *, start: str, duration: float, control_period: float, limits,
                           noise: float, pushes: list, errors, seed: int, fall_lean: float, max_compensation: float,
                           delay: float, observer: bool = True) -> tuple:

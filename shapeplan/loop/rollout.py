@@ -39,6 +39,10 @@ def fallen(x: np.ndarray, n_x: int, fall_lean: float) -> str | None:
     return "lean" if lean > fall_lean else None
 
 
+#: What a two-wheeler's run in the plane adds to :meth:`Rollout.summary` (errors over the judged window).
+PLANE_SUMMARY = ("drive", "cross_track_rmse_m", "cross_track_max_m", "heading_rmse_rad", "along_track_rmse_m",
+                 "along_track_max_m", "max_yaw_rate_rad_s")
+
 _ARRAYS = ("t", "q", "dq", "tau", "y", "y_desired", "error", "torque_limit", "saturated_s", "peak_demand")
 
 
@@ -152,6 +156,7 @@ class Rollout:
             "saturated_s": [float(x) for x in self.saturated_s], "peak_demand": [float(x) for x in self.peak_demand],
             "tail_lean_amplitude_rad": self.tail_lean_amplitude_rad,
             "tail_output_amplitude_m": self.tail_output_amplitude_m, "delay_s": self.delay_s,
+            **{key: self.extra[key] for key in PLANE_SUMMARY if key in self.extra},
         }
 
     def save(self, path: str | os.PathLike) -> Path:

@@ -105,6 +105,7 @@ class DifferentialDrive:
         self.B_nu = G0.T @ self._S
         n = np.linalg.svd(self.B_nu.T)[2][-1]
         self.unactuated = n / n[2]
+        self._B_pinv_t = np.ascontiguousarray(np.linalg.pinv(self.B_nu).T)
         # one configuration at a time (a plant's and a controller's step): Pinocchio's own calls, no batching
         self._G0 = np.ascontiguousarray(G0)
         self._G0t = np.ascontiguousarray(G0.T)
@@ -153,6 +154,14 @@ class DifferentialDrive:
         for w, angle in zip(self.wheels, wheel_angles):
             u[i[w.joint]] = angle
         return self._reference.chart.single(u)
+
+    def wheel_angles(self, sigma, psi, theta) -> np.ndarray:
+        """The wheel joints' angles [rad], (N, 2) (left, right), after driving the arc length ``sigma`` [m] to
+        heading ``psi`` and pitch ``theta`` [rad] (each (N,)) from all zero: ``σ_j ((σ − d_j ψ) / r − θ)``, the
+        rolling constraint integrated (it is integrable along any motion, as ``σ`` and ``ψ`` are)."""
+        sigma, psi, theta = (np.atleast_1d(np.asarray(a, float)) for a in (sigma, psi, theta))
+        r = self.radius
+        return np.column_stack([w.sign * ((sigma - w.offset_m * psi) / r - theta) for w in self.wheels])
 
     def joint_velocities(self, psi: float, nu: np.ndarray) -> np.ndarray:
         """Pinocchio's joint velocities (nv,) of ``ν`` (3,) at world heading ``psi`` [rad]."""
@@ -215,7 +224,7 @@ class DifferentialDrive:
 
     def torques(self, generalized: np.ndarray) -> np.ndarray:
         """Wheel torques (N, 2) [N m] that give the generalized forces (N, 3) (exact on the range of ``B_ν``)."""
-        return np.linalg.lstsq(self.B_nu, np.atleast_2d(generalized).T, rcond=None)[0].T
+        return np.atleast_2d(generalized) @ self._B_pinv_t
 
     def scaled(self, *, mass: float = 1.0, inertia: float = 1.0, com: float = 1.0) -> "DifferentialDrive":
         """The same robot with every body's mass, rotational inertia and COM offset scaled (a plant's mismatch)."""

@@ -48,9 +48,7 @@ def arc_length(t: np.ndarray, s: np.ndarray) -> np.ndarray:
 def wheel_angles(drive, poses: np.ndarray) -> np.ndarray:
     """The wheel joints' angles [rad], (N, 2) (left, right), of ``poses`` (N, 5) (module docstring)."""
     poses = np.asarray(poses, float)
-    r = drive.radius
-    return np.column_stack([w.sign * ((poses[:, 4] - w.offset_m * poses[:, 2]) / r - poses[:, 3])
-                            for w in drive.wheels])
+    return drive.wheel_angles(poses[:, 4], poses[:, 2], poses[:, 3])
 
 
 def plan_poses(y_desired: np.ndarray, q_x: np.ndarray, q_s: np.ndarray) -> np.ndarray:

@@ -33,11 +33,13 @@ from ..errors import PlanningError
 from ..model.differential import DifferentialDrive
 from .heading import path_kinematics
 from .integration import integrate_twice
-from .inversion import EPSILON, next_fast_len, remaining_error
+from .inversion import EPSILON, next_fast_len
 from .shape_plan import PlanStatus, ShapePlan
 
 __all__ = ["plan_differential", "pitch_linearization"]
 
+#: Largest sample period [s] of the coarse grid the pitch is first solved on.
+COARSE_STEP = 0.1
 #: A turn in place takes this long [s] and ends this long [s] before the motion starts.
 TURN_TIME, TURN_LEAD = 2.0, 0.5
 
@@ -54,59 +56,104 @@ def pitch_linearization(drive: DifferentialDrive, step: float = 1e-6) -> tuple[f
     return a0, g0, math.sqrt(-g0 / a0)
 
 
-class _Window:
-    """The time grid the pitch is solved on: one period, or the motion with pre- and post-actuation."""
+class _Spectral:
+    """Spectral derivatives on a periodic grid of ``N`` samples over ``length`` [s]."""
 
-    def __init__(self, trajectory, dt: float, rate: float, turn: float):
-        if trajectory.periodic:
-            self.length = float(trajectory.period)
-            self.N = max(16, int(round(self.length / dt)))
-            self.start, self.pre = 0.0, 0.0
-        else:
-            self.pre = float(np.log(1.0 / EPSILON) / rate) + turn  # the pitch's answer to a turn has decayed too
-            span = trajectory.duration + 2 * self.pre
-            self.N = next_fast_len(max(16, int(np.ceil(span / dt))))
-            self.length = self.N * dt
-            self.start = -self.pre
-        self.t = self.start + np.arange(self.N) * (self.length / self.N)
-        w = 2 * np.pi * sfft.rfftfreq(self.N, d=self.length / self.N)
+    def __init__(self, N: int, length: float):
+        self.N = N
+        w = 2 * np.pi * sfft.rfftfreq(N, d=length / N)
         self.iw, self.w2 = 1j * w, w**2
-        if self.N % 2 == 0:
-            self.iw[-1] = 0.0
+        if N % 2 == 0:
+            self.iw[-1] = 0.0  # the Nyquist mode has no well-defined odd derivative
 
     def derivatives(self, spectrum: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return (sfft.irfft(spectrum, n=self.N), sfft.irfft(self.iw * spectrum, n=self.N),
                 sfft.irfft(-self.w2 * spectrum, n=self.N))
 
 
+class _Window(_Spectral):
+    """The time grid the pitch is solved on: one period, or the motion with pre- and post-actuation.
+
+    ``N = stride × N_c``: the chord iterations run on every ``stride``-th sample first (the
+    coarse grid, :data:`COARSE_STEP` apart or the zero dynamics' time scale), then on all of them.
+    """
+
+    def __init__(self, trajectory, dt: float, rate: float, turn: float):
+        target = max(1, int(min(COARSE_STEP, 0.6 / rate) / dt))
+        if trajectory.periodic:
+            length = float(trajectory.period)
+            N = max(16, int(round(length / dt)))
+            self.stride = max(c for c in range(1, target + 1) if N % c == 0)
+            self.start, self.pre = 0.0, 0.0
+        else:
+            self.pre = float(np.log(1.0 / EPSILON) / rate) + turn  # the pitch's answer to a turn has decayed too
+            span = trajectory.duration + 2 * self.pre
+            self.stride = target
+            N = target * next_fast_len(max(16, int(np.ceil(span / (target * dt)))))
+            length = N * dt
+            self.start = -self.pre
+        super().__init__(N, length)
+        self.length = length
+        self.t = self.start + np.arange(N) * (length / N)
+        self.coarse = _Spectral(N // self.stride, length)
+
+
 def _rest_at(trajectory, t: float) -> bool:
     return bool(np.abs(trajectory.derivatives(np.array([t]))[1:]).max() < 1e-12)
 
 
-def _solve_pitch(drive: DifferentialDrive, window: _Window, kin, a0: float, g0: float, tol: float, max_iter: int):
-    """Chord iterations for ``θ`` on the window; returns ``(θ, θ̇, θ̈, iterations, converged, remaining)``."""
+def _chord(drive: DifferentialDrive, grid: _Spectral, kin: tuple, spectrum: np.ndarray, a0: float, g0: float,
+           tol: float, max_iter: int):
+    """Chord iterations ``θ ← θ − (−ω² a0 + g0)⁻¹ r(θ)`` on one grid, each one batched RNEA pass.
+
+    ``kin`` is ``(s, ṡ, ω, ω̇)`` on the grid's samples. Stops at the first iterate whose next update
+    is within ``tol`` and returns it unchanged with the generalized forces ``E`` (N, 3) evaluated
+    there, so that the torques need no further pass: ``(spectrum, forces, iterations, remaining)``,
+    ``remaining`` the size of the update not applied [rad].
+    """
     n = drive.unactuated
-    inverse_op = 1.0 / (-window.w2 * a0 + g0)
-    spectrum = np.zeros(window.N // 2 + 1, complex)
-    nu = np.column_stack([kin.s, kin.omega, np.zeros(window.N)])
-    dnu = np.column_stack([kin.ds, kin.domega, np.zeros(window.N)])
+    inverse_op = 1.0 / (-grid.w2 * a0 + g0)
+    s, ds, omega, domega = kin
+    nu = np.column_stack([s, omega, np.zeros(grid.N)])
+    dnu = np.column_stack([ds, domega, np.zeros(grid.N)])
     update, remaining, k = np.inf, np.inf, 0
     while k < max_iter:
         k += 1
-        q, dq, ddq = window.derivatives(spectrum)
+        q, dq, ddq = grid.derivatives(spectrum)
         nu[:, 2], dnu[:, 2] = dq, ddq
-        residual = drive.inverse(drive.theta_eq + q, nu, dnu) @ n
-        delta = inverse_op * sfft.rfft(residual)
-        spectrum = spectrum - delta
-        previous, update = update, float(np.abs(sfft.irfft(delta, n=window.N)).max())
+        forces = drive.inverse(drive.theta_eq + q, nu, dnu)
+        delta = inverse_op * sfft.rfft(forces @ n)
+        update = float(np.abs(sfft.irfft(delta, n=grid.N)).max())
         if not np.isfinite(update) or update > 10.0:
             raise PlanningError(f"stable inversion of the pitch diverged (update {update:.3g} rad at iteration {k}): "
                                 "the path asks for more lean than the robot can give; slow it down or widen its turns")
-        remaining = remaining_error(update, previous) if k > 1 else update
+        remaining = update
         if remaining <= tol:
             break
+        spectrum = spectrum - delta
+    return spectrum, forces, k, remaining
+
+
+def _solve_pitch(drive: DifferentialDrive, window: _Window, kin, a0: float, g0: float, tol: float, max_iter: int):
+    """The pitch on the window, coarse grid first: ``(θ, θ̇, θ̈, E, iterations, converged, remaining)``.
+
+    The coarse solution's spectrum, extended by zeros, starts the chord iterations on the fine
+    grid, which then only add what the coarse grid could not represent (a path's forcing is
+    smooth: an iteration or two).
+    """
+    c = window.stride
+    columns = (kin.s, kin.ds, kin.omega, kin.domega)
+    spectrum = np.zeros(window.N // 2 + 1, complex)
+    iterations = 0
+    if c > 1:
+        coarse, _, k, _ = _chord(drive, window.coarse, tuple(x[::c] for x in columns),
+                              np.zeros(window.coarse.N // 2 + 1, complex), a0, g0, tol, max_iter)
+        band = window.coarse.N // 2 if window.coarse.N % 2 == 0 else window.coarse.N // 2 + 1
+        spectrum[:band] = coarse[:band] * c
+        iterations += k
+    spectrum, forces, k, remaining = _chord(drive, window, columns, spectrum, a0, g0, tol, max_iter)
     q, dq, ddq = window.derivatives(spectrum)
-    return drive.theta_eq + q, dq, ddq, k, remaining <= tol, remaining
+    return drive.theta_eq + q, dq, ddq, forces, iterations + k, remaining <= tol, remaining
 
 
 def plan_differential(system, trajectory, dt: float = 0.01, *, initial_heading: float | None = None,
@@ -145,10 +192,8 @@ def plan_differential(system, trajectory, dt: float = 0.01, *, initial_heading: 
     kin = path_kinematics(trajectory, t, rest_start=None if periodic else 0.0,
                           rest_end=None if periodic else trajectory.duration,
                           initial_heading=initial_heading if turning else None, turn=turning)
-    theta, dtheta, ddtheta, iterations, converged, remaining = _solve_pitch(drive, window, kin, a0, g0, tol, max_iter)
-    nu = np.column_stack([kin.s, kin.omega, dtheta])
-    dnu = np.column_stack([kin.ds, kin.domega, ddtheta])
-    forces = drive.inverse(theta, nu, dnu)
+    theta, dtheta, ddtheta, forces, iterations, converged, remaining = _solve_pitch(drive, window, kin, a0, g0, tol,
+                                                                                     max_iter)
     tau = drive.torques(forces)
     desired = trajectory.derivatives(t, 2)
     if periodic:  # one period solved, repeated over the motion's laps
@@ -164,7 +209,7 @@ def plan_differential(system, trajectory, dt: float = 0.01, *, initial_heading: 
         desired = desired[:, idx]
         psi = kin.psi[idx]
     columns = dict(theta=theta[idx], dtheta=dtheta[idx], ddtheta=ddtheta[idx], s=kin.s[idx], ds=kin.ds[idx],
-                   omega=kin.omega[idx], domega=kin.domega[idx], tau=tau[idx], psi=psi)
+                   omega=kin.omega[idx], domega=kin.domega[idx], tau=tau[idx], psi=psi, forces=forces[idx])
     y_planned, realised = _through_dynamics(drive, t_out, columns, desired)
     err = np.linalg.norm(y_planned - desired[0], axis=1)
     arc = integrate_twice(t_out, columns["ds"][:, None], np.zeros(1), columns["s"][:1])[0][:, 0]
@@ -195,18 +240,25 @@ def plan_differential(system, trajectory, dt: float = 0.01, *, initial_heading: 
 def _through_dynamics(drive: DifferentialDrive, t: np.ndarray, c: dict, desired: np.ndarray):
     """The axle midpoint's path that the planned torques and pitch give through the forward dynamics.
 
-    ``ν̇ = M_ν⁻¹ (B_ν τ − b)`` at every sample of the plan. Its forward and yaw accelerations
-    differ from the plan's by what the inversion left; those differences are integrated
-    (quintic spline, from the plan's initial state) onto the plan's own speed, yaw rate and
-    heading, which are analytic (so the quadrature's error scales with the differences, not with
-    the path). The position follows the same way: ``ẍ = ṡ cos ψ − s ω sin ψ`` (and ``ÿ``) of the
-    realised motion, less the path's own acceleration, integrated twice onto the path. Returns
-    the positions (N, 2) and the largest heading difference [rad] from the plan's.
+    ``ν̇ = M_ν⁻¹ (B_ν τ − b)`` at every sample. With ``τ = B_ν⁺ E`` (``E = M_ν ν̇_plan + b``, the
+    plan's generalized forces, ``c["forces"]``) this is ``ν̇_plan − M_ν⁻¹ m (m·E) / |m|²``, ``m``
+    the unactuated direction: the plan's accelerations less what the pitch inversion left in the
+    row the motors cannot push. ``M_ν`` multiplies only that tiny residual, so it is taken on
+    every 8th sample and interpolated. The differences from the plan's forward and yaw
+    accelerations are integrated (quintic spline, from the plan's initial state) onto the plan's
+    own speed, yaw rate and heading, which are analytic, so that the quadrature's error scales
+    with the differences, not with the path; the position follows the same way: the realised
+    ``ẍ = ṡ cos ψ − s ω sin ψ`` (and ``ÿ``), less the path's own acceleration, integrated twice
+    onto the path. Returns the positions (N, 2) and the largest heading difference [rad].
     """
-    nu = np.column_stack([c["s"], c["omega"], c["dtheta"]])
-    masses = drive.masses(c["theta"])
-    bias = drive.inverse(c["theta"], nu, np.zeros_like(nu))
-    dnu = np.linalg.solve(masses, (c["tau"] @ drive.B_nu.T - bias)[..., None])[..., 0]
+    m = drive.unactuated
+    stride = 8
+    few = drive.masses(c["theta"][::stride])
+    M = np.stack([np.stack([np.interp(t, t[::stride], few[:, i, j]) for j in range(3)], axis=-1)
+                  for i in range(3)], axis=-2)
+    left = c["forces"] @ m / (m @ m)
+    dnu = np.column_stack([c["ds"], c["domega"], c["ddtheta"]]) - \
+        np.linalg.solve(M, m[None, :, None] * left[:, None, None])[..., 0]
     zero = np.zeros(1)
     dpsi, domega = integrate_twice(t, (dnu[:, 1] - c["domega"])[:, None], zero, zero)
     ds = integrate_twice(t, (dnu[:, 0] - c["ds"])[:, None], zero, zero)[1][:, 0]

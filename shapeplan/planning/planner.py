@@ -366,11 +366,15 @@ def _plan_in_plane(system: System, trajectory: Trajectory, method: str, dt: floa
     from .differential_planner import plan_differential
 
     if method != "exact":
-        raise PropertyError(
-            f"the {method} planner does not apply to a two-wheeler that steers: its maps take the shape as a constant "
-            "linear function of the output's acceleration in the world frame, but a two-wheeler's pitch answers the "
-            "acceleration along its heading, which turns with the path (and the yaw rate); plan with the exact "
-            "planner, or load the robot with drive='planar' to plan along its heading alone", property_id="paper_maps")
+        from ..properties.plane import paper_method_reason
+
+        reason = paper_method_reason(system)
+        raise PropertyError(f"the {method} planner does not apply to a two-wheeler that steers: {reason}; or load the "
+                            "robot with drive='planar' to plan along its heading alone", reason=reason)
+    for pid, verdict in property_verdicts(system, ("plane_symmetry", "pitch_hyperbolic")).items():
+        if not verdict.holds:
+            raise PropertyError(f"property {pid} ({verdict.title}) fails: {verdict.reason}", property_id=pid,
+                                reason=verdict.reason)
     unknown = sorted(set(options) - {"initial_heading"})
     if unknown:
         raise InputError(f"the exact planner of a two-wheeler takes no option {unknown[0]!r} (its options: "

@@ -9,10 +9,10 @@ May import: :mod:`shapeplan.model` and the shared modules at the top (:mod:`shap
 above it (planning, loop, view, cli).
 """
 
-from .check import check, property_report, property_verdicts, required_properties
+from .check import applicable_properties, check, property_report, property_verdicts, required_properties
 from .definitions import PLANNER_PROPERTIES, PROPERTY_IDS, PROPERTY_TITLES
 from .registry import REGISTRY, PropertyResult, register
 from .report import PropertyReport
 
-__all__ = ["PLANNER_PROPERTIES", "PROPERTY_IDS", "PROPERTY_TITLES", "REGISTRY", "PropertyReport", "PropertyResult",
+__all__ = ["applicable_properties", "PLANNER_PROPERTIES", "PROPERTY_IDS", "PROPERTY_TITLES", "REGISTRY", "PropertyReport", "PropertyResult",
            "check", "property_report", "property_verdicts", "register", "required_properties"]

@@ -19,7 +19,13 @@ from .definitions import PROPERTY_IDS
 from .registry import REGISTRY, Neighbourhood, PropertyResult
 from .report import PropertyReport
 
-__all__ = ["check", "property_report", "property_verdicts", "required_properties"]
+__all__ = ["applicable_properties", "check", "property_report", "property_verdicts", "required_properties"]
+
+
+def applicable_properties(system: System) -> tuple[str, ...]:
+    """The ids of the properties that apply to ``system``, in registry order (a two-wheeler that steers has
+    three more: :mod:`shapeplan.properties.plane`)."""
+    return tuple(pid for pid, prop in REGISTRY.items() if prop.applies_to(system))
 
 
 def required_properties(method: str) -> tuple[str, ...]:
@@ -65,7 +71,7 @@ def _decide(nb: Neighbourhood, ids) -> Neighbourhood:
         if pid in wanted:
             wanted.update(REGISTRY[pid].uses)
     for pid, prop in REGISTRY.items():
-        if pid in wanted and pid not in nb.results:
+        if pid in wanted and pid not in nb.results and prop.applies_to(nb.system):
             nb.results[pid] = prop.decide(nb)
     return nb
 
@@ -74,9 +80,12 @@ def _report(nb: Neighbourhood) -> PropertyReport:
     system, c = nb.system, nb.system.coordinates
     eq = system.equilibrium
     origin_names = {c.independent[k]: float(eq.r[k]) for k in c.shape} if eq is not None else {}
-    verdicts = tuple(nb.results[pid] for pid in PROPERTY_IDS)
+    verdicts = tuple(nb.results[pid] for pid in PROPERTY_IDS if REGISTRY[pid].applies_to(system))
+    from .plane import paper_method_reason
+
+    reason = paper_method_reason(system)
     return PropertyReport(system.name, nb.ext_names, nb.shape_names, verdicts, origin_names,
-                          eq is None or bool(eq.found))
+                          eq is None or bool(eq.found), {"paper": reason} if reason else {})
 
 
 #: Reports already computed with the default arguments, per System.
@@ -100,7 +109,7 @@ def property_verdicts(system: System, ids) -> dict[str, PropertyResult]:
     later for the rest only. The verdicts are :func:`check`'s.
     """
     nb = _decide(_default_neighbourhood(system), ids)
-    return {pid: nb.results[pid] for pid in ids}
+    return {pid: nb.results[pid] for pid in ids if pid in nb.results}
 
 
 def property_report(system: System) -> PropertyReport:

@@ -405,6 +405,8 @@ def _hyperbolic(nb: Neighbourhood) -> PropertyResult:
 
 
 #: The ids of the properties, in the order they are checked and reported.
+from .plane import PLANE_PROPERTIES  # noqa: E402,F401  (the two-wheeler's, registered after these)
+
 PROPERTY_IDS = tuple(REGISTRY)
 #: Each property's title, by id.
 PROPERTY_TITLES = {pid: p.title for pid, p in REGISTRY.items()}

@@ -206,12 +206,18 @@ class Property:
         needed_by: The planners that rely on it (from :mod:`shapeplan.planners`: each planner
             names the properties it needs).
         uses: The properties whose verdicts it reads (``Neighbourhood.results``), registered before it.
+        applies: ``System -> bool``: whether it applies to a robot (None: to every robot); one that
+            does not apply is neither decided nor reported for it.
     """
 
     id: str
     title: str
     decide: Callable[[Neighbourhood], PropertyResult]
     uses: tuple[str, ...] = ()
+    applies: Callable[[System], bool] | None = None
+
+    def applies_to(self, system: System) -> bool:
+        return self.applies is None or bool(self.applies(system))
 
     @property
     def needed_by(self) -> tuple[str, ...]:
@@ -222,8 +228,8 @@ class Property:
 REGISTRY: dict[str, Property] = {}
 
 
-def register(pid: str, title: str, uses: tuple[str, ...] = ()):
-    """Decorator: add a property function to :data:`REGISTRY` under ``pid`` (``uses``: see :class:`Property`)."""
+def register(pid: str, title: str, uses: tuple[str, ...] = (), applies: Callable[[System], bool] | None = None):
+    """Decorator: add a property function to :data:`REGISTRY` under ``pid`` (``uses``, ``applies``: see :class:`Property`)."""
 
     def add(fun: Callable[[Neighbourhood], PropertyResult]):
         if pid in REGISTRY:
@@ -231,7 +237,7 @@ def register(pid: str, title: str, uses: tuple[str, ...] = ()):
         unknown = [u for u in uses if u not in REGISTRY]
         if unknown:
             raise ValueError(f"property '{pid}' uses {', '.join(unknown)}, not registered before it")
-        REGISTRY[pid] = Property(pid, title, fun, uses)
+        REGISTRY[pid] = Property(pid, title, fun, uses, applies)
         return fun
 
     return add

@@ -23,6 +23,8 @@ class PropertyReport:
             :data:`~shapeplan.properties.definitions.PROPERTY_IDS`, in that order.
         origin: The upright equilibrium used as origin, by joint name [rad or m].
         origin_found: False when no upright equilibrium was found (``origin`` is then the zero pose).
+        not_applicable: Planners that do not apply to the robot whatever its properties, by name, each
+            with the reason (the paper's for a two-wheeler that steers, :mod:`shapeplan.properties.plane`).
     """
 
     robot: str
@@ -31,6 +33,7 @@ class PropertyReport:
     properties: tuple[PropertyResult, ...]
     origin: dict[str, float] = field(default_factory=dict)
     origin_found: bool = True
+    not_applicable: dict[str, str] = field(default_factory=dict)
 
     @property
     def holds(self) -> bool:
@@ -47,7 +50,8 @@ class PropertyReport:
 
     def to_dict(self) -> dict[str, Any]:
         return {"robot": self.robot, "holds": self.holds, "external": self.external, "shape": self.shape,
-                "properties": [p.to_dict() for p in self.properties]}
+                "properties": [p.to_dict() for p in self.properties],
+                **({"not_applicable": dict(self.not_applicable)} if self.not_applicable else {})}
 
     def table(self, width: int = 100) -> str:
         """A readable table for people, wrapped to ``width`` columns (a long headline goes on a line of its own)."""
@@ -75,6 +79,9 @@ class PropertyReport:
             if p.reason:
                 lines.extend(textwrap.wrap(p.reason, width, initial_indent=indent + "-> ",
                                            subsequent_indent=indent + "   ", break_on_hyphens=False))
+        for planner, reason in self.not_applicable.items():
+            lines.extend(textwrap.wrap(f"the {planner} planner does not apply: {reason}", width,
+                                       subsequent_indent="  ", break_on_hyphens=False))
         lines.append("all properties hold" if self.holds else f"{len(self.failing())} propert{'y' if len(self.failing()) == 1 else 'ies'} fail")
         return "\n".join(lines)
 

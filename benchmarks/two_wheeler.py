@@ -1,0 +1,151 @@
+"""A two-wheeler that steers: exact paths in the plane, their cost against the ballbot's, and the closed loop.
+
+On the bundled ``segway`` (a differential drive, :mod:`shapeplan.model.differential`):
+
+* **Plans.** Every bundled motion planned by the exact planner (pitch inversion along the path,
+  :mod:`shapeplan.planning.differential_planner`), judged through the forward constrained
+  dynamics: the largest distance of the axle midpoint from the path [m] (``max_error_m``, the
+  physical error: not the inversion's own residual), the peak lean, both wheel torques and the
+  yaw rate. Plan time: the median of ``--repeats`` warm plans, against the ballbot planning the
+  same motion in the same process, the two interleaved plan by plan (target: at most 2×).
+* **Closed loop.** The figure-8 with 1 m turns (:meth:`FigureEight.with_turns`: tightest turn
+  radius 1 m, peak speed 0.5 m/s, and 1 m/s), one lap, tracked by the path follower
+  (:mod:`shapeplan.loop.differential_controller`) on the full constrained dynamics, with 10 %
+  model error (masses, inertias, COM offsets all 1.1× what the controller believes), optionally a
+  5 ms input delay: cross-track RMS and max, heading RMS, over the lap; the peak wheel torque
+  against its 18 N m rating. Targets (issue 18 §3): at 0.5 m/s with 10 % mismatch, cross-track
+  RMS ≤ 10 mm, max ≤ 25 mm, heading RMS ≤ 1°, within the ratings; at 1 m/s balanced with max ≤ 50 mm.
+
+    python benchmarks/two_wheeler.py [--repeats N] [--output FILE]
+
+A MISS is a finding, printed as such; the script exits 1 when one occurs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shlex
+import statistics
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import shapeplan
+from shapeplan.planning.planner import InitialStateWarning
+from shapeplan.planning.trajectories import paper_motion
+from shapeplan.planning.trajectories.curves import FigureEight
+from machine import emit, machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
+
+MOTIONS = ("line", "circle", "figure8", "join-circle-leave", "waypoints")
+WAYPOINTS = ((0.0, 0.0), (2.0, 0.0), (3.0, 1.0), (3.0, 3.0))
+#: Target ratio of the segway's plan time to the ballbot's, and the physical error of a plan [m].
+PLAN_RATIO, PLAN_ERROR_M = 2.0, 1e-6
+
+
+def motion(name: str):
+    return paper_motion(name, points=WAYPOINTS) if name == "waypoints" else paper_motion(name)
+
+
+def plan_rows(segway, ballbot, repeats: int) -> list[dict]:
+    rows = []
+    for name in MOTIONS:
+        trajectory = motion(name)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", InitialStateWarning)
+            times = {"segway": [], "ballbot": []}
+            for system in (segway, ballbot):  # warm: the first plan of a grid size builds its tables
+                shapeplan.plan(system, trajectory)
+            for _ in range(repeats):
+                for key, system in (("segway", segway), ("ballbot", ballbot)):
+                    start = time.perf_counter()
+                    result = shapeplan.plan(system, trajectory, motion=name)
+                    times[key].append(time.perf_counter() - start)
+                    if key == "segway":
+                        planned = result
+        rows.append({"motion": name, "plan": planned, "segway_ms": 1e3 * statistics.median(times["segway"]),
+                     "ballbot_ms": 1e3 * statistics.median(times["ballbot"])})
+    return rows
+
+
+def loop_rows(segway, delay: float) -> list[dict]:
+    rows = []
+    for speed in (0.5, 1.0):
+        path = FigureEight.with_turns(radius=1.0, speed=speed)
+        plan = shapeplan.plan(segway, path, motion=f"figure-8, 1 m turns, {speed:g} m/s")
+        for mismatch in (0.0, 0.1):
+            run = shapeplan.simulate(segway, plan, mismatch=mismatch, duration=plan.duration, delay=delay)
+            rows.append({"speed": speed, "mismatch": mismatch, "run": run, "lap_s": plan.duration})
+    return rows
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=9, help="warm plans per motion and robot (median)")
+    parser.add_argument("--delay", type=float, default=0.0, help="input delay of the closed-loop rows [s]")
+    parser.add_argument("--output", type=Path, metavar="FILE", help="also write the tables to FILE (markdown)")
+    args = parser.parse_args(argv)
+    if args.repeats < 1:
+        parser.error("--repeats must be at least 1")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    segway, ballbot = shapeplan.load("segway"), shapeplan.load("ballbot")
+    plans = plan_rows(segway, ballbot, args.repeats)
+    loops = loop_rows(segway, args.delay)
+    argv_text = shlex.join(argv if argv is not None else sys.argv[1:])
+    missed = False
+    lines = [
+        "<!-- Generated by benchmarks/two_wheeler.py; do not edit by hand. -->",
+        "",
+        f"`python benchmarks/two_wheeler.py {argv_text}`".replace(" `", "`") + f" — {machine_facts()}; "
+        f"1-minute load average {load:.2f} at the start.",
+        "",
+        f"Plans of the bundled `segway` (differential drive, track {segway.differential.track_m:g} m), exact planner. "
+        "Error: the axle midpoint's largest distance from the path, through the forward constrained dynamics. "
+        f"Plan time: median of {args.repeats} warm plans, the ballbot planning the same motion interleaved.",
+        "",
+        "| motion | error [m] | peak lean [rad] | peak wheel torques [N m] | peak yaw rate [rad/s] "
+        "| segway [ms] | ballbot [ms] | ratio | target |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in plans:
+        p = r["plan"]
+        ratio = r["segway_ms"] / r["ballbot_ms"]
+        ok = ratio <= PLAN_RATIO and p.max_error_m <= PLAN_ERROR_M
+        missed |= not ok
+        torques = ", ".join(f"{x:.3f}" for x in p.extra["max_wheel_torque_nm"])
+        lines.append(f"| {r['motion']} | {p.max_error_m:.1e} | {p.max_shape_rad:.4f} | {torques} "
+                     f"| {p.extra['max_yaw_rate_rad_s']:.3f} | {r['segway_ms']:.1f} | {r['ballbot_ms']:.1f} "
+                     f"| {ratio:.2f} | {'PASS' if ok else 'MISS'} (≤ {PLAN_RATIO:g}×, ≤ {PLAN_ERROR_M:g} m) |")
+    lines += [
+        "",
+        "Closed loop: the figure-8 with 1 m turns (`FigureEight.with_turns`), one lap, from the planned state, on the "
+        "full constrained dynamics (RK4 at 2 ms), the URDF's 18 N m ratings"
+        + (f", input delay {args.delay * 1e3:g} ms" if args.delay else "") + ". Errors over the lap.",
+        "",
+        "| peak speed [m/s] | lap [s] | mismatch | balanced | cross-track RMS [mm] | cross-track max [mm] "
+        "| heading RMS [deg] | peak wheel torque [N m] | target |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in loops:
+        run, e = r["run"], r["run"].extra
+        rms_mm, max_mm = 1e3 * e["cross_track_rmse_m"], 1e3 * e["cross_track_max_m"]
+        heading = math.degrees(e["heading_rmse_rad"])
+        target = "—"
+        if r["mismatch"] == 0.1:
+            if r["speed"] == 0.5:
+                ok = run.balanced and rms_mm <= 10 and max_mm <= 25 and heading <= 1 and not run.saturated_s.any()
+                target = f"{'PASS' if ok else 'MISS'} (RMS ≤ 10 mm, max ≤ 25 mm, heading ≤ 1°, unsaturated)"
+            else:
+                ok = run.balanced and max_mm <= 50
+                target = f"{'PASS' if ok else 'MISS'} (balanced, max ≤ 50 mm)"
+            missed |= not ok
+        lines.append(f"| {r['speed']:g} | {r['lap_s']:.1f} | {r['mismatch']:.0%} | {'yes' if run.balanced else 'no'} "
+                     f"| {rms_mm:.3f} | {max_mm:.3f} | {heading:.3f} | {run.peak_demand.max():.3f} | {target} |")
+    emit(lines, args.output)
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

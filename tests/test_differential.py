@@ -1,0 +1,241 @@
+"""Two-wheelers that steer: the constrained dynamics against a symbolic model, exact paths, the loop.
+
+The symbolic model (:mod:`twip_symbolic`) is derived here from the bodies' energies and the
+Lagrange–d'Alembert projection, independently of Pinocchio; the URDFs are written from its
+parameters in the style of a published ROS file (the body frame above the axle, wheels on
+``continuous`` joints with effort limits, cylinder collisions turned by rpy).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import shapeplan
+from shapeplan.cli import main
+from shapeplan.errors import PropertyError
+from shapeplan.planning.trajectories.curves import FigureEight
+from twip_symbolic import GENERAL_EXAMPLE, SYMMETRIC_EXAMPLE, TwipModel
+
+FIXTURES = Path(__file__).parent / "fixtures"
+#: Published-style two-wheelers with a motor on each wheel (each loads as a differential drive).
+TWO_MOTOR_FIXTURES = [
+    "published/wheeled_pendulum_gazebo.urdf", "rounded/wheeled_pendulum_cad.urdf",
+    "wild/ros2_balancer_footprint.urdf", "wild/drake_floating_two_wheeler.urdf", "wild/wheel_legged_mesh.urdf",
+    "wild/balancer_revolute_wheels_mesh.urdf",
+]
+#: The body frame of the written URDFs sits this far above the axle [m], as published files put it.
+BODY_ABOVE_AXLE = 0.12
+
+
+def _twip_urdf(p, name: str) -> str:
+    """A URDF of the symbolic model's robot (parameters ``p``), published style."""
+    h = BODY_ABOVE_AXLE
+    (ixx, ixy, ixz), (_, iyy, iyz), (_, _, izz) = p.I_B
+    cx, cy, cz = p.c
+
+    def wheel(side: str, y: float) -> str:
+        return f"""
+  <joint name="{side}_wheel_joint" type="continuous">
+    <parent link="base_link"/><child link="{side}_wheel"/>
+    <origin xyz="0 {y!r} {-h!r}" rpy="0 0 0"/><axis xyz="0 1 0"/>
+    <limit effort="20" velocity="40"/>
+  </joint>
+  <link name="{side}_wheel">
+    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{p.m_w!r}"/>
+      <inertia ixx="{p.I_t!r}" ixy="0" ixz="0" iyy="{p.I_a!r}" iyz="0" izz="{p.I_t!r}"/></inertial>
+    <collision><origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+      <geometry><cylinder radius="{p.r!r}" length="0.04"/></geometry></collision>
+  </link>"""
+
+    return f"""<?xml version="1.0"?>
+<robot name="{name}">
+  <link name="base_link">
+    <inertial><origin xyz="{cx!r} {cy!r} {cz - h!r}" rpy="0 0 0"/><mass value="{p.m_b!r}"/>
+      <inertia ixx="{ixx!r}" ixy="{ixy!r}" ixz="{ixz!r}" iyy="{iyy!r}" iyz="{iyz!r}" izz="{izz!r}"/></inertial>
+    <collision><origin xyz="0 0 0.1"/><geometry><box size="0.1 0.3 0.4"/></geometry></collision>
+  </link>{wheel("left", p.b / 2)}{wheel("right", -p.b / 2)}
+</robot>
+"""
+
+
+@pytest.fixture(scope="module", params=["symmetric", "general"])
+def twin(request, tmp_path_factory):
+    """(Pinocchio-side System, symbolic model) of one parameter set."""
+    base = SYMMETRIC_EXAMPLE if request.param == "symmetric" else GENERAL_EXAMPLE
+    path = tmp_path_factory.mktemp("twip") / f"twip_{request.param}.urdf"
+    path.write_text(_twip_urdf(base, f"twip_{request.param}"))
+    system = shapeplan.load(path)
+    params = dataclasses.replace(base, g=system.gravity_magnitude)
+    return system, TwipModel(params)
+
+
+def test_the_constrained_dynamics_match_the_symbolic_model(twin):
+    """M_ν(θ), b(θ, ν) and B_ν against Lagrange–d'Alembert's projection, to 1e-10 (relative to their size)."""
+    system, model = twin
+    drive = system.differential
+    assert drive is not None
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for theta in rng.uniform(-0.6, 0.6, 12):
+        nu = rng.uniform(-2.0, 2.0, 3)
+        M, M_ref = drive.mass(theta), model.mass(theta)
+        b, b_ref = drive.bias(theta, nu), model.bias(theta, nu)
+        worst = max(worst, np.abs(M - M_ref).max() / np.abs(M_ref).max(), np.abs(b - b_ref).max() / np.abs(b_ref).max())
+    assert worst <= 1e-10
+    assert np.abs(drive.B_nu - model.input_matrix(0.0)).max() <= 1e-12
+
+
+def test_yaw_and_pitch_couple_as_the_symbolic_model_says(twin):
+    """The yaw rate's centrifugal term in the pitch row, and the yaw inertia changing with pitch."""
+    system, model = twin
+    drive = system.differential
+    theta, omega = 0.25, 1.5
+    turning = drive.bias(theta, np.array([0.0, omega, 0.0])) - drive.bias(theta, np.zeros(3))
+    expected = model.bias(theta, np.array([0.0, omega, 0.0])) - model.bias(theta, np.zeros(3))
+    assert abs(turning[2]) > 1e-3  # a real term, not rounding
+    assert turning[2] == pytest.approx(expected[2], rel=1e-9)
+    change = drive.mass(0.4)[1, 1] - drive.mass(0.0)[1, 1]
+    assert abs(change) > 1e-3 * drive.mass(0.0)[1, 1]
+    assert change == pytest.approx(model.mass(0.4)[1, 1] - model.mass(0.0)[1, 1], rel=1e-9)
+
+
+def test_a_rest_to_rest_line_plans_exactly_in_the_plane(twin):
+    system, _ = twin
+    plan = shapeplan.plan(system, shapeplan.paper_motion("line", goal=(1.5, 1.0), duration=8.0))
+    assert plan.success and plan.max_error_m <= 1e-6
+    assert plan.extra["drive"] == "differential"
+
+
+@pytest.fixture(scope="module")
+def segway():
+    return shapeplan.load("segway")
+
+
+def test_the_bundled_segway_steers(segway):
+    drive = segway.differential
+    assert drive.track_m == pytest.approx(0.4, abs=1e-12)
+    assert [w.joint for w in drive.wheels] == ["left_wheel_joint", "right_wheel_joint"]
+    ground = segway.model_info.to_dict()["ground"]
+    assert ground["drive"] == "differential" and ground["track_m"] == pytest.approx(0.4, abs=1e-12)
+    assert not any("yaw" in w and "not modelled" in w for w in segway.model_info.warnings)
+    planar = shapeplan.load("segway", drive="planar")
+    assert planar.differential is None and planar.model_info.ground.drive == "planar"
+
+
+@pytest.mark.parametrize("name", ["line", "circle", "figure8", "join-circle-leave", "waypoints"])
+def test_every_motion_plans_to_a_micrometre_in_the_plane(segway, name):
+    """The bundled motions, judged through the forward constrained dynamics (2D axle midpoint)."""
+    params = {"points": ((0.0, 0.0), (2.0, 0.0), (3.0, 1.0), (3.0, 3.0))} if name == "waypoints" else {}
+    plan = shapeplan.plan(segway, shapeplan.paper_motion(name, **params), motion=name)
+    assert plan.success
+    assert plan.max_error_m <= 1e-6
+    extra = plan.extra
+    assert len(extra["max_wheel_torque_nm"]) == 2 and max(extra["max_wheel_torque_nm"]) < 18.0
+    assert plan.tau.shape == (plan.t.size, 2)
+    # the heading follows the tangent where the path moves
+    speed = np.linalg.norm(plan.dy_desired, axis=1)
+    moving = speed > 1e-3 * speed.max()
+    tangent = np.arctan2(plan.dy_desired[moving, 1], plan.dy_desired[moving, 0])
+    gap = (plan.q_x[moving, 1] - tangent + np.pi) % (2 * np.pi) - np.pi
+    assert np.abs(gap).max() <= 1e-9
+
+
+def test_a_rest_start_turns_in_place_first(segway):
+    line = shapeplan.paper_motion("line", start=(0.0, 0.0), goal=(0.0, 2.0), duration=8.0)  # heading +y
+    plan = shapeplan.plan(segway, line, initial_heading=0.0)
+    assert plan.max_error_m <= 1e-6
+    assert plan.q_x[0, 1] == pytest.approx(0.0, abs=1e-12)
+    at_start = np.searchsorted(plan.t, 0.0)
+    assert plan.q_x[at_start, 1] == pytest.approx(math.pi / 2, abs=1e-9)
+    assert np.abs(plan.y_desired[: at_start + 1] - plan.y_desired[0]).max() <= 1e-12  # it turned where it stood
+
+
+@pytest.mark.parametrize("fixture", TWO_MOTOR_FIXTURES)
+def test_every_published_style_two_wheeler_plans_a_circle_and_a_figure8(fixture):
+    system = shapeplan.load(FIXTURES / fixture)
+    assert system.differential is not None
+    for motion in ("circle", "figure8"):
+        plan = shapeplan.plan(system, shapeplan.paper_motion(motion))
+        assert plan.success and plan.max_error_m <= 1e-6, (fixture, motion, plan.max_error_m)
+
+
+def test_the_paper_planner_is_refused_with_its_reason(segway):
+    with pytest.raises(PropertyError, match="heading"):
+        shapeplan.plan(segway, shapeplan.paper_motion("circle"), method="paper")
+
+
+def _figure8(speed: float) -> FigureEight:
+    return FigureEight.with_turns(radius=1.0, speed=speed)
+
+
+def test_the_figure8_with_one_metre_turns_is_what_it_says():
+    f = _figure8(0.5)
+    t = np.linspace(0.0, f.duration, 200_001)
+    d = f.derivatives(t, 2)
+    speed = np.linalg.norm(d[1], axis=1)
+    curvature = np.abs(d[1][:, 0] * d[2][:, 1] - d[1][:, 1] * d[2][:, 0]) / speed**3
+    assert speed.max() == pytest.approx(0.5, rel=1e-9)
+    assert 1.0 / curvature.max() == pytest.approx(1.0, rel=1e-6)
+
+
+def test_the_figure8_is_tracked_with_ten_percent_mismatch(segway):
+    """§3: cross-track RMS <= 10 mm, max <= 25 mm, heading RMS <= 1 deg, within the motors' ratings."""
+    plan = shapeplan.plan(segway, _figure8(0.5))
+    run = shapeplan.simulate(segway, plan, mismatch=0.1, duration=plan.duration)
+    e = run.extra
+    assert run.balanced
+    assert e["cross_track_rmse_m"] <= 0.010 and e["cross_track_max_m"] <= 0.025
+    assert math.degrees(e["heading_rmse_rad"]) <= 1.0
+    assert np.all(run.saturated_s == 0.0) and np.all(run.peak_demand < 18.0)
+
+
+def test_the_figure8_at_one_metre_per_second_stays_balanced(segway):
+    plan = shapeplan.plan(segway, _figure8(1.0))
+    run = shapeplan.simulate(segway, plan, mismatch=0.1, duration=plan.duration)
+    assert run.balanced and run.extra["cross_track_max_m"] <= 0.050
+
+
+def test_the_loop_recovers_from_a_push_and_reports_the_path_errors(segway):
+    plan = shapeplan.plan(segway, shapeplan.paper_motion("line", goal=(2.0, 0.0), duration=8.0))
+    pushed = shapeplan.simulate(segway, plan, pushes=[shapeplan.Push(time=2.0, impulse=(0.0, 3.0))])
+    calm = shapeplan.simulate(segway, plan)
+    assert pushed.balanced
+    assert pushed.extra["cross_track_max_run_m"] > 10 * calm.extra["cross_track_max_run_m"] + 1e-4
+    assert pushed.final_error_m <= 0.01
+
+
+def test_check_json_says_the_drive_the_track_and_what_applies(capsys):
+    """The plane's properties with evidence, and why the paper's planner does not apply."""
+    code = main(["check", "segway", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["model"]["ground"]["drive"] == "differential"
+    assert out["model"]["ground"]["track_m"] == pytest.approx(0.4, abs=1e-12)
+    props = {p["id"]: p for p in out["properties"]}
+    assert props["plane_symmetry"]["holds"] and props["plane_symmetry"]["evidence"]["max_deviation"] <= 1e-9
+    hyperbolic = props["pitch_hyperbolic"]
+    assert hyperbolic["holds"] and hyperbolic["evidence"]["min_unstable_rate"] > 1.0
+    assert "heading" in out["not_applicable"]["paper"]
+    assert code == 0 and out["holds"]
+
+
+def test_a_yaw_rate_moves_the_steady_pitch_and_its_rate(segway):
+    from shapeplan.properties.plane import steady_pitch
+
+    drive = segway.differential
+    rest, rest_roots = steady_pitch(drive, 0.0, 0.0)
+    turning, roots = steady_pitch(drive, 0.0, 2.0)
+    assert rest == pytest.approx(drive.theta_eq, abs=1e-10)
+    assert abs(turning - rest) > 1e-4  # the yaw rate's centrifugal term leans the body
+    assert abs(roots.real.max() - rest_roots.real.max()) > 1e-4
+    assert roots.real.max() > 0 > roots.real.min()
+
+
+def test_the_properties_of_the_plane_are_not_reported_for_other_robots():
+    ids = [p.id for p in shapeplan.check(shapeplan.load("ballbot")).properties]
+    assert "plane_symmetry" not in ids and "pitch_hyperbolic" not in ids
