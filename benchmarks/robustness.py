@@ -21,6 +21,9 @@ trials, trial i running motion i mod the number of motions, drawn from its own s
 are the same for any larger N. ``--lines DIR`` keeps each robot's JSON lines in
 ``DIR/<robot>.jsonl`` (``--resume`` continues them). Exit code 0 when the target is met, 1 when
 it is missed. The library is measured as it is.
+
+A two-wheeler that steers (``segway``) drives in the plane and is judged on its cross-track error
+as well: its study is ``benchmarks/robustness_two_wheeler.py``, not a row here.
 """
 
 from __future__ import annotations
@@ -47,6 +50,8 @@ from shapeplan.loop.robustness import (
     PUSH_RECOVERY_S,
     SUCCESS_ERROR_M,
     Study,
+    is_two_wheeler,
+    loaded,
     nominal,
     nominal_plan,
     push_window,
@@ -191,8 +196,12 @@ def main(argv=None) -> int:
         parser.error("--workers must be at least 1")
     if args.resume and args.lines is None:
         parser.error("--resume needs --lines DIR")
-    bundled = shapeplan.bundled_robots()
+    steering = [name for name in shapeplan.bundled_robots() if is_two_wheeler(loaded(name))]
+    bundled = [name for name in shapeplan.bundled_robots() if name not in steering]
     robots = args.robots or bundled
+    if set(robots) & set(steering):
+        parser.error(f"{', '.join(sorted(set(robots) & set(steering)))}: a two-wheeler that steers; its study is "
+                     "benchmarks/robustness_two_wheeler.py")
     unknown = sorted(set(robots) - set(bundled))
     if unknown:
         parser.error(f"unknown robot(s) {', '.join(unknown)}; bundled: {', '.join(bundled)}")

@@ -1,7 +1,8 @@
 """Monte Carlo robustness studies: a robot's closed loop under drawn model error, noise and pushes.
 
 A study (:class:`~.study.Study`) is ``trials`` independent trials of one robot. Trial ``i`` runs the
-paper motion ``motions[i % len(motions)]``; it plans the motion on the nominal model (once per
+motion ``motions[i % len(motions)]`` (a paper motion, or one of the study's own
+:data:`~.study.STUDY_MOTIONS`); it plans the motion on the nominal model (once per
 motion in each worker process, then reused), and simulates it with
 :func:`~shapeplan.loop.simulation.simulate` on a plant that differs from what the controllers believe,
 with three disturbances drawn at once from the trial's own seed:
@@ -19,7 +20,16 @@ with three disturbances drawn at once from the trial's own seed:
 Every trial may also run with the study's input delay (``Study.delay`` [s], ``simulate(..., delay=)``,
 :mod:`shapeplan.loop.delay`), the same for all of them and recorded in each line as ``delay_s``.
 
-Periodic motions run :data:`~.study.LAPS` laps (``tail_max_error_m`` is then the last lap); the others run
+**Two-wheelers that steer** (a System with ``differential``) plan and simulate in the plane (``simulate``
+dispatches on the plan): their motion by default is ``"figure8-turns"`` (:data:`~.study.TWO_WHEELER_MOTIONS`,
+the figure-8 with 1 m turns at 0.5 m/s of issue 18, ``FigureEight.with_turns(radius=1.0, speed=0.5)``),
+their push is an impulse (x, y) in any direction of the ground plane, and each line adds the path
+follower's ``cross_track_max_m``, ``cross_track_rmse_m``, ``cross_track_max_run_m`` and ``heading_rmse_rad``.
+Besides the success rate, their summary counts the trials that stayed balanced with ``cross_track_max_m``
+<= ``Study.cross_track_tolerance`` (:data:`~.study.CROSS_TRACK_TOLERANCE_M` unless given). Model error
+scales the plant's COM offsets from each joint, so it scales the body's COM height above the axle.
+
+Periodic motions run ``Study.laps`` laps (:data:`~.study.LAPS` unless given) (``tail_max_error_m`` is then the last lap); the others run
 the whole plan with pre- and post-actuation. A trial succeeds when the robot stays balanced and
 ``tail_max_error_m`` <= the study's tolerance (:data:`~.study.SUCCESS_ERROR_M` unless given): the verdict
 "tracked" of :func:`shapeplan.loop.rollout.verdict`, as ``simulate`` gives it. These are the definitions of
@@ -63,6 +73,7 @@ from .records import read_records
 from .run import MAX_TRIAL_TIMEOUT_S, MAX_WORKERS, TRIAL_TIMEOUT_S, run_study
 from .study import (
     CONTROL_PERIOD_S,
+    CROSS_TRACK_TOLERANCE_M,
     LAPS,
     MAX_TRIALS,
     MISMATCH,
@@ -71,20 +82,36 @@ from .study import (
     PUSH_MAX,
     PUSH_MIN_FRACTION,
     PUSH_RECOVERY_S,
+    STUDY_MOTIONS,
     SUCCESS_ERROR_M,
+    TWO_WHEELER_MOTIONS,
     RobotSource,
     Study,
     TrialInputs,
     draw,
+    is_two_wheeler,
     push_window,
     run_length,
+    study_motion,
     trial_rng,
 )
 from .summary import summarize, summary_lines
-from .trials import ERROR_KINDS, FALL_CAUSES, INFRASTRUCTURE_KINDS, error_record, is_infrastructure, run_trial
+from .trials import (
+    CROSS_TRACK_FIELDS,
+    ERROR_KINDS,
+    FALL_CAUSES,
+    INFRASTRUCTURE_KINDS,
+    error_record,
+    is_infrastructure,
+    run_trial,
+)
 
 __all__ = [
     "MOTIONS",
+    "STUDY_MOTIONS",
+    "TWO_WHEELER_MOTIONS",
+    "CROSS_TRACK_TOLERANCE_M",
+    "CROSS_TRACK_FIELDS",
     "MISMATCH",
     "NOISE_MAX",
     "PUSH_MAX",
@@ -113,6 +140,8 @@ __all__ = [
     "prepare",
     "error_record",
     "draw",
+    "study_motion",
+    "is_two_wheeler",
     "trial_rng",
     "run_length",
     "push_window",

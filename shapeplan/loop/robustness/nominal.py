@@ -11,14 +11,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-from .study import CONTROL_PERIOD_S, RobotSource, Study, run_length
+from .study import CONTROL_PERIOD_S, RobotSource, Study, is_two_wheeler, loaded_source, run_length, study_motion
 
 __all__ = ["Nominal", "loaded", "nominal", "nominal_plan", "study_plan", "prepare"]
 
 
 @dataclass(frozen=True)
 class Nominal:
-    """A robot as the controllers believe it is: its System, its controllers and its total mass [kg]."""
+    """A robot as the controllers believe it is: its System, its controllers and its total mass [kg].
+
+    ``controllers`` is None for a two-wheeler that steers: ``simulate`` makes its path follower for each
+    plan in the plane (:mod:`shapeplan.loop.differential_controller`), and would not use these.
+    """
 
     system: object
     controllers: tuple
@@ -34,9 +38,7 @@ def loaded(robot: "str | RobotSource"):
     return _system(_source(robot))
 
 
-@lru_cache(maxsize=None)
-def _system(source: RobotSource):
-    return source.load()
+_system = loaded_source  # one System per source and process, whoever loads it first
 
 
 def nominal(robot: "str | RobotSource") -> Nominal:
@@ -54,11 +56,11 @@ def _nominal(source: RobotSource) -> Nominal:
     require_properties(system, "exact")  # the controllers need (i)-(xi) as the planner does: refuse first
     model = system.model
     mass = sum(model.inertias[j].mass for j in range(1, model.njoints))
-    return Nominal(system, design_controllers(system), float(mass))
+    return Nominal(system, None if is_two_wheeler(system) else design_controllers(system), float(mass))
 
 
 def nominal_plan(robot: "str | RobotSource", motion: str, method: str = "exact", saved: str | None = None):
-    """The plan of paper motion ``motion`` on the nominal robot, made once per process.
+    """The plan of motion ``motion`` (:func:`~.study.study_motion`) on the nominal robot, made once per process.
 
     ``saved``: the path of a saved plan to use instead (checked against the robot).
     """
@@ -71,15 +73,13 @@ def _nominal_plan(source: RobotSource, motion: str, method: str, saved: str | No
 
     from ...planning.planner import InitialStateWarning, check_saved_plan, plan
     from ...planning.shape_plan import ShapePlan
-    from ...planning.trajectories import paper_motion
-
     system = _system(source)
     if saved is not None:
         return check_saved_plan(system, ShapePlan.load(saved), saved)
     with warnings.catch_warnings():
         # circle and figure-8 start moving; the plan's initial state is what the run starts from
         warnings.simplefilter("ignore", InitialStateWarning)
-        return plan(system, paper_motion(motion), method, motion=motion)
+        return plan(system, study_motion(motion), method, motion=motion)
 
 
 def study_plan(study: Study, index: int):
@@ -99,7 +99,7 @@ def prepare(study: Study) -> None:
     from ...validation import input_delay, simulation_steps
 
     for index in range(len(study.motions)):  # a refused robot or a failed plan stops here, before any controller
-        run = run_length(study_plan(study, index), study.duration)
+        run = run_length(study_plan(study, index), study.duration, study.laps)
         simulation_steps(run, CONTROL_PERIOD_S)
         input_delay(study.delay, run)
     nominal(study.source)

@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ...errors import InputError
-from .study import SUCCESS_ERROR_M, Study, draw
+from .study import LAPS, SUCCESS_ERROR_M, Study, draw
 
 __all__ = ["read_records", "open_study_file"]
 
@@ -55,13 +55,15 @@ def _check_same_study(study: Study, records: Iterable[dict], path) -> None:
         same = (record.get("robot") == study.robot and record.get("seed") == study.seed
                 and record.get("method", "exact") == study.method
                 and record.get("tolerance_m", SUCCESS_ERROR_M) == study.tolerance
-                and record.get("delay_s", 0.0) == study.delay
+                and record.get("delay_s", 0.0) == study.delay and record.get("laps", LAPS) == study.laps
                 and record.get("motion") == study.motion(index) and stored.get("mismatch") == list(inputs.mismatch)
                 and stored.get("noise") == inputs.noise and (stored.get("impulse") is None) == (study.push_max == 0)
                 and (study.push_max == 0 or stored.get("push_per_kg") == inputs.push_per_kg))
         if not same:
             other = (f"input delay {record.get('delay_s', 0.0):g} s, not {study.delay:g} s"
-                     if record.get("delay_s", 0.0) != study.delay else "other draws")
+                     if record.get("delay_s", 0.0) != study.delay else
+                     f"{record.get('laps', LAPS)} laps, not {study.laps}" if record.get("laps", LAPS) != study.laps
+                     else "other draws")
             raise InputError(f"{path} holds trial {index} of another study ({record.get('robot')} "
                              f"{record.get('motion')}, seed {record.get('seed')}, {other}); resume it with the "
                              "options it was started with, or write to another --out", option="resume")

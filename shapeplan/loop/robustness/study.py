@@ -1,11 +1,17 @@
 """What a robustness study runs, and what each of its trials draws.
 
-A :class:`Study` names the robot (:class:`RobotSource`), the number of trials, the seed, the paper
-motions and the ranges of the three disturbances. Trial ``i`` draws its :class:`TrialInputs`
+A :class:`Study` names the robot (:class:`RobotSource`), the number of trials, the seed, the
+motions (:data:`MOTIONS` of the paper, or the study's own :data:`STUDY_MOTIONS`) and the ranges of
+the three disturbances. Trial ``i`` draws its :class:`TrialInputs`
 (:func:`draw`) from its own generator (:func:`trial_rng`), the ``i``-th child of the study's seed,
 so it is the same trial whatever the number of trials, the worker count or the engine. How long a
 trial runs (:func:`run_length`) and when its push may land (:func:`push_window`) follow from its
 plan.
+
+A two-wheeler that steers (a System with ``differential``, :mod:`shapeplan.model.differential`)
+runs its motions in the plane: by default :data:`TWO_WHEELER_MOTIONS`, the figure-8 with 1 m
+turns at 0.5 m/s that issue 18 measures, and its trials are also judged on the path follower's
+cross-track error (``cross_track_max_m`` against ``Study.cross_track_tolerance``).
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 from numbers import Integral, Real
 from pathlib import Path
 
@@ -21,11 +28,17 @@ import numpy as np
 
 from ...errors import InputError
 from ...planning.shape_plan import saved_motion
-from ...planning.trajectories import DEFAULT_MOTIONS
+from ...planning.trajectories import DEFAULT_MOTIONS, paper_motion
+from ...planning.trajectories.curves import FigureEight
 from ..rollout import TRACKING_TOLERANCE_M
 
 __all__ = [
     "MOTIONS",
+    "STUDY_MOTIONS",
+    "TWO_WHEELER_MOTIONS",
+    "CROSS_TRACK_TOLERANCE_M",
+    "study_motion",
+    "is_two_wheeler",
     "MISMATCH",
     "NOISE_MAX",
     "PUSH_MAX",
@@ -44,8 +57,19 @@ __all__ = [
     "push_window",
 ]
 
-#: The paper motions a study may run (the default: all of them, in turn).
+#: The paper motions a study may run (the default: all of them, in turn, except for a two-wheeler).
 MOTIONS = DEFAULT_MOTIONS
+#: The study's own named motions, beside the paper's: name -> (builder of the trajectory, what it is).
+#: They do not enter :func:`~shapeplan.planning.trajectories.paper_motion`'s registry.
+STUDY_MOTIONS = {
+    "figure8-turns": (lambda: FigureEight.with_turns(radius=1.0, speed=0.5),
+                      "figure-8 whose tightest turns have a 1 m radius, peak speed 0.5 m/s, one 60 s lap "
+                      "(FigureEight.with_turns(radius=1.0, speed=0.5))"),
+}
+#: The motions of a two-wheeler's study by default: the figure-8 of issue 18 (1 m turns, 0.5 m/s).
+TWO_WHEELER_MOTIONS = ("figure8-turns",)
+#: Default threshold on a two-wheeler trial's ``cross_track_max_m`` [m] (``Study.cross_track_tolerance``).
+CROSS_TRACK_TOLERANCE_M = 0.05
 #: Default relative model error: each of (mass, inertia, COM) uniform in [-MISMATCH, MISMATCH].
 MISMATCH = 0.2
 #: Default largest sensor-noise standard deviation [rad or m].
@@ -76,6 +100,24 @@ def checked_integer(value, option: str, least: int, most: int | None = None, adv
     return int(value)
 
 
+def study_motion(name: str):
+    """The trajectory of motion ``name``: a paper motion (:data:`MOTIONS`) or one of :data:`STUDY_MOTIONS`."""
+    if name in STUDY_MOTIONS:
+        return STUDY_MOTIONS[name][0]()
+    return paper_motion(name)
+
+
+@lru_cache(maxsize=None)
+def loaded_source(source: "RobotSource"):
+    """The System of ``source``, loaded once per process (:func:`~.nominal.loaded` and the default motions use it)."""
+    return source.load()
+
+
+def is_two_wheeler(system) -> bool:
+    """Whether ``system`` is a two-wheeler that steers (its plans and rollouts live in the plane)."""
+    return getattr(system, "differential", None) is not None
+
+
 def _fraction(value, option: str, upper: float, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, Real) or not (math.isfinite(value) and 0 <= value <= upper):
         raise InputError(f"{option} must be {what} in [0, {upper:g}], got {value!r}", option=option)
@@ -90,11 +132,13 @@ class Study:
         robot: A bundled robot name, ``erd:NAME`` or a URDF path (as :func:`shapeplan.load` takes).
         trials: Number of trials (1 to :data:`MAX_TRIALS`); trial ``i`` runs ``motions[i % len(motions)]``.
         seed: Seed of every draw (an integer >= 0).
-        motions: Paper motions, from :data:`MOTIONS` (default all).
+        motions: Motions by name, from :data:`MOTIONS` (the paper's) or :data:`STUDY_MOTIONS`; None
+            (the default) means :data:`TWO_WHEELER_MOTIONS` for a two-wheeler that steers (which loads
+            the robot here, once per process) and all of :data:`MOTIONS` for any other robot.
         mismatch: Largest relative model error, in [0, 0.9] (each error uniform in [-mismatch, mismatch]).
         noise: Largest sensor-noise standard deviation [rad or m], in [0, 0.1].
         push_max: Largest push per kilogram of total mass [m/s], in [0, 10]; 0 means no push.
-        duration: Simulated time of every trial [s], or None for :data:`LAPS` laps of a periodic
+        duration: Simulated time of every trial [s], or None for ``laps`` laps of a periodic
             motion and the whole plan otherwise.
         method: The planner of every motion (a registered planner's name).
         actuated: Joints to actuate, or None for the file's own motors (:class:`RobotSource`).
@@ -104,6 +148,11 @@ class Study:
         tolerance: The success threshold on ``tail_max_error_m`` [m].
         delay: Input delay of every trial [s] (``simulate(..., delay=)``, :mod:`shapeplan.loop.delay`),
             in [0, :data:`~shapeplan.validation.MAX_DELAY_S`] and shorter than ``duration`` when it is given.
+        laps: Laps of a periodic motion each trial runs when ``duration`` is None (1 to 100, default
+            :data:`LAPS`; the judged window is the last lap when the run holds a whole one).
+        cross_track_tolerance: A two-wheeler's threshold on ``cross_track_max_m`` [m] (the path follower's
+            largest distance from the path over the judged window): the summary counts the trials within it.
+            Other robots ignore it.
 
     Raises:
         InputError: A field is out of range; ``option`` names the field.
@@ -112,7 +161,7 @@ class Study:
     robot: str
     trials: int
     seed: int = 0
-    motions: tuple[str, ...] = MOTIONS
+    motions: tuple[str, ...] | None = None
     mismatch: float = MISMATCH
     noise: float = NOISE_MAX
     push_max: float = PUSH_MAX
@@ -124,6 +173,8 @@ class Study:
     plan: str | None = None
     tolerance: float = SUCCESS_ERROR_M
     delay: float = 0.0
+    cross_track_tolerance: float = CROSS_TRACK_TOLERANCE_M
+    laps: int = LAPS
 
     def __post_init__(self):
         if not isinstance(self.robot, (str, os.PathLike)) or not str(self.robot):
@@ -138,21 +189,25 @@ class Study:
         object.__setattr__(self, "actuated", source.actuated)
         object.__setattr__(self, "spec", source.spec)
         object.__setattr__(self, "lock", source.lock)
-        motions = (self.motions,) if isinstance(self.motions, str) else tuple(self.motions)
+        given = self.motions is not None and tuple(self.motions) != MOTIONS
+        motions = (self.motions,) if isinstance(self.motions, str) else tuple(self.motions or MOTIONS)
         if self.plan is not None:
             if not isinstance(self.plan, (str, os.PathLike)) or not Path(self.plan).is_file():
                 raise InputError(f"plan must be a saved plan file (`shapeplan plan ... --out FILE`), got "
                                  f"{self.plan!r}", option="plan")
-            if motions != MOTIONS and motions != (saved_motion(self.plan),):
+            if given and motions != (saved_motion(self.plan),):
                 raise InputError("a saved plan gives the study its motion; drop --motion", option="motion")
             object.__setattr__(self, "plan", str(self.plan))
             motions = (saved_motion(self.plan),)
-        elif not motions:
-            raise InputError(f"give at least one motion, from {', '.join(MOTIONS)}", option="motion")
+        elif self.motions is not None and not motions:
+            raise InputError(f"give at least one motion, from {', '.join((*MOTIONS, *STUDY_MOTIONS))}",
+                             option="motion")
+        elif self.motions is None and is_two_wheeler(loaded_source(self.source)):
+            motions = TWO_WHEELER_MOTIONS
         for motion in motions if self.plan is None else ():
-            if motion not in MOTIONS:
-                raise InputError(f"unknown motion {motion!r}; a study runs paper motions: {', '.join(MOTIONS)}",
-                                 option="motion")
+            if motion not in MOTIONS and motion not in STUDY_MOTIONS:
+                raise InputError(f"unknown motion {motion!r}; a study runs paper motions ({', '.join(MOTIONS)}) "
+                                 f"or its own ({', '.join(STUDY_MOTIONS)})", option="motion")
         object.__setattr__(self, "motions", motions)
         object.__setattr__(self, "mismatch", _fraction(self.mismatch, "mismatch", 0.9, "a relative error"))
         object.__setattr__(self, "noise", _fraction(self.noise, "noise", 0.1, "a standard deviation [rad or m]"))
@@ -163,6 +218,9 @@ class Study:
         if self.duration is not None:
             object.__setattr__(self, "duration", positive_number(self.duration, "duration", "[s]"))
         object.__setattr__(self, "delay", input_delay(self.delay, self.duration))
+        object.__setattr__(self, "laps", checked_integer(self.laps, "laps", 1, 100))
+        object.__setattr__(self, "cross_track_tolerance",
+                           positive_number(self.cross_track_tolerance, "cross_track_tolerance", "[m]"))
 
     def motion(self, index: int) -> str:
         """The motion trial ``index`` runs."""
@@ -244,11 +302,11 @@ def draw(study: Study, index: int) -> TrialInputs:
                        push_fraction=push_fraction, push_per_kg=push_per_kg, push_angle=push_angle)
 
 
-def run_length(plan, duration: float | None = None) -> float:
-    """Simulated time [s]: ``duration``, else :data:`LAPS` laps of a periodic plan, else the whole plan."""
+def run_length(plan, duration: float | None = None, laps: int = LAPS) -> float:
+    """Simulated time [s]: ``duration``, else ``laps`` laps of a periodic plan, else the whole plan."""
     if duration is not None:
         return float(duration)
-    return LAPS * plan.duration if plan.periodic else float(plan.t[-1] - plan.t[0])
+    return laps * plan.duration if plan.periodic else float(plan.t[-1] - plan.t[0])
 
 
 def push_window(plan, run: float) -> tuple[float, float]:
