@@ -19,7 +19,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 DOCS = REPO / "docs"
-TUTORIALS = ("ballbot", "cartpole", "cartpole3d", "wheeled_pendulum")
+TUTORIALS = ("ballbot", "cartpole", "cartpole3d", "segway", "wheeled_pendulum")
 BROWSER_TIMEOUT = 180  # [s] for one headless-Chromium check (it takes ~6 s)
 
 
