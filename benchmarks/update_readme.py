@@ -1,13 +1,14 @@
 """Copy the generated benchmark tables into README.md, between their markers.
 
 The README shows the output of ``benchmarks/paper_table.py``, ``benchmarks/plan_speed.py``,
-``benchmarks/sim_speed.py``, ``benchmarks/robustness.py``, ``benchmarks/fig11.py`` and ``benchmarks/peers.py`` verbatim; this script is the only thing that writes those
+``benchmarks/sim_speed.py``, ``benchmarks/robustness.py``, ``benchmarks/robustness_two_wheeler.py``, ``benchmarks/fig11.py`` and ``benchmarks/peers.py`` verbatim; this script is the only thing that writes those
 sections (``tests/test_readme.py`` checks they match the generated files)::
 
     python benchmarks/paper_table.py --figures docs/figures --output benchmarks/paper_table.md
     python benchmarks/plan_speed.py --output benchmarks/plan_speed.md
     python benchmarks/sim_speed.py --output benchmarks/sim_speed.md
     python benchmarks/robustness.py --output benchmarks/robustness.md
+    python benchmarks/robustness_two_wheeler.py --lines segway_figure8.jsonl --output benchmarks/robustness_two_wheeler.md
     python benchmarks/fig11.py --output benchmarks/fig11.md
     python benchmarks/peers.py --output benchmarks/peers.md   # not in CI
     python benchmarks/update_readme.py
@@ -20,7 +21,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SECTIONS = ("paper_table", "plan_speed", "sim_speed", "robustness", "fig11", "peers")
+SECTIONS = ("paper_table", "plan_speed", "sim_speed", "robustness", "robustness_two_wheeler", "fig11", "peers")
 
 
 def generated(name: str) -> str:
