@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
 
@@ -19,7 +21,6 @@ from shapeplan.loop.robustness import (
     draw,
     nominal,
     read_records,
-    run_study,
     study_motion,
     summarize,
     summary_lines,
@@ -27,20 +28,34 @@ from shapeplan.loop.robustness import (
 from shapeplan.planning.trajectories import paper_motion
 from shapeplan.planning.trajectories.curves import FigureEight
 
-#: Four short trials of the segway on the line (1 s of its plan, pushed during its pre-actuation).
-STUDY = Study("segway", trials=4, seed=1, motions=("line",), duration=1.0, mismatch=0.1, delay=0.005)
+#: Four short trials of the segway on the line (1 s of its plan, pushed during its pre-actuation), and the
+#: same study on the command line: one run of worker processes serves every test below.
+STUDY = Study("segway", trials=4, seed=1, motions=("line",), duration=1.0, mismatch=0.1, delay=0.005,
+              cross_track_tolerance=0.04)
+CLI = ["robustness", "segway", "--motion", "line", "--trials", "4", "--seed", "1", "--duration", "1.0",
+       "--mismatch", "0.1", "--delay", "0.005", "--cross-track-tolerance", "0.04", "--workers", "2", "--json"]
 
 
 @pytest.fixture(scope="module")
-def records(tmp_path_factory):
-    return run_study(STUDY, tmp_path_factory.mktemp("segway") / "segway.jsonl", workers=2)
+def cli_run(tmp_path_factory):
+    """(exit code, printed summary, the study file's lines) of the study run by ``shapeplan robustness``."""
+    out = tmp_path_factory.mktemp("segway") / "segway.jsonl"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = main([*CLI, "--out", str(out)])
+    return code, json.loads(printed.getvalue()), read_records(out)
+
+
+@pytest.fixture(scope="module")
+def records(cli_run):
+    return cli_run[2]
 
 
 def test_a_study_of_a_two_wheeler_records_its_cross_track_figures(records):
     assert [r["id"] for r in records] == [0, 1, 2, 3]
     for r in records:
         assert r["error"] is None and r["balanced"] and r["delay_s"] == 0.005
-        assert r["cross_track_tolerance_m"] == CROSS_TRACK_TOLERANCE_M
+        assert r["cross_track_tolerance_m"] == 0.04
         for field in CROSS_TRACK_FIELDS:
             assert isinstance(r[field], float) and 0 <= r[field] < 0.05
         assert r["cross_track_max_m"] <= r["cross_track_max_run_m"]
@@ -65,6 +80,7 @@ def test_the_study_file_reads_back_as_it_was_returned(records, tmp_path):
 
 def test_a_two_wheeler_runs_the_figure8_with_turns_by_default_and_other_robots_the_paper_motions():
     assert Study("segway", trials=1).motions == TWO_WHEELER_MOTIONS == ("figure8-turns",)
+    assert Study("segway", trials=1).cross_track_tolerance == CROSS_TRACK_TOLERANCE_M == 0.05
     assert Study("cartpole", trials=1).motions == MOTIONS
     t = np.linspace(0.0, 60.0, 7)
     expected = FigureEight.with_turns(radius=1.0, speed=0.5).evaluate(t, 2)
@@ -104,8 +120,9 @@ def test_the_cross_track_fraction_counts_balanced_trials_within_the_threshold():
     assert list(s["by_motion"]) == ["line", "figure8-turns"]
     looser = summarize(records, 0.06)
     assert (looser["cross_track_within"], looser["cross_track_rate"]) == (4, 4 / 6)
-    text = "\n".join(summary_lines(s))
+    text = "\n".join(summary_lines({**s, "delay_s": 0.005}))
     assert "3/6 trials kept the cross-track error <= 50 mm (50.0 %)" in text
+    assert "5 ms after it was computed" in text
     assert "2 within 50 mm cross-track" in text
 
 
@@ -115,11 +132,9 @@ def test_other_robots_summaries_have_no_cross_track_keys():
     assert "cross-track" not in "\n".join(summary_lines(s))
 
 
-def test_cli_runs_a_two_wheeler_study_with_a_delay(tmp_path, capsys):
-    out = tmp_path / "cli.jsonl"
-    argv = ["robustness", "segway", "--motion", "line", "--trials", "2", "--duration", "1.0", "--delay", "0.005",
-            "--cross-track-tolerance", "0.04", "--workers", "2", "--out", str(out), "--json"]
-    assert main(argv) == 0
-    s = json.loads(capsys.readouterr().out)
-    assert (s["delay_s"], s["cross_track_tolerance_m"], s["cross_track_rate"]) == (0.005, 0.04, 1.0)
-    assert s["cross_track_within"] == 2 and [r["cross_track_tolerance_m"] for r in read_records(out)] == [0.04] * 2
+def test_cli_runs_a_two_wheeler_study_with_a_delay_and_says_its_cross_track_share(cli_run):
+    code, s, records = cli_run
+    assert code == 0 and (s["robot"], s["trials"], s["succeeded"]) == ("segway", 4, 4)
+    assert (s["delay_s"], s["cross_track_tolerance_m"], s["cross_track_within"], s["cross_track_rate"]) == \
+        (0.005, 0.04, 4, 1.0)
+    assert s["cross_track_max_m"]["max"] == max(r["cross_track_max_m"] for r in records)

@@ -125,10 +125,10 @@ def summary_lines(summary: dict, wall_s: float | None = None) -> list[str]:
     if "cross_track_tolerance_m" in summary:
         share = summary["cross_track_rate"]
         c = summary["cross_track_max_m"]
-        lines[1:1] = [
+        lines[2:2] = [  # after the success rate's own error percentiles
             f"{summary['cross_track_within']}/{judged} trials kept the cross-track error <= "
             f"{1e3 * summary['cross_track_tolerance_m']:g} mm" + ("" if share is None else f" ({100 * share:.1f} %)")
-            + " (balanced, largest distance from the path over the judged window)",
+            + ": balanced, and the largest distance from the path over the judged window within it",
             f"  cross-track max [m] (balanced trials): median {_g(c['p50'])}, p90 {_g(c['p90'])}, p99 {_g(c['p99'])}, "
             f"max {_g(c['max'])}",
         ]
