@@ -55,6 +55,7 @@ _LAZY = {
     "register_planner": "planners",
     "Planner": "planners",
     "Controller": "loop.controller",
+    "DifferentialController": "loop.differential_controller",
     "simulate": "loop.simulation",
     "Push": "loop.simulation",
     "Rollout": "loop.rollout",

@@ -129,7 +129,11 @@ def test_import_graph_is_acyclic():
 
 def test_system_imports_no_module_above_it():
     assert GRAPH["model.system"] <= {"errors", "model.joint_space", "model.model_info", "model.threads",
-                                     "model.urdf_state", "model.rolling_resistance"}, GRAPH["model.system"]
+                                     "model.urdf_state", "model.plane_state", "model.rolling_resistance"}, \
+        GRAPH["model.system"]
+    # a two-wheeler's state in the plane: the drive's model and the file's description, nothing that loads
+    assert GRAPH["model.plane_state"] <= {"errors", "model.urdf_state", "model.differential", "model.free_root"}, \
+        GRAPH["model.plane_state"]
     # the floor's resistance is a law of the velocity alone: it builds nothing
     assert GRAPH["model.rolling_resistance"] <= {"errors"}, GRAPH["model.rolling_resistance"]
     # the System's state in the URDF's terms reads the file's description, and nothing that builds a System

@@ -17,8 +17,8 @@ _SYSTEMS: dict = {}
 
 
 def system(target):
-    if target not in _SYSTEMS:
-        _SYSTEMS[target] = shapeplan.load(target)
+    if target not in _SYSTEMS:  # a two-wheeler along its heading: tests/test_plane_state.py steers it
+        _SYSTEMS[target] = shapeplan.load(target, drive="planar")
     return _SYSTEMS[target]
 
 
@@ -106,7 +106,7 @@ def test_efforts_apply_the_inputs_generalized_force(target):
     # the efforts, applied as joint torques (and a ball drive's torque between ball and body), give the
     # System's inputs' generalized force on its independent coordinates: Pinocchio's Jacobians judge
     actuated = ["ball_joint"] if "ballbot_pybullet" in target else None
-    s = shapeplan.load(target, actuated=actuated)
+    s = shapeplan.load(target, actuated=actuated, drive="planar")
     rng = np.random.default_rng(1)
     q, tau = random_state(s, 3)[0], rng.uniform(-2.0, 2.0, s.m)
     efforts = s.urdf_efforts(tau, q)

@@ -61,6 +61,13 @@ _ON_GRID = 1e-6
 class Controller:
     """The balancing + tracking controllers of ``plan`` on ``system``, with their state.
 
+    A two-wheeler's plan in the plane (``plan.extra["drive"] == "differential"``) gets its path
+    follower: ``Controller(system, plan, ...)`` returns a
+    :class:`~shapeplan.loop.differential_controller.DifferentialController` (the same options but
+    ``controllers``), whose ``step(t, q, v)`` takes the drive's Pinocchio state
+    (``system.state_from_urdf`` of a steering System) and returns the two wheel torques (2,)
+    [N m], and ``step_state(t, X)`` its state ``X = (x, y, ψ, θ, s, ω, θ̇)`` (7,).
+
     Args:
         system: The System the plan is for (the controllers' model of the robot).
         plan: A plan of ``system`` (:func:`shapeplan.plan` or :meth:`ShapePlan.load`).
@@ -75,6 +82,19 @@ class Controller:
     Attributes:
         unsaturated: The inputs the law asked for at the last step, before saturation, (m,).
     """
+
+    def __new__(cls, system: System | None = None, plan: ShapePlan | None = None, *args, **options):
+        if cls is Controller and isinstance(plan, ShapePlan) and plan.extra.get("drive") == "differential":
+            from .differential_controller import DifferentialController
+
+            require_system(system, "Controller")
+            if plan.robot != system.name:
+                raise InputError(f"the plan is for robot {plan.robot!r}, not {system.name!r}", option="plan")
+            if args or "controllers" in options:
+                raise InputError("a two-wheeler's path follower designs its own controllers and takes its options by "
+                                 "name: control_period, observer, torque_limits, max_compensation", option="controllers")
+            return DifferentialController(system, plan, **options)
+        return super().__new__(cls)
 
     def __init__(self, system: System, plan: ShapePlan, *, control_period: float = 0.002, observer: bool = True,
                  torque_limits: float | Sequence[float] | None = None, max_compensation: float = 0.15,

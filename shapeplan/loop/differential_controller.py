@@ -17,7 +17,8 @@ across it ``e_⊥ = (p − p_d)·n̂`` (``n̂`` to the left), and in heading ``e
 * **Heading and cross-track**: a PD on ``z = e_ψ + atan(k_⊥ e_⊥)`` (the heading that turns the robot
   back onto the path, as a Stanley-type path follower does: with the heading held, ``ė_⊥ = −s
   k_⊥ e_⊥``), through the yaw inertia, plus a disturbance estimate on the yaw row (the residual of
-  its dynamics, filtered as the matched estimate is): the yaw torque ``Y`` on top of the plan's.
+  its dynamics, filtered as the matched estimate is, at :data:`YAW_ESTIMATE_BANDWIDTH`): the yaw
+  torque ``Y`` on top of the plan's.
 
 The wheel torques are the ones that give ``u`` and ``Y`` (``B_ν``'s forward and yaw rows), each
 saturated at its motor's rating.
@@ -31,17 +32,24 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import InputError
+from ..model.plane_state import drive_state
 from ..model.system import System, require_system
 from ..planning.shape_plan import ShapePlan, require_plan
 from ..validation import positive_number, torque_limits as checked_limits
 from .control import design_controllers
 
-__all__ = ["DifferentialController", "HEADING_BANDWIDTH", "CROSS_TRACK_GAIN"]
+__all__ = ["DifferentialController", "HEADING_BANDWIDTH", "CROSS_TRACK_GAIN", "YAW_ESTIMATE_BANDWIDTH"]
 
 #: Natural frequency [rad/s] of the heading loop (critically damped).
 HEADING_BANDWIDTH = 6.0
 #: Heading correction per cross-track error [rad/m] (``atan(k e)``: at most 90°).
 CROSS_TRACK_GAIN = 3.0
+#: Bandwidth [rad/s] of the yaw row's disturbance estimate. The yaw is driven directly (no
+#: right-half-plane zero caps it, as the lean's does), so the estimate may be faster than the
+#: heading loop: what limits it is the noise of the measured yaw acceleration. At the pitch's
+#: matched bandwidth (4.6 rad/s on the segway) a wide wheel's scrub on MuJoCo, which flips with
+#: the yaw rate, took the figure-8 5.3 mm off its path; at 15 rad/s, 0.6 mm.
+YAW_ESTIMATE_BANDWIDTH = 15.0
 
 
 def _wrap(angle: float) -> float:
@@ -89,10 +97,10 @@ class DifferentialController:
         self._yaw_filter = None
         if self.observer is not None:
             self._transition = self.observer.transition(control_period)
-            wm = self.observer.matched_bandwidth
-            self._yaw_filter = np.array([[1 - 2 * wm * control_period, control_period],
-                                         [-wm * wm * control_period, 1.0]]), \
-                np.array([2 * wm * control_period, wm * wm * control_period])
+            wy = YAW_ESTIMATE_BANDWIDTH
+            self._yaw_filter = np.array([[1 - 2 * wy * control_period, control_period],
+                                         [-wy * wy * control_period, 1.0]]), \
+                np.array([2 * wy * control_period, wy * wy * control_period])
         self.reset()
 
     @property
@@ -105,6 +113,7 @@ class DifferentialController:
                 "observer_unmatched_bandwidth": None if obs is None else obs.unmatched_bandwidth,
                 "heading_kp": self.heading_gains[0], "heading_kd": self.heading_gains[1],
                 "cross_track_gain": CROSS_TRACK_GAIN, "yaw_inertia": self.yaw_inertia,
+                "yaw_estimate_bandwidth": None if obs is None else YAW_ESTIMATE_BANDWIDTH,
                 "max_compensation": self.max_compensation, "torque_limits": self.torque_limits.copy()}
 
     def reset(self, t0: float | None = None) -> None:
@@ -165,8 +174,15 @@ class DifferentialController:
         return {"along": float(e[0] * c + e[1] * s), "across": float(-e[0] * s + e[1] * c),
                 "heading": _wrap(float(X[2]) - ref["psi"])}
 
-    def step(self, t: float, X: np.ndarray) -> np.ndarray:
-        """The wheel torques (2,) [N m] to hold from ``t`` [s], from the measured state ``X`` (7,)."""
+    def step(self, t: float, X: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
+        """The wheel torques (2,) [N m] to hold from ``t`` [s], from the measured state ``X`` (7,).
+
+        ``step(t, q, v)`` takes the drive's Pinocchio configuration (nq,) and velocity (nv,) of
+        ``system.differential.model`` instead (what ``system.state_from_urdf`` gives), read as
+        ``X`` by :func:`~shapeplan.model.plane_state.drive_state`.
+        """
+        if v is not None:  # the drive's (q, v): converted, and the same law
+            X = drive_state(self.drive, X, v)
         X = np.asarray(X, float)
         if X.shape != (7,):
             raise InputError(f"step() takes the state (x, y, psi, theta, s, omega, dtheta), (7,), got {X.shape}",
@@ -214,6 +230,10 @@ class DifferentialController:
         applied = np.clip(tau, -self.torque_limits, self.torque_limits)
         self._tau_prev = applied
         return applied
+
+    def step_state(self, t: float, X: np.ndarray) -> np.ndarray:
+        """:meth:`step` from the state ``X = (x, y, ψ, θ, s, ω, θ̇)`` (7,) [m, rad, m/s, rad/s]."""
+        return self.step(t, X)
 
     def _observe(self, theta: float, nu: np.ndarray) -> None:
         """Advance the estimates by the residual of the constrained dynamics over the last period."""

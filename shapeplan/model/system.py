@@ -268,15 +268,37 @@ class System:
 
     # ------------------------------------------------------------------ the URDF's terms
     def urdf_state(self, q, dq):
-        """The state ``q``, ``q̇`` (n,) in the URDF's terms (:func:`shapeplan.model.urdf_state.urdf_state`)."""
+        """The state ``q``, ``q̇`` (n,) in the URDF's terms (:func:`shapeplan.model.urdf_state.urdf_state`).
+
+        A System whose wheels steer (:attr:`differential`) takes its drive's Pinocchio
+        configuration (nq,) and velocity (nv,) of ``differential.model`` instead
+        (:func:`shapeplan.model.plane_state.urdf_state`).
+        """
+        if self.differential is not None:
+            from .plane_state import urdf_state as plane_urdf_state
+
+            return plane_urdf_state(self, q, dq)
         from .urdf_state import urdf_state
 
         return urdf_state(self, q, dq)
 
-    def state_from_urdf(self, positions, velocities=None, *, root_pose=None, root_twist=None, yaw="refuse"):
+    def state_from_urdf(self, positions, velocities=None, *, root_pose=None, root_twist=None, yaw="refuse",
+                        max_roll=None, max_height=None):
         """``(q, v)``, the Pinocchio configuration (nq,) and velocity (nv,) :meth:`Controller.step
         <shapeplan.loop.controller.Controller.step>` takes, of a state in the URDF's terms
-        (:func:`shapeplan.model.urdf_state.state_from_urdf`)."""
+        (:func:`shapeplan.model.urdf_state.state_from_urdf`).
+
+        A System whose wheels steer (:attr:`differential`) gets its drive's ``(q, v)`` on
+        ``differential.model``, the heading a coordinate (``yaw`` does not apply), its axle's roll
+        and height off the floor dropped up to ``max_roll`` [rad] and ``max_height`` [m] and refused
+        beyond (:func:`shapeplan.model.plane_state.state_from_urdf`, whose defaults None takes).
+        """
+        if self.differential is not None:
+            from .plane_state import MAX_HEIGHT, MAX_ROLL, state_from_urdf as plane_state_from_urdf
+
+            return plane_state_from_urdf(self, positions, velocities, root_pose=root_pose, root_twist=root_twist,
+                                         max_roll=MAX_ROLL if max_roll is None else max_roll,
+                                         max_height=MAX_HEIGHT if max_height is None else max_height)
         from .urdf_state import state_from_urdf
 
         return state_from_urdf(self, positions, velocities, root_pose=root_pose, root_twist=root_twist, yaw=yaw)
@@ -289,7 +311,15 @@ class System:
         return coordinates_of(self, q_full, v_full)
 
     def urdf_efforts(self, tau, q=None) -> dict:
-        """The inputs ``tau`` (m,) as efforts on the URDF's joints (:func:`shapeplan.model.urdf_state.urdf_efforts`)."""
+        """The inputs ``tau`` (m,) as efforts on the URDF's joints (:func:`shapeplan.model.urdf_state.urdf_efforts`).
+
+        A System whose wheels steer takes the two wheel torques (2,) [N m] (left, right) and gives
+        each wheel joint ``sign × τ_j`` (:func:`shapeplan.model.plane_state.urdf_efforts`).
+        """
+        if self.differential is not None:
+            from .plane_state import urdf_efforts as plane_urdf_efforts
+
+            return plane_urdf_efforts(self, tau, q)
         from .urdf_state import urdf_efforts
 
         return urdf_efforts(self, tau, q)

@@ -46,7 +46,7 @@ from .description import read_description
 from .parsed_urdf import Description, Joint
 
 __all__ = ["UrdfState", "urdf_state", "state_from_urdf", "urdf_efforts", "coordinates_of", "independent_reader",
-           "ROUND_TRIP_TOL"]
+           "check_joint_names", "ROUND_TRIP_TOL"]
 
 #: Largest pose misfit [m or rad] a state may leave in :func:`state_from_urdf` (rounding, not modelling).
 ROUND_TRIP_TOL = 1e-9
@@ -130,6 +130,11 @@ def urdf_state(system, q, dq) -> UrdfState:
     description = _file(system)
     kin = _Kinematics(system)
     kin.at(q, dq)
+    return _file_view(kin, description, system.model_info.root == "floating")
+
+
+def _file_view(kin: _Kinematics, description: Description, floating: bool, root: str | None = None) -> UrdfState:
+    """The file's joint values and rates, and its root's (or link ``root``'s) pose and twist, off a model's frames."""
     positions, velocities = {}, {}
     for joint in _moving_joints(description):
         T_p, T_c = kin.pose(joint.parent), kin.pose(joint.child)
@@ -148,10 +153,11 @@ def urdf_state(system, q, dq) -> UrdfState:
             angle = float(axis @ pin.log3(relative.rotation))
             positions[joint.name] = _unwrapped(kin, joint, angle)
             velocities[joint.name] = float(axis @ (R_j.T @ (w_c - w_p)))
-    if system.model_info.root != "floating":
+    if not floating:
         return UrdfState(positions, velocities)
-    v, w = kin.twist(description.root)
-    return UrdfState(positions, velocities, kin.pose(description.root).homogeneous.copy(), np.concatenate([v, w]))
+    root = description.root if root is None else root
+    v, w = kin.twist(root)
+    return UrdfState(positions, velocities, kin.pose(root).homogeneous.copy(), np.concatenate([v, w]))
 
 
 def _unwrapped(kin: _Kinematics, joint: Joint, angle: float) -> float:
@@ -291,14 +297,7 @@ def state_from_urdf(system, positions: Mapping, velocities: Mapping | None = Non
     """
     description = _file(system)
     velocities = {} if velocities is None else velocities
-    for option, mapping in (("positions", positions), ("velocities", velocities)):
-        if not isinstance(mapping, Mapping):
-            raise InputError(f"{option} must be a mapping joint name -> value, got {type(mapping).__name__}",
-                             option=option)
-        unknown = sorted(set(mapping) - set(description.joints))
-        if unknown:
-            raise InputError(f"{option} names joints that {description.path.name} does not have: {', '.join(unknown)}",
-                             option=option)
+    check_joint_names(description, positions, velocities)
     if yaw not in ("refuse", "drop"):
         raise InputError(f"yaw must be 'refuse' or 'drop', got {yaw!r}", option="yaw")
     links = _file_links(system, description, positions, velocities, root_pose, root_twist)
@@ -310,6 +309,18 @@ def state_from_urdf(system, positions: Mapping, velocities: Mapping | None = Non
     q = _fit_positions(system, kin, goals)
     dq = _fit_velocities(system, kin, goals, q)
     return system.configuration(q), system.P @ dq
+
+
+def check_joint_names(description: Description, positions, velocities) -> None:
+    """InputError unless ``positions`` and ``velocities`` are mappings naming only the file's joints."""
+    for option, mapping in (("positions", positions), ("velocities", velocities)):
+        if not isinstance(mapping, Mapping):
+            raise InputError(f"{option} must be a mapping joint name -> value, got {type(mapping).__name__}",
+                             option=option)
+        unknown = sorted(set(mapping) - set(description.joints))
+        if unknown:
+            raise InputError(f"{option} names joints that {description.path.name} does not have: {', '.join(unknown)}",
+                             option=option)
 
 
 def _yaw_free_goals(system, description: Description, targets: list[str], links: dict) -> list[tuple]:
