@@ -6,7 +6,7 @@ rolling angular velocity (the part in the ground plane). Rolling without slip at
 that angular velocity is ``ω_t = e_z × v / r`` for the velocity ``v`` of the contact's centre,
 and in the System's models the rolling body's angular velocity follows from the centre's
 velocity alone (a ball's rolling couplings, a wheel's ``x / r``). The torque's power is then
-``−μ N |v| / r``, and its generalized force is that of a ground-plane force on the centre,
+``−μ N |v| / r``, and its generalized force is that of a ground-plane force on the centre::
 
     f(ẏ) = −(μ N / r) ẏ / sqrt(|ẏ|² + v_ε²)          Q = Cᵀ f(C q̇)
 
