@@ -138,3 +138,12 @@ def test_cli_runs_a_two_wheeler_study_with_a_delay_and_says_its_cross_track_shar
     assert (s["delay_s"], s["cross_track_tolerance_m"], s["cross_track_within"], s["cross_track_rate"]) == \
         (0.005, 0.04, 4, 1.0)
     assert s["cross_track_max_m"]["max"] == max(r["cross_track_max_m"] for r in records)
+
+
+def test_the_study_figure_shows_the_study_s_own_motions():
+    pytest.importorskip("matplotlib")
+    from shapeplan.view.study_plots import plot_study
+
+    records = [{**line(i, cross=0.01), "inputs": {"mismatch": [0.02 * i, 0.0, 0.0]}} for i in range(3)]
+    bottom = plot_study(records).axes[1]
+    assert "figure8-turns" in [t.get_text() for t in bottom.get_legend().get_texts()]

@@ -55,7 +55,8 @@ def plot_study(records: Sequence[dict], bins: int = 8):
     top.set_ylabel("success rate [%]")
     top.set_title(f"{len(judged)} trials (number per bin on the bars)")
     balanced = np.array([bool(r["balanced"]) and r["tail_max_error_m"] is not None for r in judged], dtype=bool)
-    for motion in MOTIONS:
+    named = dict.fromkeys(r["motion"] for r in judged)  # the paper's first, then the study's own (figure8-turns)
+    for motion in [m for m in MOTIONS if m in named] + [m for m in named if m not in MOTIONS]:
         mine = balanced & np.array([r["motion"] == motion for r in judged], dtype=bool)
         if mine.any():
             bottom.scatter(size[mine], [judged[i]["tail_max_error_m"] for i in np.flatnonzero(mine)], s=10,
