@@ -150,7 +150,7 @@ class Study:
             in [0, :data:`~shapeplan.validation.MAX_DELAY_S`] and shorter than ``duration`` when it is given.
         laps: Laps of a periodic motion each trial runs when ``duration`` is None (1 to 100, default
             :data:`LAPS`; the judged window is the last lap when the run holds a whole one: one lap whose
-            length is not a whole number of control periods rounds to a run just short of it, judged on
+            length is not a whole number of control periods may round to a run just short of it, judged on
             its last 20 %, as ``simulate`` does).
         cross_track_tolerance: A two-wheeler's threshold on ``cross_track_max_m`` [m] (the path follower's
             largest distance from the path over the judged window): the summary counts the trials within it.
