@@ -135,3 +135,64 @@ bottom.set_xlabel("t [s]")
 bottom.set_ylabel("input torque [N m]")
 bottom.legend(loc="upper right")
 fig.tight_layout()
+
+# %% [markdown]
+# ## A two-wheeler that steers
+#
+# A two-wheeler with a motor on each wheel (here the bundled `segway`) loads with a drive in the
+# plane, `system.differential`, and its plans steer: their inputs are the left and right wheel
+# torques [N m] about the axle, forward positive. The order of calls is the same, on the drive's
+# state: `system.state_from_urdf` reads the wheel joints' angles and rates and the body's pose and
+# twist into the drive's Pinocchio configuration and velocity (the heading is a coordinate; the
+# axle's roll and height off the floor, which the model does not have, are dropped up to
+# `max_roll` and `max_height` and refused beyond); `shapeplan.Controller` of a plan in the plane is
+# the path follower, whose `step(t, q, v)` returns the two wheel torques;
+# `system.urdf_efforts(tau)` gives each wheel joint its effort (the torque in the joint's own sign),
+# applied here as a joint torque between body and wheel. The wheel rates in `v` are the measured
+# ones (a slipping wheel stays visible); the controller's speeds come from the body's twist.
+
+# %%
+segway = shapeplan.load("segway")
+path = shapeplan.plan(segway, shapeplan.paper_motion("circle"), motion="circle")
+drive = segway.differential
+scene = build_scene(segway, timestep=0.001)
+model, data = scene.model, mujoco.MjData(scene.model)
+free = next(j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE)
+body, qa, va = model.jnt_bodyid[free], model.jnt_qposadr[free], model.jnt_dofadr[free]
+wheels = {w.joint: (model.joint(w.joint).qposadr[0], model.joint(w.joint).dofadr[0]) for w in drive.wheels}
+data.ctrl[:] = 0.0  # the loop applies its own torques
+
+ctrl = shapeplan.Controller(segway, path, control_period=period)
+ctrl.reset(t0=path.t[0])
+ref = ctrl.reference(path.t[0])  # the plan's first state: axle midpoint, heading, pitch, speeds
+start = segway.urdf_state(drive.configuration(*ref["p"], ref["psi"], ref["theta"]),
+                          drive.joint_velocities(ref["psi"], [ref["s"], ref["omega"], ref["dtheta"]]))
+R0 = start.root_pose[:3, :3]
+data.qpos[qa : qa + 3] = start.root_pose[:3, 3]
+mujoco.mju_mat2Quat(data.qpos[qa + 3 : qa + 7], R0.ravel())
+data.qvel[va : va + 3], data.qvel[va + 3 : va + 6] = start.root_twist[:3], R0.T @ start.root_twist[3:]
+for name, (qi, vi) in wheels.items():
+    data.qpos[qi], data.qvel[vi] = start.positions[name], start.velocities[name]
+
+t, trace = path.t[0], []
+for k in range(int(3.0 / period)):  # three seconds of the circle
+    mujoco.mj_forward(model, data)  # read
+    R = data.xmat[body].reshape(3, 3)
+    pose = np.eye(4)
+    pose[:3, :3], pose[:3, 3] = R, data.xpos[body]
+    twist = np.concatenate([data.qvel[va : va + 3], R @ data.qvel[va + 3 : va + 6]])
+    q_pin, v_pin = segway.state_from_urdf({n: data.qpos[qi] for n, (qi, _) in wheels.items()},
+                                          {n: data.qvel[vi] for n, (_, vi) in wheels.items()},
+                                          root_pose=pose, root_twist=twist)
+    tau = ctrl.step(t, q_pin, v_pin)  # step: the two wheel torques
+    data.qfrc_applied[:] = 0.0
+    for name, effort in segway.urdf_efforts(tau).items():  # apply: a torque on each wheel joint
+        data.qfrc_applied[wheels[name][1]] = effort
+    trace.append((t, *q_pin[:2], *ctrl.reference(t)["p"]))  # plane_x, plane_y: the axle midpoint
+    for _ in range(substeps):  # advance
+        mujoco.mj_step(model, data)
+    t += period
+trace = np.array(trace)
+miss = np.linalg.norm(trace[:, 1:3] - trace[:, 3:5], axis=1)
+print(f"the segway on its circle in MuJoCo: largest distance from the planned axle midpoint {miss.max() * 1e3:.2f} mm")
+assert miss.max() < 5e-3

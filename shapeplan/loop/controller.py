@@ -91,8 +91,9 @@ class Controller:
             if plan.robot != system.name:
                 raise InputError(f"the plan is for robot {plan.robot!r}, not {system.name!r}", option="plan")
             if args or "controllers" in options:
-                raise InputError("a two-wheeler's path follower designs its own controllers and takes its options by "
-                                 "name: control_period, observer, torque_limits, max_compensation", option="controllers")
+                raise InputError("a two-wheeler's path follower designs its own controllers and takes its options "
+                                 "by name: control_period, observer, torque_limits, max_compensation",
+                                 option="controllers")
             return DifferentialController(system, plan, **options)
         return super().__new__(cls)
 

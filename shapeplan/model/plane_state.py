@@ -60,7 +60,8 @@ import pinocchio as pin
 from ..errors import InputError
 from .differential import HEADING, PLANE_X, PLANE_Y
 from .free_root import find_free_root
-from .urdf_state import (ROUND_TRIP_TOL, UrdfState, _file, _file_links, _file_view, _Kinematics, _pose, _vector,
+from .urdf_state import (ROUND_TRIP_TOL, UrdfState, _cross, _file, _file_links, _file_view, _Kinematics, _pose,
+                         _vector,
                          check_joint_names)
 
 __all__ = ["state_from_urdf", "urdf_state", "urdf_efforts", "drive_state", "off_plane", "MAX_ROLL", "MAX_HEIGHT"]
@@ -210,10 +211,10 @@ def state_from_urdf(system, positions: Mapping, velocities: Mapping | None = Non
     q = drive.configuration(x, y, psi, theta, wheels)
     # the velocities, from the root twist: the axle midpoint's, the axle axis's azimuth rate, the pitch rate
     u = T.rotation @ plane.u_b
-    du = np.cross(w, u)
+    du = _cross(w, u)
     omega = (u[0] * du[1] - u[1] * du[0]) / (u[0] * u[0] + u[1] * u[1])
     centre = T.act(plane.centre_in_root)
-    v_centre = v_o + np.cross(w, centre - T.translation)
+    v_centre = v_o + _cross(w, centre - T.translation)
     offset = _rotation_z(psi - drive.heading_offset)[:2, :2] @ plane.centre_in_heading
     i = plane.index
     v = np.zeros(drive.model.nv)
@@ -236,7 +237,7 @@ def _file_root(plane: _Plane, root_pose, root_twist) -> tuple:
     if root_twist is None:
         return root.homogeneous, None
     twist = _vector(root_twist, 6, "root_twist")
-    linear = twist[:3] + np.cross(twist[3:], root.translation - body.translation)
+    linear = twist[:3] + _cross(twist[3:], root.translation - body.translation)
     return root.homogeneous, np.concatenate([linear, twist[3:]])
 
 
@@ -272,7 +273,7 @@ def urdf_state(system, q, v) -> UrdfState:
     plane = _plane(system)
     model = plane.drive.model
     q, v = _vector(q, model.nq, "q"), _vector(v, model.nv, "v")
-    kin = _DriveKinematics(plane.drive)
+    kin = plane.kin
     kin.at_full(q, v)
     return _file_view(kin, plane.description, floating=True, root=plane.root)
 

@@ -30,6 +30,10 @@ Conventions (the same both ways):
 * A ball's or wheel's angle is the System's rolling (``x = r θ``): the file's own angle for the
   contact body (its spin, the ball joint's quaternion) is not used by :func:`state_from_urdf`,
   and :func:`urdf_state` reports the rolling's angle.
+
+A two-wheeler whose wheels steer (``system.differential``) moves in the plane, its heading a
+coordinate: the System's methods of the same names map its drive's state instead
+(:mod:`shapeplan.model.plane_state`); the functions here keep the planar model's.
 """
 
 from __future__ import annotations
@@ -148,7 +152,7 @@ def _file_view(kin: _Kinematics, description: Description, floating: bool, root:
             velocities[joint.name] = R_j.T @ (w_c - w_p)
         elif joint.type == "prismatic":
             positions[joint.name] = float(axis @ relative.translation)
-            velocities[joint.name] = float(axis @ (R_j.T @ (v_c - v_p - np.cross(w_p, T_c.translation - T_p.translation))))
+            velocities[joint.name] = float(axis @ (R_j.T @ (v_c - v_p - _cross(w_p, T_c.translation - T_p.translation))))
         else:
             angle = float(axis @ pin.log3(relative.rotation))
             positions[joint.name] = _unwrapped(kin, joint, angle)
@@ -158,6 +162,11 @@ def _file_view(kin: _Kinematics, description: Description, floating: bool, root:
     root = description.root if root is None else root
     v, w = kin.twist(root)
     return UrdfState(positions, velocities, kin.pose(root).homogeneous.copy(), np.concatenate([v, w]))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a × b`` of two (3,) vectors (numpy's cross costs ten times more on one pair, in a control loop)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _unwrapped(kin: _Kinematics, joint: Joint, angle: float) -> float:
@@ -261,7 +270,7 @@ def _file_links(system, description: Description, positions: Mapping, velocities
                 motion, w_rel, v_rel = pin.SE3.Identity(), np.zeros(3), np.zeros(3)
             T_c = T_j * motion
             w_c = w_p + T_j.rotation @ w_rel
-            v_c = v_p + np.cross(w_p, T_c.translation - T_p.translation) + T_j.rotation @ v_rel
+            v_c = v_p + _cross(w_p, T_c.translation - T_p.translation) + T_j.rotation @ v_rel
             links[joint.child] = (T_c, v_c, w_c)
             stack.append(joint.child)
     return links
