@@ -7,6 +7,7 @@ filled, its free body moved by the free flyer), which never sees the drive's mod
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from functools import lru_cache
 from pathlib import Path
@@ -328,7 +329,7 @@ def test_controller_is_the_path_follower_for_a_plan_in_the_plane():
         shapeplan.Controller(s, p, controllers=None)
 
 
-@pytest.mark.parametrize("motion", ["circle"])
+@pytest.mark.parametrize("motion", ["circle", "figure8"])
 def test_a_users_loop_through_the_urdfs_terms_reproduces_simulate(motion):
     """What a user writes: each period the URDF's own state -> the drive's (q, v) -> Controller.step -> efforts."""
     from shapeplan.loop.differential_simulation import DifferentialPlant
@@ -356,3 +357,34 @@ def test_a_users_loop_through_the_urdfs_terms_reproduces_simulate(motion):
         Q.append(X[:4])
     np.testing.assert_allclose(np.array(Q), rollout.q, rtol=0, atol=1e-9)
     np.testing.assert_allclose(np.array(TAU), rollout.tau[:-1], rtol=0, atol=1e-9)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("mujoco") is None, reason="mujoco is not installed")
+@pytest.mark.parametrize("target", ["segway", str(FIXTURES / "published/wheeled_pendulum_gazebo.urdf")], ids=_id)
+def test_mujocos_own_state_read_through_the_urdfs_terms_is_the_projects_reader(target):
+    # MuJoCo's free body and wheel joints, read as a user reads them, give the drive's state that the project's
+    # MuJoCo reader (which never goes through the URDF's terms) reads
+    import mujoco
+
+    from shapeplan.loop.mujoco.differential_state import DifferentialReader, write_differential_state
+    from shapeplan.loop.mujoco.scene import build_scene
+
+    s = system(target)
+    drive, scene = s.differential, build_scene(s)
+    model, data = scene.model, mujoco.MjData(scene.model)
+    X = np.array([1.2, -0.7, 2.0, 0.15, 0.4, -0.6, 0.3])
+    write_differential_state(drive, scene, data, X, wheel_angles=(0.4, -1.1))
+    free = next(j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE)
+    body, va = model.jnt_bodyid[free], model.jnt_dofadr[free]
+    R = data.xmat[body].reshape(3, 3)
+    pose = np.eye(4)
+    pose[:3, :3], pose[:3, 3] = R, data.xpos[body]
+    twist = np.concatenate([data.qvel[va : va + 3], R @ data.qvel[va + 3 : va + 6]])
+    names = [w.joint for w in drive.wheels]  # MuJoCo keeps the URDF's joint names
+    q, v = s.state_from_urdf({n: data.joint(n).qpos[0] for n in names}, {n: data.joint(n).qvel[0] for n in names},
+                             root_pose=pose, root_twist=twist)
+    np.testing.assert_allclose(drive_state(drive, q, v), DifferentialReader(drive, scene, X[2])(data), rtol=0,
+                               atol=1e-12)
+    np.testing.assert_allclose(drive_state(drive, q, v), X, rtol=0, atol=1e-12)
+    np.testing.assert_allclose([data.joint(w.joint).qpos[0] for w in drive.wheels],
+                               [s.urdf_state(q, v).positions[w.joint] for w in drive.wheels], rtol=0, atol=1e-12)
