@@ -142,7 +142,7 @@ def main(argv=None) -> int:
                 target = f"{'PASS' if ok else 'MISS'} (balanced, max ≤ 50 mm)"
             missed |= not ok
         lines.append(f"| {r['speed']:g} | {r['lap_s']:.1f} | {r['mismatch']:.0%} | {'yes' if run.balanced else 'no'} "
-                     f"| {rms_mm:.3f} | {max_mm:.3f} | {heading:.3f} | {run.peak_demand.max():.3f} | {target} |")
+                     f"| {rms_mm:.3g} | {max_mm:.3g} | {heading:.3g} | {run.peak_demand.max():.3f} | {target} |")
     emit(lines, args.output)
     return 1 if missed else 0
 

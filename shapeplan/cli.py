@@ -146,12 +146,36 @@ def _load(args, *, say_warnings: bool = True):
     from . import load
     from .model.locking import parse_lock_options
 
+    resistance = getattr(args, "rolling_resistance", None)  # plan and simulate take it
     system = load(args.target, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock),
-                  rolling_resistance=getattr(args, "rolling_resistance", 0.0),  # plan and simulate take it
-                  drive="planar" if args.planar else None)
+                  rolling_resistance=resistance or 0.0, drive="planar" if args.planar else None)
     if say_warnings:
         _say_warnings(system)
+    if resistance is None and getattr(args, "engine", None) == "mujoco" and not getattr(args, "plan_file", None):
+        system = _on_mujocos_floor(system, args.rolling_friction)
     return system
+
+
+def _on_mujocos_floor(system, rolling_friction):
+    """The System planned for MuJoCo's floor: its rolling friction as the rolling resistance, unless it does not roll.
+
+    ``simulate --engine mujoco`` without ``--rolling-resistance`` plans for the floor it will roll on
+    (``--rolling-friction``, default MuJoCo's 1e-4 m); ``--rolling-resistance 0`` plans for a free-rolling one.
+    A cart on a rail does not roll, and a two-wheeler in the plane has no rolling resistance in its model yet.
+    """
+    from .errors import InputError
+    from .loop.mujoco.scene import ROLLING_FRICTION_M
+
+    floor = ROLLING_FRICTION_M if rolling_friction is None else rolling_friction
+    if not floor or system.differential is not None:
+        return system
+    try:
+        planned = system.with_rolling_resistance(floor)
+    except InputError:  # no rolling contact: a cart on its rail
+        return system
+    print(f"shapeplan: note: the plan anticipates MuJoCo's rolling friction, {floor:g} m "
+          "(--rolling-resistance 0 plans for a floor that rolls freely)", file=sys.stderr)
+    return planned
 
 
 def _input_units(system, record) -> list[str]:
@@ -183,10 +207,11 @@ def _add_motion_options(parser: argparse.ArgumentParser, record: str, *, saved_p
     ``saved_plan``: MOTION may be left out when ``--plan FILE`` gives a saved plan instead.
     """
     _add_robot_options(parser)
-    parser.add_argument("--rolling-resistance", type=float, default=0.0, metavar="M",
+    parser.add_argument("--rolling-resistance", type=float, default=None, metavar="M",
                         help="the floor resists the rolling of the ball or wheels with a torque M × m g [m] (1e-4 is "
                              "a hard floor's and MuJoCo's default): the plan anticipates it, the Pinocchio plant has it "
-                             "and --engine mujoco rolls on the same floor (default 0: rolls freely)")
+                             "and --engine mujoco rolls on the same floor (default 0: rolls freely; with --engine "
+                             "mujoco, MuJoCo's rolling friction)")
     parser.add_argument("motion", metavar="MOTION", nargs="?" if saved_plan else None,
                         help="line, circle, figure8, join-circle-leave or waypoints"
                              + (" (not with --plan)" if saved_plan else ""))

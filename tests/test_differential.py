@@ -202,12 +202,16 @@ def test_the_figure8_at_one_metre_per_second_stays_balanced(segway):
 
 
 def test_the_loop_recovers_from_a_push_and_reports_the_path_errors(segway):
+    """A push along the heading throws the robot off its plan and the loop brings it back; one across the
+    heading is taken by the wheels, which cannot slip sideways (it moves the robot far less)."""
     plan = shapeplan.plan(segway, shapeplan.paper_motion("line", goal=(2.0, 0.0), duration=8.0))
-    pushed = shapeplan.simulate(segway, plan, pushes=[shapeplan.Push(time=2.0, impulse=(0.0, 3.0))])
     calm = shapeplan.simulate(segway, plan)
-    assert pushed.balanced
-    assert pushed.extra["cross_track_max_run_m"] > 10 * calm.extra["cross_track_max_run_m"] + 1e-4
-    assert pushed.final_error_m <= 0.01
+    along = shapeplan.simulate(segway, plan, pushes=[shapeplan.Push(time=2.0, impulse=(3.0, 0.0))])
+    across = shapeplan.simulate(segway, plan, pushes=[shapeplan.Push(time=2.0, impulse=(0.0, 3.0))])
+    assert along.balanced and across.balanced
+    assert along.max_error_m > 100 * calm.max_error_m + 1e-3
+    assert along.final_error_m <= 1e-4
+    assert across.max_error_m < 0.1 * along.max_error_m
 
 
 def test_check_json_says_the_drive_the_track_and_what_applies(capsys):
