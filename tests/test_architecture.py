@@ -153,8 +153,8 @@ def test_the_graph_sees_lazy_imports():
 def test_import_shapeplan_exports_the_readme_names_and_nothing_by_accident():
     import shapeplan
 
-    assert {"load", "check", "plan", "simulate", "Controller", "paper_motion", "NonicSpline", "write_html"} \
-        <= set(shapeplan.__all__)
+    assert {"load", "check", "plan", "simulate", "Controller", "DifferentialController", "paper_motion", "NonicSpline",
+            "write_html"} <= set(shapeplan.__all__)
     assert set(dir(shapeplan)) == set(shapeplan.__all__)
     for leak in ("TYPE_CHECKING", "annotations", "importlib"):
         assert not hasattr(shapeplan, leak), leak

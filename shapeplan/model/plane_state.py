@@ -21,8 +21,9 @@ Conventions (those of :mod:`shapeplan.model.urdf_state`, for what they share):
   ``floating`` joint (Drake's style), that joint's child.
 * The world's z axis is up and the floor is ``z = 0`` where the model stands (its axle midpoint
   at the wheel radius above it, as the model was loaded).
-* The heading ``ψ`` is the azimuth of the axle axis (the pitch joint's, left positive) turned a
-  quarter turn back: a coordinate, read within (−π, π]. The pitch ``θ`` is the rotation about
+* The heading ``ψ`` (the forward direction ``(cos ψ, sin ψ)``) is the turn about the vertical of
+  the axle axis (the pitch joint's) from its direction at ``ψ = 0``: a coordinate, read within
+  (−π, π]; a continuing heading's turns are the caller's to count. The pitch ``θ`` is the rotation about
   the axle from the model's own zero, so that the root's rotation is ``R = R_z(ψ) R_0 exp(θ [u_b])``
   (``R_0`` the root's rotation at ``ψ = θ = 0``, ``u_b`` the axle axis in the root's frame); the
   axle midpoint's horizontal position is ``(x, y)``.
