@@ -1,9 +1,9 @@
 """Two-wheelers steering on MuJoCo: the figure-8 with 1 m turns at 0.5 m/s, on a real contact and on the model.
 
 Each published-style two-wheeler (the free-root fixture ``wheeled_pendulum_gazebo`` and the
-bundled ``segway``) plans the figure-8 ``x = a_x sin(w t)``, ``y = a_y sin(2 w t)`` with
-``a_x = 4 m``, ``a_y = 1.2 m`` and ``w`` such that the peak speed is 0.5 m/s (0.107 rad/s, a
-lap of 58.6 s; its tightest turn has radius 1.006 m), and
+bundled ``segway``) plans the figure-8 with 1 m turns at 0.5 m/s,
+``FigureEight.with_turns(radius=1.0, speed=0.5)`` (``x = 4a sin(w t)``, ``y = a sin(2 w t)``:
+tightest turn 1 m, peak speed 0.5 m/s, a lap of 60.3 s; the curve is measured below), and
 :func:`shapeplan.loop.simulation.simulate` tracks it with its defaults (2 ms control, the motors'
 ratings) for two laps, with ``engine="mujoco"`` (both wheel cylinders on a floor, MuJoCo's
 default contact ``FloorContact()``) and on the Pinocchio plant. The errors are the rollout's
@@ -32,26 +32,26 @@ import mujoco
 import numpy as np
 
 import shapeplan
+from shapeplan.planning.trajectories.curves import FigureEight
 from machine import emit, machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
 PUBLISHED = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "published"
 #: The robots: label, what ``shapeplan.load`` takes.
 ROBOTS = [("wheeled_pendulum_gazebo (fixture)", str(PUBLISHED / "wheeled_pendulum_gazebo.urdf")),
           ("segway", "segway")]
-#: The figure-8's half-widths [m] and peak speed [m/s].
-AX, AY, SPEED = 4.0, 1.2, 0.5
+#: The figure-8's tightest turn [m] and peak speed [m/s].
+RADIUS, SPEED = 1.0, 0.5
 #: The issue's target on MuJoCo: cross-track max [m].
 TARGET_M = 0.005
 
 
-def figure8() -> tuple[dict, float]:
-    """The figure-8's ``paper_motion`` parameters, and its tightest radius of curvature [m]."""
-    t = np.linspace(0.0, 2.0 * math.pi, 200_001)
-    dx, dy = AX * np.cos(t), 2 * AY * np.cos(2 * t)
-    ddx, ddy = -AX * np.sin(t), -4 * AY * np.sin(2 * t)
-    w = SPEED / float(np.hypot(dx, dy).max())
-    radius = 1.0 / float((np.abs(dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3).max())
-    return {"ax": AX, "ay": AY, "wx": w, "wy": 2 * w, "duration": 2 * math.pi / w}, radius
+def figure8() -> tuple[FigureEight, float, float]:
+    """The figure-8, and its tightest radius of curvature [m] and peak speed [m/s] measured on 200 001 samples."""
+    path = FigureEight.with_turns(radius=RADIUS, speed=SPEED)
+    d = path.derivatives(np.linspace(0.0, path.duration, 200_001), 2)
+    speed = np.linalg.norm(d[1], axis=1)
+    radius = 1.0 / float((np.abs(d[1][:, 0] * d[2][:, 1] - d[1][:, 1] * d[2][:, 0]) / speed**3).max())
+    return path, radius, float(speed.max())
 
 
 def mm(value) -> str:
@@ -66,14 +66,14 @@ def main(argv=None) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     laps = 1 if args.quick else 2
     engines = ("mujoco",) if args.quick else ("mujoco", "pinocchio")
-    params, radius = figure8()
+    path, radius, peak = figure8()
     start = time.perf_counter()
     rows, ok = [], True
     for label, target in ROBOTS:
         system = shapeplan.load(target)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            plan = shapeplan.plan(system, shapeplan.paper_motion("figure8", **params), motion="figure8")
+            plan = shapeplan.plan(system, path, motion="figure-8, 1 m turns, 0.5 m/s")
         for engine in engines:
             r = shapeplan.simulate(system, plan, duration=laps * plan.duration, engine=engine)
             x = r.extra
@@ -92,8 +92,9 @@ def main(argv=None) -> int:
         f"`python benchmarks/mujoco_differential.py {argv_text}`".replace(" `", "`") + f" — mujoco "
         f"{mujoco.__version__}, {machine_facts()}; 1-minute load average {load:.2f} at the start; {wall:.0f} s.",
         "",
-        f"The figure-8 `paper_motion(\"figure8\", ax={AX:g}, ay={AY:g}, wx={params['wx']:.6g}, wy={params['wy']:.6g}, "
-        f"duration={params['duration']:.5g})`: peak speed {SPEED:g} m/s, tightest turn {radius:.4g} m. `simulate` "
+        f"The figure-8 `FigureEight.with_turns(radius={RADIUS:g}, speed={SPEED:g})` (ax={path.ax:.4g}, ay={path.ay:.4g}, "
+        f"wx={path.wx:.6g} rad/s, lap {path.duration:.4g} s): peak speed {peak:.4g} m/s, tightest turn {radius:.4g} m. "
+        "`simulate` "
         f"with its defaults (2 ms control, the motors' ratings), {laps} lap{'s' if laps > 1 else ''}; MuJoCo's "
         "default contact `FloorContact()` (friction 1, torsional 0.005 m, rolling 1e-4 m, `solref` 4 ms, "
         "`impratio` 10, 1 ms steps). Last lap: the rollout's `cross_track_max_m`, `cross_track_rmse_m`, "

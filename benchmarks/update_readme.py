@@ -11,6 +11,8 @@ sections (``tests/test_readme.py`` checks they match the generated files)::
     python benchmarks/robustness_two_wheeler.py --lines segway_figure8.jsonl --output benchmarks/robustness_two_wheeler.md
     python benchmarks/fig11.py --output benchmarks/fig11.md
     python benchmarks/peers.py --output benchmarks/peers.md   # not in CI
+    python benchmarks/two_wheeler.py --output benchmarks/two_wheeler.md
+    python benchmarks/mujoco_differential.py --output benchmarks/mujoco_differential.md
     python benchmarks/update_readme.py
 """
 
@@ -21,7 +23,8 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SECTIONS = ("paper_table", "plan_speed", "sim_speed", "robustness", "robustness_two_wheeler", "fig11", "peers")
+SECTIONS = ("paper_table", "plan_speed", "sim_speed", "robustness", "robustness_two_wheeler", "fig11", "peers",
+            "two_wheeler", "mujoco_differential")
 
 
 def generated(name: str) -> str:

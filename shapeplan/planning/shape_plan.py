@@ -245,6 +245,9 @@ def require_plan(plan, function: str) -> None:
 def _plan_names(plan: ShapePlan, system) -> tuple[list, list, list, list]:
     """(name, unit) of each shape and external coordinate, and the inputs' names and units."""
     m = plan.q_s.shape[1]
+    if plan.extra.get("drive") == "differential":  # a two-wheeler's plan in the plane: q_x = (σ, ψ), two wheels
+        wheels = list(system.differential.input_names) if system is not None else list(plan.extra.get("wheels", []))
+        return [("pitch", "rad")], [("arc_length", "m"), ("heading", "rad")], wheels, ["N m"] * len(wheels)
     if system is None:
         return ([(f"shape_{k}", "rad") for k in range(m)], [(f"external_{k}", "m") for k in range(plan.dq_x.shape[1])],
                 [str(k) for k in range(plan.tau.shape[1])], ["N m"] * plan.tau.shape[1])
