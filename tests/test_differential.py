@@ -243,3 +243,15 @@ def test_a_yaw_rate_moves_the_steady_pitch_and_its_rate(segway):
 def test_the_properties_of_the_plane_are_not_reported_for_other_robots():
     ids = [p.id for p in shapeplan.check(shapeplan.load("ballbot")).properties]
     assert "plane_symmetry" not in ids and "pitch_hyperbolic" not in ids
+
+
+def test_both_wheels_on_one_input_keep_the_planar_model(tmp_path):
+    """A sidecar motor on both wheels at once cannot steer: the robot is planned along its heading."""
+    urdf = tmp_path / "one_motor.urdf"
+    urdf.write_text(_twip_urdf(SYMMETRIC_EXAMPLE, "one_motor"))
+    (tmp_path / "one_motor.shapeplan.toml").write_text(
+        '[[actuator]]\nname = "both"\njoints = { left_wheel_joint = 0.5, right_wheel_joint = 0.5 }\n')
+    system = shapeplan.load(urdf)
+    assert system.differential is None and system.model_info.ground.drive == "planar"
+    with pytest.raises(shapeplan.ModelError, match="acting on both wheels as one"):
+        shapeplan.load(urdf, drive="differential")

@@ -367,6 +367,9 @@ def _not_differential(system, rerooted) -> str | None:
     if system.n != 2 or system.m != 1:
         return (f"it has {system.n} coordinates and {system.m} inputs on the ground, not the axle's position and "
                 "the pitch driven by the wheels")
+    sources = system.model_info.input_sources
+    if sources and not sources[0].startswith("the ground drive"):  # the file's own input on both wheels
+        return f"its one input is {sources[0]}, acting on both wheels as one"
     model, column = system.model, system.B_full[:, 0]
     idle = [j for j in rerooted.wheel_signs if column[model.joints[model.getJointId(j)].idx_v] == 0.0]
     if idle:

@@ -195,6 +195,7 @@ def plan_differential(system, trajectory, dt: float = 0.01, *, initial_heading: 
     theta, dtheta, ddtheta, forces, iterations, converged, remaining = _solve_pitch(drive, window, kin, a0, g0, tol,
                                                                                      max_iter)
     tau = drive.torques(forces)
+    envelope = _check_envelope(drive, kin)
     desired = trajectory.derivatives(t, 2)
     if periodic:  # one period solved, repeated over the motion's laps
         laps = int(round(trajectory.duration / trajectory.period))
@@ -220,7 +221,8 @@ def plan_differential(system, trajectory, dt: float = 0.01, *, initial_heading: 
              "wheels": list(drive.input_names), "max_yaw_rate_rad_s": float(np.abs(columns["omega"]).max()),
              "max_wheel_torque_nm": np.abs(columns["tau"]).max(axis=0).tolist(),
              "side_slip_m": kin.side_slip_m, "realised_heading_error_rad": realised,
-             "pre_s": window.pre, "initial_heading_rad": initial_heading, "options": {}}
+             "pre_s": window.pre, "initial_heading_rad": initial_heading, "options": {},
+             "pitch_envelope": envelope}
     return ShapePlan(
         robot=system.name, motion=motion or type(trajectory).__name__, method="exact", t=t_out,
         q_s=columns["theta"][:, None], dq_s=columns["dtheta"][:, None], ddq_s=columns["ddtheta"][:, None],
@@ -235,6 +237,29 @@ def plan_differential(system, trajectory, dt: float = 0.01, *, initial_heading: 
         duration=float(trajectory.duration), periodic=bool(periodic), extra=extra,
         outcome=PlanStatus.CONVERGED if converged else PlanStatus.ITERATION_LIMIT,
     )
+
+
+def _check_envelope(drive: DifferentialDrive, kin) -> dict:
+    """The plan's peak speed and yaw rate against the envelope the checker found the pitch hyperbolic in.
+
+    Within it (:data:`~shapeplan.properties.plane.SPEED_ENVELOPE`, ``YAW_RATE_ENVELOPE``), the
+    checker's verdict covers the plan. Beyond it, the pitch's zero dynamics are checked at the plan's own
+    corners (its peak speed with its peak yaw rate either way), and a plan that leaves them is refused.
+    """
+    from ..properties.plane import SPEED_ENVELOPE, YAW_RATE_ENVELOPE, steady_pitch
+
+    speed, yaw_rate = float(np.abs(kin.s).max()), float(np.abs(kin.omega).max())
+    out = {"peak_speed_m_s": speed, "peak_yaw_rate_rad_s": yaw_rate,
+           "within_checked_envelope": speed <= SPEED_ENVELOPE and yaw_rate <= YAW_RATE_ENVELOPE}
+    if out["within_checked_envelope"]:
+        return out
+    rates = [np.sort(steady_pitch(drive, speed, w)[1].real) for w in (-yaw_rate, yaw_rate)]
+    slowest = float(min(np.abs(r).min() for r in rates))
+    out["min_abs_real_rate"] = slowest
+    if slowest <= 1e-6 or min(r.max() for r in rates) <= 1e-6:
+        raise PlanningError(f"the path reaches {speed:.3g} m/s and {yaw_rate:.3g} rad/s, where the pitch's zero "
+                            f"dynamics are not hyperbolic (a rate of real part {slowest:.3g} 1/s): slow it down")
+    return out
 
 
 def _through_dynamics(drive: DifferentialDrive, t: np.ndarray, c: dict, desired: np.ndarray):

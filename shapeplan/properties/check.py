@@ -84,8 +84,12 @@ def _report(nb: Neighbourhood) -> PropertyReport:
     from .plane import paper_method_reason
 
     reason = paper_method_reason(system)
+    scope = (f"a two-wheeler that steers: kinetic_symmetry, (i)-(xi) and hyperbolic are of the robot along its "
+             f"heading (driving straight: external {', '.join(nb.ext_names)}, shape {', '.join(nb.shape_names)}); "
+             "plane_symmetry and pitch_hyperbolic of the constrained system in the plane"
+             ) if system.differential is not None else ""
     return PropertyReport(system.name, nb.ext_names, nb.shape_names, verdicts, origin_names,
-                          eq is None or bool(eq.found), {"paper": reason} if reason else {})
+                          eq is None or bool(eq.found), {"paper": reason} if reason else {}, scope)
 
 
 #: Reports already computed with the default arguments, per System.

@@ -25,6 +25,8 @@ class PropertyReport:
         origin_found: False when no upright equilibrium was found (``origin`` is then the zero pose).
         not_applicable: Planners that do not apply to the robot whatever its properties, by name, each
             with the reason (the paper's for a two-wheeler that steers, :mod:`shapeplan.properties.plane`).
+        scope: What the properties are of, when not all of one model (a two-wheeler that steers: the
+            paper's are the robot's along its heading, the plane's of the constrained system); "" otherwise.
     """
 
     robot: str
@@ -34,6 +36,7 @@ class PropertyReport:
     origin: dict[str, float] = field(default_factory=dict)
     origin_found: bool = True
     not_applicable: dict[str, str] = field(default_factory=dict)
+    scope: str = ""
 
     @property
     def holds(self) -> bool:
@@ -51,13 +54,16 @@ class PropertyReport:
     def to_dict(self) -> dict[str, Any]:
         return {"robot": self.robot, "holds": self.holds, "external": self.external, "shape": self.shape,
                 "properties": [p.to_dict() for p in self.properties],
-                **({"not_applicable": dict(self.not_applicable)} if self.not_applicable else {})}
+                **({"not_applicable": dict(self.not_applicable)} if self.not_applicable else {}),
+                **({"scope": self.scope} if self.scope else {})}
 
     def table(self, width: int = 100) -> str:
         """A readable table for people, wrapped to ``width`` columns (a long headline goes on a line of its own)."""
         import textwrap
 
         lines = [f"robot {self.robot}: external {', '.join(self.external) or '-'}; shape {', '.join(self.shape) or '-'}"]
+        if self.scope:
+            lines.extend(textwrap.wrap(self.scope, width, subsequent_indent="  ", break_on_hyphens=False))
         pose = ", ".join(f"{k} = {v:.6g}" for k, v in self.origin.items())
         if self.origin and self.origin_found:
             lines.append(f"origin (upright equilibrium): {pose}")
