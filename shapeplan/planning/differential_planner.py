@@ -268,8 +268,8 @@ def _through_dynamics(drive: DifferentialDrive, t: np.ndarray, c: dict, desired:
     ``ν̇ = M_ν⁻¹ (B_ν τ − b)`` at every sample. With ``τ = B_ν⁺ E`` (``E = M_ν ν̇_plan + b``, the
     plan's generalized forces, ``c["forces"]``) this is ``ν̇_plan − M_ν⁻¹ m (m·E) / |m|²``, ``m``
     the unactuated direction: the plan's accelerations less what the pitch inversion left in the
-    row the motors cannot push. ``M_ν`` multiplies only that tiny residual, so it is taken on
-    every 8th sample and interpolated. The differences from the plan's forward and yaw
+    row the motors cannot push. ``M_ν⁻¹ m`` multiplies only that tiny residual, so it is taken on
+    every 32nd sample and interpolated. The differences from the plan's forward and yaw
     accelerations are integrated (quintic spline, from the plan's initial state) onto the plan's
     own speed, yaw rate and heading, which are analytic, so that the quadrature's error scales
     with the differences, not with the path; the position follows the same way: the realised
@@ -277,17 +277,18 @@ def _through_dynamics(drive: DifferentialDrive, t: np.ndarray, c: dict, desired:
     onto the path. Returns the positions (N, 2) and the largest heading difference [rad].
     """
     m = drive.unactuated
-    stride = 8
+    stride = 32
     few = drive.masses(c["theta"][::stride])
-    M = np.stack([np.stack([np.interp(t, t[::stride], few[:, i, j]) for j in range(3)], axis=-1)
-                  for i in range(3)], axis=-2)
+    # M⁻¹ m at those samples, interpolated: it multiplies only the residual (N,)
+    gain = np.linalg.solve(few, np.broadcast_to(m, (few.shape[0], 3))[..., None])[..., 0]
+    gain = np.column_stack([np.interp(t, t[::stride], gain[:, i]) for i in range(3)])
     left = c["forces"] @ m / (m @ m)
-    dnu = np.column_stack([c["ds"], c["domega"], c["ddtheta"]]) - \
-        np.linalg.solve(M, m[None, :, None] * left[:, None, None])[..., 0]
-    zero = np.zeros(1)
-    dpsi, domega = integrate_twice(t, (dnu[:, 1] - c["domega"])[:, None], zero, zero)
-    ds = integrate_twice(t, (dnu[:, 0] - c["ds"])[:, None], zero, zero)[1][:, 0]
-    psi, omega, s = c["psi"] + dpsi[:, 0], c["omega"] + domega[:, 0], c["s"] + ds
+    dnu = np.column_stack([c["ds"], c["domega"], c["ddtheta"]]) - gain * left[:, None]
+    zero = np.zeros(2)
+    # the yaw and forward accelerations' differences from the plan, integrated together: (ψ, s) and (ω, ṡ)
+    position, rate = integrate_twice(t, np.column_stack([dnu[:, 1] - c["domega"], dnu[:, 0] - c["ds"]]), zero, zero)
+    dpsi = position[:, :1]
+    psi, omega, s = c["psi"] + dpsi[:, 0], c["omega"] + rate[:, 0], c["s"] + rate[:, 1]
     accel = np.column_stack([dnu[:, 0] * np.cos(psi) - s * omega * np.sin(psi),
                              dnu[:, 0] * np.sin(psi) + s * omega * np.cos(psi)])
     dy, _ = integrate_twice(t, accel - desired[2], np.zeros(2), np.zeros(2))
