@@ -130,7 +130,7 @@ def simulate_differential(system, plan, *, start: str, duration: float, control_
         command = controller.step(t, measured)
         RAW[k] = controller.unsaturated
         held, arriving = line.push(command)
-        TAU[k] = arriving
+        TAU[k] = arriving if len(runs) == 1 else held  # the input acting from t_k on (simulate's convention)
         for count, length, which in runs:
             for _ in range(count):
                 X = plant.step(X, (held, arriving)[which], length)
