@@ -52,7 +52,7 @@ def records(cli_run):
 
 
 def test_a_study_of_a_two_wheeler_records_its_cross_track_figures(records):
-    assert [r["id"] for r in records] == [0, 1, 2, 3]
+    assert sorted(r["id"] for r in records) == [0, 1, 2, 3]  # in the order the workers finished them
     for r in records:
         assert r["error"] is None and r["balanced"] and r["delay_s"] == 0.005
         assert r["cross_track_tolerance_m"] == 0.04
