@@ -122,27 +122,32 @@ def main(argv=None) -> int:
         "",
         "Closed loop: the figure-8 with 1 m turns (`FigureEight.with_turns`), one lap, from the planned state, on the "
         "full constrained dynamics (RK4 at 2 ms), the URDF's 18 N m ratings"
-        + (f", input delay {args.delay * 1e3:g} ms" if args.delay else "") + ". Errors over the lap.",
+        + (f", input delay {args.delay * 1e3:g} ms" if args.delay else "") + ". RMS and max over the judged window "
+        "(the rollout's `cross_track_rmse_m`, `cross_track_max_m`, `heading_rmse_rad`: the last 20 % of the run, the "
+        "lap being a fraction of a control period longer than the run) and the max over the whole lap "
+        "(`cross_track_max_run_m`).",
         "",
         "| peak speed [m/s] | lap [s] | mismatch | balanced | cross-track RMS [mm] | cross-track max [mm] "
-        "| heading RMS [deg] | peak wheel torque [N m] | target |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| cross-track max, whole lap [mm] | heading RMS [deg] | peak wheel torque [N m] | target |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in loops:
         run, e = r["run"], r["run"].extra
-        rms_mm, max_mm = 1e3 * e["cross_track_rmse_m"], 1e3 * e["cross_track_max_m"]
+        rms_mm, max_mm, run_mm = (1e3 * e[k] for k in ("cross_track_rmse_m", "cross_track_max_m",
+                                                        "cross_track_max_run_m"))
         heading = math.degrees(e["heading_rmse_rad"])
         target = "—"
         if r["mismatch"] == 0.1:
             if r["speed"] == 0.5:
-                ok = run.balanced and rms_mm <= 10 and max_mm <= 25 and heading <= 1 and not run.saturated_s.any()
-                target = f"{'PASS' if ok else 'MISS'} (RMS ≤ 10 mm, max ≤ 25 mm, heading ≤ 1°, unsaturated)"
+                ok = run.balanced and rms_mm <= 10 and run_mm <= 25 and heading <= 1 and not run.saturated_s.any()
+                target = f"{'PASS' if ok else 'MISS'} (RMS ≤ 10 mm, whole-lap max ≤ 25 mm, heading ≤ 1°, unsaturated)"
             else:
-                ok = run.balanced and max_mm <= 50
-                target = f"{'PASS' if ok else 'MISS'} (balanced, max ≤ 50 mm)"
+                ok = run.balanced and run_mm <= 50
+                target = f"{'PASS' if ok else 'MISS'} (balanced, whole-lap max ≤ 50 mm)"
             missed |= not ok
         lines.append(f"| {r['speed']:g} | {r['lap_s']:.1f} | {r['mismatch']:.0%} | {'yes' if run.balanced else 'no'} "
-                     f"| {rms_mm:.3g} | {max_mm:.3g} | {heading:.3g} | {run.peak_demand.max():.3f} | {target} |")
+                     f"| {rms_mm:.3g} | {max_mm:.3g} | {run_mm:.3g} | {heading:.3g} | {run.peak_demand.max():.3f} "
+                     f"| {target} |")
     emit(lines, args.output)
     return 1 if missed else 0
 

@@ -190,7 +190,7 @@ def test_the_figure8_is_tracked_with_ten_percent_mismatch(segway):
     run = shapeplan.simulate(segway, plan, mismatch=0.1, duration=plan.duration)
     e = run.extra
     assert run.balanced
-    assert e["cross_track_rmse_m"] <= 0.010 and e["cross_track_max_m"] <= 0.025
+    assert e["cross_track_rmse_m"] <= 0.010 and e["cross_track_max_run_m"] <= 0.025  # the max over the whole lap
     assert math.degrees(e["heading_rmse_rad"]) <= 1.0
     assert np.all(run.saturated_s == 0.0) and np.all(run.peak_demand < 18.0)
 
@@ -198,7 +198,7 @@ def test_the_figure8_is_tracked_with_ten_percent_mismatch(segway):
 def test_the_figure8_at_one_metre_per_second_stays_balanced(segway):
     plan = shapeplan.plan(segway, _figure8(1.0))
     run = shapeplan.simulate(segway, plan, mismatch=0.1, duration=plan.duration)
-    assert run.balanced and run.extra["cross_track_max_m"] <= 0.050
+    assert run.balanced and run.extra["cross_track_max_run_m"] <= 0.050
 
 
 def test_the_loop_recovers_from_a_push_and_reports_the_path_errors(segway):
