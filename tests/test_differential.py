@@ -255,3 +255,10 @@ def test_both_wheels_on_one_input_keep_the_planar_model(tmp_path):
     assert system.differential is None and system.model_info.ground.drive == "planar"
     with pytest.raises(shapeplan.ModelError, match="acting on both wheels as one"):
         shapeplan.load(urdf, drive="differential")
+
+
+def test_a_two_wheeler_without_torque_falls_and_says_so(segway):
+    plan = shapeplan.plan(segway, shapeplan.paper_motion("line", goal=(1.0, 0.0), duration=4.0))
+    run = shapeplan.simulate(segway, plan, torque_limit=0.01, pushes=[shapeplan.Push(time=0.0, impulse=(5.0, 0.0))])
+    assert not run.balanced and run.message.startswith("fell at t = ")
+    assert abs(run.q[-1, 3] - segway.differential.theta_eq) > 0.5 and run.verdict == "fell"

@@ -26,7 +26,7 @@ import pinocchio as pin
 from ..errors import InputError
 from .delay import DelayLine
 from .differential_controller import DifferentialController
-from .rollout import Rollout
+from .rollout import Rollout, fallen
 
 __all__ = ["simulate_differential", "DifferentialPlant"]
 
@@ -113,13 +113,9 @@ def simulate_differential(system, plan, *, start: str, duration: float, control_
     for k in range(steps + 1):
         t = t0 + k * control_period
         records[k] = X
-        if not np.all(np.isfinite(X)):
-            fell = "non-finite"
-            break
-        if abs(X[3] - drive.theta_eq) > fall_lean:
-            fell = "lean"
-            break
-        if k == steps:
+        # the one fall test of every loop, on (x, y, ψ | θ − θ_eq) and its rates
+        fell = fallen(np.array([X[0], X[1], X[2], X[3] - drive.theta_eq, X[4], X[5], X[6], X[7]]), 3, fall_lean)
+        if fell is not None or k == steps:
             break
         while pending and pending[0].time <= t + 1e-12:
             X = plant.push(X, np.asarray(pending.pop(0).impulse, float))
