@@ -1,7 +1,7 @@
 """A path's heading and speed, as a two-wheeler drives it: the tangent, and turning in place at rest.
 
 A robot that cannot slip sideways moves along its heading, so a path ``p(t)`` in the plane
-fixes the forward speed and the heading wherever it moves:
+fixes the forward speed and the heading wherever it moves::
 
     s = |ṗ|,   ψ = atan2(ẏ, ẋ),   ω = ψ̇ = (ṗ × p̈) / s²,   ṡ = ṗ·p̈ / s,
     ω̇ = (ṗ × p⃛) / s² − 2 ω (ṗ·p̈) / s²,

@@ -8,15 +8,16 @@ The paper's properties (i)–(xi) are decided, as for every robot, on the model 
   and yaw rate alone. Measured at random positions, headings, wheel angles, pitches and
   velocities, through the full tree's RNEA with ``G(ψ)``, against the reference evaluation.
 * ``pitch_hyperbolic``: the pitch's zero dynamics are hyperbolic, one rate unstable, at every
-  steady speed and yaw rate of the envelope (|s| ≤ 2 m/s, |ω| ≤ 2 rad/s: what a path of the
+  steady speed and yaw rate of the envelope (``|s| ≤ 2`` m/s, ``|ω| ≤ 2`` rad/s: what a path of the
   bundled sizes reaches, and the planner records its own peak speed and yaw rate): at each, the
   steady pitch ``θ*`` where the unactuated row balances and the roots of its linearisation
   ``a λ² + c λ + k = 0``. A yaw rate shifts ``θ*`` and the rate (its centrifugal term).
+
 And one planner does not apply: the paper's takes the shape as constant linear maps of the
 output's acceleration in the world frame, but a two-wheeler's pitch answers the acceleration
 along its heading, which turns with the path (:func:`paper_method_reason`, shown by the lean a
 unit world-x acceleration asks for at heading 0 and at heading π/2). The report says so under
-its planners, and the paper planner refuses these robots with that reason.
+``not_applicable``, and the paper planner refuses these robots with that reason.
 """
 
 from __future__ import annotations

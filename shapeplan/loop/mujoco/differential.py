@@ -6,7 +6,7 @@ a motor on each wheel joint, acting between the body and its wheel. The wheels' 
 gear ``σ_j`` of :class:`~shapeplan.model.differential.Wheel`, so a control ``τ_j`` [N m] is the
 drive's wheel torque about the axle axis (the joint's torque is ``σ_j τ_j``).
 
-Each control period, as the MuJoCo loop of the line does (:mod:`.run`): ``mj_forward``, the state
+Each control period, as the MuJoCo loop of the line does (:mod:`shapeplan.loop.mujoco.run`): ``mj_forward``, the state
 read in the drive's coordinates (:mod:`.differential_state`) with ``σ`` the trapezoid integral of
 ``s``, the contact sampled (:mod:`.slip`), the fall test, sensor noise drawn as
 :func:`~shapeplan.loop.differential_simulation.simulate_differential` draws it,
