@@ -262,3 +262,12 @@ def test_a_two_wheeler_without_torque_falls_and_says_so(segway):
     run = shapeplan.simulate(segway, plan, torque_limit=0.01, pushes=[shapeplan.Push(time=0.0, impulse=(5.0, 0.0))])
     assert not run.balanced and run.message.startswith("fell at t = ")
     assert abs(run.q[-1, 3] - segway.differential.theta_eq) > 0.5 and run.verdict == "fell"
+
+
+def test_each_wheel_keeps_its_own_motors_rating(tmp_path):
+    text = _twip_urdf(SYMMETRIC_EXAMPLE, "unequal").replace('effort="20"', 'effort="12"', 1)  # the left wheel's
+    path = tmp_path / "unequal.urdf"
+    path.write_text(text)
+    drive = shapeplan.load(path).differential
+    assert [w.joint for w in drive.wheels] == ["left_wheel_joint", "right_wheel_joint"]
+    assert drive.effort_limits.tolist() == [12.0, 20.0]

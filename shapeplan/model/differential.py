@@ -345,11 +345,7 @@ def differential_of(system, rerooted, description, drive: str | None):
     if why is not None:
         raise ModelError(f"drive 'differential' needs two coaxial wheels with a motor each: {why}; "
                          "load it with the planar model (drive 'planar', or no [ground] drive)", path=system.path)
-    efforts = {j: (description.joints[j].effort or math.inf) for j in rerooted.wheel_signs}
-    column = system.B_full[:, 0]
-    for j in efforts:  # the planar input's share on each wheel sets its rating: effort / share
-        share = abs(column[system.model.joints[system.model.getJointId(j)].idx_v])
-        efforts[j] = min(efforts[j], system.effort_limits[0] * share)
+    efforts = {j: (description.joints[j].effort or math.inf) for j in rerooted.wheel_signs}  # each motor's rating
     lean = rerooted.generated_joints[1]
     theta_eq = float(system.equilibrium.r[list(system.coordinates.independent).index(lean)])
     return build_differential(system.model, ground_joint=rerooted.generated_joints[0], lean=lean,
