@@ -136,10 +136,11 @@ print(f"wrote {page.name}: {page.stat().st_size / 1e6:.1f} MB")
 # :end-before: <joint name="right_shoulder"
 # ```
 #
-# The two wheels on one axle act as one wheel (their motors summed into one input; turning
-# is not modelled, and the report says so). But the arms are four more shape variables with
+# Each wheel has its own motor, so once it balances on them alone the robot steers in the
+# plane (a differential drive, {doc}`segway`). But the arms are four more shape variables with
 # four motors, and the paper's class needs as many shape variables as inputs — property (ii)
-# fails, and its reason names the joints that could be locked:
+# fails (checked, as for any robot, along the heading, the two wheels' motors as one input),
+# and its reason names the joints that could be locked:
 
 # %%
 wheeler_urdf = URDFS / "two_wheeler_description" / "urdf" / "two_wheeler.urdf"
@@ -166,7 +167,9 @@ print(f"upright at lean = {np.degrees(upright['lean']):.2f} deg; "
       f"lambda = {lin.rates.min():.3f} 1/s, K0 = {lin.K0[0, 0]:.4f} rad per m/s^2")
 
 # %% [markdown]
-# A 2 m line, and its playback. The meshes are found through `package_dirs`
+# With the arms held, the wheels steer: the report's ground line says "differential drive",
+# and the paper's line, (0, 0) → (2, 2) m, is driven in the plane, the heading along it. Its
+# playback: the meshes are found through `package_dirs`
 # (`--package-dir two_wheeler_description=DIR`, or a `ROS_PACKAGE_PATH` that holds the
 # package); a mesh that cannot be found, or one whose path leads outside the URDF's folder
 # and the package folders, is never read — it is drawn as its link's collision geometry,
