@@ -820,6 +820,12 @@ print("serve returned", flush=True)
 """
 
 
+def _ctrl_c_as_in_a_terminal() -> None:
+    """The child's SIGINT at its default, as a terminal gives it: a test process that ignores SIGINT (one
+    of its worker pools may) would pass that on, and Python does not turn an ignored SIGINT into Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _stop_and_check(proc: subprocess.Popen, url: str, sig: int) -> None:
     """The viewer answers at ``url``; after ``sig`` the process exits 0 and its server is gone."""
     servers = meshcat_servers(proc.pid)
@@ -843,7 +849,7 @@ def _stop_and_check(proc: subprocess.Popen, url: str, sig: int) -> None:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_serve_plays_until_stopped_and_leaves_no_server(sig):
     proc = subprocess.Popen([sys.executable, "-c", _SERVE], cwd=REPO, text=True, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
+                            stderr=subprocess.PIPE, preexec_fn=_ctrl_c_as_in_a_terminal)
     _, match = read_until(proc, r"playing cartpole line at (http://127\.0\.0\.1:\d+/static/) \(Ctrl-C to stop\)", 60)
     out = _stop_and_check(proc, match.group(1), sig)
     assert "serve returned" in out
@@ -851,7 +857,8 @@ def test_serve_plays_until_stopped_and_leaves_no_server(sig):
 
 def test_cli_view_prints_the_summary_then_serves(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "shapeplan", "plan", "cartpole", "line", "--dt", "0.05", "--json",
-                             "--view"], cwd=REPO, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                             "--view"], cwd=REPO, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=_ctrl_c_as_in_a_terminal)
     _, match = read_until(proc, r"at (http://127\.0\.0\.1:\d+/static/)", 60)
     out = _stop_and_check(proc, match.group(1), signal.SIGINT)
     assert json.loads(out)["success"] is True  # stdout stays one JSON object: the URL went to stderr
