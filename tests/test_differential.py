@@ -271,3 +271,38 @@ def test_each_wheel_keeps_its_own_motors_rating(tmp_path):
     drive = shapeplan.load(path).differential
     assert [w.joint for w in drive.wheels] == ["left_wheel_joint", "right_wheel_joint"]
     assert drive.effort_limits.tolist() == [12.0, 20.0]
+
+
+CAMERA_PAN = FIXTURES / "wild" / "balance_bot_camera_pan.urdf"
+
+
+def test_a_joint_the_balancing_does_not_use_is_named_with_the_lock_that_lets_it_steer(capsys):
+    """A camera pan on its own servo: planar as it comes, and every message says what to lock."""
+    system = shapeplan.load(CAMERA_PAN)
+    assert system.differential is None
+    said = next(w for w in system.model_info.warnings if "act as one" in w)
+    assert "do not steer" in said and "--lock camera_pan_joint" in said
+    ii = next(p for p in shapeplan.check(system).properties if p.id == "ii")
+    assert not ii.holds
+    assert "'camera_pan_joint' is a joint of the file that the balancing does not use" in ii.reason
+    assert "--lock camera_pan_joint" in ii.reason
+    assert main(["check", str(CAMERA_PAN)]) == 1
+    locked = shapeplan.load(CAMERA_PAN, lock={"camera_pan_joint": 0.0})
+    assert locked.differential is not None
+    assert locked.differential.track_m == pytest.approx(0.19, abs=1e-12)
+    for motion in ("circle", "figure8"):
+        plan = shapeplan.plan(locked, shapeplan.paper_motion(motion))
+        assert plan.success and plan.max_error_m <= 1e-6, (motion, plan.max_error_m)
+
+
+def test_a_joint_no_input_drives_is_named_as_such(tmp_path):
+    """The same camera pan without its servo (a passive swivel): (ii) says no input drives it."""
+    text = CAMERA_PAN.read_text().replace('<limit effort="0.3" lower="-1.57" upper="1.57" velocity="2.0"/>',
+                                          '<limit effort="0" lower="-1.57" upper="1.57" velocity="2.0"/>')
+    path = tmp_path / "passive_pan.urdf"
+    path.write_text(text)
+    system = shapeplan.load(path)
+    report = shapeplan.check(system)
+    ii = next(p for p in report.properties if p.id == "ii")
+    assert system.m == 1 and not ii.holds
+    assert "'camera_pan_joint' (no input drives it)" in ii.reason and "--lock camera_pan_joint" in ii.reason

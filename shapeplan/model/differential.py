@@ -42,6 +42,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
+from ..formatting import plural
 from .joint_space import JointSpaceDynamics
 
 __all__ = ["DifferentialDrive", "Wheel", "build_differential"]
@@ -340,7 +341,11 @@ def differential_of(system, rerooted, description, drive: str | None):
         ModelError: ``drive="differential"`` was asked for a robot that cannot steer (says why).
     """
     why = _not_differential(system, rerooted)
-    if drive == "planar" or (why is not None and drive is None):
+    if drive == "planar":
+        return None
+    if why is not None and drive is None:
+        if rerooted is not None and len(rerooted.wheel_signs) == 2:  # a two-wheeler that cannot steer: say why
+            _say_why_planar(system, why)
         return None
     if why is not None:
         raise ModelError(f"drive 'differential' needs two coaxial wheels with a motor each: {why}; "
@@ -361,8 +366,12 @@ def _not_differential(system, rerooted) -> str | None:
     if len(rerooted.wheel_signs) != 2:
         return f"it has {len(rerooted.wheel_signs)} wheel joint(s) on the axle"
     if system.n != 2 or system.m != 1:
-        return (f"it has {system.n} coordinates and {system.m} inputs on the ground, not the axle's position and "
-                "the pitch driven by the wheels")
+        extra = [j for j in dict.fromkeys(name.split("[")[0] for name in system.coordinates.independent)
+                 if j not in rerooted.generated_joints]
+        lock = (f" (lock {', '.join(repr(j) for j in extra)} to let it steer: --lock {','.join(extra)}, or [lock] "
+                "in its sidecar)") if extra else ""
+        return (f"it has {plural(system.n, 'coordinate')} and {plural(system.m, 'input')} on the ground, not the axle's position and "
+                f"the pitch driven by the wheels{lock}")
     sources = system.model_info.input_sources
     if sources and not sources[0].startswith("the ground drive"):  # the file's own input on both wheels
         return f"its one input is {sources[0]}, acting on both wheels as one"
@@ -374,6 +383,16 @@ def _not_differential(system, rerooted) -> str | None:
     if len(driven) != 2:
         return "its input acts on more than the two wheel joints"
     return None
+
+
+def _say_why_planar(system, why: str) -> None:
+    """Add to the planar model's warning that yaw is not modelled why the wheels do not steer."""
+    import dataclasses
+
+    info = system.model_info
+    warnings = tuple(f"{w}; the wheels do not steer because {why}" if _PLANAR_WARNING in w else w
+                     for w in info.warnings)
+    system.model_info = dataclasses.replace(info, warnings=warnings)
 
 
 def steering_info(system) -> None:

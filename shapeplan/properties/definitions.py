@@ -89,7 +89,7 @@ def _counts(nb: Neighbourhood) -> PropertyResult:
         f"{plural(n, 'coordinate')} with {plural(m, 'input')}: the class needs n = 2m, as many shape variables "
         f"({ns}: {', '.join(nb.shape_names) or 'none'}) and external variables ({nx}: {', '.join(nb.ext_names) or 'none'}) "
         f"as inputs ({m})" + _lock_hint(nb.shape_names, ns - nx, nb.system.model_info.ground_joints)
-        + _actuated_hint(nb),
+        + _surplus_external_hint(nb) + _actuated_hint(nb),
     )
 
 
@@ -106,6 +106,26 @@ def _actuated_hint(nb: Neighbourhood) -> str:
     return (f"; {plural(nb.m - nb.nx, 'input')} too many: the inputs are {said}; a balancing robot's shape "
             "joints are passive, so if the file declares a motor the robot does not have (a dummy transmission, "
             f"an effort on a passive joint), name the real motors{suggest}")
+
+
+def _surplus_external_hint(nb: Neighbourhood) -> str:
+    """For (ii): with more external than shape variables, the file's joints among the external ones.
+
+    Such a joint (a camera's pan, a caster's swivel) moves mass without changing the robot's inertia,
+    so the split reads it as external, but nothing balances on it: the class holds once it is locked.
+    """
+    if nb.nx <= nb.ns:
+        return ""
+    generated = set(nb.system.model_info.ground_joints)
+    driven = {j for name in nb.system.coordinates.actuators for j in name.split("+")}
+    joints = [j for j in dict.fromkeys(name.split("[")[0] for name in nb.ext_names) if j not in generated]
+    if not joints:
+        return ""
+    said = ", ".join(f"'{j}'" + ("" if j in driven else " (no input drives it)") for j in joints)
+    return (f"; {plural(nb.nx - nb.ns, 'external variable')} too many: {said} "
+            f"{'is a joint' if len(joints) == 1 else 'are joints'} of the file that the balancing does not use; "
+            f"lock the joints that are not part of the balancing problem (--lock {','.join(joints)} holds them at "
+            "0, --lock JOINT=VALUE at a pose, or the sidecar's [lock])")
 
 
 def _lock_hint(shape_names, extra: int, generated: tuple[str, ...] = ()) -> str:
