@@ -306,3 +306,31 @@ def test_a_joint_no_input_drives_is_named_as_such(tmp_path):
     ii = next(p for p in report.properties if p.id == "ii")
     assert system.m == 1 and not ii.holds
     assert "'camera_pan_joint' (no input drives it)" in ii.reason and "--lock camera_pan_joint" in ii.reason
+
+
+def test_a_wheel_inertia_written_for_a_cylinder_along_z_is_made_symmetric_about_the_axle(tmp_path):
+    """The segway's wheels with their inertia tensors in the link frame (spin moment on z, the axle on y).
+
+    Rolling straight feels only the moment about the axle; turning feels the moments across it,
+    which would change with the wheel angle. The loader keeps the moment about the axle, takes
+    the two across it as their mean and says so, naming the axis the tensor was written for.
+    """
+    text = (Path(shapeplan.__file__).parent.parent / "robots" / "segway" / "segway.urdf").read_text()
+    text = text.replace('<origin xyz="0 0 0" rpy="1.5708 0 0"/>\n      <mass', '<origin xyz="0 0 0" rpy="0 0 0"/>\n      <mass')
+    path = tmp_path / "segway_inertia_along_z.urdf"
+    path.write_text(text)
+    system = shapeplan.load(path)
+    said = [w for w in system.model_info.warnings if "across the axle differ" in w]
+    assert len(said) == 2 and all("symmetric about the link's z axis" in w for w in said)
+    assert "taken as their mean 0.00381667 kg m^2" in said[0]
+    report = shapeplan.check(system)
+    symmetry = next(p for p in report.properties if p.id == "plane_symmetry")
+    assert symmetry.holds
+    drive = system.differential
+    wheel = drive.model.inertias[drive.model.getJointId("left_wheel_joint")]
+    axle = np.array([0.0, 1.0, 0.0])
+    across = np.eye(3) - np.outer(axle, axle)
+    assert float(axle @ wheel.inertia @ axle) == pytest.approx(0.00263333, abs=1e-12)  # the file's moment about y
+    assert np.allclose(across @ wheel.inertia @ across, 0.5 * (0.00263333 + 0.005) * across, atol=1e-12)
+    plan = shapeplan.plan(system, shapeplan.paper_motion("figure8"))
+    assert plan.max_error_m <= 1e-6

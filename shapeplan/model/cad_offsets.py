@@ -15,8 +15,9 @@ wheel has. The ground model therefore puts what is *meant* back before deciding 
 * :func:`mass_on_axis` takes a wheel's COM within ``COM_RTOL * r`` of its **own** joint's axis
   onto that axis (a ball's onto its centre);
 * :func:`inertia_about_axis` makes a wheel's spin axis a principal axis of its inertia when it
-  is within :data:`INERTIA_RTOL` of being one, and :func:`isotropic_ball` a ball's inertia
-  isotropic.
+  is within :data:`INERTIA_RTOL` of being one, and its two moments across the axle equal (a
+  wheel is symmetric about its axle; a turning two-wheeler would feel the difference), and
+  :func:`isotropic_ball` a ball's inertia isotropic.
 
 Larger departures are physical (a wheel mounted askew, an unbalanced wheel) and are kept as
 written, with a warning that says what they do to the model. Every function edits the
@@ -153,32 +154,68 @@ def _write_inertia(tree: ET.Element, name: str, placement: np.ndarray, world: np
 
 def inertia_about_axis(tree: ET.Element, inertial, name: str, placement: np.ndarray, axis: np.ndarray,
                        warnings: list[str]) -> None:
-    """Make the spin axis ``axis`` (world, unit, (3,)) a principal axis of a wheel's inertia when nearly so.
+    """Make a wheel's inertia symmetric about its spin axis ``axis`` (world, unit, (3,)) when it is not.
 
-    As a wheel turns about ``a`` its inertia turns with it; the inertia the robot feels stays
-    the same when ``a`` is a principal axis (``I a = I_a a``): the moments across it may differ,
-    they are carried round the axis without changing what the axle feels. An inertia written in a
-    frame a rounded angle off the axle has products ``p = I a - I_a a`` that make the robot's
-    inertia change with the wheel angle; within :data:`INERTIA_RTOL` of the trace they are
-    removed, ``I - (p aᵀ + a pᵀ)`` (moments about and across the axle kept). Further off, the
-    inertia is kept as written, with a warning.
+    As a wheel turns about ``a`` its inertia turns with it. What the robot feels stays the same
+    only when the inertia is symmetric about ``a``: ``a`` a principal axis (``I a = I_a a``) and
+    the two moments across it equal, as they are for every wheel with three or more spokes, a disc
+    or a rim. Two departures are what files contain:
+
+    * products ``p = I a - I_a a``, from an inertia written in a frame a rounded angle off the
+      axle. They make the inertia change with the wheel angle even along a straight line; within
+      :data:`INERTIA_RTOL` of the trace they are removed, further off the inertia is kept as
+      written, with a warning (a wheel mounted askew);
+    * unequal moments across the axle, most often a tensor written for a cylinder along the link's
+      z while the wheel spins about another axis. Rolling straight does not feel them, but a
+      turning robot's yaw inertia would change as the wheel turns; they are replaced by their mean
+      (the moment about the axle and the trace kept), with a warning that gives both and the axis
+      the file's tensor is symmetric about, when that is not the axle.
     """
     if inertial is None:
         return
     world = _world_inertia(inertial, placement)
-    products = world @ axis - float(axis @ world @ axis) * axis
+    spin = float(axis @ world @ axis)
+    products = world @ axis - spin * axis
     off = float(np.linalg.norm(products))
     trace = float(np.trace(world))
-    if off <= 1e-15 * trace:
-        return
     if off > INERTIA_RTOL * trace:
         warnings.append(f"wheel '{name}': its spin axis is not a principal axis of its inertia (products "
                         f"{off / trace:.2g} of its trace), so the robot's inertia changes as the wheel turns "
                         "(kept as written)")
         return
-    _write_inertia(tree, name, placement, world - np.outer(products, axis) - np.outer(axis, products))
-    warnings.append(f"wheel '{name}': its inertia, written in a frame a little off its spin axis (products "
-                    f"{off / trace:.2g} of its trace, a rotated frame rounded by the exporter), is turned onto it")
+    across = np.eye(3) - np.outer(axis, axis)
+    transverse = np.linalg.eigvalsh(across @ world @ across)[1:]  # the two moments across the axle (the 0 dropped)
+    spread = float(transverse[1] - transverse[0])
+    if off <= 1e-15 * trace and spread <= 1e-15 * trace:
+        return
+    _write_inertia(tree, name, placement, spin * np.outer(axis, axis) + 0.5 * (trace - spin) * across)
+    if off > 1e-15 * trace:
+        warnings.append(f"wheel '{name}': its inertia, written in a frame a little off its spin axis (products "
+                        f"{off / trace:.2g} of its trace, a rotated frame rounded by the exporter), is turned onto it")
+    if spread > 1e-15 * trace:
+        warnings.append(f"wheel '{name}': its moments of inertia across the axle differ ({transverse[0]:.6g} and "
+                        f"{transverse[1]:.6g} kg m^2{_symmetric_about(world, axis, placement)}), so a turning "
+                        f"robot's yaw inertia would change as the wheel turns: taken as their mean "
+                        f"{0.5 * (trace - spin):.6g} kg m^2, the moment about the axle ({spin:.6g} kg m^2) kept")
+
+
+def _symmetric_about(world: np.ndarray, axis: np.ndarray, placement: np.ndarray) -> str:
+    """``"; ... symmetric about the link's z axis, not its axle ..."`` when the tensor has another axis of symmetry."""
+    moments, vectors = np.linalg.eigh(world)
+    gaps = np.abs(np.diff(moments))
+    if gaps.max() <= 1e-9 * moments.sum():
+        return ""
+    lone = 0 if gaps[1] <= 1e-6 * moments.sum() else 2 if gaps[0] <= 1e-6 * moments.sum() else None
+    if lone is None:
+        return ""
+    unique = vectors[:, lone]
+    if abs(float(unique @ axis)) > 1.0 - 1e-9:
+        return ""
+    local = placement[:3, :3].T @ unique
+    k = int(np.argmax(np.abs(local)))
+    named = f"the link's {'xyz'[k]} axis" if abs(local[k]) > 1.0 - 1e-6 else "another axis"
+    return (f"; the tensor is symmetric about {named} with the moment {moments[lone]:.6g} kg m^2, not about the "
+            "axle: was it written for a cylinder along that axis?")
 
 
 def isotropic_ball(tree: ET.Element, inertial, name: str, placement: np.ndarray, warnings: list[str]) -> None:
