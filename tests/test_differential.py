@@ -33,23 +33,28 @@ TWO_MOTOR_FIXTURES = [
 BODY_ABOVE_AXLE = 0.12
 
 
-def _twip_urdf(p, name: str) -> str:
-    """A URDF of the symbolic model's robot (parameters ``p``), published style."""
+def _twip_urdf(p, name: str, flange: float = 0.0) -> str:
+    """A URDF of the symbolic model's robot (parameters ``p``), published style.
+
+    ``flange`` [m]: each wheel joint sits this far inboard of its tyre (the frame at the motor's
+    flange, the tyre's mass and collision outboard of it): the same robot, written differently.
+    """
     h = BODY_ABOVE_AXLE
     (ixx, ixy, ixz), (_, iyy, iyz), (_, _, izz) = p.I_B
     cx, cy, cz = p.c
 
     def wheel(side: str, y: float) -> str:
+        out = math.copysign(flange, y)
         return f"""
   <joint name="{side}_wheel_joint" type="continuous">
     <parent link="base_link"/><child link="{side}_wheel"/>
-    <origin xyz="0 {y!r} {-h!r}" rpy="0 0 0"/><axis xyz="0 1 0"/>
+    <origin xyz="0 {y - out!r} {-h!r}" rpy="0 0 0"/><axis xyz="0 1 0"/>
     <limit effort="20" velocity="40"/>
   </joint>
   <link name="{side}_wheel">
-    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{p.m_w!r}"/>
+    <inertial><origin xyz="0 {out!r} 0" rpy="0 0 0"/><mass value="{p.m_w!r}"/>
       <inertia ixx="{p.I_t!r}" ixy="0" ixz="0" iyy="{p.I_a!r}" iyz="0" izz="{p.I_t!r}"/></inertial>
-    <collision><origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    <collision><origin xyz="0 {out!r} 0" rpy="1.5707963267948966 0 0"/>
       <geometry><cylinder radius="{p.r!r}" length="0.04"/></geometry></collision>
   </link>"""
 
@@ -83,6 +88,31 @@ def test_the_constrained_dynamics_match_the_symbolic_model(twin):
     rng = np.random.default_rng(3)
     worst = 0.0
     for theta in rng.uniform(-0.6, 0.6, 12):
+        nu = rng.uniform(-2.0, 2.0, 3)
+        M, M_ref = drive.mass(theta), model.mass(theta)
+        b, b_ref = drive.bias(theta, nu), model.bias(theta, nu)
+        worst = max(worst, np.abs(M - M_ref).max() / np.abs(M_ref).max(), np.abs(b - b_ref).max() / np.abs(b_ref).max())
+    assert worst <= 1e-10
+    assert np.abs(drive.B_nu - model.input_matrix(0.0)).max() <= 1e-12
+
+
+def test_a_tyre_outboard_of_its_joint_rolls_where_it_touches_the_floor(tmp_path):
+    """Wheel joints 3 cm inboard of their tyres (a motor-flange frame): the track is the tyres'.
+
+    The same robot as the symbolic model's, so the same constrained dynamics to 1e-10: a wheel
+    that rolled at its joint's origin would see a track 6 cm short and turn its wheels too slowly
+    in a turn.
+    """
+    p = GENERAL_EXAMPLE
+    path = tmp_path / "twip_flange.urdf"
+    path.write_text(_twip_urdf(p, "twip_flange", flange=0.03))
+    system = shapeplan.load(path)
+    model = TwipModel(dataclasses.replace(p, g=system.gravity_magnitude))
+    drive = system.differential
+    assert drive.track_m == pytest.approx(p.b, abs=1e-12)
+    rng = np.random.default_rng(4)
+    worst = 0.0
+    for theta in rng.uniform(-0.6, 0.6, 8):
         nu = rng.uniform(-2.0, 2.0, 3)
         M, M_ref = drive.mass(theta), model.mass(theta)
         b, b_ref = drive.bias(theta, nu), model.bias(theta, nu)

@@ -63,6 +63,7 @@ class _Contact:
     radius: float
     axis: np.ndarray  # wheel: unit horizontal axle axis (heading = axis x z along the body's +x)
     source: str
+    centres: tuple[np.ndarray, ...] = ()  # each link's contact centre (its tyre's mid-plane on the axle), world
 
 
 def _check_radius(description: Description, contact: _Contact, placements, warnings: list[str]) -> None:
@@ -279,7 +280,7 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
     if hubs:
         source += "; coaxial cylinders of links " + ", ".join(dict.fromkeys(f"'{s.link}'" for s in hubs)) + \
             " do not reach the ground (hubs, housings): mass, not contact"
-    return _Contact("wheel", tuple(links), np.mean(centres, axis=0), radius, axis, source)
+    return _Contact("wheel", tuple(links), np.mean(centres, axis=0), radius, axis, source, tuple(centres))
 
 
 def _lowest_axle(description: Description, placements) -> tuple[tuple, list[tuple]] | None:
@@ -311,7 +312,7 @@ def _axle_contact(description: Description, placements, radius: float, source: s
     axle = [w for w in wheels if np.linalg.norm(np.cross(w[2], first[2])) < HORIZONTAL_TOL
             and np.linalg.norm(np.cross(w[1] - first[1], first[2])) < AXLE_TOL + PARTNER_RTOL * radius]
     return _Contact("wheel", tuple(w[0] for w in axle), np.mean([w[1] for w in axle], axis=0), radius, first[2],
-                    source)
+                    source, tuple(w[1] for w in axle))
 
 
 def _footprint_contact(description: Description, free: FreeRoot, placements) -> _Contact | None:
@@ -360,4 +361,4 @@ def _contact_from_link(description, ground: GroundSpec, placements, free: FreeRo
         if np.linalg.norm(np.cross(a, axis)) < HORIZONTAL_TOL and np.linalg.norm(np.cross(p - centre, axis)) < AXLE_TOL:
             links.append(j.child)
             centres.append(p)
-    return _Contact("wheel", tuple(links), np.mean(centres, axis=0), ground.radius, axis, source)
+    return _Contact("wheel", tuple(links), np.mean(centres, axis=0), ground.radius, axis, source, tuple(centres))

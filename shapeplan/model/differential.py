@@ -245,7 +245,8 @@ class DifferentialDrive:
 
 def build_differential(model: pin.Model, *, ground_joint: str, lean: str, output_frame: str,
                        wheel_signs: dict[str, float], effort_limits: dict[str, float], radius: float,
-                       theta_eq: float, path=None) -> DifferentialDrive:
+                       theta_eq: float, contact_offsets: dict[str, float] | None = None,
+                       path=None) -> DifferentialDrive:
     """The two-wheeler of a planar model whose ground translation is ``ground_joint`` (module docstring).
 
     Args:
@@ -257,6 +258,8 @@ def build_differential(model: pin.Model, *, ground_joint: str, lean: str, output
         effort_limits: Each wheel joint's rating [N m].
         radius: Wheel radius [m].
         theta_eq: Upright pitch [rad].
+        contact_offsets: Wheel joint -> its tyre's contact along the axle from ``output_frame`` [m]
+            (the lean joint's axis); a wheel not in it rolls at its joint's origin.
 
     Raises:
         ModelError: Not two wheels, or a wheel off the axle.
@@ -291,6 +294,7 @@ def build_differential(model: pin.Model, *, ground_joint: str, lean: str, output
         if np.linalg.norm(off) > 1e-9:
             raise ModelError(f"wheel joint '{name}' is {np.linalg.norm(off):.3g} m off the axle line", path=path,
                              element=f"joint '{name}'")
+        d = float((contact_offsets or {}).get(name, d))  # turning, a wheel rolls at its tyre, not its joint
         wheels.append(Wheel(name, float(sign), d, float(effort_limits.get(name, math.inf))))
     wheels.sort(key=lambda w: -w.offset_m)
     if wheels[0].offset_m - wheels[1].offset_m < 1e-6:
@@ -356,7 +360,7 @@ def differential_of(system, rerooted, description, drive: str | None):
     return build_differential(system.model, ground_joint=rerooted.generated_joints[0], lean=lean,
                               output_frame=rerooted.output_link, wheel_signs=dict(rerooted.wheel_signs),
                               effort_limits=efforts, radius=rerooted.contact.radius_m, theta_eq=theta_eq,
-                              path=system.path)
+                              contact_offsets=rerooted.wheel_contact_offsets, path=system.path)
 
 
 def _not_differential(system, rerooted) -> str | None:

@@ -81,6 +81,8 @@ class Rerooted:
             joint between a sliding wheel and its body.
         removed_joints: Joints of the file the ground model replaces (floating, body-ball).
         wheel_signs: Wheel joint -> +-1, its axis along or against the axle axis.
+        wheel_contact_offsets: Wheel joint -> its tyre's contact along the axle axis from the axle
+            centre [m] (the lean joint's axis; the contact centre is the output link's origin).
         drive_limits: Input name -> its rating [N m] where the removed drive joint's ``<limit effort>``
             gives one (a gimbal's revolute joints).
         generated_joints: Movable joints the ground model adds (ground translation, lean, ball
@@ -96,6 +98,7 @@ class Rerooted:
     transmitted: tuple[str, ...] = ()
     ball_drive: dict[str, tuple[Actuator, ...]] = field(default_factory=dict)
     wheel_signs: dict[str, float] = field(default_factory=dict)
+    wheel_contact_offsets: dict[str, float] = field(default_factory=dict)
     removed_joints: tuple[str, ...] = ()
     generated_joints: tuple[str, ...] = ()
     drive_limits: dict[str, float] = field(default_factory=dict)
@@ -701,10 +704,27 @@ def _reroot_wheels(description, tree, w: _Writer, free: FreeRoot, contact: _Cont
         couplings.append(Coupling(joint=joint_name, follows={gx: s / r, lean: -s}))
     _drop_wheel_mimics(tree, description, signs, warnings)
     _wheels_continuous(tree, description, signs, warnings)
+    offsets = _contact_offsets(description, contact, placements, c, a, signs)
     if len(contact.links) > 1:
         warnings.append("wheels " + ", ".join(f"'{n}'" for n in contact.links) + " on one axle act as one: "
                         "the model is planar along the heading and yaw (turning) is not modelled")
     else:
         warnings.append(f"wheel '{contact.links[0]}' rolls in the plane of its heading; yaw is not modelled")
     return {"couplings": tuple(couplings), "output_link": gx_link_name, "drive_joints": tuple(signs),
-            "wheel_signs": signs}
+            "wheel_signs": signs, "wheel_contact_offsets": offsets}
+
+
+def _contact_offsets(description, contact: _Contact, placements, c: np.ndarray, a: np.ndarray,
+                     signs: dict[str, float]) -> dict[str, float]:
+    """Wheel joint -> where its tyre meets the floor along the axle: ``a · (centre_j - c)`` [m].
+
+    A tyre need not be centred on its joint's origin (a hub's frame at the motor flange, the tyre
+    outboard of it): turning, each wheel rolls at its contact, so that, not the joint, sets the
+    track. A joint with several contact links (a hub and its tyre) takes their mean.
+    """
+    by_joint: dict[str, list[float]] = {}
+    for link, centre in zip(contact.links, contact.centres):
+        joint = _wheel_axis(description, link, placements, None)[1]
+        if joint in signs:
+            by_joint.setdefault(joint, []).append(float(a @ (np.asarray(centre) - c)))
+    return {joint: float(np.mean(values)) for joint, values in by_joint.items()}
