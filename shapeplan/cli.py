@@ -620,8 +620,10 @@ def _cmd_simulate(args) -> int:
             print("  MuJoCo, " + ("a rail: no floor contact" if s["max_slip_speed_m_s"] is None else
                                   f"rolling friction {s['rolling_friction_m']:g} m: largest contact-point speed "
                                   f"{_q(s['max_slip_speed_m_s'], 'm/s')}, drift {_q(s['drift_m'], 'm')}, largest depth "
-                                  f"{_q(s['max_contact_depth_m'], 'm')}, spin about the vertical up to "
-                                  f"{_q(np.degrees(s['max_yaw_rad']), 'deg')}"))
+                                  f"{_q(s['max_contact_depth_m'], 'm')}, " + (
+                                      f"axle roll up to {_q(np.degrees(s['max_roll_rad']), 'deg')}"
+                                      if "max_roll_rad" in s else
+                                      f"spin about the vertical up to {_q(np.degrees(s['max_yaw_rad']), 'deg')}")))
     if args.view:
         from .view.visualize import serve
 
@@ -637,7 +639,9 @@ def _mujoco_summary(rollout) -> dict:
     return {"engine": "mujoco", "timestep_s": extra["timestep_s"],
             "rolling_friction_m": None if contact is None else contact["rolling"],
             "max_slip_speed_m_s": extra["max_slip_speed_m_s"], "drift_m": extra["drift_m"],
-            "max_contact_depth_m": extra["max_contact_depth_m"], "max_yaw_rad": extra["max_yaw_rad"]}
+            "max_contact_depth_m": extra["max_contact_depth_m"],
+            **({"max_roll_rad": extra["max_roll_rad"]} if "max_roll_rad" in extra  # a two-wheeler: its heading is a
+               else {"max_yaw_rad": extra["max_yaw_rad"]})}                        # coordinate, its axle's roll is not
 
 
 def _saved_plan(args):

@@ -175,3 +175,20 @@ def test_the_segway_on_mujoco_turns_within_five_millimetres_of_the_path():
     # measured 4.16 mm (the first seconds; 4.7 mm at most over two laps, benchmarks/mujoco_differential.md)
     assert r.extra["cross_track_max_run_m"] < 5e-3
     assert r.max_torque < 1.0 and r.extra["max_roll_rad"] < 1e-4
+
+
+def test_simulate_on_mujoco_reports_the_axle_roll_of_a_two_wheeler(capsys):
+    """The CLI's MuJoCo summary of a two-wheeler: its axle's roll (the heading is a coordinate, not a spin)."""
+    import json
+
+    from shapeplan.cli import main
+
+    code = main(["simulate", str(PUBLISHED / "wheeled_pendulum_gazebo.urdf"), "line", "--engine", "mujoco",
+                 "--duration", "1.0", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["engine"] == "mujoco" and out["drive"] == "differential"
+    assert "max_yaw_rad" not in out and 0.0 <= out["max_roll_rad"] < 1e-4
+    assert out["max_contact_depth_m"] < 5e-5
+    main(["simulate", str(PUBLISHED / "wheeled_pendulum_gazebo.urdf"), "line", "--engine", "mujoco",
+          "--duration", "1.0"])
+    assert "axle roll up to" in capsys.readouterr().out
