@@ -553,7 +553,8 @@ def _cmd_simulate(args) -> int:
     from .planning.planner import InitialStateWarning, plan
     from .loop.simulation import check_engine, simulate
     from .planning.trajectories import paper_motion
-    from .validation import positive_number, validate_plan_inputs, validate_pushes, validate_simulation_inputs
+    from .validation import PLANE_AXES, positive_number, validate_plan_inputs, validate_pushes, \
+        validate_simulation_inputs
 
     _refuse_overwrite([args.out, args.plot, args.html], args.force)
     # the numbers that need no plan are refused before any loading or planning
@@ -568,7 +569,8 @@ def _cmd_simulate(args) -> int:
         validate_plan_inputs(trajectory, args.dt)
     pushes = _pushes(args.push)
     system = _load(args)
-    validate_pushes(pushes, (-np.inf, np.inf), system.output_axes)  # finite, one component per axis; the window
+    axes = PLANE_AXES if system.differential is not None else system.output_axes  # a two-wheeler's pushes: x, y
+    validate_pushes(pushes, (-np.inf, np.inf), axes)  # finite, one component per axis; the window
     # is checked by simulate(), once the plan says where it starts
     try:
         if saved is not None:
@@ -610,7 +612,8 @@ def _cmd_simulate(args) -> int:
             print(f"  every input reached the actuators {_q(1e3 * s['delay_s'], 'ms')} after it was computed")
         if s.get("drive") == "differential":
             print(f"  cross-track RMS {_q(s['cross_track_rmse_m'], 'm')}, max {_q(s['cross_track_max_m'], 'm')}, "
-                  f"heading RMS {_q(np.degrees(s['heading_rmse_rad']), 'deg')} over the {s['tail_window']}")
+                  f"heading RMS {_q(np.degrees(s['heading_rmse_rad']), 'deg')} over the {s['tail_window']}; "
+                  f"cross-track max over the run {_q(s['cross_track_max_run_m'], 'm')}")
         names = system.differential.input_names if s.get("drive") == "differential" else system.coordinates.actuators
         for name, unit, limit, busy, peak in zip(names, units, s["torque_limit"], s["saturated_s"],
                                                  s["peak_demand"]):

@@ -262,6 +262,10 @@ def validate_simulation_inputs(*, duration=None, control_period=0.002, noise=0.0
     }
 
 
+#: The axes of a push on a robot that moves in the plane (a two-wheeler that steers): world x and y.
+PLANE_AXES = ("x", "y")
+
+
 def validate_pushes(pushes, window: tuple[float, float], axes: Sequence[str]) -> list:
     """Check pushes against the simulated window and the robot's output axes; returns them sorted by time.
 

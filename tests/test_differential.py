@@ -364,3 +364,12 @@ def test_a_wheel_inertia_written_for_a_cylinder_along_z_is_made_symmetric_about_
     assert np.allclose(across @ wheel.inertia @ across, 0.5 * (0.00263333 + 0.005) * across, atol=1e-12)
     plan = shapeplan.plan(system, shapeplan.paper_motion("figure8"))
     assert plan.max_error_m <= 1e-6
+
+
+def test_a_push_on_the_command_line_is_a_horizontal_impulse_x_y(capsys):
+    """``--push T,IX,IY`` for a two-wheeler that steers; one component is refused naming both axes."""
+    assert main(["simulate", "segway", "circle", "--duration", "2", "--push", "1,0.5,-0.5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["balanced"] and out["cross_track_max_run_m"] > 1e-4  # the push took it off the path
+    assert main(["simulate", "segway", "circle", "--duration", "2", "--push", "1,0.5"]) == 2
+    assert "moves along 2 axes (x, y): give 2 components" in capsys.readouterr().err

@@ -92,6 +92,29 @@ def test_a_saved_plan_simulates_like_the_plan_itself(tmp_path, capsys):
     assert a["rmse_m"] == b["rmse_m"] and a["max_error_m"] == b["max_error_m"] and b["motion"] == "line"
 
 
+def test_a_two_wheelers_saved_path_simulates_like_the_plan_and_only_on_its_drive(tmp_path, capsys):
+    """A path in the plane, saved: the same rollout; refused on the planar model and on another track."""
+    saved = tmp_path / "circle.npz"
+    assert _run(capsys, "plan", "segway", "circle", "--out", str(saved))[0] == 0
+    args = ["--duration", "2", "--json"]
+    code, planned, _ = _run(capsys, "simulate", "segway", "circle", *args)
+    code_saved, from_file, _ = _run(capsys, "simulate", "segway", "--plan", str(saved), *args)
+    a, b = json.loads(planned), json.loads(from_file)
+    assert code == code_saved == 0 and b["drive"] == "differential" and b["motion"] == "circle"
+    assert a["cross_track_max_m"] == b["cross_track_max_m"] and a["max_error_m"] == b["max_error_m"]
+    code, _, err = _run(capsys, "simulate", "segway", "--plan", str(saved), "--planar")
+    assert code == 2 and "planned a path in the plane" in err and "without --planar" in err
+    wider = variant_file(tmp_path, Path(shapeplan.__file__).resolve().parent.parent / "robots" / "segway" /
+                         "segway.urdf", ('xyz="0 0.20 -0.30"', 'xyz="0 0.22 -0.30"'),
+                         ('xyz="0 -0.20 -0.30"', 'xyz="0 -0.22 -0.30"'), name="segway.urdf")
+    code, _, err = _run(capsys, "simulate", str(wider), "--plan", str(saved))
+    assert code == 2 and "whose track differs" in err
+    line = tmp_path / "line.npz"
+    assert _run(capsys, "plan", "segway", "line", "--planar", "--out", str(line))[0] == 0
+    code, _, err = _run(capsys, "simulate", "segway", "--plan", str(line))
+    assert code == 2 and "planned along the heading alone" in err and "with --planar" in err
+
+
 def test_a_saved_plan_is_refused_for_another_robot_or_loading(tmp_path, capsys):
     saved = tmp_path / "line.npz"
     assert _run(capsys, "plan", "cartpole", "line", "--out", str(saved))[0] == 0

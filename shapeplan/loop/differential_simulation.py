@@ -23,7 +23,6 @@ import time as _time
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InputError
 from .delay import DelayLine
 from .differential_controller import DifferentialController
 from .rollout import Rollout, fallen
@@ -187,16 +186,3 @@ def differential_rollout(system, plan, controller, T, X, TAU, RAW, fell, wall, *
         tail_lean_amplitude_rad=float(0.5 * (X[tail, 3].max() - X[tail, 3].min())),
         tail_output_amplitude_m=float(0.5 * np.ptp(Y[tail] - YD[tail], axis=0).max()), delay_s=float(delay),
     )
-
-
-def check_differential_pushes(pushes, window) -> list:
-    """The pushes sorted by time, each (2,) [N s] in the window; InputError otherwise."""
-    out = sorted(pushes, key=lambda p: p.time)
-    for p in out:
-        if len(p.impulse) != 2:
-            raise InputError(f"a push on a two-wheeler is a horizontal impulse (x, y) [N s], got {p.impulse!r}",
-                             option="pushes")
-        if not window[0] <= p.time <= window[1]:
-            raise InputError(f"push at t = {p.time:g} s lies outside the simulated window [{window[0]:g}, "
-                             f"{window[1]:g}] s", option="pushes")
-    return out

@@ -39,9 +39,10 @@ def fallen(x: np.ndarray, n_x: int, fall_lean: float) -> str | None:
     return "lean" if lean > fall_lean else None
 
 
-#: What a two-wheeler's run in the plane adds to :meth:`Rollout.summary` (errors over the judged window).
+#: What a two-wheeler's run in the plane adds to :meth:`Rollout.summary` (errors over the judged window, and
+#: ``cross_track_max_run_m`` over the whole run, pushes included).
 PLANE_SUMMARY = ("drive", "cross_track_rmse_m", "cross_track_max_m", "heading_rmse_rad", "along_track_rmse_m",
-                 "along_track_max_m", "max_yaw_rate_rad_s")
+                 "along_track_max_m", "cross_track_max_run_m", "max_yaw_rate_rad_s")
 
 _ARRAYS = ("t", "q", "dq", "tau", "y", "y_desired", "error", "torque_limit", "saturated_s", "peak_demand")
 

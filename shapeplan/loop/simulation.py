@@ -41,7 +41,8 @@ from ..errors import InputError
 from ..formatting import quantity
 from ..model.system import System, require_system
 from ..planning.shape_plan import ShapePlan, require_plan
-from ..validation import input_delay, positive_number, simulation_steps, validate_pushes, validate_simulation_inputs
+from ..validation import PLANE_AXES, input_delay, positive_number, simulation_steps, validate_pushes, \
+    validate_simulation_inputs
 from .control import BalancingController, TrackingController
 from .controller import Controller
 from .delay import DelayLine
@@ -241,7 +242,7 @@ def simulate(
 def _in_plane(system, plan, engine, contact, checked, duration, control_period, pushes, errors, seed, fall_lean,
               max_compensation, delay, tolerance, start, noise) -> Rollout:
     """:func:`simulate` for a two-wheeler's plan in the plane (:mod:`shapeplan.loop.differential_simulation`)."""
-    from .differential_simulation import check_differential_pushes, differential_rollout, simulate_differential
+    from .differential_simulation import differential_rollout, simulate_differential
 
     given = duration is not None
     if duration is None:
@@ -249,7 +250,7 @@ def _in_plane(system, plan, engine, contact, checked, duration, control_period, 
     steps = simulation_steps(duration, control_period, duration_given=given)
     delay = input_delay(delay, duration)
     t0 = float(plan.t[0])
-    pending = check_differential_pushes(pushes, (t0, t0 + steps * control_period))
+    pending = validate_pushes(pushes, (t0, t0 + steps * control_period), PLANE_AXES)
     limits = checked["torque_limit"]
     if engine == "mujoco":
         from .mujoco.differential import run_differential_on_mujoco

@@ -34,6 +34,7 @@ from ..model.differential import DifferentialDrive
 from .heading import path_kinematics
 from .integration import integrate_twice
 from .inversion import EPSILON, next_fast_len
+from .planner import plan_fingerprint
 from .shape_plan import PlanStatus, ShapePlan
 
 __all__ = ["plan_differential", "pitch_linearization"]
@@ -222,7 +223,7 @@ def plan_differential(system, trajectory, dt: float = 0.01, *, initial_heading: 
              "max_wheel_torque_nm": np.abs(columns["tau"]).max(axis=0).tolist(),
              "side_slip_m": kin.side_slip_m, "realised_heading_error_rad": realised,
              "pre_s": window.pre, "initial_heading_rad": initial_heading, "options": {},
-             "pitch_envelope": envelope}
+             "pitch_envelope": envelope, "system": plan_fingerprint(system)}
     return ShapePlan(
         robot=system.name, motion=motion or type(trajectory).__name__, method="exact", t=t_out,
         q_s=columns["theta"][:, None], dq_s=columns["dtheta"][:, None], ddq_s=columns["ddtheta"][:, None],

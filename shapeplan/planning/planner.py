@@ -94,7 +94,8 @@ def plan_fingerprint(system: System) -> dict:
 
     Its coordinates and inputs by name, and the inertia matrix and gravity at the System's
     origin (``q = 0``), which differ for any other robot or loading (other masses, locks, motors);
-    and its rolling-resistance coefficient [m] when it has one.
+    its rolling-resistance coefficient [m] when it has one; and for a two-wheeler that steers, its
+    drive: the wheel motors, the track [m] and ``M_ν`` upright (3, 3).
     """
     zero = np.zeros((1, system.n))
     fingerprint = {"robot": system.name, "independent": list(system.coordinates.independent),
@@ -103,6 +104,10 @@ def plan_fingerprint(system: System) -> dict:
                    "G0": system.gravity(zero)[0].tolist()}
     if system.rolling_resistance:
         fingerprint["rolling_resistance"] = system.rolling_resistance
+    drive = system.differential
+    if drive is not None:  # a two-wheeler that steers: its drive's inputs and inertia upright, and its track
+        fingerprint.update(drive="differential", wheels=list(drive.input_names), track_m=drive.track_m,
+                           M_nu0=drive.mass(drive.theta_eq).tolist())
     return fingerprint
 
 
@@ -111,7 +116,9 @@ def check_saved_plan(system: System, saved, path=None):
 
     The plan must name the same coordinates and inputs, the robot's inertia matrix and
     gravity at the origin must match the ones it was planned on to 1e-9 (relative), and its
-    rolling-resistance coefficient must be the one the plan anticipated.
+    rolling-resistance coefficient must be the one the plan anticipated. A two-wheeler's plan in
+    the plane needs the robot loaded with its wheels steering (and a plan along the heading, the
+    planar model), the same wheel motors, track and drive inertia upright.
 
     Raises:
         InputError: The plan is for another robot, or another loading of it (``option="plan"``).
@@ -124,16 +131,27 @@ def check_saved_plan(system: System, saved, path=None):
         raise InputError(f"{where}this plan was saved without the robot it was planned for; plan it again with "
                          "`shapeplan plan ... --out FILE`", option="plan")
     mine = plan_fingerprint(system)
-    for key in ("independent", "external", "shape", "actuators"):
-        if stored.get(key) != mine[key]:
+    planned_in_plane, steers = stored.get("drive") == "differential", mine.get("drive") == "differential"
+    if planned_in_plane != steers:
+        said = ("a path in the plane, for its wheels steering" if planned_in_plane else
+                "along the heading alone, for the planar model (drive 'planar')")
+        redo = "without --planar (drive='differential')" if planned_in_plane else "with --planar (drive='planar')"
+        raise InputError(f"{where}planned {said}, but {system.name!r} as loaded "
+                         f"{'does not steer' if planned_in_plane else 'steers'}: load it {redo}, or plan it again",
+                         option="plan")
+    for key in ("independent", "external", "shape", "actuators", "wheels"):
+        if stored.get(key) != mine.get(key):
             raise InputError(f"{where}planned for {stored.get('robot')!r} with {key} {stored.get(key)}, but "
                              f"{system.name!r} as loaded has {key} {mine[key]}: give the robot and the loading "
                              "options (--actuated, --lock, --spec) it was planned with", option="plan")
-    for key in ("M0", "G0"):
+    for key in ("track_m", "M0", "G0", "M_nu0"):
+        if key not in mine:
+            continue
         a, b = np.asarray(stored[key], dtype=float), np.asarray(mine[key], dtype=float)
         if a.shape != b.shape or np.abs(a - b).max(initial=0.0) > 1e-9 * max(1.0, np.abs(b).max(initial=0.0)):
             raise InputError(f"{where}planned for {stored.get('robot')!r}, whose "
-                             f"{'inertia' if key == 'M0' else 'gravity'} differs from {system.name!r} as loaded "
+                             f"{ {'G0': 'gravity', 'track_m': 'track'}.get(key, 'inertia')} differs from "
+                             f"{system.name!r} as loaded "
                              "(other masses, inertias or locks): plan it again for this robot", option="plan")
     planned_on, here = float(stored.get("rolling_resistance", 0.0)), system.rolling_resistance
     if planned_on != here:
