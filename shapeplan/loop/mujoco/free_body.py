@@ -7,7 +7,10 @@ rolling is the contact's; :func:`free_body` gives the URDF of that body:
 * a free-root file (``system.model_info.root == "floating"``, the published style of
   ``tests/fixtures/published``): the file itself, its declared tree as the loader read it
   (:attr:`~shapeplan.model.parsed_urdf.Description.source_xml`: ``spherical`` joints kept,
-  rounded angles read as exact), its root link the free body;
+  rounded angles read as exact), its root link the free body. What the model holds differently
+  is held the same way: Drake's ``world`` link and ``floating`` joint are removed (the body is
+  the floating joint's child), a joint the System locks is ``fixed`` at its value, and a link
+  the loader took as massless (a sensor frame with a rounded inertia) has no ``<inertial>``;
 * a world-rooted model whose rolling is written as couplings (``robots/ballbot``,
   ``robots/wheeled_pendulum``): its free-body twin, written the way the published twins write
   the same robot. The body (the child of the lean joints) is the root; the ball hangs from it on
@@ -31,6 +34,7 @@ import pinocchio as pin
 
 from ...errors import ModelError
 from ...model.description import parse_urdf, read_description
+from ...model.free_root import find_free_root
 from ...model.parsed_urdf import Description, Joint
 from ...model.system import System
 
@@ -71,16 +75,37 @@ def free_body(system: System) -> FreeBody | None:
             message names the link or joint.
     """
     info = system.model_info
-    if info.locked:
-        raise ModelError(f"engine='mujoco' simulates the file's joints as they are; joints "
-                         f"{', '.join(sorted(info.locked))} are locked: load {system.name} without lock",
-                         path=system.path)
     if info.root == "floating":
         return _published(system)
+    if info.locked:
+        raise ModelError(f"engine='mujoco' simulates this world-rooted model's joints as they are; joints "
+                         f"{', '.join(sorted(info.locked))} are locked: load {system.name} without lock",
+                         path=system.path)
     couplings = [name for name in system.model.names[1:] if name not in _independent_joints(system)]
     if not couplings:
         return None
     return _twin(system, parse_urdf(system.urdf_xml, path=system.path))
+
+
+def _hold(element: ET.Element, joint: Joint, value: float, tag) -> None:
+    """Make the ``<joint>`` ``element`` (the file's ``joint``) a fixed joint at ``value`` [rad or m]."""
+    T = np.eye(4)
+    T[:3, :3] = pin.rpy.rpyToMatrix(*map(float, joint.rpy))
+    T[:3, 3] = np.asarray(joint.xyz, dtype=float)
+    axis = np.asarray(joint.axis, dtype=float)
+    motion = np.eye(4)
+    if joint.type == "prismatic":
+        motion[:3, 3] = value * axis
+    else:
+        motion[:3, :3] = pin.AngleAxis(value, axis / np.linalg.norm(axis)).matrix()
+    T = T @ motion
+    for child in [c for c in element if tag(c) in ("origin", "axis", "limit", "dynamics", "mimic",
+                                                   "safety_controller", "calibration")]:
+        element.remove(child)
+    prefix = element.tag[: -len("joint")]  # the namespace, if the file has one
+    ET.SubElement(element, prefix + "origin", xyz=" ".join(repr(float(v)) for v in T[:3, 3]),
+                  rpy=" ".join(repr(float(v)) for v in pin.rpy.matrixToRpy(T[:3, :3])))
+    element.set("type", "fixed")
 
 
 def _independent_joints(system: System) -> set[str]:
@@ -97,8 +122,48 @@ def _published(system: System) -> FreeBody:
     if description.root in ground.links:
         raise ModelError(f"the root link '{description.root}' is the contact itself (nothing leans above it): "
                          "engine='mujoco' needs a body standing on a ball or wheels", path=system.path)
-    return FreeBody(urdf=description.source_xml, root=description.root, contacts=tuple(ground.links or (ground.link,)),
-                    kind=ground.kind, radius_m=float(ground.radius_m), source="the file")
+    free = find_free_root(description)
+    body = free.link if free is not None else description.root
+    return FreeBody(urdf=_free_body_text(description, free, system.model_info.locked), root=body,
+                    contacts=tuple(ground.links or (ground.link,)), kind=ground.kind, radius_m=float(ground.radius_m),
+                    source="the file")
+
+
+def _free_body_text(description: Description, free, locked: dict[str, float]) -> str:
+    """The file's text with its free body as the root, its locked joints held, its massless links massless.
+
+    * Drake's style roots a ``world`` link and joins the body to it by a ``floating`` joint: both
+      are removed (the scene gives the body its own free joint);
+    * a joint the System locks (a wheel-legged robot's hips and knees) is ``fixed`` at the value
+      it is locked at, its origin turned (or moved) by it, as the model holds it;
+    * a sensor frame of 1e-5 kg whose inertia is not positive semi-definite (an exporter's
+      rounding) is massless in the model, and MuJoCo refuses such an inertia: its ``<inertial>``
+      is removed.
+    """
+    root = ET.fromstring(description.source_xml)
+
+    def tag(element) -> str:  # without a default namespace (Drake's xmlns)
+        return element.tag.rsplit("}", 1)[-1] if isinstance(element.tag, str) else ""
+
+    edited = False
+    if free is not None and free.removed_joints:
+        for element in list(root):
+            if (tag(element) == "link" and element.get("name") in free.removed_links) or \
+                    (tag(element) == "joint" and element.get("name") in free.removed_joints):
+                root.remove(element)
+                edited = True
+    for element in (element for element in root if tag(element) == "joint" and element.get("name") in locked):
+        _hold(element, description.joints[element.get("name")], float(locked[element.get("name")]), tag)
+        edited = True
+    for link in (element for element in root if tag(element) == "link"):
+        inertial = next((child for child in link if tag(child) == "inertial"), None)
+        known = description.links.get(link.get("name"))
+        if inertial is not None and known is not None and known.inertial is None:
+            link.remove(inertial)
+            edited = True
+    if not edited:
+        return description.source_xml
+    return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,9 @@ MuJoCo integrates a free body on the floor with its default semi-implicit Euler 
 about 0.1 mm of tracking error per millisecond of step on the ballbot's circle), a rail, which
 has no contact, with RK4 (which then matches the Pinocchio plant to the micrometre). Only the
 ball or wheels touch the floor (the robot's other collision shapes do not collide with each
-other, and meet the floor only in a fall). The contact is MuJoCo's soft contact with
+other, and meet the floor only in a fall); one whose collision is a mesh that cannot be opened
+(a ``package://`` path without its package) rolls on the model's sphere or cylinder instead,
+with a :class:`ContactShapeWarning`. The contact is MuJoCo's soft contact with
 rolling and torsional friction (``condim="6"``), elliptic friction cones and ``impratio``:
 :class:`FloorContact` holds its parameters and their defaults.
 """
@@ -43,7 +45,8 @@ from ...validation import positive_number
 from . import require_mujoco
 from .free_body import FreeBody, free_body
 
-__all__ = ["FloorContact", "Scene", "build_scene", "floor_contact", "MASSLESS_BOUND", "ROLLING_FRICTION_M"]
+__all__ = ["ContactShapeWarning", "FloorContact", "Scene", "build_scene", "floor_contact", "MASSLESS_BOUND",
+           "ROLLING_FRICTION_M"]
 
 #: Mass [kg] and principal inertias [kg m^2] of a massless link on a moving joint (MuJoCo refuses zero).
 MASSLESS_BOUND = 1e-13
@@ -157,8 +160,9 @@ def _floor_scene(mujoco, spec, system: System, body: FreeBody, contact: FloorCon
     if contact.rolling >= body.radius_m:  # a resistance arm past the contact's radius: no rolling at all
         raise InputError(f"rolling_friction {contact.rolling:g} m must be less than the radius {body.radius_m:g} m of "
                          f"{', '.join(body.contacts)} (1e-4 m is a hard floor's)", option="rolling_friction")
-    _stand_on_floor(mujoco, spec, body, contact)
     placements = _Placements(system, body)
+    _shapes_for_meshes(mujoco, spec, body, placements)
+    _stand_on_floor(mujoco, spec, body, contact)
     spec.body(body.root).add_site(name=f"{_PREFIX}centre", pos=placements.in_body(system.output_frame))
     inputs = []
     for k, link, axis in _drive_axes(system, body, placements):
@@ -269,6 +273,45 @@ def _rail_motors(mujoco, spec, system: System) -> list[int]:
                               trntype=mujoco.mjtTrn.mjTRN_JOINT, gear=[float(forces[i, k]), 0, 0, 0, 0, 0])
             inputs.append(k)
     return inputs
+
+
+def _shapes_for_meshes(mujoco, spec, body: FreeBody, placements: "_Placements") -> None:
+    """A ball or wheel whose collision is a mesh MuJoCo cannot open gets the model's shape in its place.
+
+    The model rolls it at the radius the sidecar gives (``[ground] radius``), about the centre
+    at its link's frame: MuJoCo rolls a sphere of that radius there, or a cylinder about the
+    wheel's axle (its spin axis relative to the body; half as wide as a tenth of its diameter).
+    Says so in a :class:`ContactShapeWarning`.
+    """
+    import warnings
+
+    added = []
+    for link in body.contacts:
+        target = spec.body(link)
+        if any(g.contype or g.conaffinity for g in target.geoms):
+            continue
+        if body.kind == "ball":
+            target.add_geom(name=f"{_PREFIX}{link}_sphere", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                            size=[body.radius_m, 0, 0])
+            added.append(f"a sphere of radius {body.radius_m:g} m on '{link}'")
+            continue
+        frame = placements.frame[link]
+        spin = placements.turning(frame) - placements.turning(placements.frame[body.root])
+        axle = np.linalg.svd(spin)[0][:, 0]  # the wheel's rotation against the body: about its axle (world)
+        local = placements.data.oMf[frame].rotation.T @ axle
+        quat = np.zeros(4)
+        mujoco.mju_quatZ2Vec(quat, local)
+        target.add_geom(name=f"{_PREFIX}{link}_cylinder", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                        size=[body.radius_m, 0.1 * body.radius_m, 0], quat=quat)
+        added.append(f"a cylinder of radius {body.radius_m:g} m on '{link}'")
+    if added:
+        warnings.warn(f"MuJoCo has no collision shape it can open for {', '.join(body.contacts)} (meshes not "
+                      f"found): it rolls {', '.join(added)}, the model's, in their place", ContactShapeWarning,
+                      stacklevel=3)
+
+
+class ContactShapeWarning(UserWarning):
+    """MuJoCo rolls the model's sphere or cylinder where the file's contact mesh cannot be opened."""
 
 
 def _stand_on_floor(mujoco, spec, body: FreeBody, contact: FloorContact) -> None:
