@@ -192,7 +192,7 @@ def inertia_about_axis(tree: ET.Element, inertial, name: str, placement: np.ndar
     if off > 1e-15 * trace:
         warnings.append(f"wheel '{name}': its inertia, written in a frame a little off its spin axis (products "
                         f"{off / trace:.2g} of its trace, a rotated frame rounded by the exporter), is turned onto it")
-    if spread > 1e-15 * trace:
+    if spread > 1e-6 * trace:  # below, a rounding's residue the products' warning covers (or none at all)
         warnings.append(f"wheel '{name}': its moments of inertia across the axle differ ({transverse[0]:.6g} and "
                         f"{transverse[1]:.6g} kg m^2{_symmetric_about(world, axis, placement)}), so a turning "
                         f"robot's yaw inertia would change as the wheel turns: taken as their mean "
