@@ -1,7 +1,7 @@
 """Two-wheelers steering on MuJoCo: the figure-8 with 1 m turns at 0.5 m/s, on a real contact and on the model.
 
-Each published-style two-wheeler (the free-root fixture ``wheeled_pendulum_gazebo`` and the
-bundled ``segway``) plans the figure-8 with 1 m turns at 0.5 m/s,
+Each published-style two-wheeler (the free-root fixture ``wheeled_pendulum_gazebo``, the
+bundled ``segway``, and three files of ``tests/fixtures/wild`` as they come: see ``ROBOTS``) plans the figure-8 with 1 m turns at 0.5 m/s,
 ``FigureEight.with_turns(radius=1.0, speed=0.5)`` (``x = 4a sin(w t)``, ``y = a sin(2 w t)``:
 tightest turn 1 m, peak speed 0.5 m/s, a lap of 60.3 s; the curve is measured below), and
 :func:`shapeplan.loop.simulation.simulate` tracks it with its defaults (2 ms control, the motors'
@@ -14,7 +14,7 @@ compile excluded).
 
     python benchmarks/mujoco_differential.py [--quick] [--output FILE]
 
-About 3 minutes on a loaded 2-core machine; ``--quick`` runs one lap on MuJoCo alone.
+About 6 minutes on a loaded 2-core machine; ``--quick`` runs one lap on MuJoCo alone.
 """
 
 from __future__ import annotations
@@ -35,10 +35,15 @@ import shapeplan
 from shapeplan.planning.trajectories.curves import FigureEight
 from machine import emit, machine_facts  # benchmarks/machine.py (the script's folder is on sys.path)
 
-PUBLISHED = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "published"
-#: The robots: label, what ``shapeplan.load`` takes.
-ROBOTS = [("wheeled_pendulum_gazebo (fixture)", str(PUBLISHED / "wheeled_pendulum_gazebo.urdf")),
-          ("segway", "segway")]
+FIXTURES = Path(__file__).resolve().parents[1] / "tests" / "fixtures"
+#: The robots: label, what ``shapeplan.load`` takes. The wild fixtures as they come: Drake's world link and
+#: floating joint with sphere wheels; a ROS 2 base_footprint with a massless IMU frame; legs locked by the
+#: sidecar and wheels whose collision meshes are not there (MuJoCo rolls the model's cylinders).
+ROBOTS = [("wheeled_pendulum_gazebo (fixture)", str(FIXTURES / "published" / "wheeled_pendulum_gazebo.urdf")),
+          ("segway", "segway"),
+          ("drake_floating_two_wheeler (fixture)", str(FIXTURES / "wild" / "drake_floating_two_wheeler.urdf")),
+          ("ros2_balancer_footprint (fixture)", str(FIXTURES / "wild" / "ros2_balancer_footprint.urdf")),
+          ("wheel_legged_mesh (fixture, legs locked)", str(FIXTURES / "wild" / "wheel_legged_mesh.urdf"))]
 #: The figure-8's tightest turn [m] and peak speed [m/s].
 RADIUS, SPEED = 1.0, 0.5
 #: The issue's target on MuJoCo: cross-track max [m].
@@ -70,12 +75,14 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     rows, ok = [], True
     for label, target in ROBOTS:
-        system = shapeplan.load(target)
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+            warnings.simplefilter("ignore")  # what the loader and the scene read as meant: said in the fixtures
+            system = shapeplan.load(target)
             plan = shapeplan.plan(system, path, motion="figure-8, 1 m turns, 0.5 m/s")
         for engine in engines:
-            r = shapeplan.simulate(system, plan, duration=laps * plan.duration, engine=engine)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                r = shapeplan.simulate(system, plan, duration=laps * plan.duration, engine=engine)
             x = r.extra
             ok &= r.balanced and (engine != "mujoco" or x["cross_track_max_run_m"] <= TARGET_M)
             slip = "—" if engine != "mujoco" else f"{1e3 * x['max_slip_speed_m_s']:.3g} mm/s"
