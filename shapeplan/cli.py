@@ -161,13 +161,13 @@ def _on_mujocos_floor(system, rolling_friction):
 
     ``simulate --engine mujoco`` without ``--rolling-resistance`` plans for the floor it will roll on
     (``--rolling-friction``, default MuJoCo's 1e-4 m); ``--rolling-resistance 0`` plans for a free-rolling one.
-    A cart on a rail does not roll, and a two-wheeler in the plane has no rolling resistance in its model yet.
+    A cart on a rail does not roll.
     """
     from .errors import InputError
     from .loop.mujoco.scene import ROLLING_FRICTION_M
 
     floor = ROLLING_FRICTION_M if rolling_friction is None else rolling_friction
-    if not floor or system.differential is not None:
+    if not floor:
         return system
     try:
         planned = system.with_rolling_resistance(floor)
@@ -574,7 +574,7 @@ def _cmd_simulate(args) -> int:
     # is checked by simulate(), once the plan says where it starts
     try:
         if saved is not None:
-            from .planning.planner import check_saved_plan
+            from .planning.saved_plans import check_saved_plan
 
             planned = check_saved_plan(system, saved, args.plan_file)
             args.motion, args.method = planned.motion, planned.method

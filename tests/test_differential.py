@@ -373,3 +373,50 @@ def test_a_push_on_the_command_line_is_a_horizontal_impulse_x_y(capsys):
     assert out["balanced"] and out["cross_track_max_run_m"] > 1e-4  # the push took it off the path
     assert main(["simulate", "segway", "circle", "--duration", "2", "--push", "1,0.5"]) == 2
     assert "moves along 2 axes (x, y): give 2 components" in capsys.readouterr().err
+
+
+# The floor's rolling resistance in the plane -----------------------------------------------------
+
+def test_each_wheel_carries_its_share_of_the_weight_and_meets_its_own_resistance(tmp_path):
+    """The lever rule on the COM's offset along the axle; the law's force at each contact's speed."""
+    p = GENERAL_EXAMPLE  # the body's COM 2 cm to the right
+    path = tmp_path / "twip_general.urdf"
+    path.write_text(_twip_urdf(p, "twip_general"))
+    mu = 1e-4
+    drive = shapeplan.load(path, rolling_resistance=mu).differential
+    weight = (p.m_b + 2 * p.m_w) * drive.model.gravity.linear[2] * -1.0
+    across = p.m_b * p.c[1] / (p.m_b + 2 * p.m_w)
+    expected = weight * np.array([across + p.b / 2, p.b / 2 - across]) / p.b
+    np.testing.assert_allclose(drive.wheel_loads(), expected, rtol=1e-12)
+    eps = drive.resistance[0].speed_scale
+    sat = lambda v: v / math.sqrt(v * v + eps * eps)  # noqa: E731
+    k = mu * expected / p.r  # each wheel's force scale [N]
+    rng = np.random.default_rng(5)
+    for nu in [np.array([0.7, 0.0, 0.3]), np.array([0.0, 1.2, 0.0]), *rng.uniform(-1.5, 1.5, (4, 3))]:
+        v = nu[0] - np.array([p.b / 2, -p.b / 2]) * nu[1]  # the contacts' forward speeds, left and right
+        f = -k * np.array([sat(x) for x in v])
+        Q = drive.resistance_force(nu)[0]
+        np.testing.assert_allclose(Q, [f.sum(), -(p.b / 2) * (f[0] - f[1]), 0.0], atol=1e-15)
+        assert Q @ nu == pytest.approx(f @ v, rel=1e-12) and Q @ nu <= 0.0  # it only takes power
+        np.testing.assert_allclose(drive._resistance_one(nu), Q, atol=1e-15)
+        free = shapeplan.load(path).differential
+        np.testing.assert_allclose(drive.inverse(0.1, nu, np.zeros(3))[0], free.inverse(0.1, nu, np.zeros(3))[0] - Q,
+                                   atol=1e-12)
+
+
+def test_a_plan_on_a_resisting_floor_pays_each_wheels_share_and_tracks_on_it():
+    """The segway's figure-8 on a floor of 1e-4 m: exact in its model, each wheel torque μ N_j more."""
+    free = shapeplan.load("segway")
+    floor = shapeplan.load("segway", rolling_resistance=1e-4)
+    assert floor.rolling_resistance == 1e-4 and len(floor.differential.resistance) == 2
+    assert next(p for p in shapeplan.check(floor).properties if p.id == "plane_symmetry").holds
+    planned = {name: shapeplan.plan(system, shapeplan.paper_motion("figure8"))
+               for name, system in (("free", free), ("floor", floor))}
+    assert planned["floor"].max_error_m <= 1e-6
+    extra = planned["floor"].tau - planned["free"].tau  # the wheels push against the floor's torque μ N_j
+    share = 1e-4 * floor.differential.wheel_loads()
+    assert np.all(extra.mean(axis=0) == pytest.approx(share, rel=0.02))  # measured 0.4 % under (smooth through rest)
+    tracked = {name: shapeplan.simulate(floor, plan, duration=20.0) for name, plan in planned.items()}
+    assert all(r.balanced for r in tracked.values())
+    # measured 5.8 µm against 131 µm: the free-rolling plan leaves the controller the floor's torque to find
+    assert tracked["floor"].extra["cross_track_max_run_m"] < 2e-5 < tracked["free"].extra["cross_track_max_run_m"]

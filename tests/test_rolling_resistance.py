@@ -24,7 +24,8 @@ from shapeplan.loop.controller import Controller
 from shapeplan.loop.plant import Plant
 from shapeplan.loop.simulation import simulate
 from shapeplan.model.rolling_resistance import SPEED_SCALE
-from shapeplan.planning.planner import InitialStateWarning, check_saved_plan, plan
+from shapeplan.planning.planner import InitialStateWarning, plan
+from shapeplan.planning.saved_plans import check_saved_plan
 from shapeplan.planning.trajectories import paper_motion
 
 PUBLISHED = Path(__file__).resolve().parent / "fixtures" / "published"

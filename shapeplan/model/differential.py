@@ -25,6 +25,11 @@ and in every direction) nor on ``φ_j`` (the loader makes each wheel's mass symm
 axle, :mod:`shapeplan.model.cad_offsets`), so they are evaluated at ``x = y = ψ = 0``; the
 checker measures both facts (:mod:`shapeplan.properties.differential`).
 
+A floor that resists the rolling (:meth:`DifferentialDrive.with_rolling_resistance`, MuJoCo's
+convention as in :mod:`shapeplan.model.rolling_resistance`) adds ``Q_r(ν)`` to the right-hand
+side: each wheel meets the law's force at its own contact speed ``s − d_j ω`` with its own share
+of the weight, so a turn in place is resisted too.
+
 The model is built on the planar System's tree (:mod:`shapeplan.model.ground`): the generated
 translation along the heading is replaced by ``x``, ``y`` and a heading joint above it
 (Pinocchio's ``appendModel``), so every link, inertia, locked joint and CAD fix of the file is
@@ -44,6 +49,7 @@ import pinocchio as pin
 from ..errors import ModelError
 from ..formatting import plural
 from .joint_space import JointSpaceDynamics
+from .rolling_resistance import RollingResistance
 
 __all__ = ["DifferentialDrive", "Wheel", "build_differential"]
 
@@ -90,7 +96,7 @@ class DifferentialDrive:
     """
 
     def __init__(self, model: pin.Model, wheels: tuple[Wheel, Wheel], radius: float, heading_offset: float,
-                 theta_eq: float, lean: str):
+                 theta_eq: float, lean: str, resistance: tuple[float, float] | None = None):
         self.model, self.wheels, self.radius = model, wheels, float(radius)
         self.heading_offset, self.theta_eq, self.lean = float(heading_offset), float(theta_eq), lean
         self.track_m = abs(wheels[0].offset_m - wheels[1].offset_m)
@@ -116,6 +122,11 @@ class DifferentialDrive:
         self._turn = np.zeros(model.nv)
         self._turn[self._index[PLANE_X]], self._turn[self._index[PLANE_Y]] = -math.sin(heading_offset), \
             math.cos(heading_offset)
+        #: ``(coefficient [m], speed scale [m/s])`` of the floor's rolling resistance, or None (rolls freely).
+        self.resistance_law = resistance
+        #: Each wheel's rolling-resistance law (:class:`~.rolling_resistance.RollingResistance`), or ().
+        self.resistance = () if not resistance or not resistance[0] else tuple(
+            RollingResistance(resistance[0], self.radius, load, resistance[1]) for load in self.wheel_loads())
 
     # ------------------------------------------------------------------ kinematics
     def velocity_map(self, psi: float) -> np.ndarray:
@@ -156,6 +167,55 @@ class DifferentialDrive:
             u[i[w.joint]] = angle
         return self._reference.chart.single(u)
 
+    def wheel_loads(self) -> np.ndarray:
+        """Each wheel's share of the robot's weight at rest [N], (2,) (left, right): the lever rule on the axle.
+
+        The COM's offset ``c`` along the axle from the midpoint, upright, splits the weight ``W``
+        as ``W (c − d_r) / (d_l − d_r)`` and ``W (d_l − c) / (d_l − d_r)``.
+        """
+        data = self.model.createData()
+        com = pin.centerOfMass(self.model, data, self.configuration(0.0, 0.0, self.heading_offset, self.theta_eq))
+        weight = sum(inertia.mass for inertia in self.model.inertias) * float(np.linalg.norm(self.model.gravity.linear))
+        across = float(-math.sin(self.heading_offset) * com[0] + math.cos(self.heading_offset) * com[1])
+        left, right = (w.offset_m for w in self.wheels)
+        return weight * np.array([across - right, left - across]) / (left - right)
+
+    def resistance_force(self, nu) -> np.ndarray:
+        """The floor's rolling resistance as generalized forces on ``ν``, (N, 3) for velocities (N, 3); zeros without it.
+
+        Wheel ``j`` rolls at its contact's speed ``v_j = s − d_j ω`` and meets the force
+        ``f_j(v_j)`` of :class:`~.rolling_resistance.RollingResistance` with its own load; its
+        power ``f_j v_j`` gives the generalized force ``f_j (1, −d_j, 0)`` (no pitch part: the
+        floor's torque on the wheel turns the robot's momentum as a force at the contact does).
+        """
+        nu = np.atleast_2d(np.asarray(nu, float))
+        out = np.zeros((nu.shape[0], 3))
+        for w, law in zip(self.wheels, self.resistance):
+            f = law.force((nu[:, 0] - w.offset_m * nu[:, 1])[:, None])[:, 0]
+            out[:, 0] += f
+            out[:, 1] -= w.offset_m * f
+        return out
+
+    def _resistance_one(self, nu) -> np.ndarray:
+        """:meth:`resistance_force` at one velocity (3,), for loops."""
+        out = np.zeros(3)
+        for w, law in zip(self.wheels, self.resistance):
+            v = float(nu[0] - w.offset_m * nu[1])
+            f = -law.force_scale * v / math.sqrt(v * v + law.speed_scale**2)
+            out[0] += f
+            out[1] -= w.offset_m * f
+        return out
+
+    def with_rolling_resistance(self, coefficient: float, speed_scale: float) -> "DifferentialDrive":
+        """The same drive on a floor that resists each wheel's rolling (:meth:`resistance_force`); 0 rolls freely.
+
+        ``coefficient`` [m] is MuJoCo's (a torque ``coefficient × N_j`` against wheel ``j``'s
+        rolling, ``N_j`` its share of the weight, :meth:`wheel_loads`), smooth through rest below
+        ``speed_scale`` [m/s] (:mod:`shapeplan.model.rolling_resistance`).
+        """
+        return DifferentialDrive(self.model, self.wheels, self.radius, self.heading_offset, self.theta_eq, self.lean,
+                                 (float(coefficient), float(speed_scale)) if coefficient else None)
+
     def wheel_angles(self, sigma, psi, theta) -> np.ndarray:
         """The wheel joints' angles [rad], (N, 2) (left, right), after driving the arc length ``sigma`` [m] to
         heading ``psi`` and pitch ``theta`` [rad] (each (N,)) from all zero: ``σ_j ((σ − d_j ψ) / r − θ)``, the
@@ -187,7 +247,8 @@ class DifferentialDrive:
         """``M_ν ν̇ + b`` (N, 3) [N, N m, N m] at pitches (N,), velocities and accelerations (N, 3): one batched RNEA.
 
         Row 0 is the force along the heading, row 1 the torque about the vertical, row 2 the
-        torque about the axle; along a motion they equal ``B_ν τ``.
+        torque about the axle; along a motion they equal ``B_ν τ``. With a floor that resists the
+        rolling, its force is on the other side: ``M_ν ν̇ + b − Q_r(ν)`` (:meth:`resistance_force`).
         """
         theta, nu, dnu = np.atleast_1d(theta), np.atleast_2d(nu), np.atleast_2d(dnu)
         G = self._reference.P
@@ -196,8 +257,8 @@ class DifferentialDrive:
         turn = nu[:, 0] * nu[:, 1]  # Ġ ν at heading 0: ẍ, ÿ from the turning of (cos ψ, sin ψ) s
         A[:, i[PLANE_X]] -= math.sin(self.heading_offset) * turn
         A[:, i[PLANE_Y]] += math.cos(self.heading_offset) * turn
-        forces = self._reference.rnea(self._configurations(theta), nu @ G.T, A)
-        return forces @ G
+        forces = self._reference.rnea(self._configurations(theta), nu @ G.T, A) @ G
+        return forces - self.resistance_force(nu) if self.resistance else forces
 
     def bias(self, theta: float, nu: np.ndarray) -> np.ndarray:
         """``b(θ, ν)`` (3,): the generalized forces at ``ν̇ = 0`` (gravity, centrifugal, Coriolis)."""
@@ -208,16 +269,20 @@ class DifferentialDrive:
         q = self._q
         q[self._iq_lean] = theta
         a = self._G0 @ dnu + self._turn * (nu[0] * nu[1])
-        return self._G0t @ pin.rnea(self.model, self._data, q, self._G0 @ nu, a)
+        forces = self._G0t @ pin.rnea(self.model, self._data, q, self._G0 @ nu, a)
+        return forces - self._resistance_one(nu) if self.resistance else forces
 
     def forward(self, theta: float, nu: np.ndarray, tau: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
         """``ν̇`` (3,) from the wheel torques ``tau`` (2,) [N m] and optional generalized forces ``extra`` (3,).
 
-        One CRBA and one RNEA (at ``ν̇ = 0``) of the file's tree, projected by ``G``.
+        One CRBA and one RNEA (at ``ν̇ = 0``) of the file's tree, projected by ``G``; the floor's
+        rolling resistance, if any, is among the forces.
         """
         model, data, q = self.model, self._data, self._q
         q[self._iq_lean] = theta
         f = self.B_nu @ tau - self._G0t @ pin.rnea(model, data, q, self._G0 @ nu, self._turn * (nu[0] * nu[1]))
+        if self.resistance:
+            f = f + self._resistance_one(nu)
         if extra is not None:
             f = f + extra
         M = (self._G0t @ pin.crba(model, data, q) @ self._G0).tolist()
@@ -233,7 +298,8 @@ class DifferentialDrive:
         for j in range(1, model.njoints):
             body = model.inertias[j]
             model.inertias[j] = pin.Inertia(body.mass * mass, body.lever * com, body.inertia * inertia)
-        return DifferentialDrive(model, self.wheels, self.radius, self.heading_offset, self.theta_eq, self.lean)
+        return DifferentialDrive(model, self.wheels, self.radius, self.heading_offset, self.theta_eq, self.lean,
+                                 self.resistance_law)  # the floor the same; the loads the scaled robot's
 
     def to_dict(self) -> dict:
         """The drive for ``check --json``'s ``model.ground``."""

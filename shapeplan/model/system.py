@@ -204,8 +204,10 @@ class System:
         from .rolling_resistance import SPEED_SCALE, rolling_resistance_of
 
         twin = copy.copy(self)
-        twin.resistance = rolling_resistance_of(self, coefficient,
-                                                SPEED_SCALE if speed_scale is None else speed_scale)
+        scale = SPEED_SCALE if speed_scale is None else speed_scale
+        twin.resistance = rolling_resistance_of(self, coefficient, scale)
+        if self.differential is not None:  # a two-wheeler in the plane: each wheel meets its own share
+            twin.differential = self.differential.with_rolling_resistance(twin.rolling_resistance, scale)
         return twin
 
     def resistance_force(self, dq) -> np.ndarray:

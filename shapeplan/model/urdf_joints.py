@@ -153,7 +153,7 @@ def _unbounded_infinities(limit: ET.Element, r: _Reader, who: str, jtype: str) -
 
 
 def _say_joint_dynamics(root: ET.Element, r: _Reader) -> None:
-    """One warning for the file's ``<dynamics damping friction>``: neither the planner nor the simulator models them."""
+    """One warning for the file's ``<dynamics damping friction>``: the planner and the Pinocchio plant do not model them."""
     named = []
     for el in root.findall("joint"):
         dyn = el.find("dynamics")
@@ -172,7 +172,8 @@ def _say_joint_dynamics(root: ET.Element, r: _Reader) -> None:
 
         r.warnings.append(f"joint(s) {listing(named)}: <dynamics damping friction> ignored: neither the planner nor "
                           "the simulator models joint damping or friction (a motor's friction shows as model error, "
-                          "which the integral action of the tracking loop absorbs)")
+                          "which the integral action of the tracking loop absorbs; engine='mujoco' simulates them, "
+                          "as MuJoCo reads the file)")
 
 
 #: Gazebo plugin parameters that give a wheel motor's torque [N m] (gazebo_ros_diff_drive, ROS 2 and ROS 1).

@@ -34,7 +34,7 @@ from ..model.differential import DifferentialDrive
 from .heading import path_kinematics
 from .integration import integrate_twice
 from .inversion import EPSILON, next_fast_len
-from .planner import plan_fingerprint
+from .saved_plans import plan_fingerprint
 from .shape_plan import PlanStatus, ShapePlan
 
 __all__ = ["plan_differential", "pitch_linearization"]

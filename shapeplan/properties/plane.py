@@ -61,7 +61,7 @@ def _plane_symmetry(nb: Neighbourhood) -> PropertyResult:
         a = G @ dnu + drive.velocity_bias(psi - drive.heading_offset, nu)
         q = drive.configuration(x, y, psi, theta, wheels)
         here = G.T @ pin.rnea(model, data, q, G @ nu, a)
-        reference = drive.inverse(np.array([theta]), nu[None], dnu[None])[0]
+        reference = drive.inverse(np.array([theta]), nu[None], dnu[None])[0] + drive.resistance_force(nu)[0]
         worst = max(worst, float(np.abs(here - reference).max()))
         scale = max(scale, float(np.abs(reference).max()))
     tol = RELATIVE_TOL * max(scale, 1e-12)

@@ -71,7 +71,8 @@ def nominal_plan(robot: "str | RobotSource", motion: str, method: str = "exact",
 def _nominal_plan(source: RobotSource, motion: str, method: str, saved: str | None):
     import warnings
 
-    from ...planning.planner import InitialStateWarning, check_saved_plan, plan
+    from ...planning.planner import InitialStateWarning, plan
+    from ...planning.saved_plans import check_saved_plan
     from ...planning.shape_plan import ShapePlan
     system = _system(source)
     if saved is not None:
