@@ -335,7 +335,7 @@ def test_a_joint_no_input_drives_is_named_as_such(tmp_path):
     report = shapeplan.check(system)
     ii = next(p for p in report.properties if p.id == "ii")
     assert system.m == 1 and not ii.holds
-    assert "'camera_pan_joint' (no input drives it)" in ii.reason and "--lock camera_pan_joint" in ii.reason
+    assert "no input drives 'camera_pan_joint'" in ii.reason and "--lock camera_pan_joint" in ii.reason
 
 
 def test_a_wheel_inertia_written_for_a_cylinder_along_z_is_made_symmetric_about_the_axle(tmp_path):
@@ -420,3 +420,30 @@ def test_a_plan_on_a_resisting_floor_pays_each_wheels_share_and_tracks_on_it():
     assert all(r.balanced for r in tracked.values())
     # measured 5.8 µm against 131 µm: the free-rolling plan leaves the controller the floor's torque to find
     assert tracked["floor"].extra["cross_track_max_run_m"] < 2e-5 < tracked["free"].extra["cross_track_max_run_m"]
+
+
+def test_a_world_rooted_robot_is_not_told_to_lock_its_own_rail(tmp_path):
+    """The cart-pole with a pan joint no input drives: the hint names the pan, never the driven rail."""
+    cartpole = Path(shapeplan.__file__).resolve().parent.parent / "robots" / "cartpole" / "cartpole.urdf"
+    text = cartpole.read_text()
+    root = text.index("</robot>")
+    pan = """
+  <link name="pan_disc"><inertial><mass value="0.2"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.002"/></inertial></link>
+  <joint name="pan" type="continuous"><parent link="cart"/><child link="pan_disc"/><axis xyz="0 0 1"/></joint>
+"""
+    path = tmp_path / "cartpole_pan.urdf"
+    path.write_text(text[:root] + pan + text[root:])
+    ii = next(p for p in shapeplan.check(shapeplan.load(path)).properties if p.id == "ii")
+    assert not ii.holds and "no input drives 'pan'" in ii.reason and "--lock pan " in ii.reason
+    assert "cart_x" not in ii.reason.split("too many")[1]
+
+
+def test_a_floor_resistance_is_refused_for_a_robot_whose_weight_is_outside_its_track(tmp_path):
+    text = (Path(shapeplan.__file__).resolve().parent.parent / "robots" / "segway" / "segway.urdf").read_text()
+    path = tmp_path / "segway_side_heavy.urdf"
+    path.write_text(text.replace('<origin xyz="0.01 0 -0.02" rpy="0 0 0"/>', '<origin xyz="0.01 0.3 -0.02" rpy="0 0 0"/>'))
+    system = shapeplan.load(path)
+    assert system.differential.wheel_loads().min() < 0.0
+    with pytest.raises(shapeplan.InputError, match="centre of mass lies outside its track"):
+        system.with_rolling_resistance(1e-4)

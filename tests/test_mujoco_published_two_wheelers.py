@@ -1,5 +1,5 @@
-"""Published two-wheelers as MuJoCo compiles them: Drake's floating root, a massless sensor frame,
-locked legs and wheels whose collision meshes cannot be opened.
+"""Published robots as MuJoCo compiles them: Drake's floating root, a massless sensor frame,
+locked legs (and a locked spherical shoulder) and wheels whose collision meshes cannot be opened.
 
 Each is the file as its authors wrote it (``tests/fixtures/wild``); the scene must hold what the
 model holds (a locked joint at its value, a link taken as massless) and stand the robot on its
@@ -83,3 +83,46 @@ def test_locked_legs_and_mesh_wheels_stand_on_the_models_cylinders():
     r = _figure8_on_mujoco(system)
     assert r.balanced and r.extra["cross_track_max_run_m"] < 5e-3  # measured 0.78 mm over 20 s
     assert 1e-6 < r.extra["max_contact_depth_m"] < 1e-4 and r.extra["max_roll_rad"] < 1e-3
+
+
+def _arms_with_a_spherical_shoulder(tmp_path) -> Path:
+    """The pybullet ballbot with arms, its right shoulder ``JRA1`` a spherical joint."""
+    text = (WILD / "ballbot_arms_pybullet.urdf").read_text()
+    start = text.index('name="JRA1"')
+    kind = text.index('type="revolute"', start)
+    path = tmp_path / "arms_spherical.urdf"
+    path.write_text(text[:kind] + 'type="spherical"' + text[kind + len('type="revolute"'):])
+    return path
+
+
+def test_a_locked_spherical_joint_is_held_at_its_three_angles(tmp_path):
+    """Every arm link where the model holds it, the spherical shoulder at 0.3 rad about each axis."""
+    import mujoco
+
+    from shapeplan.loop.mujoco.scene import build_scene
+
+    system = _load(_arms_with_a_spherical_shoulder(tmp_path),
+                   actuated=["Joint_Ball"], lock={"JRA*": 0.3, "JRF*": 0.02, "JLA*": 0.2, "JLF*": 0.01})
+    scene = build_scene(system)
+    data = mujoco.MjData(scene.model)
+    mujoco.mj_forward(scene.model, data)
+    model = system.model
+    pdata = model.createData()
+    pin.framesForwardKinematics(model, pdata, system.configuration(np.zeros(system.n)))
+    body = scene.model.body("Link_Body").id
+    R = data.xmat[body].reshape(3, 3)
+    for link in ("Link_RA1", "Link_RA3", "Link_RF2", "Link_LF2"):
+        k = scene.model.body(link).id
+        relative = pdata.oMf[model.getFrameId("Link_Body", pin.BODY)].actInv(pdata.oMf[model.getFrameId(link, pin.BODY)])
+        np.testing.assert_allclose(R.T @ (data.xpos[k] - data.xpos[body]), relative.translation, atol=1e-12)
+        np.testing.assert_allclose(R.T @ data.xmat[k].reshape(3, 3), relative.rotation, atol=1e-12)
+
+
+def test_a_spherical_joint_locked_by_one_axis_is_refused_on_mujoco(tmp_path):
+    from shapeplan.errors import ModelError
+    from shapeplan.loop.mujoco.scene import build_scene
+
+    system = _load(_arms_with_a_spherical_shoulder(tmp_path), actuated=["Joint_Ball"],
+                   lock={"JRA1_x": 0.3, "JRA2": 0.3, "JRA3": 0.3, "JRF*": 0.02, "JLA*": 0.2, "JLF*": 0.01})
+    with pytest.raises(ModelError, match=r"spherical joint 'JRA1' is locked by JRA1_x only.*--lock JRA1=VALUE"):
+        build_scene(system)

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ModelError
+from ..errors import InputError, ModelError
 from ..formatting import plural
 from .joint_space import JointSpaceDynamics
 from .rolling_resistance import RollingResistance
@@ -213,6 +213,11 @@ class DifferentialDrive:
         rolling, ``N_j`` its share of the weight, :meth:`wheel_loads`), smooth through rest below
         ``speed_scale`` [m/s] (:mod:`shapeplan.model.rolling_resistance`).
         """
+        loads = self.wheel_loads()
+        if coefficient and loads.min() < 0.0:
+            raise InputError(f"the robot's centre of mass lies outside its track (wheel loads {loads[0]:.4g} N and "
+                             f"{loads[1]:.4g} N at rest): it tips over sideways, and a floor's rolling resistance "
+                             "has no load to act on", option="rolling_resistance")
         return DifferentialDrive(self.model, self.wheels, self.radius, self.heading_offset, self.theta_eq, self.lean,
                                  (float(coefficient), float(speed_scale)) if coefficient else None)
 

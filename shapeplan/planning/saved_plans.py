@@ -63,9 +63,12 @@ def check_saved_plan(system: System, saved, path=None):
         said = ("a path in the plane, for its wheels steering" if planned_in_plane else
                 "along the heading alone, for the planar model (drive 'planar')")
         redo = "without --planar (drive='differential')" if planned_in_plane else "with --planar (drive='planar')"
+        because = next((w.split("the wheels do not steer because ", 1)[1] for w in system.model_info.warnings
+                        if "the wheels do not steer because " in w), None)
         raise InputError(f"{where}planned {said}, but {system.name!r} as loaded "
-                         f"{'does not steer' if planned_in_plane else 'steers'}: load it {redo}, or plan it again",
-                         option="plan")
+                         f"{'does not steer' if planned_in_plane else 'steers'}"
+                         f"{f' ({because})' if planned_in_plane and because else ''}: load it {redo}, or plan it "
+                         "again", option="plan")
     for key in ("independent", "external", "shape", "actuators", "wheels"):
         if stored.get(key) != mine.get(key):
             raise InputError(f"{where}planned for {stored.get('robot')!r} with {key} {stored.get(key)}, but "
@@ -74,12 +77,16 @@ def check_saved_plan(system: System, saved, path=None):
     for key in ("track_m", "M0", "G0", "M_nu0"):
         if key not in mine:
             continue
+        if key not in stored:
+            raise InputError(f"{where}the plan's record of its robot has no {key!r}: it was not written by "
+                             "`shapeplan plan ... --out FILE`; plan it again", option="plan")
         a, b = np.asarray(stored[key], dtype=float), np.asarray(mine[key], dtype=float)
         if a.shape != b.shape or np.abs(a - b).max(initial=0.0) > 1e-9 * max(1.0, np.abs(b).max(initial=0.0)):
-            raise InputError(f"{where}planned for {stored.get('robot')!r}, whose "
-                             f"{ {'G0': 'gravity', 'track_m': 'track'}.get(key, 'inertia')} differs from "
-                             f"{system.name!r} as loaded "
-                             "(other masses, inertias or locks): plan it again for this robot", option="plan")
+            what, why = (("track", "the wheels or tyres placed otherwise") if key == "track_m" else
+                         ("gravity", "other masses or locks") if key == "G0" else
+                         ("inertia", "other masses, inertias or locks"))
+            raise InputError(f"{where}planned for {stored.get('robot')!r}, whose {what} differs from "
+                             f"{system.name!r} as loaded ({why}): plan it again for this robot", option="plan")
     planned_on, here = float(stored.get("rolling_resistance", 0.0)), system.rolling_resistance
     if planned_on != here:
         raise InputError(f"{where}planned for a floor with rolling resistance {planned_on:g} m, but {system.name!r} "

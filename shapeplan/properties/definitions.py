@@ -113,19 +113,30 @@ def _surplus_external_hint(nb: Neighbourhood) -> str:
 
     Such a joint (a camera's pan, a caster's swivel) moves mass without changing the robot's inertia,
     so the split reads it as external, but nothing balances on it: the class holds once it is locked.
+    Joints no input drives are named first; driven ones only when those are too few, and then as
+    candidates (a world-rooted robot's own ground joint is among them).
     """
-    if nb.nx <= nb.ns:
+    surplus = nb.nx - nb.ns
+    if surplus <= 0:
         return ""
     generated = set(nb.system.model_info.ground_joints)
     driven = {j for name in nb.system.coordinates.actuators for j in name.split("+")}
     joints = [j for j in dict.fromkeys(name.split("[")[0] for name in nb.ext_names) if j not in generated]
+    idle = [j for j in joints if j not in driven]
+    lock = "lock the joints that are not part of the balancing problem"
+    options = "holds them at 0, --lock JOINT=VALUE at a pose, or the sidecar's [lock])"
+    if len(idle) >= surplus:
+        return (f"; {plural(surplus, 'external variable')} too many: no input drives "
+                f"{', '.join(repr(j) for j in idle)}; {lock} (--lock {','.join(idle)} {options}")
     if not joints:
         return ""
     said = ", ".join(f"'{j}'" + ("" if j in driven else " (no input drives it)") for j in joints)
-    return (f"; {plural(nb.nx - nb.ns, 'external variable')} too many: {said} "
-            f"{'is a joint' if len(joints) == 1 else 'are joints'} of the file that the balancing does not use; "
-            f"lock the joints that are not part of the balancing problem (--lock {','.join(joints)} holds them at "
-            "0, --lock JOINT=VALUE at a pose, or the sidecar's [lock])")
+    if generated:  # the ground is the model's own: every external joint of the file is beside the balancing
+        return (f"; {plural(surplus, 'external variable')} too many: {said} "
+                f"{'is a joint' if len(joints) == 1 else 'are joints'} of the file that the balancing does not use; "
+                f"{lock} (--lock {','.join(joints)} {options}")
+    return (f"; {plural(surplus, 'external variable')} too many among the file's joints {said}; {lock} "
+            f"(--lock JOINT {options}")
 
 
 def _lock_hint(shape_names, extra: int, generated: tuple[str, ...] = ()) -> str:

@@ -87,24 +87,41 @@ def free_body(system: System) -> FreeBody | None:
     return _twin(system, parse_urdf(system.urdf_xml, path=system.path))
 
 
-def _hold(element: ET.Element, joint: Joint, value: float, tag) -> None:
-    """Make the ``<joint>`` ``element`` (the file's ``joint``) a fixed joint at ``value`` [rad or m]."""
-    T = np.eye(4)
-    T[:3, :3] = pin.rpy.rpyToMatrix(*map(float, joint.rpy))
-    T[:3, 3] = np.asarray(joint.xyz, dtype=float)
-    axis = np.asarray(joint.axis, dtype=float)
-    motion = np.eye(4)
-    if joint.type == "prismatic":
-        motion[:3, 3] = value * axis
-    else:
-        motion[:3, :3] = pin.AngleAxis(value, axis / np.linalg.norm(axis)).matrix()
-    T = T @ motion
+def _held(system: System, description: Description) -> dict[str, np.ndarray]:
+    """Each file joint the System locks -> its child link's placement (4, 4) in its parent link's frame.
+
+    The placement is the model's own (the locked value through the joint, whatever its type: a
+    revolute angle, a prismatic travel, a spherical joint's three angles). A spherical joint
+    locked by one or two of its axes moves in MuJoCo as a whole: refused.
+
+    Raises:
+        ModelError: A spherical joint is only partly locked.
+    """
+    locked = system.model_info.locked
+    model = system.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, system.configuration(np.zeros(system.n)))
+    held = {}
+    for name, joint in description.joints.items():
+        axes = [f"{name}_{a}" for a in "xyz"]
+        if name not in locked and not any(k in locked for k in axes):
+            continue
+        if name not in locked and not all(k in locked for k in axes):
+            raise ModelError(f"engine='mujoco' holds a locked joint fixed; spherical joint '{name}' is locked by "
+                             f"{', '.join(k for k in axes if k in locked)} only, and would turn freely in MuJoCo: "
+                             f"lock it whole (--lock {name}=VALUE) or not at all", path=system.path)
+        parent, child = (data.oMf[model.getFrameId(link, pin.FrameType.BODY)] for link in (joint.parent, joint.child))
+        held[name] = (parent.actInv(child)).homogeneous
+    return held
+
+
+def _hold(element: ET.Element, placement: np.ndarray, tag) -> None:
+    """Make the ``<joint>`` ``element`` a fixed joint at ``placement`` (4, 4): its child in its parent's frame."""
     for child in [c for c in element if tag(c) in ("origin", "axis", "limit", "dynamics", "mimic",
                                                    "safety_controller", "calibration")]:
         element.remove(child)
-    prefix = element.tag[: -len("joint")]  # the namespace, if the file has one
-    ET.SubElement(element, prefix + "origin", xyz=" ".join(repr(float(v)) for v in T[:3, 3]),
-                  rpy=" ".join(repr(float(v)) for v in pin.rpy.matrixToRpy(T[:3, :3])))
+    ET.SubElement(element, "origin", xyz=" ".join(repr(float(v)) for v in placement[:3, 3]),
+                  rpy=" ".join(repr(float(v)) for v in pin.rpy.matrixToRpy(placement[:3, :3])))
     element.set("type", "fixed")
 
 
@@ -124,36 +141,41 @@ def _published(system: System) -> FreeBody:
                          "engine='mujoco' needs a body standing on a ball or wheels", path=system.path)
     free = find_free_root(description)
     body = free.link if free is not None else description.root
-    return FreeBody(urdf=_free_body_text(description, free, system.model_info.locked), root=body,
+    return FreeBody(urdf=_free_body_text(description, free, _held(system, description)), root=body,
                     contacts=tuple(ground.links or (ground.link,)), kind=ground.kind, radius_m=float(ground.radius_m),
                     source="the file")
 
 
-def _free_body_text(description: Description, free, locked: dict[str, float]) -> str:
+def _free_body_text(description: Description, free, held: dict[str, np.ndarray]) -> str:
     """The file's text with its free body as the root, its locked joints held, its massless links massless.
 
     * Drake's style roots a ``world`` link and joins the body to it by a ``floating`` joint: both
       are removed (the scene gives the body its own free joint);
-    * a joint the System locks (a wheel-legged robot's hips and knees) is ``fixed`` at the value
-      it is locked at, its origin turned (or moved) by it, as the model holds it;
+    * a joint the System locks (a wheel-legged robot's hips and knees) is ``fixed`` where the
+      model holds it (``held``: the child's placement in its parent's frame, :func:`_held`);
     * a sensor frame of 1e-5 kg whose inertia is not positive semi-definite (an exporter's
       rounding) is massless in the model, and MuJoCo refuses such an inertia: its ``<inertial>``
       is removed.
     """
     root = ET.fromstring(description.source_xml)
 
-    def tag(element) -> str:  # without a default namespace (Drake's xmlns)
-        return element.tag.rsplit("}", 1)[-1] if isinstance(element.tag, str) else ""
+    def tag(element) -> str:
+        return element.tag if isinstance(element.tag, str) else ""
 
     edited = False
+    for element in root.iter():  # a default XML namespace (Drake's) means nothing to a URDF reader
+        if isinstance(element.tag, str) and element.tag.startswith("{"):
+            element.tag = element.tag.split("}", 1)[1]
+            edited = True
+    root.attrib.pop("xmlns", None)
     if free is not None and free.removed_joints:
         for element in list(root):
             if (tag(element) == "link" and element.get("name") in free.removed_links) or \
                     (tag(element) == "joint" and element.get("name") in free.removed_joints):
                 root.remove(element)
                 edited = True
-    for element in (element for element in root if tag(element) == "joint" and element.get("name") in locked):
-        _hold(element, description.joints[element.get("name")], float(locked[element.get("name")]), tag)
+    for element in (element for element in root if tag(element) == "joint" and element.get("name") in held):
+        _hold(element, held[element.get("name")], tag)
         edited = True
     for link in (element for element in root if tag(element) == "link"):
         inertial = next((child for child in link if tag(child) == "inertial"), None)

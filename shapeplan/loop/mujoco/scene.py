@@ -161,7 +161,7 @@ def _floor_scene(mujoco, spec, system: System, body: FreeBody, contact: FloorCon
         raise InputError(f"rolling_friction {contact.rolling:g} m must be less than the radius {body.radius_m:g} m of "
                          f"{', '.join(body.contacts)} (1e-4 m is a hard floor's)", option="rolling_friction")
     placements = _Placements(system, body)
-    _shapes_for_meshes(mujoco, spec, body, placements)
+    _shapes_for_meshes(mujoco, spec, body, placements, system.path)
     _stand_on_floor(mujoco, spec, body, contact)
     spec.body(body.root).add_site(name=f"{_PREFIX}centre", pos=placements.in_body(system.output_frame))
     inputs = []
@@ -275,7 +275,7 @@ def _rail_motors(mujoco, spec, system: System) -> list[int]:
     return inputs
 
 
-def _shapes_for_meshes(mujoco, spec, body: FreeBody, placements: "_Placements") -> None:
+def _shapes_for_meshes(mujoco, spec, body: FreeBody, placements: "_Placements", path=None) -> None:
     """A ball or wheel whose collision is a mesh MuJoCo cannot open gets the model's shape in its place.
 
     The model rolls it at the radius the sidecar gives (``[ground] radius``), about the centre
@@ -297,7 +297,12 @@ def _shapes_for_meshes(mujoco, spec, body: FreeBody, placements: "_Placements") 
             continue
         frame = placements.frame[link]
         spin = placements.turning(frame) - placements.turning(placements.frame[body.root])
-        axle = np.linalg.svd(spin)[0][:, 0]  # the wheel's rotation against the body: about its axle (world)
+        directions, sizes, _ = np.linalg.svd(spin)
+        if sizes[0] <= 1e-9:
+            raise ModelError(f"wheel '{link}' has no collision shape MuJoCo can open and does not turn against the "
+                             f"body '{body.root}', so no axle for a cylinder in its place: give it a collision "
+                             "cylinder", path=path)
+        axle = directions[:, 0]  # the wheel's rotation against the body: about its axle (world)
         local = placements.data.oMf[frame].rotation.T @ axle
         quat = np.zeros(4)
         mujoco.mju_quatZ2Vec(quat, local)
