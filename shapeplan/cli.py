@@ -582,11 +582,13 @@ def _cmd_simulate(args) -> int:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", InitialStateWarning)  # the start option decides the initial state
                 planned = plan(system, trajectory, args.method, dt=args.dt, motion=args.motion)
-        rollout = simulate(system, planned, start=args.start, duration=args.duration, mismatch=args.mismatch,
-                           noise=args.noise, pushes=pushes, control_period=args.control_period,
-                           torque_limit=float("inf") if args.no_torque_limits else args.torque_limit, seed=args.seed,
-                           tolerance=args.tolerance, engine=args.engine, rolling_friction=args.rolling_friction,
-                           delay=args.delay)
+        with warnings.catch_warnings():  # what the MuJoCo scene reads as meant, said as the loader says it
+            warnings.showwarning = lambda message, *_, **__: print(f"shapeplan: warning: {message}", file=sys.stderr)
+            rollout = simulate(system, planned, start=args.start, duration=args.duration, mismatch=args.mismatch,
+                               noise=args.noise, pushes=pushes, control_period=args.control_period,
+                               torque_limit=float("inf") if args.no_torque_limits else args.torque_limit,
+                               seed=args.seed, tolerance=args.tolerance, engine=args.engine,
+                               rolling_friction=args.rolling_friction, delay=args.delay)
     except (PropertyError, PlanningError, np.linalg.LinAlgError) as exc:  # LinAlgError: the plant's state broke
         return _failure(args, system, exc, "balanced")
     _write_outputs(args, system, rollout, "plot_rollout")

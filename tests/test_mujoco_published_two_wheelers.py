@@ -126,3 +126,12 @@ def test_a_spherical_joint_locked_by_one_axis_is_refused_on_mujoco(tmp_path):
                    lock={"JRA1_x": 0.3, "JRA2": 0.3, "JRA3": 0.3, "JRF*": 0.02, "JLA*": 0.2, "JLF*": 0.01})
     with pytest.raises(ModelError, match=r"spherical joint 'JRA1' is locked by JRA1_x only.*--lock JRA1=VALUE"):
         build_scene(system)
+
+
+def test_the_command_line_says_what_mujoco_rolls_in_place_of_a_missing_mesh(capsys):
+    from shapeplan.cli import main
+
+    assert main(["simulate", str(WILD / "wheel_legged_mesh.urdf"), "line", "--engine", "mujoco", "--duration", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "shapeplan: warning: MuJoCo has no collision shape it can open for l_wheel_link, r_wheel_link" in err
+    assert "Traceback" not in err and "scene.py" not in err
