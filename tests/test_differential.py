@@ -27,7 +27,7 @@ FIXTURES = Path(__file__).parent / "fixtures"
 TWO_MOTOR_FIXTURES = [
     "published/wheeled_pendulum_gazebo.urdf", "rounded/wheeled_pendulum_cad.urdf",
     "wild/ros2_balancer_footprint.urdf", "wild/drake_floating_two_wheeler.urdf", "wild/wheel_legged_mesh.urdf",
-    "wild/balancer_revolute_wheels_mesh.urdf",
+    "wild/balancer_revolute_wheels_mesh.urdf", "wild/ros2_control_balancer.urdf",
 ]
 #: The body frame of the written URDFs sits this far above the axle [m], as published files put it.
 BODY_ABOVE_AXLE = 0.12
@@ -447,3 +447,30 @@ def test_a_floor_resistance_is_refused_for_a_robot_whose_weight_is_outside_its_t
     assert system.differential.wheel_loads().min() < 0.0
     with pytest.raises(shapeplan.InputError, match="centre of mass lies outside its track"):
         system.with_rolling_resistance(1e-4)
+
+
+def test_ros2_control_command_interfaces_are_the_motors_and_their_range_the_ratings(tmp_path):
+    """ROS 2 declares motors in <ros2_control>, not <transmission>: an effort interface's min/max is the rating."""
+    path = FIXTURES / "wild" / "ros2_control_balancer.urdf"
+    system = shapeplan.load(path)
+    assert system.differential is not None
+    np.testing.assert_array_equal(system.differential.effort_limits, [2.0, 2.0])
+    assert system.model_info.input_sources == ("the ground drive, from a <ros2_control> command interface",)
+    said = [w for w in system.model_info.warnings if "effort command interface ranges to ±2" in w]
+    assert len(said) == 2
+    # diff_drive_controller's velocity interfaces: still the motors, with no rating the file gives
+    velocity = tmp_path / "ros2_velocity.urdf"
+    velocity.write_text(path.read_text().replace('<command_interface name="effort">', '<command_interface name="velocity">'))
+    steered = shapeplan.load(velocity).differential
+    assert steered is not None and np.all(np.isinf(steered.effort_limits))
+    # state interfaces alone measure a joint, they do not drive it
+    measured = tmp_path / "ros2_state_only.urdf"
+    text = path.read_text()
+    start, end = text.index("<ros2_control"), text.index("</ros2_control>")
+    block = text[start:end]
+    while "<command_interface" in block:
+        a = block.index("<command_interface")
+        block = block[:a] + block[block.index("</command_interface>", a) + len("</command_interface>"):]
+    measured.write_text(text[:start] + block + text[end:])
+    assert shapeplan.load(measured).differential is None
+    assert main(["check", str(measured)]) == 1

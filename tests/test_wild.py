@@ -276,12 +276,16 @@ def test_wheels_with_pybullet_unlimited_effort_say_what_to_name(tmp_path):
     # the drive plugin's wheel torque stands in for the missing effort limits: motors of 6 N m each
     plugin = shapeplan.load(_write(tmp_path, "p.urdf", text))
     assert plugin.m == 1 and plugin.effort_limits.tolist() == [12.0]
-    path = _write(tmp_path, "b.urdf", text.replace("<max_wheel_torque>6</max_wheel_torque>", ""))
+    # without the plugin's torque, the <ros2_control> effort commands still make them motors, without a rating
+    unrated = shapeplan.load(_write(tmp_path, "u.urdf", text.replace("<max_wheel_torque>6</max_wheel_torque>", "")))
+    assert unrated.m == 1 and np.isinf(unrated.effort_limits).all()
+    text = text.replace("<max_wheel_torque>6</max_wheel_torque>", "").replace('<command_interface name="effort"/>', "")
+    path = _write(tmp_path, "b.urdf", text)
     idle = shapeplan.load(path)
     assert idle.m == 0
     assert "no motor drives the wheel: joint(s) wheel_left_joint, wheel_right_joint have no <limit effort> > 0 and " \
-           "no <transmission>; name them with --actuated wheel_left_joint,wheel_right_joint (or [[actuator]] in the " \
-           "sidecar)" in idle.model_info.warnings
+           "no <transmission> or <ros2_control> command interface; name them with --actuated " \
+           "wheel_left_joint,wheel_right_joint (or [[actuator]] in the sidecar)" in idle.model_info.warnings
     named = shapeplan.load(path, actuated=["wheel_left_joint", "wheel_right_joint"])
     assert named.m == 1 and not any(w.startswith("no motor") for w in named.model_info.warnings)
     assert same_dynamics(named, shapeplan.load(WILD / "ros2_balancer_footprint.urdf")) < TOL

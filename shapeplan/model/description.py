@@ -56,6 +56,7 @@ from .urdf_joints import (
     _plugin_wheel_torques,
     _read_joints,
     _read_transmissions,
+    _ros2_control_motors,
     _say_joint_dynamics,
 )
 from .urdf_links import _read_links, _settle_questionable_inertials
@@ -163,7 +164,8 @@ def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
     root_link = _check_tree(root, r, links, joints)
     _settle_questionable_inertials(root, r, links, joints, questionable, root_link)
     _check_mimics(r, joints)
-    transmissions = _read_transmissions(root, r, joints)
+    joints, commanded = _ros2_control_motors(root, r, joints)
+    transmissions = tuple(dict.fromkeys(_read_transmissions(root, r, joints) + commanded))
     if not any(j.movable for j in joints.values()):
         raise r.error(f"robot '{robot_name}' has no movable joint: nothing to plan", root)
     _expand_spherical(root, r, links, joints)
@@ -174,7 +176,7 @@ def _validate(root: ET.Element, r: _Reader, xml: str) -> Description:
         ET.indent(root, space="  ")
         normalized = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
     return Description(path=r.path, name=robot_name, links=links, joints=joints, root=root_link,
-                       transmissions=transmissions, xml=normalized, source_xml=xml,
+                       transmissions=transmissions, commanded=commanded, xml=normalized, source_xml=xml,
                        warnings=tuple(r.warnings))
 
 

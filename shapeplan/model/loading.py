@@ -200,7 +200,8 @@ def _actuation(
             sources.append("an [[actuator]] of the sidecar")
         for joint_name in description.transmissions:
             if description.joints[joint_name].movable:  # real files keep transmissions of fixed casters
-                unit(joint_name, "a <transmission>")
+                unit(joint_name, "a <ros2_control> command interface" if joint_name in description.commanded
+                     else "a <transmission>")
     else:
         for joint in description.movable_joints():
             if joint.name in couplings or joint.type in ("floating", "planar", "spherical"):
@@ -449,7 +450,7 @@ def _idle_drive_warning(rerooted: Rerooted | None, input_names) -> tuple[str, ..
         return ()
     joints = ", ".join(rerooted.drive_joints)
     return (f"no motor drives the {rerooted.contact.kind}: joint(s) {joints} have no <limit effort> > 0 and no "
-            f"<transmission>; name them with --actuated {joints.replace(', ', ',')} (or [[actuator]] in the sidecar)",)
+            f"<transmission> or <ros2_control> command interface; name them with --actuated {joints.replace(', ', ',')} (or [[actuator]] in the sidecar)",)
 
 
 def _massless_coordinates(mass, names: list[str]) -> list[str]:

@@ -102,7 +102,9 @@ class Description:
         links: Links by name, in file order.
         joints: Joints by name, in file order.
         root: Name of the root link.
-        transmissions: Names of the joints named in ``<transmission>`` elements, in file order.
+        transmissions: Names of the joints named in ``<transmission>`` elements or commanded by a
+            ``<ros2_control>`` block, in file order: the file's motors.
+        commanded: Those a ``<ros2_control>`` block commands.
         xml: The URDF text Pinocchio gets (``buildModelFromXML``): the text as read when it
             needs no normalisation, else the parsed tree with the conventions above resolved.
         source_xml: The URDF text as read (the declared tree, ``spherical`` joints included).
@@ -115,6 +117,7 @@ class Description:
     joints: dict[str, Joint]
     root: str
     transmissions: tuple[str, ...] = field(default=())
+    commanded: tuple[str, ...] = field(default=())
     xml: str = ""
     source_xml: str = ""
     warnings: tuple[str, ...] = field(default=())

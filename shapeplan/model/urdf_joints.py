@@ -1,10 +1,10 @@
-"""A URDF's joints: type, ends, axis, limits, mimics and transmissions, read and checked.
+"""A URDF's joints: type, ends, axis, limits, mimics, transmissions and ``<ros2_control>``, read and checked.
 
 Limits as published files write them are accepted with one warning line each: a missing
 ``<limit>`` (Drake) is unbounded and without a motor; no ``effort`` or ``velocity``, or a
 negative one (``-1``), is no limit; ``lower="-inf"`` / ``upper="inf"`` is unbounded; an effort of
 float max is a motor without a torque limit. A wheel joint without an effort takes the torque
-of a Gazebo drive plugin that names it.
+of a Gazebo drive plugin that names it, or the range of its ``<ros2_control>`` effort command.
 """
 
 from __future__ import annotations
@@ -235,6 +235,49 @@ def _check_mimics(r: _Reader, joints: dict[str, Joint]) -> None:
                 raise ModelError(f"joint '{nxt}': <mimic> elements form a cycle: {' -> '.join(loop)} -> {nxt}",
                                  path=r.path, element=f"joint '{nxt}'", line=joints[nxt].line)
             chain.append(nxt)
+
+
+def _ros2_control_motors(root: ET.Element, r: _Reader, joints: dict) -> tuple[dict, tuple[str, ...]]:
+    """The joints a ``<ros2_control>`` block commands (ROS 2's way to declare a motor), and their ratings.
+
+    A ``<joint>`` of ``<ros2_control>`` with a ``<command_interface>`` (effort, velocity or
+    position) is driven by a motor; one with only ``<state_interface>`` is measured, not driven.
+    A commanded joint without ``<limit effort>`` takes the range of its ``effort`` command
+    interface (``<param name="min">``/``"max"``) as its effort limit, saying so.
+
+    Returns:
+        ``(joints, commanded)``: the joints (efforts filled in), and the commanded joints' names
+        in file order.
+    """
+    from dataclasses import replace
+
+    commanded: dict[str, None] = {}
+    for block in root.iter("ros2_control"):
+        who = f"<ros2_control name=\"{block.get('name', '')}\">"
+        for jel in block.findall("joint"):
+            name = jel.get("name", "")
+            interfaces = jel.findall("command_interface")
+            if not interfaces:
+                continue
+            if name not in joints:
+                raise r.error(f"{who} commands joint '{name}', which is not defined", jel, who)
+            commanded[name] = None
+            effort = next((el for el in interfaces if el.get("name") == "effort"), None)
+            if effort is None or joints[name].effort:
+                continue
+            bounds = []
+            for param in effort.findall("param"):
+                if param.get("name") in ("min", "max"):
+                    try:
+                        bounds.append(abs(float((param.text or "").strip())))
+                    except ValueError:
+                        pass
+            value = max(bounds, default=math.nan)
+            if math.isfinite(value) and value > 0:
+                joints[name] = replace(joints[name], effort=value)
+                r.warn(f"joint '{name}'", effort, f"no <limit effort>; its {who} effort command interface ranges "
+                       f"to ±{value:g}: taken as its effort limit [N m]")
+    return joints, tuple(commanded)
 
 
 def _read_transmissions(root: ET.Element, r: _Reader, joints: dict[str, Joint]) -> tuple[str, ...]:
