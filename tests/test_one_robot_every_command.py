@@ -239,7 +239,14 @@ def test_a_drive_plugin_s_wheel_torque_is_the_effort_limit_of_wheels_without_one
                for w in system.model_info.warnings) == 2
     bare = tmp_path / "bare.urdf"
     bare.write_text(text)
-    assert shapeplan.load(bare).m == 0  # no plugin torque, no effort: no motor, as before
+    unrated = shapeplan.load(bare)  # no plugin torque, no effort: the plugin still drives the wheels, unrated
+    assert unrated.m == 1 and np.isinf(unrated.effort_limits).all()
+    assert sum("drives it and gives no torque: taken as a motor without a rating" in w
+               for w in unrated.model_info.warnings) == 2
+    unnamed = tmp_path / "unnamed.urdf"
+    unnamed.write_text(text.replace("<left_joint>left_wheel_joint</left_joint>", "").replace(
+        "<right_joint>right_wheel_joint</right_joint>", ""))
+    assert shapeplan.load(unnamed).m == 0  # wheels no plugin names and no effort: no motor
 
 
 def test_a_cart_on_two_axles_is_told_what_it_is(tmp_path, capsys):

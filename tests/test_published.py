@@ -350,7 +350,13 @@ def test_wheel_transmissions_make_the_axle_motor(tmp_path):
     system = shapeplan.load(path)
     assert system.coordinates.actuators == ("left_wheel_joint+right_wheel_joint",)
     _same_mass_matrix("wheeled_pendulum", system)
-    assert shapeplan.load(_variant(tmp_path, TWO_WHEELER, (TWO_WHEELER.read_text(), text), name="passive.urdf")).m == 0
+    # effort 0 and no transmission: the <gazebo> diff-drive plugin that names the wheels still drives them (unrated)
+    plugin = shapeplan.load(_variant(tmp_path, TWO_WHEELER, (TWO_WHEELER.read_text(), text), name="plugin.urdf"))
+    assert plugin.m == 1 and np.isinf(plugin.effort_limits).all()
+    unnamed = text.replace("<left_joint>left_wheel_joint</left_joint>", "").replace(
+        "<right_joint>right_wheel_joint</right_joint>", "")
+    assert unnamed != text
+    assert shapeplan.load(_variant(tmp_path, TWO_WHEELER, (TWO_WHEELER.read_text(), unnamed), name="passive.urdf")).m == 0
 
 
 def _link(name: str, mass: float, inertia: tuple, com: str = "0 0 0", rpy: str = "0 0 0", extra: str = "") -> str:

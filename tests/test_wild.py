@@ -280,6 +280,13 @@ def test_wheels_with_pybullet_unlimited_effort_say_what_to_name(tmp_path):
     unrated = shapeplan.load(_write(tmp_path, "u.urdf", text.replace("<max_wheel_torque>6</max_wheel_torque>", "")))
     assert unrated.m == 1 and np.isinf(unrated.effort_limits).all()
     text = text.replace("<max_wheel_torque>6</max_wheel_torque>", "").replace('<command_interface name="effort"/>', "")
+    # nor the <ros2_control> block: the drive plugin that names the wheels makes them motors, unrated
+    plugin_only = shapeplan.load(_write(tmp_path, "d.urdf", text))
+    assert plugin_only.m == 1 and np.isinf(plugin_only.effort_limits).all()
+    assert sum("drives it and gives no torque: taken as a motor without a rating" in w
+               for w in plugin_only.model_info.warnings) == 2
+    text = text.replace("<left_joint>wheel_left_joint</left_joint>", "").replace(
+        "<right_joint>wheel_right_joint</right_joint>", "")
     path = _write(tmp_path, "b.urdf", text)
     idle = shapeplan.load(path)
     assert idle.m == 0

@@ -17,6 +17,7 @@ joints (fingers, say) falls back to rule 3.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from dataclasses import dataclass, replace
@@ -210,7 +211,8 @@ def _actuation(
                 continue
             if joint.effort is None or joint.effort == 0.0:  # no <limit effort>: no motor
                 continue
-            unit(joint.name, f'<limit effort="{joint.effort:g}">')
+            unit(joint.name, f'<limit effort="{joint.effort:g}">' if math.isfinite(joint.effort) else
+                 "an unrated motor (<limit effort> of float max, or a drive plugin without a torque)")
         if ground is not None:  # wheel joints follow the rolling, yet a wheel with an effort limit is a motor
             # the ground model removes a ball's drive joints from the tree: their efforts are in drive_limits
             for j in ground.drive_joints:

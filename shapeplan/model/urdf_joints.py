@@ -191,21 +191,39 @@ def _plugin_wheel_torques(root: ET.Element, r: _Reader, joints: dict) -> dict:
 
     for plugin in root.iter("plugin"):
         torque = next(((el.tag, (el.text or "").strip()) for el in plugin if tag(el) in _PLUGIN_TORQUE_TAGS), None)
-        if torque is None:
-            continue
         try:
-            value = float(torque[1])
+            value = float(torque[1]) if torque is not None else math.nan
         except ValueError:
-            continue
+            value = math.nan
         if not (math.isfinite(value) and value > 0):
+            _unrated_drive(plugin, r, joints, tag)
             continue
         for el in plugin:
             name = (el.text or "").strip()
-            if tag(el) in _PLUGIN_JOINT_TAGS and name in joints and joints[name].effort is None:
+            if tag(el) in _PLUGIN_JOINT_TAGS and name in joints and not joints[name].effort:
+                said = "no <limit effort>" if joints[name].effort is None else '<limit effort="0">'
                 joints[name] = replace(joints[name], effort=value)
-                r.warn(f"joint '{name}'", el, f"no <limit effort>; the <gazebo> plugin '{plugin.get('name', '')}' "
+                r.warn(f"joint '{name}'", el, f"{said}; the <gazebo> plugin '{plugin.get('name', '')}' "
                        f"says <{torque[0]}>{torque[1]}</{torque[0]}>: taken as its effort limit [N m]")
     return joints
+
+
+def _unrated_drive(plugin: ET.Element, r: _Reader, joints: dict, tag) -> None:
+    """A drive plugin (``<left_joint>``/``<right_joint>``) without a torque: its wheels are motors, unrated.
+
+    ``gz-sim-diff-drive-system`` and the like command the wheels' speeds and give no torque; a
+    wheel joint they name with no ``<limit effort>`` is then a motor with no rating.
+    """
+    from dataclasses import replace
+
+    sides = [el for el in plugin if tag(el) in ("leftjoint", "rightjoint")]
+    for el in sides:
+        name = (el.text or "").strip()
+        if name in joints and not joints[name].effort:
+            said = "no <limit effort>" if joints[name].effort is None else '<limit effort="0">'
+            joints[name] = replace(joints[name], effort=math.inf)
+            r.warn(f"joint '{name}'", el, f"{said}; the <gazebo> plugin '{plugin.get('name', '')}' drives it and "
+                   "gives no torque: taken as a motor without a rating")
 
 
 def _check_mimics(r: _Reader, joints: dict[str, Joint]) -> None:
