@@ -1,7 +1,7 @@
 """Two-wheelers steering on MuJoCo: the figure-8 with 1 m turns at 0.5 m/s, on a real contact and on the model.
 
 Each published-style two-wheeler (the free-root fixture ``wheeled_pendulum_gazebo``, the
-bundled ``segway``, and three files of ``tests/fixtures/wild`` as they come: see ``ROBOTS``) plans the figure-8 with 1 m turns at 0.5 m/s,
+bundled ``segway``, and four files of ``tests/fixtures/wild`` as they come: see ``ROBOTS``) plans the figure-8 with 1 m turns at 0.5 m/s,
 ``FigureEight.with_turns(radius=1.0, speed=0.5)`` (``x = 4a sin(w t)``, ``y = a sin(2 w t)``:
 tightest turn 1 m, peak speed 0.5 m/s, a lap of 60.3 s; the curve is measured below), and
 :func:`shapeplan.loop.simulation.simulate` tracks it with its defaults (2 ms control, the motors'
@@ -38,12 +38,14 @@ from machine import emit, machine_facts  # benchmarks/machine.py (the script's f
 FIXTURES = Path(__file__).resolve().parents[1] / "tests" / "fixtures"
 #: The robots: label, what ``shapeplan.load`` takes. The wild fixtures as they come: Drake's world link and
 #: floating joint with sphere wheels; a ROS 2 base_footprint with a massless IMU frame; legs locked by the
-#: sidecar and wheels whose collision meshes are not there (MuJoCo rolls the model's cylinders).
+#: sidecar and wheels whose collision meshes are not there (MuJoCo rolls the model's cylinders); ROS 2's
+#: <ros2_control> motors, rated by their effort interfaces.
 ROBOTS = [("wheeled_pendulum_gazebo (fixture)", str(FIXTURES / "published" / "wheeled_pendulum_gazebo.urdf")),
           ("segway", "segway"),
           ("drake_floating_two_wheeler (fixture)", str(FIXTURES / "wild" / "drake_floating_two_wheeler.urdf")),
           ("ros2_balancer_footprint (fixture)", str(FIXTURES / "wild" / "ros2_balancer_footprint.urdf")),
-          ("wheel_legged_mesh (fixture, legs locked)", str(FIXTURES / "wild" / "wheel_legged_mesh.urdf"))]
+          ("wheel_legged_mesh (fixture, legs locked)", str(FIXTURES / "wild" / "wheel_legged_mesh.urdf")),
+          ("ros2_control_balancer (fixture)", str(FIXTURES / "wild" / "ros2_control_balancer.urdf"))]
 #: The figure-8's tightest turn [m] and peak speed [m/s].
 RADIUS, SPEED = 1.0, 0.5
 #: The issue's target on MuJoCo: cross-track max [m].
