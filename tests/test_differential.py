@@ -474,3 +474,14 @@ def test_ros2_control_command_interfaces_are_the_motors_and_their_range_the_rati
     measured.write_text(text[:start] + block + text[end:])
     assert shapeplan.load(measured).differential is None
     assert main(["check", str(measured)]) == 1
+
+
+def test_a_two_wheeler_whose_body_hangs_below_the_axle_is_told_it_swings(tmp_path, capsys):
+    text = (Path(shapeplan.__file__).resolve().parent.parent / "robots" / "segway" / "segway.urdf").read_text()
+    path = tmp_path / "segway_hanging.urdf"
+    path.write_text(text.replace('<origin xyz="0.01 0 -0.02" rpy="0 0 0"/>', '<origin xyz="0.0 0 -0.45" rpy="0 0 0"/>'))
+    hyperbolic = next(p for p in shapeplan.check(shapeplan.load(path)).properties if p.id == "pitch_hyperbolic")
+    assert not hyperbolic.holds and max(hyperbolic.evidence["rates_at_rest"]) <= 1e-6
+    assert "centre of mass hangs below the axle, so it swings rather than balances" in hyperbolic.reason
+    assert main(["plan", str(path), "circle"]) == 1
+    assert "hangs below the axle" in capsys.readouterr().err

@@ -114,9 +114,12 @@ def _pitch_hyperbolic(nb: Neighbourhood) -> PropertyResult:
     evidence = {"headline": "min_unstable_rate", "speed_envelope_m_s": SPEED_ENVELOPE, "yaw_rate_envelope_rad_s": YAW_RATE_ENVELOPE,
                 "rates_at_rest": at_rest, "min_abs_real_rate": worst, "min_unstable_rate": unstable,
                 "steady_pitch_range_rad": [float(min(pitches)), float(max(pitches))]}
+    hangs = at_rest is not None and max(at_rest) <= tol  # no unstable rate upright: the COM is below the axle
     return _result("pitch_hyperbolic", holds, evidence, tol,
                    f"somewhere in the envelope the pitch's zero dynamics have a rate of real part {worst:.3g} 1/s: "
-                   "not hyperbolic, so the bounded pitch of a path is not unique there")
+                   "not hyperbolic, so the bounded pitch of a path is not unique there"
+                   + ("; at rest they have no unstable rate: the body's centre of mass hangs below the axle, so it "
+                      "swings rather than balances (check the COM offsets of the body's <inertial>)" if hangs else ""))
 
 
 def paper_method_reason(system) -> str | None:
