@@ -485,3 +485,14 @@ def test_a_two_wheeler_whose_body_hangs_below_the_axle_is_told_it_swings(tmp_pat
     assert "centre of mass hangs below the axle, so it swings rather than balances" in hyperbolic.reason
     assert main(["plan", str(path), "circle"]) == 1
     assert "hangs below the axle" in capsys.readouterr().err
+
+
+def test_a_drive_plugins_wheel_separation_that_is_not_the_track_is_said(tmp_path):
+    source = FIXTURES / "wild" / "ros2_balancer_footprint.urdf"
+    assert not [w for w in shapeplan.load(source).model_info.warnings if "apart" in w]  # 0.38 m, as the wheels
+    path = tmp_path / "ros2_separation.urdf"
+    path.write_text(source.read_text().replace("<wheel_separation>0.38</wheel_separation>",
+                                               "<wheel_separation>0.34</wheel_separation>"))
+    [said] = [w for w in shapeplan.load(path).model_info.warnings if "apart" in w]
+    assert "says <wheel_separation>0.34</wheel_separation>, but the wheels touch the floor 0.38 m apart" in said
+    assert "gets 0.895 times the yaw rate it asks for" in said

@@ -480,4 +480,41 @@ def steering_info(system) -> None:
     said = (f"wheels {names} steer the robot (a differential drive, track {drive.track_m:.6g} m): it moves in the "
             "plane, its heading following the path, rolling without slip and without side slip")
     warnings = tuple(said if _PLANAR_WARNING in w else w for w in info.warnings)
+    warnings += _plugin_separation(system.urdf_xml, drive.track_m)
     system.model_info = dataclasses.replace(info, ground=ground, warnings=warnings)
+
+
+#: Gazebo drive plugins' parameter for the distance between the wheels [m] (ROS 1, ROS 2, gz-sim).
+_SEPARATION_TAGS = ("wheelseparation",)
+
+
+def _plugin_separation(urdf_xml: str, track_m: float) -> tuple[str, ...]:
+    """A warning when a Gazebo drive plugin's wheel separation is not the track the wheels give (1 % or 1 mm).
+
+    The plugin's number is what its odometry and velocity commands use; the model's track is
+    where the tyres touch the floor. A file whose two differ drives one robot and simulates another.
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(urdf_xml)
+    except ET.ParseError:
+        return ()
+    out = []
+    for plugin in root.iter():
+        if not (isinstance(plugin.tag, str) and plugin.tag.rsplit("}", 1)[-1] == "plugin"):
+            continue
+        for el in plugin:
+            name = el.tag.rsplit("}", 1)[-1].lower().replace("_", "") if isinstance(el.tag, str) else ""
+            if name not in _SEPARATION_TAGS:
+                continue
+            try:
+                value = float((el.text or "").strip())
+            except ValueError:
+                continue
+            if math.isfinite(value) and abs(value - track_m) > max(1e-3, 0.01 * track_m):
+                out.append(f"the <gazebo> plugin '{plugin.get('name', '')}' says <{el.tag}>{value:g}</{el.tag}>, but "
+                           f"the wheels touch the floor {track_m:.6g} m apart: the model steers with the wheels' "
+                           "track; a controller that commands with the plugin's number gets "
+                           f"{value / track_m:.3g} times the yaw rate it asks for")
+    return tuple(out)
