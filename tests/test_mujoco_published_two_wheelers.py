@@ -135,3 +135,13 @@ def test_the_command_line_says_what_mujoco_rolls_in_place_of_a_missing_mesh(caps
     err = capsys.readouterr().err
     assert "shapeplan: warning: MuJoCo has no collision shape it can open for l_wheel_link, r_wheel_link" in err
     assert "Traceback" not in err and "scene.py" not in err
+
+
+def test_a_wheel_legged_robot_crouched_turns_on_mujoco():
+    """SolidWorks-style legs (mirrored axes) locked crouched: the wheels' motors are found through the legs."""
+    system = _load("wheel_legged_solidworks.urdf", lock={"left_hip_joint": 0.4, "right_hip_joint": -0.4,
+                                                         "left_knee_joint": -0.8, "right_knee_joint": 0.8})
+    assert system.differential is not None
+    r = _figure8_on_mujoco(system)
+    assert r.balanced and r.extra["cross_track_max_run_m"] < 5e-3  # measured 0.89 mm over 20 s
+    assert 1e-6 < r.extra["max_contact_depth_m"] < 1e-4

@@ -387,7 +387,11 @@ def _add_drive(mujoco, spec, system: System, body: FreeBody, link: str, axis: np
     child = spec.body(link)
     joint = child.first_joint()
     if joint is not None and joint.type == mujoco.mjtJoint.mjJNT_HINGE:
-        hinge = _rotation(child.quat) @ np.asarray(joint.axis, float)  # in the parent's (the body's) frame
+        hinge = np.asarray(joint.axis, float)
+        frame = child
+        while frame is not None and frame.name != body.root:  # up to the body: through a locked leg's links
+            hinge = _rotation(frame.quat) @ hinge
+            frame = frame.parent
         hinge /= np.linalg.norm(hinge)
         if np.linalg.norm(np.cross(hinge, axis)) > 1e-9 * np.linalg.norm(axis):
             raise ModelError(f"the input on wheel '{link}' turns about {np.round(axis, 6).tolist()} in the body's "
