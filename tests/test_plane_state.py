@@ -388,3 +388,17 @@ def test_mujocos_own_state_read_through_the_urdfs_terms_is_the_projects_reader(t
     np.testing.assert_allclose(drive_state(drive, q, v), X, rtol=0, atol=1e-12)
     np.testing.assert_allclose([data.joint(w.joint).qpos[0] for w in drive.wheels],
                                [s.urdf_state(q, v).positions[w.joint] for w in drive.wheels], rtol=0, atol=1e-12)
+
+
+def test_locked_legs_the_mapping_leaves_out_are_where_the_system_holds_them():
+    """A simulator whose legs are fixed crouched reports the wheels alone; the legs are at their lock values."""
+    lock = {"left_hip_joint": 0.4, "right_hip_joint": -0.4, "left_knee_joint": -0.8, "right_knee_joint": 0.8}
+    s = shapeplan.load(FIXTURES / "wild" / "wheel_legged_solidworks.urdf", lock=lock)
+    q, v = random_state(s, 4)
+    state = s.urdf_state(q, v)
+    assert {name: state.positions[name] for name in lock} == pytest.approx(lock, abs=1e-12)
+    wheels = {name: state.positions[name] for name in s.differential.input_names}
+    rates = {name: state.velocities[name] for name in s.differential.input_names}
+    back = s.state_from_urdf(wheels, rates, root_pose=state.root_pose, root_twist=state.root_twist)
+    np.testing.assert_allclose(back[0], q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(back[1], v, rtol=0, atol=1e-12)

@@ -13,7 +13,8 @@ path follower's state ``X = (x, y, ψ, θ, s, ω, θ̇)`` (7,) of ``(q, v)``.
 Conventions (those of :mod:`shapeplan.model.urdf_state`, for what they share):
 
 * ``positions[name]``, ``velocities[name]``: a joint's angle [rad] or travel [m] and its rate,
-  about or along its own axis, from its origin; a joint the mapping does not name is at 0.
+  about or along its own axis, from its origin; a joint the mapping does not name is at 0,
+  or where the System holds it if it locks it (a wheel-legged robot's crouched legs).
 * ``root_pose``: the root link's pose in the world, a 4×4 homogeneous transform or
   ``(x, y, z, qx, qy, qz, qw)``; ``root_twist``: the root link origin's linear velocity and the
   root's angular velocity, both in world axes, (6,) [m/s, rad/s] (default at rest). The root

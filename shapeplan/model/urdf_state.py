@@ -254,6 +254,7 @@ def _file_links(system, description: Description, positions: Mapping, velocities
     else:
         root, twist = pin.SE3.Identity(), np.zeros(6)
     links = {description.root: (root, twist[:3], twist[3:])}
+    held = system.model_info.locked  # a locked joint the mapping does not name is where the System holds it
     children = {}
     for joint in description.joints.values():
         children.setdefault(joint.parent, []).append(joint)
@@ -264,7 +265,8 @@ def _file_links(system, description: Description, positions: Mapping, velocities
         for joint in children.get(parent, ()):
             T_j = T_p * _origin(joint)
             if joint.type in ("revolute", "continuous", "prismatic", "spherical"):
-                motion, w_rel, v_rel = _joint_motion(joint, positions.get(joint.name, _rest(joint)),
+                rest = held[joint.name] if joint.name in held and joint.type != "spherical" else _rest(joint)
+                motion, w_rel, v_rel = _joint_motion(joint, positions.get(joint.name, rest),
                                                      velocities.get(joint.name, _rest_rate(joint)))
             else:
                 motion, w_rel, v_rel = pin.SE3.Identity(), np.zeros(3), np.zeros(3)
@@ -288,8 +290,8 @@ def state_from_urdf(system, positions: Mapping, velocities: Mapping | None = Non
                     root_twist=None, yaw: str = "refuse") -> tuple[np.ndarray, np.ndarray]:
     """The System's Pinocchio configuration (nq,) and velocity (nv,) of a state the file's way.
 
-    Joints the file has and the mapping does not give are at 0 (rest); joints the mapping names
-    must be the file's. The contact body's own angle is the System's rolling (module docstring).
+    Joints the file has and the mapping does not give are at 0 (rest), or where the System holds
+    them if it locks them; joints the mapping names must be the file's. The contact body's own angle is the System's rolling (module docstring).
 
     Args:
         yaw: What to do with a free root turned about the vertical, which the System does not
