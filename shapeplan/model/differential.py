@@ -181,7 +181,7 @@ class DifferentialDrive:
         return weight * np.array([across - right, left - across]) / (left - right)
 
     def resistance_force(self, nu) -> np.ndarray:
-        """The floor's rolling resistance as generalized forces on ``ν``, (N, 3) for velocities (N, 3); zeros without it.
+        """The floor's rolling resistance as generalized forces on ``ν``: (N, 3) for velocities (N, 3), 0 without it.
 
         Wheel ``j`` rolls at its contact's speed ``v_j = s − d_j ω`` and meets the force
         ``f_j(v_j)`` of :class:`~.rolling_resistance.RollingResistance` with its own load; its
@@ -445,8 +445,8 @@ def _not_differential(system, rerooted) -> str | None:
                  if j not in rerooted.generated_joints]
         lock = (f" (lock {', '.join(repr(j) for j in extra)} to let it steer: --lock {','.join(extra)}, or [lock] "
                 "in its sidecar)") if extra else ""
-        return (f"it has {plural(system.n, 'coordinate')} and {plural(system.m, 'input')} on the ground, not the axle's position and "
-                f"the pitch driven by the wheels{lock}")
+        return (f"it has {plural(system.n, 'coordinate')} and {plural(system.m, 'input')} on the ground, not the "
+                f"axle's position and the pitch driven by the wheels{lock}")
     sources = system.model_info.input_sources
     if sources and not sources[0].startswith("the ground drive"):  # the file's own input on both wheels
         return f"its one input is {sources[0]}, acting on both wheels as one"

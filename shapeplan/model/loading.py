@@ -452,7 +452,8 @@ def _idle_drive_warning(rerooted: Rerooted | None, input_names) -> tuple[str, ..
         return ()
     joints = ", ".join(rerooted.drive_joints)
     return (f"no motor drives the {rerooted.contact.kind}: joint(s) {joints} have no <limit effort> > 0 and no "
-            f"<transmission> or <ros2_control> command interface; name them with --actuated {joints.replace(', ', ',')} (or [[actuator]] in the sidecar)",)
+            f"<transmission> or <ros2_control> command interface; name them with --actuated "
+            f"{joints.replace(', ', ',')} (or [[actuator]] in the sidecar)",)
 
 
 def _massless_coordinates(mass, names: list[str]) -> list[str]:

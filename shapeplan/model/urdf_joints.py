@@ -153,7 +153,7 @@ def _unbounded_infinities(limit: ET.Element, r: _Reader, who: str, jtype: str) -
 
 
 def _say_joint_dynamics(root: ET.Element, r: _Reader) -> None:
-    """One warning for the file's ``<dynamics damping friction>``: the planner and the Pinocchio plant do not model them."""
+    """One warning for the file's ``<dynamics damping friction>``: the planner and the Pinocchio plant lack them."""
     named = []
     for el in root.findall("joint"):
         dyn = el.find("dynamics")

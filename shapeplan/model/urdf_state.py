@@ -291,7 +291,8 @@ def state_from_urdf(system, positions: Mapping, velocities: Mapping | None = Non
     """The System's Pinocchio configuration (nq,) and velocity (nv,) of a state the file's way.
 
     Joints the file has and the mapping does not give are at 0 (rest), or where the System holds
-    them if it locks them; joints the mapping names must be the file's. The contact body's own angle is the System's rolling (module docstring).
+    them if it locks them; joints the mapping names must be the file's. The contact body's own
+    angle is the System's rolling (module docstring).
 
     Args:
         yaw: What to do with a free root turned about the vertical, which the System does not
