@@ -678,7 +678,7 @@ def _cmd_robustness(args) -> int:
     study = Study(args.target, trials=args.trials, seed=args.seed, motions=tuple(args.motion) if args.motion else None,
                   mismatch=args.mismatch, noise=args.noise, push_max=args.push_max, duration=args.duration,
                   method=args.method, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock),
-                  plan=args.plan_file, tolerance=args.tolerance, delay=args.delay, laps=args.laps,
+                  drive="planar" if args.planar else None, plan=args.plan_file, tolerance=args.tolerance, delay=args.delay, laps=args.laps,
                   cross_track_tolerance=args.cross_track_tolerance)
     _refuse_overwrite([args.plot], args.force)
     system = loaded(study.source)  # the study's own System: loaded once, its warnings said once

@@ -147,3 +147,16 @@ def test_the_study_figure_shows_the_study_s_own_motions():
     records = [{**line(i, cross=0.01), "inputs": {"mismatch": [0.02 * i, 0.0, 0.0]}} for i in range(3)]
     bottom = plot_study(records).axes[1]
     assert "figure8-turns" in [t.get_text() for t in bottom.get_legend().get_texts()]
+
+
+def test_planar_keeps_a_two_wheelers_study_along_its_heading(tmp_path):
+    """``--planar`` reaches the study's robot: the paper motions along the heading, no cross-track fields."""
+    assert Study("segway", trials=1, drive="planar").motions == MOTIONS
+    assert Study("segway", trials=1, drive="planar").source.load().differential is None
+    out = tmp_path / "planar.jsonl"
+    with contextlib.redirect_stdout(io.StringIO()) as printed, contextlib.redirect_stderr(io.StringIO()):
+        code = main(["robustness", "segway", "--planar", "--motion", "line", "--trials", "1", "--duration", "1",
+                     "--workers", "1", "--out", str(out), "--json"])
+    assert code in (0, 1) and json.loads(printed.getvalue())["trials"] == 1
+    [record] = read_records(out)
+    assert record["motion"] == "line" and not any(field in record for field in CROSS_TRACK_FIELDS)

@@ -144,6 +144,7 @@ class Study:
         actuated: Joints to actuate, or None for the file's own motors (:class:`RobotSource`).
         spec: Sidecar file, or None for ``<stem>.shapeplan.toml`` beside the URDF.
         lock: ``(pattern, value)`` pairs [rad or m] of joints held fixed, sorted.
+        drive: A two-wheeler's drive, ``"planar"`` to keep it along its heading, or None (:class:`RobotSource`).
         plan: A saved plan file to run instead of planning; it gives the study its motion.
         tolerance: The success threshold on ``tail_max_error_m`` [m].
         delay: Input delay of every trial [s] (``simulate(..., delay=)``, :mod:`shapeplan.loop.delay`),
@@ -172,6 +173,7 @@ class Study:
     actuated: tuple[str, ...] | None = None
     spec: str | None = None
     lock: tuple[tuple[str, float], ...] = ()
+    drive: str | None = None
     plan: str | None = None
     tolerance: float = SUCCESS_ERROR_M
     delay: float = 0.0
@@ -186,7 +188,7 @@ class Study:
         from ...planners import get_planner
 
         get_planner(self.method)  # a registered planner, or InputError naming them
-        source = RobotSource.of(self.robot, actuated=self.actuated, spec=self.spec, lock=self.lock)
+        source = RobotSource.of(self.robot, actuated=self.actuated, spec=self.spec, lock=self.lock, drive=self.drive)
         object.__setattr__(self, "robot", source.target)
         object.__setattr__(self, "actuated", source.actuated)
         object.__setattr__(self, "spec", source.spec)
@@ -231,39 +233,42 @@ class Study:
     @property
     def source(self) -> "RobotSource":
         """The robot and how it is loaded."""
-        return RobotSource(self.robot, self.actuated, self.spec, self.lock)
+        return RobotSource(self.robot, self.actuated, self.spec, self.lock, self.drive)
 
 
 @dataclass(frozen=True)
 class RobotSource:
-    """A robot and how it is loaded: the CLI's ROBOT with ``--actuated``, ``--spec`` and ``--lock``.
+    """A robot and how it is loaded: the CLI's ROBOT with ``--actuated``, ``--spec``, ``--lock`` and ``--planar``.
 
     Attributes:
         target: A bundled robot name, ``erd:NAME`` or a URDF path.
         actuated: Joints to actuate, or None for the file's own motors.
         spec: Sidecar file, or None for ``<stem>.shapeplan.toml`` beside the URDF.
         lock: ``(pattern, value)`` pairs [rad or m], sorted.
+        drive: A two-wheeler's drive, ``"differential"`` or ``"planar"`` (``--planar``), or None
+            (the file's and its sidecar's choice: :func:`shapeplan.load`'s ``drive``).
     """
 
     target: str
     actuated: tuple[str, ...] | None = None
     spec: str | None = None
     lock: tuple[tuple[str, float], ...] = ()
+    drive: str | None = None
 
     @classmethod
-    def of(cls, target, *, actuated=None, spec=None, lock=()) -> "RobotSource":
+    def of(cls, target, *, actuated=None, spec=None, lock=(), drive=None) -> "RobotSource":
         """A source from :func:`shapeplan.load`'s arguments (a lock mapping, a name or a list of names)."""
         if isinstance(actuated, str):
             actuated = (actuated,)
         items = lock.items() if isinstance(lock, Mapping) else (lock or ())
         return cls(str(target), None if actuated is None else tuple(actuated), None if spec is None else str(spec),
-                   tuple(sorted((str(k), float(v)) for k, v in items)))
+                   tuple(sorted((str(k), float(v)) for k, v in items)), drive)
 
     def load(self):
         """The System (:func:`shapeplan.load`)."""
         from ...model.loading import load
 
-        return load(self.target, actuated=self.actuated, spec=self.spec, lock=dict(self.lock))
+        return load(self.target, actuated=self.actuated, spec=self.spec, lock=dict(self.lock), drive=self.drive)
 
 
 @dataclass(frozen=True)
