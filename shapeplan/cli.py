@@ -340,6 +340,9 @@ def _add_robustness_parser(sub) -> None:
                     "(definitions in shapeplan/loop/robustness/study.py). Exit 0 when every trial succeeded, 1 when one did not "
                     "(fell, missed, or has no result) or planning failed, 2 on bad input.")
     _add_robot_options(study)
+    study.add_argument("--rolling-resistance", type=float, default=0.0, metavar="M",
+                       help="the floor resists the rolling of the ball or wheels with a torque M × m g [m]: every "
+                            "trial's plan anticipates it and its plant has it (default 0: rolls freely)")
     study.add_argument("--motion", action="append", metavar="M",
                        help=f"motion to run, repeatable: a paper motion ({', '.join(MOTIONS)}) or "
                             + ", ".join(f"{name} ({what})" for name, (_, what) in STUDY_MOTIONS.items())
@@ -678,7 +681,8 @@ def _cmd_robustness(args) -> int:
     study = Study(args.target, trials=args.trials, seed=args.seed, motions=tuple(args.motion) if args.motion else None,
                   mismatch=args.mismatch, noise=args.noise, push_max=args.push_max, duration=args.duration,
                   method=args.method, actuated=args.actuated, spec=args.spec, lock=parse_lock_options(args.lock),
-                  drive="planar" if args.planar else None, plan=args.plan_file, tolerance=args.tolerance, delay=args.delay, laps=args.laps,
+                  drive="planar" if args.planar else None, rolling_resistance=args.rolling_resistance,
+                  plan=args.plan_file, tolerance=args.tolerance, delay=args.delay, laps=args.laps,
                   cross_track_tolerance=args.cross_track_tolerance)
     _refuse_overwrite([args.plot], args.force)
     system = loaded(study.source)  # the study's own System: loaded once, its warnings said once

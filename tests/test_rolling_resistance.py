@@ -226,3 +226,21 @@ def test_mujoco_rolls_on_the_floor_the_plan_anticipated():
     assert abs(torque[0.0] - scale) <= 0.15 * scale, torque
     assert torque[MU] <= 0.05 * scale, torque
     assert tails[MU] <= 0.5 * tails[0.0], tails  # measured 0.098 mm against 0.34 mm over the third second
+
+
+def test_a_robustness_study_runs_on_the_floor_it_is_given(tmp_path):
+    """``robustness --rolling-resistance``: the study's robot, its plans and its plants all have the floor."""
+    from shapeplan.loop.robustness import Study, nominal_plan
+
+    study = Study("ballbot", trials=1, motions=("circle",), rolling_resistance=MU)
+    assert study.source.load().rolling_resistance == MU
+    assert nominal_plan(study.source, "circle").extra["system"]["rolling_resistance"] == MU
+    with pytest.raises(InputError, match="rolling_resistance"):
+        Study("ballbot", trials=1, rolling_resistance=-1.0)
+    with pytest.raises(InputError, match="no rolling resistance"):
+        Study("cartpole", trials=1, rolling_resistance=MU).source.load()
+    out = tmp_path / "floor.jsonl"
+    assert main(["robustness", "ballbot", "--motion", "circle", "--rolling-resistance", str(MU), "--trials", "1",
+                 "--duration", "2", "--workers", "1", "--out", str(out)]) in (0, 1)
+    assert main(["robustness", "cartpole", "--rolling-resistance", str(MU), "--trials", "1",
+                 "--out", str(tmp_path / "cart.jsonl")]) == 2

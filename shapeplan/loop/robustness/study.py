@@ -145,6 +145,7 @@ class Study:
         spec: Sidecar file, or None for ``<stem>.shapeplan.toml`` beside the URDF.
         lock: ``(pattern, value)`` pairs [rad or m] of joints held fixed, sorted.
         drive: A two-wheeler's drive, ``"planar"`` to keep it along its heading, or None (:class:`RobotSource`).
+        rolling_resistance: The floor's rolling-resistance coefficient [m], in every trial's plan and plant.
         plan: A saved plan file to run instead of planning; it gives the study its motion.
         tolerance: The success threshold on ``tail_max_error_m`` [m].
         delay: Input delay of every trial [s] (``simulate(..., delay=)``, :mod:`shapeplan.loop.delay`),
@@ -174,6 +175,7 @@ class Study:
     spec: str | None = None
     lock: tuple[tuple[str, float], ...] = ()
     drive: str | None = None
+    rolling_resistance: float = 0.0
     plan: str | None = None
     tolerance: float = SUCCESS_ERROR_M
     delay: float = 0.0
@@ -188,7 +190,11 @@ class Study:
         from ...planners import get_planner
 
         get_planner(self.method)  # a registered planner, or InputError naming them
-        source = RobotSource.of(self.robot, actuated=self.actuated, spec=self.spec, lock=self.lock, drive=self.drive)
+        from ...model.rolling_resistance import checked_coefficient
+
+        object.__setattr__(self, "rolling_resistance", checked_coefficient(self.rolling_resistance))
+        source = RobotSource.of(self.robot, actuated=self.actuated, spec=self.spec, lock=self.lock, drive=self.drive,
+                                rolling_resistance=self.rolling_resistance)
         object.__setattr__(self, "robot", source.target)
         object.__setattr__(self, "actuated", source.actuated)
         object.__setattr__(self, "spec", source.spec)
@@ -233,7 +239,7 @@ class Study:
     @property
     def source(self) -> "RobotSource":
         """The robot and how it is loaded."""
-        return RobotSource(self.robot, self.actuated, self.spec, self.lock, self.drive)
+        return RobotSource(self.robot, self.actuated, self.spec, self.lock, self.drive, self.rolling_resistance)
 
 
 @dataclass(frozen=True)
@@ -247,6 +253,7 @@ class RobotSource:
         lock: ``(pattern, value)`` pairs [rad or m], sorted.
         drive: A two-wheeler's drive, ``"differential"`` or ``"planar"`` (``--planar``), or None
             (the file's and its sidecar's choice: :func:`shapeplan.load`'s ``drive``).
+        rolling_resistance: The floor's rolling-resistance coefficient [m] (:func:`shapeplan.load`'s).
     """
 
     target: str
@@ -254,21 +261,23 @@ class RobotSource:
     spec: str | None = None
     lock: tuple[tuple[str, float], ...] = ()
     drive: str | None = None
+    rolling_resistance: float = 0.0
 
     @classmethod
-    def of(cls, target, *, actuated=None, spec=None, lock=(), drive=None) -> "RobotSource":
+    def of(cls, target, *, actuated=None, spec=None, lock=(), drive=None, rolling_resistance=0.0) -> "RobotSource":
         """A source from :func:`shapeplan.load`'s arguments (a lock mapping, a name or a list of names)."""
         if isinstance(actuated, str):
             actuated = (actuated,)
         items = lock.items() if isinstance(lock, Mapping) else (lock or ())
         return cls(str(target), None if actuated is None else tuple(actuated), None if spec is None else str(spec),
-                   tuple(sorted((str(k), float(v)) for k, v in items)), drive)
+                   tuple(sorted((str(k), float(v)) for k, v in items)), drive, rolling_resistance)
 
     def load(self):
         """The System (:func:`shapeplan.load`)."""
         from ...model.loading import load
 
-        return load(self.target, actuated=self.actuated, spec=self.spec, lock=dict(self.lock), drive=self.drive)
+        return load(self.target, actuated=self.actuated, spec=self.spec, lock=dict(self.lock), drive=self.drive,
+                    rolling_resistance=self.rolling_resistance)
 
 
 @dataclass(frozen=True)
