@@ -496,3 +496,22 @@ def test_a_drive_plugins_wheel_separation_that_is_not_the_track_is_said(tmp_path
     [said] = [w for w in shapeplan.load(path).model_info.warnings if "apart" in w]
     assert "says <wheel_separation>0.34</wheel_separation>, but the wheels touch the floor 0.38 m apart" in said
     assert "gets 0.895 times the yaw rate it asks for" in said
+
+
+def test_a_two_wheeler_on_a_caster_is_told_it_stands_by_itself(tmp_path, capsys):
+    """A TurtleBot-style caster sphere on the floor behind the axle: not a balancing robot, said as such (exit 2)."""
+    text = (FIXTURES / "wild" / "ros2_control_balancer.urdf").read_text()
+    caster = """  <joint name="caster_back_joint" type="fixed">
+    <parent link="base_link"/><child link="caster_back_link"/><origin xyz="-0.08 0 -0.0625"/>
+  </joint>
+  <link name="caster_back_link">
+    <collision><geometry><sphere radius="0.02"/></geometry></collision>
+    <inertial><mass value="0.005"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>
+  </link>
+"""
+    path = tmp_path / "caster_bot.urdf"
+    path.write_text(text.replace("  <ros2_control", caster + "  <ros2_control", 1))
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "a collision sphere of link 'caster_back_link' both touch the ground" in err
+    assert "a caster or a skid, on which the robot stands by itself and does not balance" in err

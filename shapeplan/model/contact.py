@@ -268,7 +268,14 @@ def _contact_from(description, lowest: _Shape, shapes, placements, ground: Groun
                              "that carries a pendulum, model the cart as a cart-pole's: root the file at "
                              '<link name="world"/> with a prismatic joint along its heading to the chassis, and '
                              "drop the wheels' collisions", path=description.path, element=f"link '{s.link}'")
-        how = "touches it too" if any(s is t for t in touching) else f"is {s.lowest - lowest.lowest:.4g} m above it"
+        touches = any(s is t for t in touching)
+        if touches and not s.horizontal:  # a sphere or a box beside the axle on the floor: a caster or a skid
+            raise ModelError(f"wheel '{lowest.link}' and {s.describe()} both touch the ground, {off_axle:.4g} m off "
+                             f"the axle: a caster or a skid, on which the robot stands by itself and does not balance, "
+                             "so it is not a robot shapeplan plans for (one ball, or one axle). If it is a kickstand "
+                             "that touches only when the robot leans, put it above the floor in the file, or "
+                             f"{_add_ground_hint(description)}", path=description.path, element=f"link '{s.link}'")
+        how = "touches it too" if touches else f"is {s.lowest - lowest.lowest:.4g} m above it"
         raise ModelError(f"wheel '{lowest.link}' touches the ground and {s.describe()} {how}, but they are not "
                          f"coaxial ({off_axle:.4g} m off the axle of '{lowest.link}'); shapeplan models robots "
                          f"balancing on one axle (lock legs alike); {_add_ground_hint(description)}",
