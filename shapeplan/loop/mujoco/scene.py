@@ -280,7 +280,7 @@ def _shapes_for_meshes(mujoco, spec, body: FreeBody, placements: "_Placements", 
 
     The model rolls it at the radius the sidecar gives (``[ground] radius``), about the centre
     at its link's frame: MuJoCo rolls a sphere of that radius there, or a cylinder about the
-    wheel's axle (its spin axis relative to the body; half as wide as a tenth of its diameter).
+    wheel's axle (its spin axis relative to the body), as wide as a tenth of its diameter.
     Says so in a :class:`ContactShapeWarning`.
     """
     import warnings
