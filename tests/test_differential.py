@@ -80,20 +80,25 @@ def twin(request, tmp_path_factory):
     return system, TwipModel(params)
 
 
-def test_the_constrained_dynamics_match_the_symbolic_model(twin):
-    """M_ν(θ), b(θ, ν) and B_ν against Lagrange–d'Alembert's projection, to 1e-10 (relative to their size)."""
-    system, model = twin
-    drive = system.differential
-    assert drive is not None
-    rng = np.random.default_rng(3)
+def _assert_matches_the_symbolic_model(drive, model, *, seed: int, samples: int) -> None:
+    """``M_ν``, ``b`` at random pitches and velocities within 1e-10 of their size, ``B_ν`` within 1e-12."""
+    rng = np.random.default_rng(seed)
     worst = 0.0
-    for theta in rng.uniform(-0.6, 0.6, 12):
+    for theta in rng.uniform(-0.6, 0.6, samples):
         nu = rng.uniform(-2.0, 2.0, 3)
         M, M_ref = drive.mass(theta), model.mass(theta)
         b, b_ref = drive.bias(theta, nu), model.bias(theta, nu)
         worst = max(worst, np.abs(M - M_ref).max() / np.abs(M_ref).max(), np.abs(b - b_ref).max() / np.abs(b_ref).max())
     assert worst <= 1e-10
     assert np.abs(drive.B_nu - model.input_matrix(0.0)).max() <= 1e-12
+
+
+def test_the_constrained_dynamics_match_the_symbolic_model(twin):
+    """M_ν(θ), b(θ, ν) and B_ν against Lagrange–d'Alembert's projection, to 1e-10 (relative to their size)."""
+    system, model = twin
+    drive = system.differential
+    assert drive is not None
+    _assert_matches_the_symbolic_model(drive, model, seed=3, samples=12)
 
 
 def test_a_tyre_outboard_of_its_joint_rolls_where_it_touches_the_floor(tmp_path):
@@ -110,15 +115,7 @@ def test_a_tyre_outboard_of_its_joint_rolls_where_it_touches_the_floor(tmp_path)
     model = TwipModel(dataclasses.replace(p, g=system.gravity_magnitude))
     drive = system.differential
     assert drive.track_m == pytest.approx(p.b, abs=1e-12)
-    rng = np.random.default_rng(4)
-    worst = 0.0
-    for theta in rng.uniform(-0.6, 0.6, 8):
-        nu = rng.uniform(-2.0, 2.0, 3)
-        M, M_ref = drive.mass(theta), model.mass(theta)
-        b, b_ref = drive.bias(theta, nu), model.bias(theta, nu)
-        worst = max(worst, np.abs(M - M_ref).max() / np.abs(M_ref).max(), np.abs(b - b_ref).max() / np.abs(b_ref).max())
-    assert worst <= 1e-10
-    assert np.abs(drive.B_nu - model.input_matrix(0.0)).max() <= 1e-12
+    _assert_matches_the_symbolic_model(drive, model, seed=4, samples=8)
 
 
 def test_yaw_and_pitch_couple_as_the_symbolic_model_says(twin):

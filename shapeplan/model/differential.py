@@ -200,8 +200,7 @@ class DifferentialDrive:
         """:meth:`resistance_force` at one velocity (3,), for loops."""
         out = np.zeros(3)
         for w, law in zip(self.wheels, self.resistance):
-            v = float(nu[0] - w.offset_m * nu[1])
-            f = -law.force_scale * v / math.sqrt(v * v + law.speed_scale**2)
+            f = law.force_along(float(nu[0] - w.offset_m * nu[1]))
             out[0] += f
             out[1] -= w.offset_m * f
         return out
@@ -213,13 +212,14 @@ class DifferentialDrive:
         rolling, ``N_j`` its share of the weight, :meth:`wheel_loads`), smooth through rest below
         ``speed_scale`` [m/s] (:mod:`shapeplan.model.rolling_resistance`).
         """
-        loads = self.wheel_loads()
-        if coefficient and loads.min() < 0.0:
+        twin = DifferentialDrive(self.model, self.wheels, self.radius, self.heading_offset, self.theta_eq, self.lean,
+                                 (float(coefficient), float(speed_scale)) if coefficient else None)
+        loads = [law.normal_force for law in twin.resistance]
+        if loads and min(loads) < 0.0:
             raise InputError(f"the robot's centre of mass lies outside its track (wheel loads {loads[0]:.4g} N and "
                              f"{loads[1]:.4g} N at rest): it tips over sideways, and a floor's rolling resistance "
                              "has no load to act on", option="rolling_resistance")
-        return DifferentialDrive(self.model, self.wheels, self.radius, self.heading_offset, self.theta_eq, self.lean,
-                                 (float(coefficient), float(speed_scale)) if coefficient else None)
+        return twin
 
     def wheel_angles(self, sigma, psi, theta) -> np.ndarray:
         """The wheel joints' angles [rad], (N, 2) (left, right), after driving the arc length ``sigma`` [m] to
@@ -484,10 +484,6 @@ def steering_info(system) -> None:
     system.model_info = dataclasses.replace(info, ground=ground, warnings=warnings)
 
 
-#: Gazebo drive plugins' parameter for the distance between the wheels [m] (ROS 1, ROS 2, gz-sim).
-_SEPARATION_TAGS = ("wheelseparation",)
-
-
 def _plugin_separation(urdf_xml: str, track_m: float) -> tuple[str, ...]:
     """A warning when a Gazebo drive plugin's wheel separation is not the track the wheels give (1 % or 1 mm).
 
@@ -496,25 +492,14 @@ def _plugin_separation(urdf_xml: str, track_m: float) -> tuple[str, ...]:
     """
     import xml.etree.ElementTree as ET
 
+    from .urdf_joints import plugin_wheel_separations
+
     try:
         root = ET.fromstring(urdf_xml)
     except ET.ParseError:
         return ()
-    out = []
-    for plugin in root.iter():
-        if not (isinstance(plugin.tag, str) and plugin.tag.rsplit("}", 1)[-1] == "plugin"):
-            continue
-        for el in plugin:
-            name = el.tag.rsplit("}", 1)[-1].lower().replace("_", "") if isinstance(el.tag, str) else ""
-            if name not in _SEPARATION_TAGS:
-                continue
-            try:
-                value = float((el.text or "").strip())
-            except ValueError:
-                continue
-            if math.isfinite(value) and abs(value - track_m) > max(1e-3, 0.01 * track_m):
-                out.append(f"the <gazebo> plugin '{plugin.get('name', '')}' says <{el.tag}>{value:g}</{el.tag}>, but "
-                           f"the wheels touch the floor {track_m:.6g} m apart: the model steers with the wheels' "
-                           "track; a controller that commands with the plugin's number gets "
-                           f"{value / track_m:.3g} times the yaw rate it asks for")
-    return tuple(out)
+    return tuple(f"the <gazebo> plugin '{plugin}' says <{tag}>{value:g}</{tag}>, but the wheels touch the floor "
+                 f"{track_m:.6g} m apart: the model steers with the wheels' track; a controller that commands with "
+                 f"the plugin's number gets {value / track_m:.3g} times the yaw rate it asks for"
+                 for plugin, tag, value in plugin_wheel_separations(root)
+                 if abs(value - track_m) > max(1e-3, 0.01 * track_m))

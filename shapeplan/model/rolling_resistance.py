@@ -84,6 +84,10 @@ class RollingResistance:
         speed = np.sqrt(np.sum(v * v, axis=-1, keepdims=True) + self.speed_scale**2)
         return (-self.force_scale) * v / speed
 
+    def force_along(self, speed: float) -> float:
+        """:meth:`force` [N] for a contact rolling along one axis at ``speed`` [m/s]: a float, for loops."""
+        return -self.force_scale * speed / math.sqrt(speed * speed + self.speed_scale**2)
+
     def generalized_force(self, C: np.ndarray, dq) -> np.ndarray:
         """``Q = Cᵀ f(C q̇)``, (N, n), from the output map ``C`` (p, n) and velocities ``dq`` (N, n)."""
         return self.force(np.asarray(dq, dtype=float) @ C.T) @ C

@@ -18,7 +18,7 @@ from ..errors import ModelError
 from .parsed_urdf import JOINT_TYPES, ONE_DOF_TYPES, Joint, Link, Mimic
 from .urdf_reader import _Reader
 
-__all__ = ["UNBOUNDED_LIMIT", "UNLIMITED_EFFORT"]
+__all__ = ["UNBOUNDED_LIMIT", "UNLIMITED_EFFORT", "plugin_wheel_separations"]
 
 #: Position limit written into the XML for Pinocchio for a joint declared without one [rad or m].
 UNBOUNDED_LIMIT = 1e6
@@ -182,12 +182,32 @@ _PLUGIN_TORQUE_TAGS = ("maxwheeltorque", "wheeltorque", "torque")
 _PLUGIN_JOINT_TAGS = ("leftjoint", "rightjoint", "joint")
 
 
+def _plugin_tag(el) -> str:
+    """A Gazebo plugin parameter's name, ROS 1's ``wheelSeparation`` and ROS 2's ``wheel_separation`` alike."""
+    return el.tag.rsplit("}", 1)[-1].lower().replace("_", "") if isinstance(el.tag, str) else ""
+
+
+def plugin_wheel_separations(root: ET.Element) -> list[tuple[str, str, float]]:
+    """``(plugin name, parameter as written, value [m])`` of every drive plugin's finite wheel separation."""
+    out = []
+    for plugin in (el for el in root.iter() if isinstance(el.tag, str) and el.tag.rsplit("}", 1)[-1] == "plugin"):
+        for el in plugin:
+            if _plugin_tag(el) != "wheelseparation":
+                continue
+            try:
+                value = float((el.text or "").strip())
+            except ValueError:
+                continue
+            if math.isfinite(value):
+                out.append((plugin.get("name", ""), el.tag, value))
+    return out
+
+
 def _plugin_wheel_torques(root: ET.Element, r: _Reader, joints: dict) -> dict:
     """Wheel joints without ``<limit effort>`` take a Gazebo drive plugin's wheel torque as their effort limit, saying so."""
     from dataclasses import replace
 
-    def tag(el) -> str:
-        return el.tag.lower().replace("_", "") if isinstance(el.tag, str) else ""
+    tag = _plugin_tag
 
     for plugin in root.iter("plugin"):
         torque = next(((el.tag, (el.text or "").strip()) for el in plugin if tag(el) in _PLUGIN_TORQUE_TAGS), None)
